@@ -1,0 +1,60 @@
+"""smm_pin: self-motion manifolds of redundant robots, on any URDF robot through Pinocchio."""
+
+from .angles import wrap, wrap_to_pi, wrapped_delta, wrapped_distance
+from .dh import DHRow, dh_to_urdf, dh_transform, load_dh_table
+from .exceptions import (
+    FrameNotFound,
+    InvalidParameter,
+    InvalidTarget,
+    MalformedUrdf,
+    NoPluginForRobot,
+    NotRedundant,
+    ResultFileError,
+    RobotFileNotFound,
+    SingularConfiguration,
+    SmmError,
+    UnknownRobot,
+    UnsupportedJoint,
+)
+from .manifold import ManifoldSet
+from .newton import Projection, project
+from .robot import Robot, known_robots, load_robot
+from .tasks import AxisTask, PoseTask, PositionTask, Task, make_task, task_from_dict
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AxisTask",
+    "DHRow",
+    "FrameNotFound",
+    "InvalidParameter",
+    "InvalidTarget",
+    "MalformedUrdf",
+    "ManifoldSet",
+    "NoPluginForRobot",
+    "NotRedundant",
+    "PoseTask",
+    "PositionTask",
+    "Projection",
+    "ResultFileError",
+    "Robot",
+    "RobotFileNotFound",
+    "SingularConfiguration",
+    "SmmError",
+    "Task",
+    "UnknownRobot",
+    "UnsupportedJoint",
+    "__version__",
+    "dh_to_urdf",
+    "dh_transform",
+    "known_robots",
+    "load_dh_table",
+    "load_robot",
+    "make_task",
+    "project",
+    "task_from_dict",
+    "wrap",
+    "wrap_to_pi",
+    "wrapped_delta",
+    "wrapped_distance",
+]

@@ -1,0 +1,160 @@
+"""Options and output shared by the subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+from ..exceptions import InvalidParameter
+from ..manifold import ManifoldSet
+from ..robot import Robot, load_robot
+from ..tasks import TASK_KINDS, Task, make_task
+
+__all__ = [
+    "DEFAULT_TARGETS",
+    "add_output_args",
+    "add_robot_args",
+    "add_task_args",
+    "build_task",
+    "emit",
+    "finish",
+    "load_robot_from_args",
+    "positive_float",
+    "positive_int",
+]
+
+#: Default target per (robot, task kind): the paper's target for dh5.
+DEFAULT_TARGETS: dict[tuple[str, str], list[float]] = {("dh5", "position"): [0.2, 0.0, 0.3]}
+
+
+def positive_float(text: str) -> float:
+    """Argparse type: a finite number > 0."""
+    try:
+        v = float(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from err
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
+    return v
+
+
+def positive_int(text: str) -> int:
+    """Argparse type: an integer ≥ 1."""
+    try:
+        v = int(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from err
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be ≥ 1")
+    return v
+
+
+def add_robot_args(parser: argparse.ArgumentParser, *, positional: bool = True) -> None:
+    """ROBOT (or ``--robot``), ``--frame`` and ``--lock``."""
+    help_ = "dh5, an example-robot-data name (panda, ur5, …) or a URDF path"
+    if positional:
+        parser.add_argument("robot", metavar="ROBOT", help=help_)
+    else:
+        parser.add_argument("--robot", default="dh5", help=help_ + " (default: dh5)")
+    parser.add_argument("--frame", default=None, help="tool frame (default: the robot's)")
+    parser.add_argument(
+        "--lock",
+        nargs="*",
+        default=None,
+        metavar="JOINT",
+        help="joints to lock (default: the robot's fingers/gripper; give none to lock nothing)",
+    )
+
+
+def add_task_args(parser: argparse.ArgumentParser) -> None:
+    """``--task``, ``--target`` and ``--tool-axis``."""
+    parser.add_argument(
+        "--task",
+        choices=sorted(TASK_KINDS),
+        default="position",
+        help="task kind (default: position)",
+    )
+    parser.add_argument(
+        "--target",
+        nargs="+",
+        default=None,
+        metavar="X",
+        help="position: X Y Z [m]; pose: X Y Z ROLL PITCH YAW [m, rad]; axis: X Y Z DX DY DZ "
+        "(default for dh5 position: the paper's 0.2 0 0.3)",
+    )
+    parser.add_argument(
+        "--tool-axis",
+        choices=("x", "y", "z"),
+        default="z",
+        help="tool axis of an axis task (default: z)",
+    )
+
+
+def add_output_args(parser: argparse.ArgumentParser) -> None:
+    """``--out`` and ``--json``."""
+    parser.add_argument("--out", default=None, metavar="F.npz", help="write the result file")
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def load_robot_from_args(args: argparse.Namespace) -> Robot:
+    """Load ROBOT with ``--frame`` and ``--lock``."""
+    return load_robot(args.robot, frame=args.frame, locked_joints=args.lock)
+
+
+def build_task(robot: Robot, args: argparse.Namespace) -> Task:
+    """Build the task of ``--task`` / ``--target`` / ``--frame`` / ``--tool-axis``."""
+    target: Any = args.target
+    if target is None:
+        target = DEFAULT_TARGETS.get((robot.source, args.task))
+        if target is None:
+            raise InvalidParameter(
+                "--target",
+                None,
+                f"{TASK_KINDS[args.task].target_help} (no default for "
+                f"{robot.name} with a {args.task} task)",
+            )
+    else:
+        try:
+            target = [float(v) for v in target]
+        except ValueError as err:
+            raise InvalidParameter("--target", " ".join(args.target), "numbers") from err
+    options = {"tool_axis": args.tool_axis} if args.task == "axis" else {}
+    return make_task(robot, args.task, target, args.frame, **options)
+
+
+def emit(summary: dict, as_json: bool, lines: list[str] | None = None) -> None:
+    """Print a summary: one JSON object, or ``key: value`` lines (plus ``lines``)."""
+    if as_json:
+        json.dump(summary, sys.stdout, sort_keys=False, default=_json_default)
+        sys.stdout.write("\n")
+        return
+    for line in lines or []:
+        print(line)
+    if not lines:
+        for key, value in summary.items():
+            print(f"{key}: {value}")
+
+
+def finish(result: ManifoldSet, args: argparse.Namespace, lines: list[str] | None = None) -> int:
+    """Save ``result`` when ``--out`` is given, then print its summary. Returns 0."""
+    summary = result.summary()
+    if getattr(args, "out", None):
+        result.save(args.out)
+        summary["out"] = str(args.out)
+    if lines is None:
+        lines = [f"{k}: {v}" for k, v in summary.items()]
+    emit(summary, args.json, lines)
+    return 0
+
+
+def _json_default(obj: object) -> object:
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

@@ -1,0 +1,166 @@
+"""Exceptions raised by smm_pin.
+
+Every error the toolkit raises on bad input derives from :class:`SmmError`.
+Each subclass builds its message from the offending value and the valid
+choices, and also inherits the builtin exception it refines, so callers may
+catch either ``SmmError`` or, for instance, ``ValueError``.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Sequence
+
+__all__ = [
+    "FrameNotFound",
+    "InvalidParameter",
+    "InvalidTarget",
+    "MalformedUrdf",
+    "NoPluginForRobot",
+    "NotRedundant",
+    "ResultFileError",
+    "RobotFileNotFound",
+    "SingularConfiguration",
+    "SmmError",
+    "UnknownRobot",
+    "UnsupportedJoint",
+]
+
+
+def _close_matches(name: str, choices: Iterable[str], n: int = 3) -> list[str]:
+    return difflib.get_close_matches(name, list(choices), n=n, cutoff=0.5)
+
+
+def _listing(choices: Sequence[str], limit: int = 12) -> str:
+    shown = ", ".join(choices[:limit])
+    if len(choices) > limit:
+        shown += f", … ({len(choices) - limit} more)"
+    return shown
+
+
+class SmmError(Exception):
+    """Base class of every error smm_pin raises on bad input or impossible work."""
+
+
+class RobotFileNotFound(SmmError, FileNotFoundError):
+    """A URDF path that does not exist."""
+
+    def __init__(self, path: str) -> None:
+        super().__init__(f"URDF file not found: {path!r}")
+        self.path = path
+
+
+class MalformedUrdf(SmmError, ValueError):
+    """A URDF that cannot be parsed or has no usable kinematic chain."""
+
+    def __init__(self, source: str, reason: str) -> None:
+        super().__init__(f"malformed URDF {source}: {reason}")
+        self.source = source
+        self.reason = reason
+
+
+class UnknownRobot(SmmError, ValueError):
+    """A robot name that is neither built in nor in example-robot-data."""
+
+    def __init__(self, name: str, known: Sequence[str]) -> None:
+        close = _close_matches(name, known)
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        super().__init__(
+            f"unknown robot {name!r}{hint}; known robots: {_listing(list(known))}; "
+            "or give a path to a .urdf file"
+        )
+        self.name = name
+        self.known = list(known)
+
+
+class UnsupportedJoint(SmmError, ValueError):
+    """A joint type smm_pin cannot treat as one angle or one length."""
+
+    def __init__(self, joint: str, kind: str) -> None:
+        super().__init__(
+            f"joint {joint!r} of type {kind} is not supported; valid: revolute, continuous, "
+            "prismatic (lock it with locked_joints / --lock)"
+        )
+        self.joint = joint
+        self.kind = kind
+
+
+class FrameNotFound(SmmError, KeyError):
+    """A frame name the robot does not have."""
+
+    def __init__(self, name: str, frames: Sequence[str]) -> None:
+        close = _close_matches(name, frames)
+        hint = f"; close matches: {', '.join(close)}" if close else ""
+        msg = f"frame {name!r} not found{hint}; frames: {_listing(list(frames))}"
+        super().__init__(msg)
+        self.name = name
+        self.frames = list(frames)
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])
+
+
+class InvalidTarget(SmmError, ValueError):
+    """A task target of the wrong length or with non-finite entries."""
+
+    def __init__(self, target: object, expected: str) -> None:
+        super().__init__(f"invalid target {target!r}: expected {expected}")
+        self.target = target
+        self.expected = expected
+
+
+class InvalidParameter(SmmError, ValueError):
+    """A parameter outside its valid range or set of choices."""
+
+    def __init__(self, name: str, value: object, valid: str) -> None:
+        super().__init__(f"invalid {name} {value!r}: valid is {valid}")
+        self.name = name
+        self.value = value
+        self.valid = valid
+
+
+class NotRedundant(SmmError, ValueError):
+    """A task whose dimension leaves the robot no redundancy (m >= n)."""
+
+    def __init__(self, robot: str, n: int, task: str, m: int) -> None:
+        super().__init__(
+            f"robot {robot!r} has {n} joints and task {task!r} has dimension {m}: "
+            f"a self-motion manifold needs more joints than task dimensions (n > m); "
+            "choose a task of lower dimension (position m=3, axis m=5, pose m=6) "
+            "or a robot with more joints"
+        )
+        self.robot = robot
+        self.n = n
+        self.task = task
+        self.m = m
+
+
+class SingularConfiguration(SmmError, ArithmeticError):
+    """The task Jacobian lost rank where a full-rank one is needed."""
+
+    def __init__(self, rank: int, m: int, where: str = "") -> None:
+        loc = f" at {where}" if where else ""
+        super().__init__(f"singular configuration{loc}: task Jacobian rank {rank} < {m}")
+        self.rank = rank
+        self.m = m
+
+
+class NoPluginForRobot(SmmError, LookupError):
+    """The sweep was asked for a robot that no closed-form plugin models."""
+
+    def __init__(self, robot: str, plugins: Sequence[str]) -> None:
+        super().__init__(
+            f"no sweep plugin models robot {robot!r}; plugins: {_listing(list(plugins))}; "
+            "use the atlas or ca method, or register a plugin"
+        )
+        self.robot = robot
+        self.plugins = list(plugins)
+
+
+class ResultFileError(SmmError, ValueError):
+    """A result file that is missing, unreadable, or not an smm_pin result."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        super().__init__(f"cannot read result file {path!r}: {reason}")
+        self.path = path
+        self.reason = reason

@@ -1,0 +1,260 @@
+"""The result type every method returns, and its file format.
+
+A :class:`ManifoldSet` holds points on the self-motion manifolds of one task,
+their component labels, and everything needed to reproduce or re-use them:
+the robot, the task, the method and its parameters, timings and diagnostics.
+
+File format (``.npz``, loads with ``numpy.load(allow_pickle=False)``):
+
+- ``q``: (P, n) float64, joint coordinates [rad / m];
+- ``component``: (P,) int64, component label, −1 for noise;
+- ``meta``: a JSON string: method, params, robot, locked joints, task, target,
+  joint names, package version, seconds, max residual, diagnostics;
+- any method-specific arrays (the atlas's chart data, the sweep's grid indices),
+  under their own names.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .exceptions import InvalidParameter, ResultFileError
+
+__all__ = ["ManifoldSet", "atomic_write"]
+
+_RESERVED = ("q", "component", "meta")
+
+
+def atomic_write(path: str | Path, write: Any) -> Path:
+    """Write a file atomically: ``write(tmp_path)`` then rename over ``path``.
+
+    Args:
+        path: destination.
+        write: a callable that writes the whole file to the path it is given.
+
+    Returns:
+        The destination path. On failure the destination is left untouched.
+    """
+    path = Path(path)
+    parent = path.resolve().parent
+    if not parent.is_dir():
+        raise InvalidParameter("output folder", str(parent), "an existing folder")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+@dataclass
+class ManifoldSet:
+    """Points on the self-motion manifolds of one task.
+
+    Attributes:
+        q: configurations, shape (P, n) [rad / m].
+        component: component label per point, shape (P,), −1 for noise.
+        method: ``sweep``, ``atlas``, ``ca``, …
+        robot: how to load the robot again (``dh5``, a name, or a URDF path).
+        task: the task description (:meth:`Task.to_dict`).
+        joint_names: names of the n joints.
+        params: the method's parameters, as given.
+        seconds: wall time of the computation [s].
+        max_residual: largest task error over the points [m / rad].
+        locked_joints: joints locked when the robot was loaded.
+        info: method diagnostics (chart counts, cells visited, …), JSON-ready.
+        arrays: method-specific arrays saved alongside ``q``.
+    """
+
+    q: NDArray[np.float64]
+    component: NDArray[np.int64]
+    method: str
+    robot: str
+    task: dict
+    joint_names: list[str]
+    params: dict = field(default_factory=dict)
+    seconds: float = 0.0
+    max_residual: float = 0.0
+    locked_joints: list[str] = field(default_factory=list)
+    info: dict = field(default_factory=dict)
+    arrays: dict[str, NDArray] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.q = np.asarray(self.q, dtype=np.float64).reshape(-1, len(self.joint_names))
+        self.component = np.asarray(self.component, dtype=np.int64).reshape(-1)
+        if self.component.shape[0] != self.q.shape[0]:
+            raise InvalidParameter(
+                "component labels", self.component.shape, f"one per point ({self.q.shape[0]})"
+            )
+        for key in self.arrays:
+            if key in _RESERVED:
+                raise InvalidParameter("array name", key, f"not one of {_RESERVED}")
+
+    # -- summaries --------------------------------------------------------------------
+    @property
+    def points(self) -> int:
+        """Number of points P."""
+        return int(self.q.shape[0])
+
+    @property
+    def labels(self) -> list[int]:
+        """Component labels present (noise excluded), sorted."""
+        return [int(v) for v in np.unique(self.component[self.component >= 0])]
+
+    @property
+    def n_components(self) -> int:
+        """Number of components (noise excluded)."""
+        return len(self.labels)
+
+    @property
+    def component_sizes(self) -> list[int]:
+        """Points per component, in the order of :attr:`labels`."""
+        return [int(np.sum(self.component == k)) for k in self.labels]
+
+    def component_points(self, k: int) -> NDArray[np.float64]:
+        """Points of component ``k``, shape (P_k, n)."""
+        if k not in self.labels:
+            raise InvalidParameter("component", k, f"one of {self.labels}")
+        return self.q[self.component == k]
+
+    @property
+    def target(self) -> list[float]:
+        """The task target numbers."""
+        return list(self.task.get("target", []))
+
+    def summary(self) -> dict:
+        """The JSON summary of DESIGN.md: method, robot, target, counts, timing, residual."""
+        return {
+            "method": self.method,
+            "robot": self.robot,
+            "task": self.task.get("kind"),
+            "frame": self.task.get("frame"),
+            "target": self.target,
+            "points": self.points,
+            "components": self.n_components,
+            "component_sizes": self.component_sizes,
+            "noise_points": int(np.sum(self.component < 0)),
+            "seconds": float(self.seconds),
+            "max_residual": float(self.max_residual),
+            **{k: v for k, v in self.params.items() if k not in ("robot", "target")},
+            **self.info,
+        }
+
+    # -- rebuilding -----------------------------------------------------------------
+    def load_robot(self):  # -> Robot (import kept local: robot loading pulls in Pinocchio)
+        """Load the robot this result was computed for."""
+        from .robot import load_robot
+
+        return load_robot(
+            self.robot, frame=self.task.get("frame"), locked_joints=self.locked_joints
+        )
+
+    def load_task(self, robot=None):  # -> Task
+        """Rebuild the task (on ``robot``, or on :meth:`load_robot`)."""
+        from .tasks import task_from_dict
+
+        return task_from_dict(robot if robot is not None else self.load_robot(), self.task)
+
+    # -- files ------------------------------------------------------------------------
+    def meta(self) -> dict:
+        """Everything but the arrays, as saved in the file's ``meta`` entry."""
+        from . import __version__
+
+        return {
+            "format": "smm_pin.ManifoldSet/1",
+            "version": __version__,
+            "method": self.method,
+            "robot": self.robot,
+            "locked_joints": list(self.locked_joints),
+            "task": self.task,
+            "target": self.target,
+            "joint_names": list(self.joint_names),
+            "params": self.params,
+            "seconds": float(self.seconds),
+            "max_residual": float(self.max_residual),
+            "info": self.info,
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write the result to ``path`` (``.npz``) atomically.
+
+        Args:
+            path: destination file; ``.npz`` is not appended.
+
+        Returns:
+            The path written.
+
+        Raises:
+            InvalidParameter: an array of Python objects (it would need pickle).
+        """
+        meta = json.dumps(self.meta(), sort_keys=True)
+        arrays = {k: np.asarray(v) for k, v in self.arrays.items()}
+        for key, arr in arrays.items():
+            if arr.dtype.hasobject:
+                raise InvalidParameter(f"array {key!r}", arr.dtype, "a numeric or string array")
+
+        def write(tmp: str) -> None:
+            with open(tmp, "wb") as fh:
+                np.savez(
+                    fh,
+                    q=self.q,
+                    component=self.component,
+                    meta=np.array(meta),
+                    **arrays,
+                )
+
+        return atomic_write(path, write)
+
+    @classmethod
+    def load(cls, path: str | Path) -> ManifoldSet:
+        """Read a result file written by :meth:`save` (no pickle involved).
+
+        Raises:
+            ResultFileError: missing file, not an npz, or not an smm_pin result.
+        """
+        p = str(path)
+        if not Path(p).is_file():
+            raise ResultFileError(p, "no such file")
+        try:
+            with np.load(p, allow_pickle=False) as npz:
+                contents = {k: npz[k] for k in npz.files}
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
+            raise ResultFileError(p, f"not a readable .npz file ({err})") from err
+        missing = [k for k in _RESERVED if k not in contents]
+        if missing:
+            raise ResultFileError(
+                p, f"missing entries {missing}; an smm_pin result has q, component, meta"
+            )
+        try:
+            meta = json.loads(str(contents.pop("meta")))
+        except json.JSONDecodeError as err:
+            raise ResultFileError(p, f"meta is not JSON ({err})") from err
+        q = contents.pop("q")
+        component = contents.pop("component")
+        return cls(
+            q=q,
+            component=component,
+            method=meta["method"],
+            robot=meta["robot"],
+            task=meta["task"],
+            joint_names=meta["joint_names"],
+            params=meta.get("params", {}),
+            seconds=meta.get("seconds", 0.0),
+            max_residual=meta.get("max_residual", 0.0),
+            locked_joints=meta.get("locked_joints", []),
+            info=meta.get("info", {}),
+            arrays=contents,
+        )

@@ -1,0 +1,449 @@
+"""Robots: a URDF loaded into Pinocchio, with joint limits and periodic joints.
+
+A :class:`Robot` wraps a Pinocchio model whose every coordinate is one joint
+angle [rad] (or one length [m] for a prismatic joint). URDF ``continuous``
+joints, which Pinocchio would give two coordinates (cos, sin), are rewritten
+as revolute joints on the circle before loading. A joint is *periodic* when
+it has no limits or its range spans at least 2π; periodic coordinates are
+kept in [−π, π) and distances between configurations wrap around.
+
+Robots come from :func:`load_robot`: the built-in ``dh5`` arm of the paper, a
+robot of the example-robot-data package by name, a URDF path, or a URDF string
+(:meth:`Robot.from_urdf_string`).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from .angles import wrap, wrapped_distance
+from .exceptions import (
+    FrameNotFound,
+    InvalidParameter,
+    MalformedUrdf,
+    RobotFileNotFound,
+    UnknownRobot,
+    UnsupportedJoint,
+)
+
+__all__ = ["ROBOTS_DIR", "Robot", "RobotSpec", "known_robots", "load_robot"]
+
+#: Folder of the robots that ship with smm_pin (``dh5.urdf`` and its DH table).
+ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
+
+_PERIODIC_RANGE_TOL = 1e-6  # a range of 2π minus this still counts as a full turn
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Where a named robot's URDF lives and how it is set up.
+
+    Attributes:
+        urdf: path of the URDF relative to example-robot-data's ``robots`` folder
+            (or to :data:`ROBOTS_DIR` for built-in robots).
+        frame: default tool frame.
+        locked: joints locked at their reference value (fingers, grippers).
+        builtin: True for robots shipped with smm_pin.
+    """
+
+    urdf: str
+    frame: str
+    locked: tuple[str, ...] = ()
+    builtin: bool = False
+
+
+#: Robots known by name. example-robot-data arms with their default tool frames.
+KNOWN_ROBOTS: dict[str, RobotSpec] = {
+    "dh5": RobotSpec("dh5.urdf", "ee", builtin=True),
+    "panda": RobotSpec(
+        "panda_description/urdf/panda.urdf",
+        "panda_hand_tcp",
+        ("panda_finger_joint1", "panda_finger_joint2"),
+    ),
+    "ur3": RobotSpec("ur_description/urdf/ur3_robot.urdf", "tool0"),
+    "ur5": RobotSpec("ur_description/urdf/ur5_robot.urdf", "tool0"),
+    "ur10": RobotSpec("ur_description/urdf/ur10_robot.urdf", "tool0"),
+    "xarm7": RobotSpec("xarm_description/urdf/xarm7.urdf", "link_eef"),
+    "kinova": RobotSpec("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
+    "z1": RobotSpec("z1_description/urdf/z1.urdf", "gripperStator", ("jointGripper",)),
+    "so100": RobotSpec("so_arm_description/urdf/so100.urdf", "gripper", ("gripper",)),
+    "so101": RobotSpec("so_arm_description/urdf/so101.urdf", "gripper_frame_link", ("gripper",)),
+}
+
+
+def known_robots() -> list[str]:
+    """Names accepted by :func:`load_robot`, sorted."""
+    return sorted(KNOWN_ROBOTS)
+
+
+def _erd_share() -> Path:
+    """The ``share`` folder of the installed example-robot-data distribution.
+
+    example-robot-data ≥ 4.4 ships its data as ``cmeel.prefix/share/
+    example-robot-data/robots``; meshes are referenced as
+    ``package://example-robot-data/...``, so ``share`` is the package directory.
+    """
+    try:
+        dist = metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError as err:  # pragma: no cover - a core dependency
+        raise UnknownRobot("example-robot-data", ["dh5"]) from err
+    for f in dist.files or ():
+        parts = Path(str(f)).parts
+        if "example-robot-data" in parts and "share" in parts:
+            share = Path(str(dist.locate_file(f))).resolve()
+            while share.name != "share":
+                share = share.parent
+            return share
+    raise MalformedUrdf("example-robot-data", "installed distribution has no robots folder")
+
+
+def _rewrite_urdf(xml: str, source: str) -> tuple[str, dict[str, str]]:
+    """Turn continuous joints into revolute joints with limits [−π, π].
+
+    Returns:
+        The rewritten URDF and the original type of every movable joint.
+    """
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError as err:
+        raise MalformedUrdf(source, f"not well-formed XML ({err})") from err
+    if root.tag != "robot":
+        raise MalformedUrdf(source, f"root element is <{root.tag}>, expected <robot>")
+    kinds: dict[str, str] = {}
+    for joint in root.iter("joint"):
+        kind = joint.get("type", "")
+        name = joint.get("name", "")
+        if kind == "fixed" or joint.find("parent") is None:  # skip transmission joints
+            continue
+        kinds[name] = kind
+        if kind == "continuous":
+            joint.set("type", "revolute")
+            limit = joint.find("limit")
+            if limit is None:
+                limit = ET.SubElement(joint, "limit", effort="0", velocity="0")
+            limit.set("lower", repr(-math.pi))
+            limit.set("upper", repr(math.pi))
+    return ET.tostring(root, encoding="unicode"), kinds
+
+
+class Robot:
+    """A serial robot for self-motion computations.
+
+    Use :func:`load_robot` or :meth:`from_urdf_string` rather than the
+    constructor.
+
+    Attributes:
+        name: robot name (``dh5``, an example-robot-data name, or the URDF's).
+        model: the Pinocchio model (locked joints removed), nq == nv == n.
+        data: Pinocchio data for ``model``.
+        urdf: the URDF text the model was built from (continuous joints rewritten).
+        package_dirs: folders that resolve ``package://`` mesh URIs.
+        default_frame: the tool frame tasks use when none is given.
+        source: how the robot was named (``dh5``, ``panda``, a path); with
+            ``locked_joints`` it rebuilds the same robot via :func:`load_robot`.
+        locked_joints: names of the locked joints.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        urdf: str,
+        *,
+        source: str,
+        package_dirs: Sequence[str] = (),
+        default_frame: str | None = None,
+        locked_joints: Sequence[str] = (),
+    ) -> None:
+        xml, kinds = _rewrite_urdf(urdf, source)
+        try:
+            full = pin.buildModelFromXML(xml)
+        except (RuntimeError, ValueError) as err:
+            raise MalformedUrdf(source, str(err).strip().splitlines()[0]) from err
+        for jname, kind in kinds.items():
+            if kind not in ("revolute", "continuous", "prismatic"):
+                if jname not in locked_joints:
+                    raise UnsupportedJoint(jname, kind)
+        movable = [full.names[i] for i in range(1, full.njoints)]
+        unknown = [j for j in locked_joints if j not in movable]
+        if unknown:
+            raise InvalidParameter("locked joint", unknown[0], f"one of {movable}")
+        if locked_joints:
+            ids = [full.getJointId(j) for j in locked_joints]
+            q_ref = np.clip(pin.neutral(full), full.lowerPositionLimit, full.upperPositionLimit)
+            self.model = pin.buildReducedModel(full, ids, q_ref)
+        else:
+            self.model = full
+        if self.model.nq != self.model.nv or self.model.nq == 0:
+            raise MalformedUrdf(
+                source, f"nq={self.model.nq}, nv={self.model.nv}: need nq == nv > 0"
+            )
+        self.data = self.model.createData()
+        self.name = name
+        self.urdf = xml
+        self.source = source
+        self.package_dirs = [str(p) for p in package_dirs]
+        self.locked_joints = tuple(locked_joints)
+        self.joint_names = [self.model.names[i] for i in range(1, self.model.njoints)]
+        self.joint_kinds = [
+            "prismatic" if kinds.get(j) == "prismatic" else "revolute" for j in self.joint_names
+        ]
+        lo = np.array(self.model.lowerPositionLimit, dtype=float)
+        hi = np.array(self.model.upperPositionLimit, dtype=float)
+        rev = np.array([k == "revolute" for k in self.joint_kinds])
+        unlimited = ~np.isfinite(lo) | ~np.isfinite(hi) | (lo >= hi)
+        full_turn = (hi - lo) >= 2 * math.pi - _PERIODIC_RANGE_TOL
+        self.periodic = rev & (unlimited | full_turn)
+        self.continuous = np.array([kinds.get(j) == "continuous" for j in self.joint_names])
+        if np.any(~self.periodic & unlimited):
+            bad = self.joint_names[int(np.argmax(~self.periodic & unlimited))]
+            raise MalformedUrdf(source, f"prismatic joint {bad!r} has no finite limits")
+        self.lower = np.where(self.periodic, -math.pi, lo)
+        self.upper = np.where(self.periodic, math.pi, hi)
+        self.frames = [f.name for f in self.model.frames]
+        # A name may belong to several frames (a fixed joint and its child body in some
+        # URDFs): prefer the body frame, else the first one.
+        self._frame_ids: dict[str, int] = {}
+        for i, f in enumerate(self.model.frames):
+            if f.name not in self._frame_ids or f.type == pin.FrameType.BODY:
+                self._frame_ids.setdefault(f.name, i)
+                if f.type == pin.FrameType.BODY:
+                    self._frame_ids[f.name] = i
+        if default_frame is None:
+            default_frame = self.frames[-1]
+        self.default_frame = self._check_frame(default_frame)
+
+    # -- construction -------------------------------------------------------------
+    @classmethod
+    def from_urdf_string(
+        cls,
+        urdf: str,
+        *,
+        frame: str | None = None,
+        locked_joints: Sequence[str] = (),
+        package_dirs: Sequence[str] = (),
+    ) -> Robot:
+        """Build a robot from URDF text.
+
+        Args:
+            urdf: the URDF document.
+            frame: default tool frame (the model's last frame when None).
+            locked_joints: joints to lock at their neutral value (clipped to limits).
+            package_dirs: folders that resolve ``package://`` URIs of meshes.
+
+        Returns:
+            The robot; its ``source`` is ``"<string>"``.
+        """
+        name = _robot_name(urdf)
+        return cls(
+            name,
+            urdf,
+            source="<string>",
+            package_dirs=package_dirs,
+            default_frame=frame,
+            locked_joints=locked_joints,
+        )
+
+    # -- shape ----------------------------------------------------------------------
+    @property
+    def nq(self) -> int:
+        """Number of joint coordinates n."""
+        return int(self.model.nq)
+
+    def frame_id(self, frame: str | None = None) -> int:
+        """Pinocchio index of a frame (the default tool frame when None)."""
+        return self._frame_ids[self._check_frame(frame or self.default_frame)]
+
+    def _check_frame(self, frame: str) -> str:
+        if frame not in self._frame_ids:
+            raise FrameNotFound(frame, self.frames)
+        return frame
+
+    # -- configurations -------------------------------------------------------------
+    def wrap(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Wrap the periodic coordinates of ``q`` (shape (..., n)) to [−π, π)."""
+        return wrap(q, self.periodic)
+
+    def distance(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
+        """Joint-space distance with wrap-around, shapes (..., n) → (...)."""
+        return wrapped_distance(a, b, self.periodic)
+
+    def within_limits(self, q: ArrayLike, tol: float = 1e-9) -> NDArray[np.bool_]:
+        """True where the bounded coordinates of ``q`` (shape (..., n)) are inside limits."""
+        q = np.asarray(q, dtype=float)
+        ok = (q >= self.lower - tol) & (q <= self.upper + tol)
+        return np.all(ok | self.periodic, axis=-1)
+
+    def random_configurations(self, count: int, rng: np.random.Generator) -> NDArray[np.float64]:
+        """Uniform samples of the joint box, shape (count, n)."""
+        return rng.uniform(self.lower, self.upper, size=(count, self.nq))
+
+    def reference_configuration(self) -> NDArray[np.float64]:
+        """Pinocchio's neutral configuration clipped to limits, shape (n,)."""
+        return np.clip(pin.neutral(self.model), self.lower, self.upper)
+
+    # -- kinematics -----------------------------------------------------------------
+    def _q(self, q: ArrayLike) -> NDArray[np.float64]:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nq,):
+            raise InvalidParameter("configuration shape", q.shape, f"({self.nq},)")
+        return q
+
+    def frame_placement(self, q: ArrayLike, frame: str | None = None) -> pin.SE3:
+        """World placement of a frame.
+
+        Args:
+            q: configuration, shape (n,) [rad / m].
+            frame: frame name (the default tool frame when None).
+
+        Returns:
+            The frame's placement in the world (``.translation`` [m], ``.rotation``).
+        """
+        fid = self.frame_id(frame)
+        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        return self.data.oMf[fid].copy()
+
+    def frame_position(self, q: ArrayLike, frame: str | None = None) -> NDArray[np.float64]:
+        """World position of a frame [m], shape (3,)."""
+        return self.frame_placement(q, frame).translation.copy()
+
+    def frame_jacobian(
+        self, q: ArrayLike, frame: str | None = None
+    ) -> tuple[pin.SE3, NDArray[np.float64]]:
+        """Placement and 6×n Jacobian of a frame, in ``LOCAL_WORLD_ALIGNED``.
+
+        Rows 0–2 are dp/dq [m/rad], rows 3–5 the angular velocity in the world
+        frame per joint rate [rad/rad]. One kinematics pass computes both.
+
+        Args:
+            q: configuration, shape (n,).
+            frame: frame name (the default tool frame when None).
+
+        Returns:
+            The frame placement and its Jacobian (6, n).
+        """
+        fid = self.frame_id(frame)
+        q = self._q(q)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        jac = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        return self.data.oMf[fid].copy(), np.array(jac)
+
+    def describe(self) -> dict:
+        """Summary for ``smm info``: joints, limits, periodic flags, frames."""
+        return {
+            "robot": self.name,
+            "source": self.source,
+            "nq": self.nq,
+            "default_frame": self.default_frame,
+            "locked_joints": list(self.locked_joints),
+            "joints": [
+                {
+                    "name": j,
+                    "kind": k,
+                    "lower": float(lo),
+                    "upper": float(hi),
+                    "periodic": bool(p),
+                }
+                for j, k, lo, hi, p in zip(
+                    self.joint_names,
+                    self.joint_kinds,
+                    self.lower,
+                    self.upper,
+                    self.periodic,
+                    strict=True,
+                )
+            ],
+            "frames": list(self.frames),
+        }
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nq={self.nq}, frame={self.default_frame!r})"
+
+
+def _robot_name(urdf: str) -> str:
+    try:
+        return ET.fromstring(urdf).get("name") or "robot"
+    except ET.ParseError as err:
+        raise MalformedUrdf("<string>", f"not well-formed XML ({err})") from err
+
+
+def load_robot(
+    robot: str | Path | Robot,
+    *,
+    frame: str | None = None,
+    locked_joints: Sequence[str] | None = None,
+) -> Robot:
+    """Load a robot by name or URDF path.
+
+    Args:
+        robot: ``dh5``, an example-robot-data name (see :func:`known_robots`),
+            a path to a ``.urdf`` file, or an already loaded :class:`Robot`
+            (returned as is).
+        frame: default tool frame (the robot's known tool frame, or the URDF's
+            last frame, when None).
+        locked_joints: joints to lock; None uses the robot's defaults (panda's
+            fingers, grippers), an empty list locks none.
+
+    Returns:
+        The loaded robot.
+
+    Raises:
+        UnknownRobot: a name that is neither known nor an existing path.
+        RobotFileNotFound: a path ending in ``.urdf`` that does not exist.
+        MalformedUrdf: a file that is not a usable URDF.
+        FrameNotFound: an unknown tool frame.
+    """
+    if isinstance(robot, Robot):
+        return robot
+    key = str(robot)
+    spec = KNOWN_ROBOTS.get(key)
+    if spec is not None:
+        if spec.builtin:
+            path = ROBOTS_DIR / spec.urdf
+            package_dirs: list[str] = [str(ROBOTS_DIR)]
+        else:
+            share = _erd_share()
+            path = share / "example-robot-data" / "robots" / spec.urdf
+            package_dirs = [str(share)]
+        locked = spec.locked if locked_joints is None else tuple(locked_joints)
+        return Robot(
+            key,
+            path.read_text(),
+            source=key,
+            package_dirs=package_dirs,
+            default_frame=frame or spec.frame,
+            locked_joints=locked,
+        )
+    path = Path(key).expanduser()
+    if path.suffix.lower() in (".urdf", ".xml") or path.exists():
+        if not path.is_file():
+            raise RobotFileNotFound(key)
+        try:
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as err:
+            raise MalformedUrdf(key, f"cannot read ({err})") from err
+        return Robot(
+            _robot_name_or(text, path.stem),
+            text,
+            source=str(path.resolve()),
+            package_dirs=[str(path.resolve().parent)],
+            default_frame=frame,
+            locked_joints=tuple(locked_joints or ()),
+        )
+    raise UnknownRobot(key, known_robots())
+
+
+def _robot_name_or(text: str, fallback: str) -> str:
+    try:
+        return ET.fromstring(text).get("name") or fallback
+    except ET.ParseError:
+        return fallback

@@ -1,0 +1,321 @@
+"""Tasks: a residual f(q) ∈ R^m that vanishes on the self-motion manifold.
+
+Three kinds, behind the small base class :class:`Task`:
+
+- :class:`PositionTask` (m = 3): a frame's origin at a point.
+- :class:`PoseTask` (m = 6): a frame at a position and orientation.
+- :class:`AxisTask` (m = 5): a frame's origin at a point and one of its axes
+  along a direction; the tool may spin about that axis (welding, drilling,
+  spraying).
+
+Jacobians are exact (Pinocchio frame Jacobians in ``LOCAL_WORLD_ALIGNED``) and
+tested against finite differences. The manifold dimension at q is
+r = n − rank J(q).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from typing import ClassVar
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from .exceptions import InvalidParameter, InvalidTarget, NotRedundant
+from .robot import Robot
+
+__all__ = [
+    "AxisTask",
+    "PoseTask",
+    "PositionTask",
+    "TASK_KINDS",
+    "Task",
+    "make_task",
+    "task_from_dict",
+]
+
+#: Relative singular-value threshold for the rank of a task Jacobian.
+RANK_RTOL = 1e-8
+
+
+def _finite_vector(values: ArrayLike, length: int, what: str) -> NDArray[np.float64]:
+    try:
+        v = np.asarray(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as err:
+        raise InvalidTarget(values, what) from err
+    if v.shape != (length,):
+        raise InvalidTarget(_plain(values), f"{what} ({length} numbers, got {v.size})")
+    if not np.all(np.isfinite(v)):
+        raise InvalidTarget(_plain(values), f"{what} with finite numbers (no NaN or inf)")
+    return v
+
+
+def _plain(values: ArrayLike) -> object:
+    try:
+        return [float(x) for x in np.asarray(values, dtype=float).reshape(-1)]
+    except (TypeError, ValueError):
+        return values
+
+
+class Task(ABC):
+    """A task on one frame of a robot: residual f(q) ∈ R^m and Jacobian J(q) ∈ R^{m×n}.
+
+    Subclasses set ``kind`` and ``dim`` and implement :meth:`residual_and_jacobian`
+    and :meth:`target_numbers`.
+
+    Attributes:
+        robot: the robot.
+        frame: the task frame (the robot's default tool frame when not given).
+    """
+
+    kind: ClassVar[str]
+    dim: ClassVar[int]
+    #: What ``--target`` takes, for messages.
+    target_help: ClassVar[str]
+
+    def __init__(self, robot: Robot, frame: str | None = None) -> None:
+        self.robot = robot
+        self.frame = frame or robot.default_frame
+        self._fid = robot.frame_id(self.frame)
+        if robot.nq <= self.dim:
+            raise NotRedundant(robot.name, robot.nq, self.kind, self.dim)
+
+    @abstractmethod
+    def residual_and_jacobian(
+        self, q: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Residual (m,) and Jacobian (m, n) at configuration q (n,), one kinematics pass."""
+
+    @abstractmethod
+    def target_numbers(self) -> list[float]:
+        """The target as the numbers ``--target`` takes."""
+
+    def residual(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Residual f(q), shape (m,) [m for positions, rad for angles]."""
+        return self.residual_and_jacobian(q)[0]
+
+    def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Jacobian df/dq, shape (m, n)."""
+        return self.residual_and_jacobian(q)[1]
+
+    def error(self, q: ArrayLike) -> float:
+        """Distance from satisfying the task: ‖f(q)‖ (subclasses may be stricter)."""
+        return float(np.linalg.norm(self.residual(q)))
+
+    def errors(self, qs: ArrayLike) -> NDArray[np.float64]:
+        """:meth:`error` of each row of ``qs`` (P, n), shape (P,)."""
+        qs = np.asarray(qs, dtype=float).reshape(-1, self.robot.nq)
+        return np.array([self.error(q) for q in qs])
+
+    def rank(self, q: ArrayLike) -> int:
+        """Numerical rank of J(q) (singular values above ``RANK_RTOL`` × the largest)."""
+        s = np.linalg.svd(self.jacobian(q), compute_uv=False)
+        return int(np.sum(s > RANK_RTOL * max(s[0], 1e-300)))
+
+    def manifold_dimension(self, q: ArrayLike) -> int:
+        """Local dimension r = n − rank J(q) of the self-motion manifold through q."""
+        return self.robot.nq - self.rank(q)
+
+    @property
+    def redundancy(self) -> int:
+        """Generic manifold dimension n − m."""
+        return self.robot.nq - self.dim
+
+    def to_dict(self) -> dict:
+        """JSON-ready description, inverted by :func:`task_from_dict`."""
+        return {"kind": self.kind, "frame": self.frame, "target": self.target_numbers()}
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(frame={self.frame!r}, target={self.target_numbers()})"
+
+
+class PositionTask(Task):
+    """The origin of ``frame`` at a point (m = 3).
+
+    Args:
+        robot: the robot.
+        target: position [m], shape (3,).
+        frame: task frame (default tool frame when None).
+    """
+
+    kind = "position"
+    dim = 3
+    target_help = "a position x y z [m]"
+
+    def __init__(self, robot: Robot, target: ArrayLike, frame: str | None = None) -> None:
+        self.position = _finite_vector(target, 3, self.target_help)
+        super().__init__(robot, frame)
+
+    def residual_and_jacobian(
+        self, q: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Residual p(q) − p* [m] (3,) and dp/dq (3, n)."""
+        placement, jac = self.robot.frame_jacobian(q, self.frame)
+        return placement.translation - self.position, jac[:3]
+
+    def target_numbers(self) -> list[float]:
+        """``[x, y, z]``."""
+        return [float(v) for v in self.position]
+
+
+class PoseTask(Task):
+    """``frame`` at a position and orientation (m = 6).
+
+    The residual is ``[p(q) − p*, log3(R*ᵀ R(q))]``: metres, then radians
+    (the rotation error in the tool frame).
+
+    Args:
+        robot: the robot.
+        target: ``[x, y, z, roll, pitch, yaw]`` ([m], [rad], fixed-axis RPY as in URDF),
+            a 4×4 homogeneous matrix, or a ``pinocchio.SE3``.
+        frame: task frame (default tool frame when None).
+    """
+
+    kind = "pose"
+    dim = 6
+    target_help = "a pose x y z roll pitch yaw [m, rad]"
+
+    def __init__(self, robot: Robot, target: ArrayLike | pin.SE3, frame: str | None = None) -> None:
+        if isinstance(target, pin.SE3):
+            self.placement = target.copy()
+        else:
+            arr = np.asarray(target, dtype=float) if not isinstance(target, str) else None
+            if arr is not None and arr.shape == (4, 4) and np.all(np.isfinite(arr)):
+                self.placement = pin.SE3(arr[:3, :3], arr[:3, 3])
+            else:
+                v = _finite_vector(target, 6, self.target_help)
+                self.placement = pin.SE3(pin.rpy.rpyToMatrix(*v[3:]), v[:3])
+        super().__init__(robot, frame)
+
+    def residual_and_jacobian(
+        self, q: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Residual (6,) and Jacobian (6, n)."""
+        placement, jac = self.robot.frame_jacobian(q, self.frame)
+        r = placement.rotation
+        r_err = self.placement.rotation.T @ r
+        e_rot = pin.log3(r_err)
+        # d/dt log3(R*ᵀR) = Jlog3 · ω_local, ω_local = Rᵀ ω_world.
+        j_rot = pin.Jlog3(r_err) @ r.T @ jac[3:]
+        f = np.concatenate([placement.translation - self.placement.translation, e_rot])
+        return f, np.vstack([jac[:3], j_rot])
+
+    def target_numbers(self) -> list[float]:
+        """``[x, y, z, roll, pitch, yaw]``."""
+        rpy = pin.rpy.matrixToRpy(self.placement.rotation)
+        return [float(v) for v in np.concatenate([self.placement.translation, rpy])]
+
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+class AxisTask(Task):
+    """Origin of ``frame`` at a point and one tool axis along a direction (m = 5).
+
+    With u(q) the tool axis in the world and d the target direction, the
+    residual is ``[p(q) − p*, e1·u, e2·u]`` where (e1, e2, d) is orthonormal.
+    It also vanishes at u = −d, so :meth:`error` measures ``‖u − d‖`` and
+    configurations with the axis reversed are not on the manifold.
+
+    Args:
+        robot: the robot.
+        target: ``[x, y, z, dx, dy, dz]``: position [m] and direction (normalised).
+        frame: task frame (default tool frame when None).
+        tool_axis: which axis of the frame points along d: ``"x"``, ``"y"`` or ``"z"``.
+    """
+
+    kind = "axis"
+    dim = 5
+    target_help = "a position and a direction x y z dx dy dz"
+
+    def __init__(
+        self, robot: Robot, target: ArrayLike, frame: str | None = None, tool_axis: str = "z"
+    ) -> None:
+        v = _finite_vector(target, 6, self.target_help)
+        norm = np.linalg.norm(v[3:])
+        if norm < 1e-9:
+            raise InvalidTarget(_plain(target), "a non-zero direction dx dy dz")
+        if tool_axis not in _AXES:
+            raise InvalidParameter("tool axis", tool_axis, "one of x, y, z")
+        self.position = v[:3]
+        self.direction = v[3:] / norm
+        self.tool_axis = tool_axis
+        # Orthonormal e1, e2 perpendicular to d.
+        helper = np.eye(3)[int(np.argmin(np.abs(self.direction)))]
+        e1 = np.cross(self.direction, helper)
+        e1 /= np.linalg.norm(e1)
+        self._perp = np.vstack([e1, np.cross(self.direction, e1)])
+        super().__init__(robot, frame)
+
+    def _axis(self, rotation: NDArray[np.float64]) -> NDArray[np.float64]:
+        return rotation[:, _AXES[self.tool_axis]]
+
+    def residual_and_jacobian(
+        self, q: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Residual (5,) and Jacobian (5, n)."""
+        placement, jac = self.robot.frame_jacobian(q, self.frame)
+        u = self._axis(placement.rotation)
+        # du/dt = ω × u, so d(e·u)/dt = (u × e) · ω.
+        j_dir = np.cross(u, self._perp) @ jac[3:]
+        f = np.concatenate([placement.translation - self.position, self._perp @ u])
+        return f, np.vstack([jac[:3], j_dir])
+
+    def error(self, q: ArrayLike) -> float:
+        """‖[p(q) − p*, u(q) − d]‖: zero only with the axis pointing along d, not against."""
+        placement = self.robot.frame_placement(q, self.frame)
+        u = self._axis(placement.rotation)
+        return float(
+            np.linalg.norm(
+                np.concatenate([placement.translation - self.position, u - self.direction])
+            )
+        )
+
+    def target_numbers(self) -> list[float]:
+        """``[x, y, z, dx, dy, dz]``."""
+        return [float(v) for v in np.concatenate([self.position, self.direction])]
+
+    def to_dict(self) -> dict:
+        """JSON-ready description, with the tool axis."""
+        return {**super().to_dict(), "tool_axis": self.tool_axis}
+
+
+#: Task kinds by name.
+TASK_KINDS: dict[str, type[Task]] = {
+    PositionTask.kind: PositionTask,
+    PoseTask.kind: PoseTask,
+    AxisTask.kind: AxisTask,
+}
+
+
+def make_task(
+    robot: Robot,
+    kind: str,
+    target: Sequence[float] | ArrayLike,
+    frame: str | None = None,
+    **options: str,
+) -> Task:
+    """Build a task by kind name.
+
+    Args:
+        robot: the robot.
+        kind: ``position``, ``pose`` or ``axis``.
+        target: the numbers the kind takes (see each class).
+        frame: task frame (the robot's default tool frame when None).
+        **options: kind-specific options (``tool_axis`` for ``axis``).
+
+    Returns:
+        The task.
+    """
+    cls = TASK_KINDS.get(kind)
+    if cls is None:
+        raise InvalidParameter("task kind", kind, f"one of {', '.join(sorted(TASK_KINDS))}")
+    return cls(robot, target, frame, **options)
+
+
+def task_from_dict(robot: Robot, spec: dict) -> Task:
+    """Rebuild a task from :meth:`Task.to_dict` output."""
+    options = {k: v for k, v in spec.items() if k not in ("kind", "frame", "target")}
+    return make_task(robot, spec["kind"], spec["target"], spec.get("frame"), **options)
