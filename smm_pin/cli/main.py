@@ -19,7 +19,7 @@ from ..exceptions import SmmError
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Subcommand modules, in help order.
-COMMANDS: tuple[str, ...] = ("info",)
+COMMANDS: tuple[str, ...] = ("info", "bench")
 
 EXIT_BAD_INPUT = 2
 
