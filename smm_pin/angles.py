@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["wrap", "wrap_to_pi", "wrapped_delta", "wrapped_distance"]
+__all__ = ["TWO_PI", "wrap", "wrap_to_pi", "wrapped_delta", "wrapped_distance"]
 
 TWO_PI = 2.0 * np.pi
 
