@@ -9,6 +9,7 @@ from .exceptions import (
     MalformedUrdf,
     NoPluginForRobot,
     NotRedundant,
+    PathNotFound,
     ResultFileError,
     RobotFileNotFound,
     SingularConfiguration,
@@ -18,6 +19,7 @@ from .exceptions import (
 )
 from .manifold import ManifoldSet
 from .newton import Projection, project
+from .path import self_motion_path
 from .robot import Robot, known_robots, load_robot
 from .tasks import AxisTask, PoseTask, PositionTask, Task, make_task, task_from_dict
 
@@ -33,6 +35,7 @@ __all__ = [
     "ManifoldSet",
     "NoPluginForRobot",
     "NotRedundant",
+    "PathNotFound",
     "PoseTask",
     "PositionTask",
     "Projection",
@@ -52,6 +55,7 @@ __all__ = [
     "load_robot",
     "make_task",
     "project",
+    "self_motion_path",
     "task_from_dict",
     "wrap",
     "wrap_to_pi",

@@ -18,6 +18,7 @@ __all__ = [
     "MalformedUrdf",
     "NoPluginForRobot",
     "NotRedundant",
+    "PathNotFound",
     "ResultFileError",
     "RobotFileNotFound",
     "SingularConfiguration",
@@ -155,6 +156,14 @@ class NoPluginForRobot(SmmError, LookupError):
         )
         self.robot = robot
         self.plugins = list(plugins)
+
+
+class PathNotFound(SmmError, RuntimeError):
+    """No continuous self-motion path on the manifold between the requested configurations."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(f"no self-motion path: {reason}")
+        self.reason = reason
 
 
 class ResultFileError(SmmError, ValueError):

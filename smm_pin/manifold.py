@@ -42,7 +42,8 @@ def atomic_write(path: str | Path, write: Any) -> Path:
         write: a callable that writes the whole file to the path it is given.
 
     Returns:
-        The destination path. On failure the destination is left untouched.
+        The destination path, with the usual permissions (0666 less the umask;
+        ``mkstemp`` would leave 0600). On failure the destination is left untouched.
     """
     path = Path(path)
     parent = path.resolve().parent
@@ -52,6 +53,9 @@ def atomic_write(path: str | Path, write: Any) -> Path:
     os.close(fd)
     try:
         write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -19,7 +19,7 @@ from ..exceptions import SmmError
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Subcommand modules, in help order.
-COMMANDS: tuple[str, ...] = ("info", "bench")
+COMMANDS: tuple[str, ...] = ("info", "bench", "path", "animate", "plot", "sweep", "atlas")
 
 EXIT_BAD_INPUT = 2
 

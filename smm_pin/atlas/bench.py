@@ -1,0 +1,107 @@
+"""``smm bench`` cases of the continuation method (the paper's Table 2 continuation row).
+
+- ``atlas-dh5``: dh5 at the paper's target, θ = π/6, ε = 0.1, σ = 0.3, one
+  component (the largest, from :data:`DH5_LARGEST_SEED`); paper: 11.9 s, 2,227 charts.
+- ``atlas-dh5-all``: every component (sweep seeds + 200 random starts).
+- ``atlas-panda-axis-all``: panda (fingers locked), axis task at the tool
+  pose of :data:`PANDA_READY`, every component, σ = 0.3.
+
+Each reports charts, charts per second and the time split (projection,
+tangent spaces, neighbour search, clipping).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..bench import benchmark
+
+__all__ = ["DH5_LARGEST_SEED", "PAPER_TARGET", "PANDA_READY", "panda_axis_task"]
+
+PAPER_TARGET = (0.2, 0.0, 0.3)
+
+#: A configuration on the largest manifold of dh5 at the paper's target [rad]
+#: (the first random seed of ``build_atlas(task, rng=0)``; tests check it lies
+#: on the sweep's largest component).
+DH5_LARGEST_SEED = (
+    -0.1374765513015217,
+    0.013860488892083911,
+    1.7300812743817735,
+    -1.9475183563811607,
+    2.9093494784580827,
+)
+
+#: The panda's usual "ready" configuration [rad].
+PANDA_READY = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
+
+
+def panda_axis_task():
+    """Axis task of the panda: the tool-centre point and tool z axis at :data:`PANDA_READY`."""
+    from ..robot import load_robot
+    from ..tasks import AxisTask
+
+    robot = load_robot("panda")
+    placement = robot.frame_placement(np.array(PANDA_READY))
+    target = np.concatenate([placement.translation, placement.rotation[:, 2]])
+    return AxisTask(robot, target)
+
+
+def _dh5_task():
+    from ..robot import load_robot
+    from ..tasks import PositionTask
+
+    return PositionTask(load_robot("dh5"), PAPER_TARGET)
+
+
+def _report(result) -> dict:
+    info = result.info
+    out = {
+        "charts": info["charts"],
+        "components": result.n_components,
+        "component_sizes": result.component_sizes,
+        "charts_per_s": round(info["charts"] / result.seconds, 1) if result.seconds else None,
+        "max_residual": result.max_residual,
+    }
+    for key in ("projection", "tangent", "search", "clipping"):
+        out[f"{key}_s"] = info[f"seconds_{key}"]
+    out["projections"] = info["projections"]
+    return out
+
+
+def _case(make_task, all_components: bool, **options):
+    from .build import all_components as run_all
+    from .build import build_atlas
+
+    task = make_task()
+    if all_components:
+
+        def work():
+            return run_all(task, **options)
+
+    else:
+        seed = options.pop("seed")
+
+        def work():
+            return build_atlas(task, seed, **options)
+
+    work()  # warm-up: imports, sweep plugin look-up
+    return work, _report
+
+
+@benchmark(
+    "atlas-dh5",
+    paper_seconds=11.9,
+    description="dh5 continuation, paper parameters, one component (paper: 2,227 charts)",
+)
+def _dh5():
+    return _case(_dh5_task, False, seed=np.array(DH5_LARGEST_SEED))
+
+
+@benchmark("atlas-dh5-all", description="dh5 continuation, every component (sweep + random seeds)")
+def _dh5_all():
+    return _case(_dh5_task, True)
+
+
+@benchmark("atlas-panda-axis-all", description="panda axis task, every component, sigma=0.3")
+def _panda_all():
+    return _case(panda_axis_task, True)

@@ -1,0 +1,535 @@
+"""Batched kinematics: FK, frame Jacobians and Newton projection for B configurations at once.
+
+Pinocchio evaluates one configuration per call; from Python the call overhead
+(about 10 µs for FK + Jacobian) dominates. This module evaluates a block of B
+configurations in one vectorised NumPy pass, with the same numbers as Pinocchio
+(tested to 1e-12). It is derived once from the Pinocchio model:
+
+- every joint's parent, its constant placement in the parent joint frame
+  (``model.jointPlacements``) and its axis (the joint's motion subspace S);
+  revolute joints rotate about the axis through the joint origin, prismatic
+  joints translate along it; fixed joints are already merged into placements
+  by Pinocchio; trees are supported (each frame uses its own support chain);
+- the task frame's parent joint and placement (``model.frames``).
+
+Classes and functions (``Q`` is always (B, n), joint coordinates [rad / m]):
+
+- :class:`BatchKinematics` ``(robot, frame=None)``:
+  ``placements(Q) -> (R (B, 3, 3), p (B, 3))`` and
+  ``frame_jacobian(Q) -> (R, p, J (B, 6, n))`` in ``LOCAL_WORLD_ALIGNED``
+  (rows 0–2 dp/dq [m/rad], rows 3–5 world angular velocity per joint rate),
+  exactly like :meth:`smm_pin.robot.Robot.frame_jacobian` row by row.
+- :class:`BatchTask` ``(task)`` (or :func:`batch_task`): the batched twin of a
+  :class:`~smm_pin.tasks.Task` (position, pose, axis):
+  ``residual(Q) -> (B, m)``, ``residual_and_jacobian(Q) -> ((B, m), (B, m, n))``,
+  ``errors(Q) -> (B,)`` equal to :meth:`Task.error` row by row.
+- :func:`newton_project` ``(btask, Q0, ...) -> BatchProjection``: the batched
+  twin of :func:`smm_pin.newton.project` (pseudo-inverse steps, eq. 14), with a
+  per-row step bound, a per-row distance budget, an optional coordinate held
+  fixed per row (projection onto M ∩ {q_i = const}), and clipping to the joint
+  box.
+
+Example:
+    >>> bk = BatchKinematics(robot)                      # doctest: +SKIP
+    >>> R, p, J = bk.frame_jacobian(Q)                   # Q: (B, n)
+    >>> proj = newton_project(batch_task(task), Q)       # B projections at once
+    >>> proj.q[proj.converged]                           # points on the manifold
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .angles import wrap_to_pi, wrapped_delta
+from .exceptions import InvalidParameter, UnsupportedJoint
+from .robot import Robot
+from .tasks import AxisTask, PoseTask, PositionTask, Task
+
+__all__ = [
+    "BatchKinematics",
+    "BatchProjection",
+    "BatchTask",
+    "batch_log3",
+    "batch_task",
+    "newton_project",
+]
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def _skew(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Cross-product matrix [u]× of a vector u (3,), shape (3, 3)."""
+    return np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+
+
+def _frame_with_z(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A rotation E whose third column is the unit vector u."""
+    helper = np.eye(3)[int(np.argmin(np.abs(u)))]
+    x = np.cross(helper, u)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(u, x), u])
+
+
+def _const_times(c: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Row-block product F·C for F of shape (3, k, B) and constant C (k, l): (3, l, B)."""
+    return c.T @ f  # broadcast: out[i] = Cᵀ F[i] → out[i, j, b] = Σ_l F[i, l, b] C[l, j]
+
+
+class BatchKinematics:
+    """Vectorised forward kinematics and frame Jacobian of one frame of a robot.
+
+    Internally every joint frame is re-oriented so that its axis is z (the constant
+    change of basis folds into the next placement); a revolute joint then costs
+    one small BLAS product and six elementwise operations per block. Arrays are
+    kept "structure of arrays" (batch axis last) inside, and returned batch-first.
+
+    Args:
+        robot: the robot (its Pinocchio model is read once).
+        frame: the frame (the robot's default tool frame when None).
+
+    Attributes:
+        robot: the robot.
+        frame: the frame name.
+        nq: number of coordinates n.
+        support: indices of the coordinates that move the frame, root first.
+    """
+
+    def __init__(self, robot: Robot, frame: str | None = None) -> None:
+        import pinocchio as pin
+
+        model = robot.model
+        self.robot = robot
+        self.frame = frame or robot.default_frame
+        self.nq = robot.nq
+        data = model.createData()
+        pin.forwardKinematics(model, data, pin.neutral(model))
+        parent, rot, trans, axis, prismatic, iq = [], [], [], [], [], []
+        for k in range(1, model.njoints):
+            joint = model.joints[k]
+            if joint.nq != 1 or joint.nv != 1:
+                raise UnsupportedJoint(model.names[k], joint.shortname())
+            s = np.array(data.joints[k].S).reshape(6)
+            lin, ang = s[:3], s[3:]
+            if np.linalg.norm(ang) > 0.5 and np.linalg.norm(lin) < 1e-12:
+                axis.append(ang / np.linalg.norm(ang))
+                prismatic.append(False)
+            elif np.linalg.norm(lin) > 0.5 and np.linalg.norm(ang) < 1e-12:
+                axis.append(lin / np.linalg.norm(lin))
+                prismatic.append(True)
+            else:  # helical or other coupled motion
+                raise UnsupportedJoint(model.names[k], joint.shortname())
+            placement = model.jointPlacements[k]
+            parent.append(int(model.parents[k]) - 1)  # −1: the universe
+            rot.append(np.array(placement.rotation))
+            trans.append(np.array(placement.translation))
+            iq.append(int(joint.idx_q))
+        fr = model.frames[robot.frame_id(self.frame)]
+        frame_joint = int(fr.parentJoint) - 1
+        chain, j = [], frame_joint
+        while j >= 0:
+            chain.append(j)
+            j = parent[j]
+        chain.reverse()
+        # E_j: joint frame → frame with z along the axis (identity for prismatic joints).
+        basis = [
+            np.eye(3) if pr else _frame_with_z(u) for u, pr in zip(axis, prismatic, strict=True)
+        ]
+        self._steps = []  # (parent position in chain or −1, coordinate, prismatic, M (3, 4|5))
+        pos = {jj: i for i, jj in enumerate(chain)}
+        for jj in chain:
+            ep = basis[parent[jj]] if parent[jj] >= 0 else np.eye(3)
+            c = ep.T @ rot[jj] @ basis[jj]
+            t = ep.T @ trans[jj]
+            cols = [c, t[:, None]] + ([(c @ axis[jj])[:, None]] if prismatic[jj] else [])
+            self._steps.append((pos.get(parent[jj], -1), iq[jj], prismatic[jj], np.hstack(cols)))
+        ef = basis[frame_joint] if frame_joint >= 0 else np.eye(3)
+        self._frame_m = np.hstack(
+            [
+                ef.T @ np.array(fr.placement.rotation),
+                (ef.T @ np.array(fr.placement.translation))[:, None],
+            ]
+        )
+        self._frame_on_chain = frame_joint >= 0
+        self.support = np.array([iq[jj] for jj in chain], dtype=int)
+
+    def _check(self, q: ArrayLike) -> NDArray[np.float64]:
+        q = np.asarray(q, dtype=float)
+        if q.ndim != 2 or q.shape[1] != self.nq:
+            raise InvalidParameter("configuration block shape", q.shape, f"(B, {self.nq})")
+        return q
+
+    def _soa(
+        self, qt: NDArray[np.float64], jacobian: bool
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
+        """Frame rotation (3, 3, B), position (3, B) and Jacobian (6, n, B) of q (n, B)."""
+        b = qt.shape[1]
+        eye = np.broadcast_to(np.eye(3)[:, :, None], (3, 3, b))
+        zero = np.zeros((3, b))
+        frames: list[tuple[NDArray, NDArray, NDArray]] = []  # (F, p, world axis)
+        for par, col, prismatic, m in self._steps:
+            f_par, p_par = (eye, zero) if par < 0 else frames[par][:2]
+            x = _const_times(m, f_par)  # (3, 4|5, B)
+            g, p = x[:, :3], p_par + x[:, 3]
+            if prismatic:
+                w = x[:, 4]
+                frames.append((g, p + qt[col] * w, w))
+                continue
+            c, s = np.cos(qt[col]), np.sin(qt[col])
+            g0, g1 = g[:, 0], g[:, 1]
+            f = np.empty((3, 3, b))
+            f[:, 0] = c * g0 + s * g1
+            f[:, 1] = c * g1 - s * g0
+            f[:, 2] = g[:, 2]
+            frames.append((f, p, g[:, 2]))
+        if self._frame_on_chain:
+            f_last, p_last = frames[-1][:2]
+        else:
+            f_last, p_last = eye, zero
+        x = _const_times(self._frame_m, f_last)
+        rot, pos = np.ascontiguousarray(x[:, :3]), p_last + x[:, 3]
+        if not jacobian:
+            return rot, pos, None
+        jac = np.zeros((6, self.nq, b))
+        for (_, col, prismatic, _), (_, p, w) in zip(self._steps, frames, strict=True):
+            if prismatic:
+                jac[:3, col] = w
+                continue
+            d = pos - p
+            jac[0, col] = w[1] * d[2] - w[2] * d[1]
+            jac[1, col] = w[2] * d[0] - w[0] * d[2]
+            jac[2, col] = w[0] * d[1] - w[1] * d[0]
+            jac[3:, col] = w
+        return rot, pos, jac
+
+    def placements(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World placements of the frame.
+
+        Args:
+            q: configurations, shape (B, n).
+
+        Returns:
+            Rotations (B, 3, 3) and positions (B, 3) [m].
+        """
+        q = self._check(q)
+        rot, pos, _ = self._soa(np.ascontiguousarray(q.T), jacobian=False)
+        return np.moveaxis(rot, 2, 0), pos.T.copy()
+
+    def frame_jacobian(
+        self, q: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Placements and 6×n frame Jacobians in ``LOCAL_WORLD_ALIGNED``.
+
+        Args:
+            q: configurations, shape (B, n).
+
+        Returns:
+            Rotations (B, 3, 3), positions (B, 3) [m] and Jacobians (B, 6, n):
+            rows 0–2 dp/dq [m/rad or m/m], rows 3–5 world angular velocity.
+        """
+        q = self._check(q)
+        rot, pos, jac = self._soa(np.ascontiguousarray(q.T), jacobian=True)
+        return np.moveaxis(rot, 2, 0), pos.T.copy(), np.moveaxis(jac, 2, 0)
+
+
+def _log3_soa(r: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation vectors (3, B) of rotations (3, 3, B); see :func:`batch_log3`."""
+    s = 0.5 * np.stack([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    c = np.clip(0.5 * (r[0, 0] + r[1, 1] + r[2, 2] - 1.0), -1.0, 1.0)
+    sn = np.sqrt(np.sum(s * s, axis=0))
+    theta = np.arctan2(sn, c)
+    t2 = theta * theta
+    small = theta < 1e-4
+    ratio = np.where(small, 1.0 + t2 / 6.0 + 7.0 * t2 * t2 / 360.0, theta / np.where(small, 1, sn))
+    w = ratio * s
+    near_pi = np.nonzero(theta > np.pi - 1e-2)[0]
+    if near_pi.size:
+        rp, cp = r[:, :, near_pi], c[near_pi]
+        sym = 0.5 * (rp + np.transpose(rp, (1, 0, 2))) - cp * np.eye(3)[:, :, None]
+        k = np.argmax(np.stack([sym[0, 0], sym[1, 1], sym[2, 2]]), axis=0)
+        cols = np.arange(near_pi.size)
+        rows = sym[k, :, cols].T  # (3, P): (1 − c) n_k n
+        n = rows / np.sqrt(np.maximum(rows[k, cols], 1e-300))
+        n /= np.sqrt(np.sum(n * n, axis=0))
+        sign = np.where(np.sum(n * s[:, near_pi], axis=0) < 0, -1.0, 1.0)
+        w[:, near_pi] = sign * theta[near_pi] * n
+    return w
+
+
+def batch_log3(rot: ArrayLike) -> NDArray[np.float64]:
+    """Rotation vectors of rotation matrices (batched ``pinocchio.log3``).
+
+    Accurate at small angles (series) and near π (axis from the symmetric part).
+
+    Args:
+        rot: rotation matrices, shape (B, 3, 3).
+
+    Returns:
+        Rotation vectors θ·n, shape (B, 3), θ ∈ [0, π].
+    """
+    r = np.asarray(rot, dtype=float)
+    return _log3_soa(np.moveaxis(r, 0, 2)).T.copy()
+
+
+def _jlog3_soa(w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Batched ``pinocchio.Jlog3`` from rotation vectors (3, B): (3, 3, B)."""
+    theta = np.sqrt(np.sum(w * w, axis=0))
+    small = theta < 1e-4
+    ts = np.where(small, 1.0, theta)
+    coef = np.where(
+        small,
+        1.0 / 12.0 + theta**2 / 720.0,
+        1.0 / ts**2 - (1.0 + np.cos(ts)) / (2.0 * ts * np.sin(ts)),
+    )
+    z = np.zeros_like(theta)
+    sk = np.array([[z, -w[2], w[1]], [w[2], z, -w[0]], [-w[1], w[0], z]])
+    sk2 = np.einsum("ikb,kjb->ijb", sk, sk)
+    return np.eye(3)[:, :, None] + 0.5 * sk + coef * sk2
+
+
+class BatchTask:
+    """Batched residual, Jacobian and error of a position, pose or axis task.
+
+    Args:
+        task: a :class:`~smm_pin.tasks.PositionTask`, :class:`~smm_pin.tasks.PoseTask`
+            or :class:`~smm_pin.tasks.AxisTask`.
+
+    Attributes:
+        task: the task; ``dim`` its dimension m; ``robot`` its robot;
+        kinematics: the :class:`BatchKinematics` of the task frame.
+    """
+
+    def __init__(self, task: Task) -> None:
+        if not isinstance(task, (PositionTask, PoseTask, AxisTask)):
+            raise InvalidParameter(
+                "task type", type(task).__name__, "PositionTask, PoseTask or AxisTask"
+            )
+        self.task = task
+        self.robot = task.robot
+        self.dim = task.dim
+        self.kinematics = BatchKinematics(task.robot, task.frame)
+
+    def _soa(
+        self, qt: NDArray[np.float64], jacobian: bool = True
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+        """Residual (m, B) and Jacobian (m, n, B) of q (n, B)."""
+        rot, pos, jac = self.kinematics._soa(qt, jacobian)
+        t = self.task
+        if isinstance(t, PositionTask):
+            return pos - t.position[:, None], None if jac is None else jac[:3]
+        if isinstance(t, PoseTask):
+            r_err = np.einsum("li,ljb->ijb", t.placement.rotation, rot)
+            w = _log3_soa(r_err)
+            f = np.concatenate([pos - t.placement.translation[:, None], w])
+            if jac is None:
+                return f, None
+            # Jlog3 · Rᵀ · J_ω
+            rt_jw = np.einsum("lib,lnb->inb", rot, jac[3:])
+            j_rot = np.einsum("ijb,jnb->inb", _jlog3_soa(w), rt_jw)
+            return f, np.concatenate([jac[:3], j_rot])
+        u = rot[:, _AXES[t.tool_axis]]  # (3, B)
+        f = np.concatenate([pos - t.position[:, None], t._perp @ u])
+        if jac is None:
+            return f, None
+        rows = []
+        for e in t._perp:  # d(e·u)/dt = (u × e) · ω
+            c = np.stack(
+                [u[1] * e[2] - u[2] * e[1], u[2] * e[0] - u[0] * e[2], u[0] * e[1] - u[1] * e[0]]
+            )
+            rows.append(np.einsum("lb,lnb->nb", c, jac[3:]))
+        return f, np.concatenate([jac[:3], np.stack(rows)])
+
+    def _errors_soa(self, qt: NDArray[np.float64]) -> NDArray[np.float64]:
+        t = self.task
+        if isinstance(t, AxisTask):
+            rot, pos, _ = self.kinematics._soa(qt, False)
+            u = rot[:, _AXES[t.tool_axis]]
+            return np.sqrt(
+                np.sum((pos - t.position[:, None]) ** 2, axis=0)
+                + np.sum((u - t.direction[:, None]) ** 2, axis=0)
+            )
+        f, _ = self._soa(qt, False)
+        return np.sqrt(np.sum(f * f, axis=0))
+
+    def _qt(self, q: ArrayLike) -> NDArray[np.float64]:
+        return np.ascontiguousarray(self.kinematics._check(q).T)
+
+    def residual_and_jacobian(
+        self, q: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Residuals (B, m) and Jacobians (B, m, n), as :meth:`Task.residual_and_jacobian`."""
+        f, jac = self._soa(self._qt(q))
+        return f.T.copy(), np.moveaxis(jac, 2, 0)
+
+    def residual(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Residuals f(q), shape (B, m)."""
+        return self._soa(self._qt(q), False)[0].T.copy()
+
+    def errors(self, q: ArrayLike) -> NDArray[np.float64]:
+        """:meth:`Task.error` of each row, shape (B,) (rejects a reversed axis)."""
+        return self._errors_soa(self._qt(q))
+
+
+def batch_task(task: Task) -> BatchTask:
+    """The batched twin of ``task`` (see :class:`BatchTask`)."""
+    return BatchTask(task)
+
+
+@dataclass(frozen=True)
+class BatchProjection:
+    """Outcome of :func:`newton_project`, one row per start.
+
+    Attributes:
+        q: last iterates, periodic coordinates wrapped, shape (B, n).
+        converged: True where ``error <= 10 * tol`` and no budget was exceeded, (B,).
+        iterations: Newton steps taken per row, (B,).
+        error: :meth:`Task.error` at the last iterate (‖f‖ there for an axis task's
+            rows that did not converge, a lower bound), (B,).
+        distance: wrap-around distance from the start [rad], (B,).
+    """
+
+    q: NDArray[np.float64]
+    converged: NDArray[np.bool_]
+    iterations: NDArray[np.int64]
+    error: NDArray[np.float64]
+    distance: NDArray[np.float64]
+
+
+def _min_norm_steps(f: NDArray[np.float64], jac: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Newton steps −J⁺f, f (m, B), J (m, n, B) → (n, B), for full-row-rank J.
+
+    Computes −Jᵀ (J Jᵀ + εI)⁻¹ f with a vectorised Cholesky factorisation
+    (m ≤ 6, so loops over m are short and each operation spans the whole block);
+    ε = 1e-14 · tr(J Jᵀ)/m only guards an exactly singular J (then the step is
+    large and the caller's step bound and convergence test reject the row).
+    """
+    m = f.shape[0]
+    a = np.einsum("inb,jnb->ijb", jac, jac)
+    eps = 1e-14 * np.einsum("iib->b", a) / m + 1e-300
+    low = [[None] * m for _ in range(m)]
+    for i in range(m):
+        for j in range(i + 1):
+            acc = a[i, j] - sum(low[i][k] * low[j][k] for k in range(j))
+            if i == j:
+                low[i][i] = np.sqrt(np.maximum(acc + eps, 1e-300))
+            else:
+                low[i][j] = acc / low[j][j]
+    z = [None] * m
+    for i in range(m):  # L z = f
+        z[i] = (f[i] - sum(low[i][k] * z[k] for k in range(i))) / low[i][i]
+    y = [None] * m
+    for i in reversed(range(m)):  # Lᵀ y = z
+        y[i] = (z[i] - sum(low[k][i] * y[k] for k in range(i + 1, m))) / low[i][i]
+    return -np.einsum("inb,ib->nb", jac, np.stack(y))
+
+
+def newton_project(
+    btask: BatchTask,
+    q0: ArrayLike,
+    *,
+    tol: float = 1e-12,
+    max_iter: int = 30,
+    max_step: float | ArrayLike | None = None,
+    max_distance: float | ArrayLike | None = None,
+    fixed: ArrayLike | None = None,
+    clip: bool = True,
+) -> BatchProjection:
+    """Project B configurations onto the manifold at once (pseudo-inverse Newton, eq. 14).
+
+    Each row iterates ``q ← q − J(q)⁺ f(q)`` (the least-norm correction; the
+    pseudo-inverse is Jᵀ(JJᵀ)⁻¹ for a full-rank J) until ‖f(q)‖ ≤ ``tol``;
+    finished rows drop out of the block. Rows that exceed their distance budget
+    or produce a non-finite iterate stop and are reported not converged.
+
+    Args:
+        btask: the batched task.
+        q0: starts, shape (B, n).
+        tol: stop when ‖f(q)‖ ≤ tol [m / rad].
+        max_iter: step budget per row.
+        max_step: cap on each step's norm [rad], scalar or per row (B,).
+        max_distance: give up when farther than this from the start [rad], scalar or
+            (B,) (measured along the unwrapped iterates, so never shorter than the
+            wrap-around distance).
+        fixed: coordinates held at their start values: a per-row index (B,)
+            (−1: none), or a boolean mask (B, n); the row then converges onto
+            M ∩ {q_i = q0_i for the fixed i}.
+        clip: clip bounded (non-periodic) coordinates to the joint limits after
+            each step, so iterates never leave the joint box.
+
+    Returns:
+        The :class:`BatchProjection`.
+    """
+    if not (tol > 0) or max_iter < 1:
+        raise InvalidParameter("tol / max_iter", (tol, max_iter), "tol > 0 and max_iter >= 1")
+    robot = btask.robot
+    q_start = np.array(q0, dtype=float, ndmin=2)
+    b, n = q_start.shape
+    if n != robot.nq:
+        raise InvalidParameter("configuration block shape", q_start.shape, f"(B, {robot.nq})")
+
+    def per_row(v: float | ArrayLike | None) -> NDArray[np.float64] | None:
+        return None if v is None else np.broadcast_to(np.asarray(v, dtype=float), (b,))
+
+    step_cap, dist_cap = per_row(max_step), per_row(max_distance)
+    col_mask = None
+    if fixed is not None:
+        fx = np.asarray(fixed)
+        if fx.ndim == 2:
+            if fx.shape != (b, n):
+                raise InvalidParameter("fixed mask shape", fx.shape, f"({b}, {n})")
+            col_mask = np.where(fx.T.astype(bool), 0.0, 1.0)
+        else:
+            fx = np.broadcast_to(fx.astype(int), (b,))
+            rows = np.nonzero(fx >= 0)[0]
+            col_mask = np.ones((n, b))
+            col_mask[fx[rows], rows] = 0.0
+    periodic = robot.periodic
+    bounded = np.nonzero(~periodic)[0]
+    lo, hi = robot.lower[bounded, None], robot.upper[bounded, None]
+    start_t = np.ascontiguousarray(q_start.T)
+    qt = start_t.copy()
+    iters = np.zeros(b, dtype=np.int64)
+    failed = np.zeros(b, dtype=bool)
+    sq_norm = np.full(b, np.inf)  # ‖f‖² at each row's current iterate
+    active = np.arange(b)
+    for it in range(max_iter + 1):
+        if active.size == 0:
+            break
+        qa = qt[:, active]
+        f, jac = btask._soa(qa)
+        sq = np.einsum("ib,ib->b", f, f)
+        sq_norm[active] = sq
+        keep = sq > tol * tol
+        active, qa, f, jac = active[keep], qa[:, keep], f[:, keep], jac[:, :, keep]
+        if active.size == 0 or it == max_iter:
+            break
+        if col_mask is not None:
+            jac = jac * col_mask[:, active]
+        dq = _min_norm_steps(f, jac)
+        if step_cap is not None:
+            norm = np.sqrt(np.einsum("ib,ib->b", dq, dq))
+            cap = step_cap[active]
+            dq *= np.where(norm > cap, cap / np.maximum(norm, 1e-300), 1.0)
+        qa = qa + dq
+        if clip and bounded.size:
+            qa[bounded] = np.clip(qa[bounded], lo, hi)
+        bad = ~np.all(np.isfinite(qa), axis=0)
+        if dist_cap is not None:  # iterates are not wrapped in the loop: plain differences
+            d = qa - start_t[:, active]
+            bad |= np.einsum("ib,ib->b", d, d) > dist_cap[active] ** 2
+        good = ~bad
+        qt[:, active[good]] = qa[:, good]
+        iters[active] += 1
+        failed[active[bad]] = True
+        active = active[good]
+    q = qt.T.copy()
+    q[:, periodic] = wrap_to_pi(q[:, periodic])
+    err = np.sqrt(sq_norm)
+    if isinstance(btask.task, AxisTask):  # ‖f‖ does not see a reversed axis: the true error
+        near = np.nonzero(err <= 10.0 * tol)[0]
+        err[near] = btask._errors_soa(np.ascontiguousarray(q[near].T))
+    dist = np.linalg.norm(wrapped_delta(q, q_start, periodic), axis=1)
+    converged = (err <= 10.0 * tol) & ~failed
+    return BatchProjection(q=q, converged=converged, iterations=iters, error=err, distance=dist)

@@ -1,0 +1,21 @@
+"""The cellular-automata method (Wu, Zhao & Xie 2023, the paper's ref. [11]).
+
+- :func:`cellular_automata` — the method: a sparse hashed grid of joint-space
+  cells, seeded from a projected stratified sample, evolved until no new
+  occupied cell is found; one representative point per occupied cell.
+- :class:`CellGrid` — the grid: cell sides, int64 keys, wrap-aware adjacency.
+- :func:`stratified_sample`, :func:`project_seeds`, :func:`miss_probability` —
+  the seeding and its miss-probability bound.
+"""
+
+from .automaton import cellular_automata
+from .grid import CellGrid
+from .seeding import miss_probability, project_seeds, stratified_sample
+
+__all__ = [
+    "CellGrid",
+    "cellular_automata",
+    "miss_probability",
+    "project_seeds",
+    "stratified_sample",
+]

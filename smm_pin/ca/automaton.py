@@ -1,0 +1,252 @@
+"""The cellular automaton (Wu, Zhao & Xie 2023): occupied cells propagate along the manifold.
+
+State: a cell of the :class:`~smm_pin.ca.grid.CellGrid` is *occupied* when it
+holds a certified point of the manifold M: a configuration q inside the closed
+cell with ‖f(q)‖ ≤ ``tol`` (Newton-converged; its :meth:`Task.error` ≤ 10 tol).
+That point is the cell's representative. Only occupied cells and the cells
+tested (visited) are stored, in hash maps keyed by int64 cell keys
+(:class:`~smm_pin.ca.keyset.KeyMap`).
+
+Transition rule (the automaton's evolution): a generic r-dimensional M enters
+a neighbouring cell only through a shared (n−1)-face — passing through a
+lower-dimensional face (an edge or corner of the grid) is non-generic, it
+happens at isolated points of M at most — so the cells M meets form a
+face-connected set per component. Hence for each occupied cell C and each of
+its 2n face neighbours C' not yet occupied (:mod:`smm_pin.ca.faces`):
+
+1. *Cheap linear bound.* With x the representative and P(x) = I − J⁺J the
+   projector onto the tangent space, the tangent plane T = x + range P meets
+   the face plane {q_i = b} in an (r−1)-flat. The face is kept as a candidate
+   only when that flat meets the face enlarged by ``margin`` cell sides in the
+   other coordinates (exact interval test for r = 1 and r = 2, a distance
+   bound for r ≥ 3). The margin covers the deviation of M from T, ½κd² over
+   the cell (d ≤ one diagonal): with curvature κ ≤ 1/(2·diag) it is below half
+   a side. A false candidate costs one Newton solve; a rejected face is one the
+   linearised manifold cannot reach.
+2. *Occupancy test.* Newton (batched, pseudo-inverse, step ≤ half a diagonal,
+   at most two diagonals from the start) projects the candidate point onto
+   M ∩ {q_i = b}, holding q_i at the face plane. A converged point p lies on
+   the shared face plane, so it belongs to both closed cells on either side of
+   the plane where it landed (C and C' when it stays on the face); both are
+   marked occupied with p as representative. Tolerances: ‖f(p)‖ ≤ tol (1e-12 by
+   default, far below the 1e-9 m a result must satisfy), and cell membership is
+   exact up to rounding (1e-9 rad in :meth:`CellGrid.contains`) because p_i is
+   the face plane itself and the other coordinates are binned by ``floor``.
+
+Evolution stops when no occupied cell is left unprocessed (or at
+``max_cells``). Components are the face-adjacency components of the occupied
+cells (wrap-around aware), so two manifolds closer than about three cell sides
+(face-adjacent cells) may be reported as one; the cell side must be smaller
+than the gap between components.
+
+Seeds come from :mod:`smm_pin.ca.seeding` (stratified sample, projected).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..batch_kinematics import BatchTask
+from ..exceptions import InvalidParameter
+from ..manifold import ManifoldSet
+from ..tasks import Task
+from .faces import face_starts, face_tests, tangent_projectors
+from .grid import CellGrid
+from .keyset import KeyMap
+from .seeding import project_seeds, stratified_sample
+
+__all__ = ["cellular_automata"]
+
+
+class _Cells:
+    """Occupied cells: a key set, representatives and indices in growable arrays."""
+
+    def __init__(self, grid: CellGrid) -> None:
+        self.grid = grid
+        self.keys = KeyMap()
+        self.q = np.empty((4096, grid.n))
+        self.idx = np.empty((4096, grid.n), dtype=np.int64)
+        self.size = 0
+
+    def add(self, idx: NDArray[np.int64], q: NDArray[np.float64]) -> NDArray[np.intp]:
+        """Occupy the cells ``idx`` (B, n) with representatives q (B, n); returns new rows."""
+        fresh = np.nonzero(self.keys.add(self.grid.key(idx)))[0]
+        start, stop = self.size, self.size + fresh.size
+        while stop > self.q.shape[0]:
+            self.q = np.concatenate([self.q, np.empty_like(self.q)])
+            self.idx = np.concatenate([self.idx, np.empty_like(self.idx)])
+        self.q[start:stop] = q[fresh]
+        self.idx[start:stop] = idx[fresh]
+        self.size = stop
+        return np.arange(start, stop)
+
+
+def cellular_automata(
+    task: Task,
+    *,
+    cell: float = 0.05,
+    seeds: int = 4096,
+    seed: int = 0,
+    max_cells: int = 2_000_000,
+    margin: float = 0.5,
+    batch: int = 1024,
+    tol: float = 1e-12,
+    progress: bool = False,
+) -> ManifoldSet:
+    """Every self-motion manifold inside the joint box, by cellular-automaton grid search.
+
+    Args:
+        task: the task (position, pose or axis) on any URDF robot.
+        cell: cell side h [rad] (per joint the side is shrunk so the range is an
+            integer number of cells; prismatic coordinates in m).
+        seeds: size S of the stratified seed sample (see :mod:`smm_pin.ca.seeding`).
+        seed: random seed of the sample.
+        max_cells: stop after this many occupied cells (``info["complete"]`` False).
+        margin: enlargement of a face, in cell sides, for the linear candidate bound.
+        batch: occupied cells processed per vectorised block.
+        tol: residual tolerance of every representative [m / rad].
+        progress: show a tqdm progress bar on stderr.
+
+    Returns:
+        A :class:`ManifoldSet` with method ``"ca"``: one representative per
+        occupied cell (``q``), face-adjacency component labels, ``info`` with
+        ``cells_visited``, ``cells_occupied``, ``components``,
+        ``cells_per_second`` and the seeding figures, and ``arrays["cells"]``
+        (P, n) int64 cell indices (row i is the cell of ``q[i]``).
+    """
+    for name, value, ok in (
+        ("seeds", seeds, isinstance(seeds, (int, np.integer)) and seeds >= 1),
+        ("max_cells", max_cells, isinstance(max_cells, (int, np.integer)) and max_cells >= 1),
+        ("batch", batch, isinstance(batch, (int, np.integer)) and batch >= 1),
+        ("margin", margin, np.isfinite(margin) and margin >= 0),
+        ("tol", tol, np.isfinite(tol) and 0 < tol < 1e-6),
+    ):
+        if not ok:
+            raise InvalidParameter(name, value, "a positive number (tol < 1e-6, margin >= 0)")
+    t_start = time.perf_counter()
+    robot = task.robot
+    btask = BatchTask(task)
+    grid = CellGrid(robot, cell)
+    n, r = robot.nq, robot.nq - task.dim
+    rng = np.random.default_rng(seed)
+    starts = stratified_sample(robot, int(seeds), rng)
+    sp = project_seeds(btask, starts, tol=tol, batch=max(batch, 256))
+    good = sp.converged & robot.within_limits(sp.q)
+    cells = _Cells(grid)
+    seed_idx = grid.index(sp.q[good])
+    cells.add(seed_idx, sp.q[good])
+    visited = KeyMap()
+    visited.add(grid.key(seed_idx))
+    step, reach = 0.5 * grid.diagonal, 2.0 * grid.diagonal
+    mu = margin * grid.side
+    axes = np.repeat(np.arange(n), 2)  # the 2n faces: (axis, side) pairs
+    sides = np.tile([-1, 1], n)
+    n_tests = n_iters = 0
+    head = 0  # cells[head:size] are occupied and not yet processed: the frontier
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=None, unit="cell", file=sys.stderr, desc="ca", dynamic_ncols=True)
+    while head < cells.size and cells.size < max_cells:
+        rows = np.arange(head, min(head + batch, cells.size))
+        head = rows[-1] + 1
+        idx = cells.idx[rows]
+        x = grid.local(cells.q[rows], idx)
+        _, jac = btask._soa(np.ascontiguousarray(x.T))
+        proj, singular = tangent_projectors(jac)
+        # every (cell, face) pair whose neighbour is inside the box and not occupied
+        src = np.repeat(np.arange(rows.size), 2 * n)
+        ax = np.tile(axes, rows.size)
+        sd = np.tile(sides, rows.size)
+        nb = idx[src].copy()
+        f_rows = np.arange(src.size)
+        nb[f_rows, ax] += sd
+        k_max = grid.shape[ax]
+        inside = np.where(
+            grid.periodic[ax], k_max > 1, (nb[f_rows, ax] >= 0) & (nb[f_rows, ax] < k_max)
+        )
+        nb[f_rows, ax] %= k_max
+        nb_keys = grid.key(nb)
+        todo = np.nonzero(inside & ~cells.keys.contains(nb_keys))[0]
+        src, ax, sd, nb, nb_keys = src[todo], ax[todo], sd[todo], nb[todo], nb_keys[todo]
+        lo = grid.cell_lower(idx[src])
+        plane = lo[np.arange(src.size), ax] + np.where(sd > 0, grid.side[ax], 0.0)
+        cand, st = face_starts(
+            x[src], lo, proj[:, :, src], singular[src], ax, plane, grid.side, mu, r, reach
+        )
+        if cand.any():
+            c = np.nonzero(cand)[0]
+            visited.add(nb_keys[c])
+            found, reps, iters = face_tests(
+                btask,
+                grid,
+                st[c],
+                ax[c],
+                idx[src[c], ax[c]],
+                nb[c, ax[c]],
+                tol=tol,
+                step=step,
+                reach=reach,
+            )
+            n_tests += c.size
+            n_iters += iters
+            cells.add(found, reps)
+            visited.add(grid.key(found))
+        if bar is not None:
+            bar.update(rows.size)
+            bar.set_postfix(occupied=cells.size, frontier=cells.size - head, refresh=False)
+    if bar is not None:
+        bar.close()
+    complete = head >= cells.size
+    q = robot.wrap(cells.q[: cells.size])
+    idx = cells.idx[: cells.size]
+    keys = grid.key(idx)
+    labels = grid.face_components(keys)
+    order = np.lexsort((keys, labels))
+    q, idx, labels, keys = q[order], idx[order], labels[order], keys[order]
+    errors = btask.errors(q) if q.shape[0] else np.zeros(0)
+    seed_rows = np.searchsorted(keys[np.argsort(keys)], grid.key(seed_idx))
+    seed_labels = labels[np.argsort(keys)][seed_rows] if seed_rows.size else seed_rows
+    n_comp = int(labels.max()) + 1 if labels.size else 0
+    seconds = time.perf_counter() - t_start
+    info = {
+        "cells": int(cells.size),
+        "cells_visited": len(visited),
+        "cells_occupied": int(cells.size),
+        "cells_per_second": float(cells.size / seconds) if seconds > 0 else 0.0,
+        "grid_shape": [int(k) for k in grid.shape],
+        "cell_side": [float(s) for s in grid.side],
+        "seed_samples": int(starts.shape[0]),
+        "seeds_converged": int(good.sum()),
+        "seed_hits": [int(c) for c in np.bincount(seed_labels, minlength=n_comp)],
+        "face_tests": int(n_tests),
+        "newton_iterations": int(n_iters),
+        "complete": bool(complete),
+    }
+    return ManifoldSet(
+        q=q,
+        component=labels,
+        method="ca",
+        robot=robot.source,
+        task=task.to_dict(),
+        joint_names=list(robot.joint_names),
+        params={
+            "cell": float(cell),
+            "seeds": int(seeds),
+            "seed": int(seed),
+            "max_cells": int(max_cells),
+            "margin": float(margin),
+            "batch": int(batch),
+            "tol": float(tol),
+        },
+        seconds=seconds,
+        max_residual=float(errors.max()) if errors.size else 0.0,
+        locked_joints=list(robot.locked_joints),
+        info=info,
+        arrays={"cells": idx},
+    )

@@ -1,0 +1,139 @@
+"""Seeds of the cellular automaton: a stratified global sample projected onto the manifold.
+
+Sampling: the joint box is cut into k_1 × … × k_n strata (k_i proportional to
+the range of coordinate i, ∏ k_i ≈ the requested count S) and one point is
+drawn uniformly in every stratum (a jittered grid). Each point is projected
+onto the manifold by the damped, box-clipped batched Newton projection
+(:func:`smm_pin.batch_kinematics.newton_project`); every converged projection
+seeds the cell it lands in.
+
+Miss probability: let the *basin* of a component be the set of box points
+whose projection converges onto it, and v its volume fraction of the box. A
+plain uniform sample of S points misses the component with probability
+(1 − v)^S ≤ e^(−vS). The stratified sample with v_c the basin's fraction of
+stratum c misses it with probability ∏_c (1 − v_c) ≤ (1 − v)^S (AM–GM, since
+Σ v_c = vS), and never misses a component whose basin contains a whole stratum.
+Basins are at least tubes: if every point within ρ of a component of r-volume A
+projects onto it, then v ≥ A · ω_{n−r} ρ^{n−r} / V_box (ω_k the volume of the
+unit k-ball), which gives :func:`miss_probability` in terms of component size.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..batch_kinematics import BatchProjection, BatchTask, newton_project
+from ..exceptions import InvalidParameter
+from ..robot import Robot
+
+__all__ = ["miss_probability", "project_seeds", "stratified_sample"]
+
+
+def stratified_sample(robot: Robot, count: int, rng: np.random.Generator) -> NDArray[np.float64]:
+    """One uniform point in each stratum of a jittered grid over the joint box.
+
+    Args:
+        robot: the robot (its joint box).
+        count: requested number of points S ≥ 1; the grid has k_i ∝ range_i
+            strata per coordinate with ∏ k_i as close to S as rounding allows.
+        rng: random generator.
+
+    Returns:
+        Points, shape (∏ k_i, n), in random order.
+    """
+    if count < 1:
+        raise InvalidParameter("seeds", count, "an integer >= 1")
+    span = robot.upper - robot.lower
+    n = robot.nq
+    scale = (count / float(np.prod(span))) ** (1.0 / n)
+    k = np.maximum(1, np.round(span * scale)).astype(int)
+    # adjust the largest strata counts until ∏ k is not above 1.5 S nor below S / 1.5
+    while np.prod(k) > 1.5 * count and k.max() > 1:
+        k[int(np.argmax(k / span))] -= 1
+    while np.prod(k) < count / 1.5:
+        k[int(np.argmin(k / span))] += 1
+    grids = np.meshgrid(*[np.arange(int(v)) for v in k], indexing="ij")
+    corner = np.stack([g.ravel() for g in grids], axis=1)
+    pts = robot.lower + (corner + rng.random(corner.shape)) * (span / k)
+    return pts[rng.permutation(pts.shape[0])]
+
+
+def project_seeds(
+    btask: BatchTask,
+    starts: NDArray[np.float64],
+    *,
+    tol: float = 1e-12,
+    max_step: float = 0.5,
+    max_iter: int = 60,
+    batch: int = 2048,
+) -> BatchProjection:
+    """Project seed starts onto the manifold (damped Newton, steps ≤ ``max_step`` rad).
+
+    Args:
+        btask: the batched task.
+        starts: configurations (S, n).
+        tol: residual tolerance [m / rad].
+        max_step: step bound [rad]: a damped start, so far starts approach gradually.
+        max_iter: step budget.
+        batch: rows per vectorised block.
+
+    Returns:
+        The projections of all starts (concatenated :class:`BatchProjection`).
+    """
+    parts = [
+        newton_project(btask, starts[i : i + batch], tol=tol, max_iter=max_iter, max_step=max_step)
+        for i in range(0, max(starts.shape[0], 1), batch)
+    ]
+    return BatchProjection(
+        q=np.concatenate([p.q for p in parts]),
+        converged=np.concatenate([p.converged for p in parts]),
+        iterations=np.concatenate([p.iterations for p in parts]),
+        error=np.concatenate([p.error for p in parts]),
+        distance=np.concatenate([p.distance for p in parts]),
+    )
+
+
+def miss_probability(
+    samples: int,
+    *,
+    volume_fraction: float | None = None,
+    area: float | None = None,
+    radius: float | None = None,
+    n: int | None = None,
+    r: int | None = None,
+    box_volume: float | None = None,
+) -> float:
+    """Upper bound on the probability that seeding misses a component.
+
+    Either give the basin's ``volume_fraction`` v, or a component size: its
+    r-volume ``area`` A [rad^r], a ``radius`` ρ [rad] within which every point
+    projects onto it, the dimensions ``n`` and ``r`` and the box volume; then
+    v = A ω_{n−r} ρ^{n−r} / V.
+
+    Args:
+        samples: number of seed samples S.
+        volume_fraction: basin volume fraction v ∈ [0, 1].
+        area: r-volume of the component [rad^r].
+        radius: tube radius ρ [rad].
+        n: joint-space dimension.
+        r: manifold dimension.
+        box_volume: joint box volume V [rad^n].
+
+    Returns:
+        (1 − v)^S, a bound for the stratified sample as well.
+    """
+    if volume_fraction is None:
+        if None in (area, radius, n, r, box_volume):
+            raise InvalidParameter(
+                "miss_probability arguments",
+                "incomplete",
+                "volume_fraction, or area, radius, n, r and box_volume",
+            )
+        k = int(n) - int(r)
+        ball = math.pi ** (k / 2) / math.gamma(k / 2 + 1)
+        volume_fraction = float(area) * ball * float(radius) ** k / float(box_volume)
+    v = min(max(float(volume_fraction), 0.0), 1.0)
+    return float((1.0 - v) ** int(samples))

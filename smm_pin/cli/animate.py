@@ -1,0 +1,71 @@
+"""``smm animate F.npz [--component K] (--html OUT.html | --serve)``: watch a self-motion.
+
+F.npz is a path file (``smm path``) or any result, from which a path is computed
+first (same options as ``smm path``). ``--html`` writes a standalone page that
+plays in any browser with no server; ``--serve`` serves it on 127.0.0.1 only
+until Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..manifold import ManifoldSet
+from ..viz.html import animation_html, write_animation_html
+from ..viz.server import DEFAULT_HOST, LoopbackViewer
+from .common import emit, positive_float
+from .path import add_path_args, compute_path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``animate`` subcommand."""
+    p = sub.add_parser(
+        "animate", help="animate a self-motion with Meshcat: standalone HTML or a local viewer"
+    )
+    p.add_argument("result", metavar="F.npz", help="a path file, or a result to take a path on")
+    add_path_args(p)
+    out = p.add_mutually_exclusive_group(required=True)
+    out.add_argument("--html", metavar="OUT.html", help="write a standalone page (no server)")
+    out.add_argument("--serve", action="store_true", help="serve the page on 127.0.0.1 only")
+    p.add_argument("--port", type=int, default=0, help="port for --serve (default: a free one)")
+    p.add_argument(
+        "--host",
+        default=DEFAULT_HOST,
+        help="loopback address for --serve (default 127.0.0.1; others are refused)",
+    )
+    p.add_argument("--fps", type=positive_float, default=30.0, help="frames per second (30)")
+    p.add_argument("--ghosts", type=int, default=0, help="translucent poses along the path (0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Take or compute the path, then write the page or serve it."""
+    result = ManifoldSet.load(args.result)
+    path = result if result.method == "path" else compute_path(args, result)
+    options = {"fps": args.fps, "ghosts": args.ghosts}
+    summary = {
+        "frames": path.points,
+        "component": int(path.component[0]) if path.points else None,
+        "max_residual": path.max_residual,
+        "step": path.params.get("step"),
+        "duration_s": round(max(path.points - 1, 0) / args.fps, 3),
+    }
+    if args.html:
+        written = write_animation_html(path, args.html, **options)
+        summary["html"] = str(written)
+        summary["bytes"] = written.stat().st_size
+        emit(summary, args.json)
+        return 0
+    viewer = LoopbackViewer(animation_html(path, **options), host=args.host, port=args.port)
+    summary["url"] = viewer.url
+    emit(summary, args.json, None if args.json else [f"{k}: {v}" for k, v in summary.items()])
+    if not args.json:
+        print(f"viewer at {viewer.url} (bound to {viewer.host} only); Ctrl-C to stop", flush=True)
+    sys.stdout.flush()
+    try:
+        viewer.serve_forever()
+    except KeyboardInterrupt:
+        print("viewer stopped", file=sys.stderr, flush=True)
+    return 0

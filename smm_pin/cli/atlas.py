@@ -1,0 +1,113 @@
+"""``smm atlas ROBOT --target ...``: continuation (atlas of charts, or a traced curve)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ..exceptions import InvalidParameter
+from .common import (
+    add_output_args,
+    add_robot_args,
+    add_task_args,
+    build_task,
+    finish,
+    load_robot_from_args,
+    positive_float,
+    positive_int,
+)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``atlas`` subcommand."""
+    p = sub.add_parser(
+        "atlas",
+        help="continuation: an atlas of charts (r ≥ 2) or a traced curve (r = 1), any URDF",
+        description="Cover a self-motion manifold with charts (Henderson; Jaillet & Porta). "
+        "Defaults are the paper's θ = π/6, ε = 0.1, σ = 0.3, β = 0.8.",
+    )
+    add_robot_args(p)
+    add_task_args(p)
+    p.add_argument("--sigma", type=positive_float, default=0.3, help="chart radius σ [rad]")
+    p.add_argument("--epsilon", type=positive_float, default=0.1, help="C1 tolerance ε [rad]")
+    p.add_argument(
+        "--theta", type=positive_float, default=math.pi / 6, help="C2 angle θ [rad] (< π/2)"
+    )
+    p.add_argument("--beta", type=positive_float, default=0.8, help="step reduction β (0..1)")
+    p.add_argument(
+        "--alpha-min", type=positive_float, default=0.1, help="smallest step fraction α"
+    )
+    p.add_argument(
+        "--max-charts", type=positive_int, default=100_000, help="stop after K charts"
+    )
+    p.add_argument(
+        "--seed-config",
+        nargs="+",
+        default=None,
+        metavar="Q",
+        help="seed configuration (n joint values [rad / m]); default: a random start projected",
+    )
+    p.add_argument(
+        "--all-components",
+        action="store_true",
+        help="every disjoint manifold (seeds from the sweep's clusters and random starts)",
+    )
+    p.add_argument(
+        "--starts", type=positive_int, default=200, help="random starts for seeding (default 200)"
+    )
+    p.add_argument("--rng-seed", type=int, default=0, help="seed of the random starts")
+    p.add_argument(
+        "--no-sweep", action="store_true", help="with --all-components: do not seed from a sweep"
+    )
+    add_output_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build the atlas and print its summary."""
+    from ..atlas import all_components, build_atlas
+
+    robot = load_robot_from_args(args)
+    task = build_task(robot, args)
+    options = dict(
+        sigma=args.sigma,
+        epsilon=args.epsilon,
+        theta=args.theta,
+        beta=args.beta,
+        alpha_min=args.alpha_min,
+        max_charts=args.max_charts,
+        rng=args.rng_seed,
+        starts=args.starts,
+    )
+    if args.all_components:
+        if args.seed_config is not None:
+            raise InvalidParameter(
+                "--seed-config", " ".join(args.seed_config), "not given with --all-components"
+            )
+        result = all_components(task, use_sweep=not args.no_sweep, **options)
+    else:
+        seed = None
+        if args.seed_config is not None:
+            try:
+                seed = [float(v) for v in args.seed_config]
+            except ValueError as err:
+                raise InvalidParameter(
+                    "--seed-config", " ".join(args.seed_config), f"{robot.nq} numbers"
+                ) from err
+        result = build_atlas(task, seed, **options)
+    s = result.summary()
+    lines = [
+        f"atlas: {s['robot']} {s['task']} target {s['target']}",
+        f"manifold dimension: {s['dimension']}   charts: {s['charts']}   "
+        f"components: {s['components']} {s['component_sizes']}",
+        f"time: {s['seconds']:.3f} s ({s['charts_per_second']} charts/s; projection "
+        f"{s['seconds_projection']:.3f} s, tangent {s['seconds_tangent']:.3f} s, "
+        f"search {s['seconds_search']:.3f} s, clipping {s['seconds_clipping']:.3f} s)",
+        f"max residual: {s['max_residual']:.3g}   complete: {s['complete']}   "
+        f"singular: {s['singular']}   boundary charts: {s['boundary_charts']}",
+    ]
+    if "closed_curves" in s:
+        lines.append(f"curves: {s['closed_curves']} closed, {s['open_curves']} open")
+    if getattr(args, "out", None):
+        lines.append(f"out: {args.out}")
+    return finish(result, args, lines)

@@ -1,0 +1,85 @@
+"""``smm path F.npz [--component K] [--from Q --to Q] [--step S] --out P.npz``.
+
+A continuous self-motion on one component of a result (see :mod:`smm_pin.path`).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ..manifold import ManifoldSet
+from ..path import DEFAULT_STEP, self_motion_path
+from .common import add_output_args, finish, positive_float, positive_int
+
+
+def add_path_args(p: argparse.ArgumentParser) -> None:
+    """``--component``, ``--from``, ``--to``, ``--step``, ``--neighbors`` (shared with animate)."""
+    p.add_argument(
+        "--component",
+        type=int,
+        default=None,
+        metavar="K",
+        help="component label (default: the one nearest --from, else the largest)",
+    )
+    p.add_argument(
+        "--from",
+        dest="start",
+        nargs="+",
+        type=float,
+        default=None,
+        metavar="Q",
+        help="start configuration, n joint values [rad] (alone: a loop through it)",
+    )
+    p.add_argument(
+        "--to",
+        dest="goal",
+        nargs="+",
+        type=float,
+        default=None,
+        metavar="Q",
+        help="goal configuration, n joint values [rad] (needs --from)",
+    )
+    p.add_argument(
+        "--step",
+        type=positive_float,
+        default=DEFAULT_STEP,
+        help=f"largest joint-space distance between frames [rad] (default {DEFAULT_STEP})",
+    )
+    p.add_argument(
+        "--neighbors",
+        type=positive_int,
+        default=10,
+        help="k of the nearest-neighbour graph when the result stores none (default 10)",
+    )
+
+
+def compute_path(args: argparse.Namespace, result: ManifoldSet) -> ManifoldSet:
+    """Run :func:`self_motion_path` with the parsed options."""
+    return self_motion_path(
+        result,
+        component=args.component,
+        start=args.start,
+        goal=args.goal,
+        step=args.step,
+        neighbors=args.neighbors,
+    )
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``path`` subcommand."""
+    p = sub.add_parser(
+        "path",
+        help="a continuous self-motion on one component (loop, or between two configurations)",
+    )
+    p.add_argument("result", metavar="F.npz", help="a result file (sweep, atlas, ca, …)")
+    add_path_args(p)
+    add_output_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute the path, save it with ``--out``, print its summary."""
+    result = ManifoldSet.load(args.result)
+    path = compute_path(args, result)
+    path.params["source"] = str(args.result)
+    return finish(path, args)

@@ -1,0 +1,64 @@
+"""``smm plot F.npz [G.npz ...] --out FIG.png [--axes q4 q5 q1]``.
+
+3-D projections of results coloured by component (the paper's Fig. 6), side by side.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ..manifold import ManifoldSet
+from ..viz.plot import DEFAULT_MAX_POINTS, plot_manifolds
+from .common import emit, positive_float, positive_int
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``plot`` subcommand."""
+    p = sub.add_parser(
+        "plot", help="3-D projections of results coloured by component (side by side)"
+    )
+    p.add_argument("results", nargs="+", metavar="F.npz", help="result files, one panel each")
+    p.add_argument("--out", required=True, metavar="FIG.png", help="image file to write")
+    p.add_argument(
+        "--axes", nargs=3, default=None, metavar="AXIS", help="three joints: q4 q5 q1 or names"
+    )
+    p.add_argument(
+        "--overlay", action="store_true", help="draw all files in one panel (e.g. a set and a path)"
+    )
+    p.add_argument(
+        "--max-points",
+        type=positive_int,
+        default=DEFAULT_MAX_POINTS,
+        help=f"points drawn per result, subsampled beyond (default {DEFAULT_MAX_POINTS:,})",
+    )
+    p.add_argument(
+        "--size", nargs=2, type=positive_float, default=None, metavar=("W", "H"), help="[inch]"
+    )
+    p.add_argument("--dpi", type=positive_int, default=100, help="dots per inch (default 100)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the files and draw them."""
+    results = [ManifoldSet.load(f) for f in args.results]
+    panels = [results] if args.overlay else [[r] for r in results]
+    summary = plot_manifolds(
+        panels,
+        args.out,
+        axes=args.axes,
+        max_points=args.max_points,
+        size=tuple(args.size) if args.size else None,
+        dpi=args.dpi,
+    )
+    lines = [f"wrote {summary['out']} ({summary['width']}×{summary['height']} px)"]
+    for f, panel in zip(
+        args.results if not args.overlay else ["+".join(args.results)],
+        summary["panels"],
+        strict=True,
+    ):
+        total = sum(panel["points"])
+        note = "" if panel["drawn"] >= total else " (subsampled for display)"
+        lines.append(f"{f}: {panel['drawn']:,} of {total:,} points drawn{note}")
+    emit(summary, args.json, lines)
+    return 0

@@ -1,0 +1,412 @@
+"""The sweep driver: grid the swept joints, solve every cell in closed form, cluster.
+
+:func:`sweep` is the analytic method of the paper (§3, its ref. [10]) for any
+arm with a registered :class:`~smm_pin.sweep.plugin.SweepPlugin`:
+
+1. each swept joint j gets N values over its range, both ends included
+   (``linspace(lower_j, upper_j, N)``; a full-turn joint gives −π and π, the
+   same angle, and both are kept, as in the paper's count of 144,648 points);
+2. the grid is processed in chunks of rows; the plugin returns every branch of
+   every cell of a chunk, written straight into one output buffer, so peak
+   memory stays near the size of the output;
+3. joint limits of bounded joints filter the solutions;
+4. the points are clustered into disjoint manifolds, by the grid graph
+   (:func:`~smm_pin.cluster.grid_components`) or by :class:`~smm_pin.cluster.TorusDBSCAN`;
+5. optionally, points are added along the folds (:mod:`smm_pin.sweep.refine`).
+
+Points come in grid order: cells in C order (first swept joint slowest), the
+branches of a cell together; refined points follow.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..cluster import TorusDBSCAN, grid_components
+from ..exceptions import InvalidParameter, NoPluginForRobot
+from ..manifold import ManifoldSet
+from ..tasks import Task
+from .plugin import SweepPlugin, find_plugin, plugins
+
+__all__ = [
+    "CLUSTERINGS",
+    "DBSCAN_EPS_STEPS",
+    "DBSCAN_MAX_POINTS",
+    "NOISE_FRACTION",
+    "SweepGrid",
+    "run_grid",
+    "sweep",
+]
+
+#: Clustering choices of :func:`sweep`.
+CLUSTERINGS = ("grid", "dbscan", "none")
+#: Default noise rule: components with fewer than this fraction of the points are noise.
+NOISE_FRACTION = 1e-3
+#: Default DBSCAN radius in grid steps.
+DBSCAN_EPS_STEPS = 7.0
+#: DBSCAN refuses more points than this (its neighbour graph would not fit in memory).
+DBSCAN_MAX_POINTS = 3_000_000
+#: Points checked against the closed form by ``check="sample"`` (about; evenly spaced).
+SAMPLE_CHECK = 2_000
+#: Points checked against Pinocchio, always (evenly spaced).
+PINOCCHIO_CHECK = 20
+
+
+class SweepGrid:
+    """The raw grid sweep: points, and per-cell validity and fold flags for clustering.
+
+    Attributes:
+        q: points, shape (P, n), grid order.
+        valid: shape (*grid, B), True where a branch gave a point.
+        fold_ok: shape (*grid, K), True where fold margin k holds.
+        axes: swept joint values per axis [rad].
+        closed: per axis, True for a full turn with both ends included.
+        solved_cells: cells where the plugin found a solution.
+    """
+
+    def __init__(self, q, valid, fold_ok, axes, closed) -> None:
+        self.q = q
+        self.valid = valid
+        self.fold_ok = fold_ok
+        self.axes = axes
+        self.closed = closed
+        self.solved_cells = 0
+
+    def index_of(self, params) -> NDArray[np.float64]:
+        """Fractional grid indices of swept joint values, shape (r,)."""
+        out = []
+        for v, a, c in zip(np.asarray(params, dtype=float), self.axes, self.closed, strict=True):
+            lo, step = a[0], (a[-1] - a[0]) / max(a.size - 1, 1)
+            if c:
+                v = lo + np.mod(v - lo, a[-1] - a[0])
+            out.append((v - lo) / step if step > 0 else 0.0)
+        return np.array(out)
+
+
+def _check_int(name: str, value: object, lo: int, hi: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InvalidParameter(name, value, f"an integer >= {lo}")
+    if value < lo or (hi is not None and value > hi):
+        raise InvalidParameter(name, value, f"an integer in [{lo}, {hi}]" if hi else f">= {lo}")
+    return int(value)
+
+
+def _limit_fixer(robot) -> Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None:
+    """A filter for bounded joints (None when every joint is periodic).
+
+    A bounded revolute joint's angle may sit in its range only after a turn of
+    2π (limits such as [0, 4]); the filter shifts it in place when that helps.
+    """
+    bounded = np.flatnonzero(~robot.periodic)
+    if bounded.size == 0:
+        return None
+    lo, hi = robot.lower[bounded], robot.upper[bounded]
+    revolute = np.array([robot.joint_kinds[j] == "revolute" for j in bounded])
+
+    def within(q: NDArray[np.float64]) -> NDArray[np.bool_]:
+        sub = q[..., bounded]
+        for sign in (1.0, -1.0):
+            shifted = sub + sign * 2.0 * math.pi
+            better = revolute & (sub < lo) if sign > 0 else revolute & (sub > hi)
+            better = better & (shifted >= lo) & (shifted <= hi)
+            sub = np.where(better, shifted, sub)
+        q[..., bounded] = sub
+        return np.all((sub >= lo - 1e-12) & (sub <= hi + 1e-12), axis=-1)
+
+    return within
+
+
+def run_grid(
+    plugin: SweepPlugin,
+    robot,
+    target: NDArray[np.float64],
+    n: int,
+    *,
+    chunk_cells: int = 1 << 18,
+    progress: bool = False,
+) -> SweepGrid:
+    """Sweep the plugin's joints over an N-per-axis grid, chunk by chunk.
+
+    Args:
+        plugin: the closed form.
+        robot: the robot (ranges, periodic flags, limits).
+        target: the task target.
+        n: grid points per swept joint, both ends included.
+        chunk_cells: cells per chunk (whole rows of the first axis).
+        progress: show a tqdm bar on stderr.
+
+    Returns:
+        The raw sweep.
+    """
+    axes = [np.linspace(robot.lower[j], robot.upper[j], n) for j in plugin.swept]
+    closed = [bool(robot.periodic[j]) for j in plugin.swept]
+    shape = tuple(a.size for a in axes)
+    nb, nj, nk = plugin.n_branches, robot.nq, len(plugin.folds)
+    row_cells = math.prod(shape[1:])
+    cells = math.prod(shape)
+    rows_per_chunk = max(1, chunk_cells // max(row_cells, 1))
+    # Upper bound on the points; pages never written are never resident.
+    buf = np.empty(cells * nb * nj)
+    valid_cell = np.zeros(cells, dtype=bool)
+    per_branch = None  # (cells, B), only once some cell has invalid branches
+    fold_ok = np.zeros((nk, cells), dtype=bool)
+    within = _limit_fixer(robot)
+    starts = range(0, shape[0], rows_per_chunk)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=shape[0], unit="row", desc=f"sweep N={n}", leave=False)
+    p = n_cells = 0
+    for r0 in starts:
+        r1 = min(r0 + rows_per_chunk, shape[0])
+        out = buf[p * nj :]
+        sol = plugin.solve_grid(target, (axes[0][r0:r1], *axes[1:]), out=out)
+        c0 = r0 * row_cells
+        q, ok = sol.q, np.asarray(sol.valid, dtype=bool)
+        if within is not None and q.size:
+            ok = ok & within(q)
+        k = int(ok.sum())
+        dest = buf[p * nj : (p + k) * nj].reshape(k, nj)
+        if ok.all():
+            if k and q.ctypes.data != dest.ctypes.data:  # the plugin did not write in place
+                dest[...] = q.reshape(-1, nj)
+        else:
+            dest[...] = q[ok]
+        where = c0 + sol.cells
+        if ok.all():
+            valid_cell[where] = True
+            if per_branch is not None:
+                per_branch[where] = True
+        else:
+            if per_branch is None:
+                per_branch = np.repeat(valid_cell[:, None], nb, axis=1)
+            per_branch[where] = ok
+            valid_cell[where] = ok.any(axis=1)
+        n_cells += int(sol.cells.size)
+        if nk:
+            fold_ok[:, c0 : r1 * row_cells] = sol.fold_ok
+        p += k
+        del sol, q, out
+        if bar is not None:
+            bar.update(r1 - r0)
+    if bar is not None:
+        bar.close()
+    points = buf[: p * nj].reshape(p, nj)
+    # Every branch shares its cell's validity unless joint limits cut some: a broadcast
+    # view then stands for the (cells, B) mask without storing it.
+    valid = (
+        per_branch if per_branch is not None else np.broadcast_to(valid_cell[:, None], (cells, nb))
+    )
+    grid = SweepGrid(
+        points,
+        valid.reshape(*shape, nb),
+        np.moveaxis(fold_ok.reshape(nk, *shape), 0, -1),
+        axes,
+        closed,
+    )
+    grid.solved_cells = n_cells
+    return grid
+
+
+def _residual(plugin, robot, task, q, check: str) -> tuple[float, int]:
+    """Largest task error: closed form on a sample (or all), Pinocchio on a few points."""
+    p = q.shape[0]
+    if p == 0:
+        return 0.0, 0
+    target = np.asarray(task.target_numbers())[: plugin.forward(q[:1]).shape[1]]
+    if check == "all":
+        worst = 0.0
+        for i in range(0, p, 1 << 20):
+            worst = max(worst, float(np.max(np.abs(plugin.forward(q[i : i + (1 << 20)]) - target))))
+        checked = p
+    else:
+        sample = q[:: max(1, p // SAMPLE_CHECK)]
+        worst = float(np.max(np.linalg.norm(plugin.forward(sample) - target, axis=1)))
+        checked = sample.shape[0]
+    worst = max(worst, float(np.max(task.errors(q[:: max(1, p // PINOCCHIO_CHECK)]))))
+    return worst, checked
+
+
+def sweep(
+    task: Task,
+    *,
+    n: int = 300,
+    cluster: str = "grid",
+    refine: bool = False,
+    progress: bool = False,
+    noise_fraction: float = NOISE_FRACTION,
+    eps: float | None = None,
+    min_samples: int = 4,
+    check: str = "sample",
+    chunk_cells: int = 1 << 18,
+    refine_spacing: float | None = None,
+    plugin: SweepPlugin | None = None,
+) -> ManifoldSet:
+    """Self-motion manifolds by the analytic sweep (paper §3).
+
+    Args:
+        task: the task (a position task for dh5).
+        n: grid points per swept joint, both ends included (≥ 2).
+        cluster: ``grid`` (grid-graph connectivity, linear), ``dbscan``
+            (:class:`~smm_pin.cluster.TorusDBSCAN`, at most
+            :data:`DBSCAN_MAX_POINTS` points) or ``none`` (every point label 0).
+        refine: add points along the folds, where the uniform grid leaves gaps.
+        progress: show a progress bar on stderr.
+        noise_fraction: noise rule: components with fewer than
+            ``max(1, ceil(noise_fraction × P))`` points are labelled −1 (P: grid points).
+        eps: DBSCAN radius [rad]; default 7 × the grid step (0.147 rad at N = 300),
+            reported as ``info["dbscan_eps"]``. Use it with ``refine=True``: without
+            refinement the gaps at folds (≈ √step) exceed any small radius.
+        min_samples: DBSCAN core-point threshold.
+        check: ``sample`` (closed-form residual of about 2,000 evenly spaced
+            points) or ``all``; about 20 points are always checked with Pinocchio.
+        chunk_cells: grid cells per chunk.
+        refine_spacing: target spacing of refined points [rad]; default the grid step.
+        plugin: use this plugin instead of looking one up.
+
+    Returns:
+        The points (method ``sweep``), component labels and diagnostics.
+
+    Raises:
+        NoPluginForRobot: no registered plugin models the robot.
+        InvalidParameter: a bad option, or a task kind the plugin does not solve.
+        InvalidTarget: a target the swept joints do not parametrise (dh5: the base axis).
+    """
+    t_start = time.perf_counter()
+    if not isinstance(task, Task):
+        raise InvalidParameter("task", task, "a Task (PositionTask, …)")
+    n = _check_int("n", n, 2, 100_000)
+    if cluster not in CLUSTERINGS:
+        raise InvalidParameter("cluster", cluster, f"one of {', '.join(CLUSTERINGS)}")
+    for name, flag in (("refine", refine), ("progress", progress)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise InvalidParameter(name, flag, "True or False")
+    if not (isinstance(noise_fraction, (int, float)) and 0.0 <= noise_fraction < 1.0):
+        raise InvalidParameter("noise_fraction", noise_fraction, "a number in [0, 1)")
+    if eps is not None and not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0):
+        raise InvalidParameter("eps", eps, "a finite number > 0 [rad] or None")
+    min_samples = _check_int("min_samples", min_samples, 1)
+    if check not in ("sample", "all"):
+        raise InvalidParameter("check", check, "sample or all")
+    chunk_cells = _check_int("chunk_cells", chunk_cells, 1)
+    robot = task.robot
+    plug = plugin if plugin is not None else find_plugin(robot, task.frame)
+    if plug is None:
+        raise NoPluginForRobot(robot.source, plugins())
+    if task.kind not in plug.task_kinds:
+        kinds = ", ".join(plug.task_kinds)
+        raise InvalidParameter("task kind", task.kind, f"one of {kinds} (sweep plugin {plug.name})")
+    target = np.asarray(task.target_numbers(), dtype=float)
+    empty_reason = plug.check_target(target)
+    params = {"n": n, "cluster": cluster, "refine": bool(refine), "plugin": plug.name}
+    info: dict = {
+        "swept_joints": [robot.joint_names[j] for j in plug.swept],
+        "grid": [n] * len(plug.swept),
+        "cells": n ** len(plug.swept),
+        "branches": plug.n_branches,
+    }
+    warnings = list(plug.warnings(target))
+    junctions = list(plug.junctions(target))
+    if junctions:
+        info["junctions"] = len(junctions)
+
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    grid = run_grid(plug, robot, target, n, chunk_cells=chunk_cells, progress=progress)
+    timings["sweep_s"] = time.perf_counter() - t0
+    q = grid.q
+    p_grid = q.shape[0]
+    info["valid_cells"] = grid.solved_cells
+    info["grid_points"] = p_grid
+
+    refined = None
+    if refine and p_grid:
+        from .refine import refine_folds
+
+        t0 = time.perf_counter()
+        refined = refine_folds(plug, robot, target, grid, spacing=refine_spacing)
+        timings["refine_s"] = time.perf_counter() - t0
+        info["refined_points"] = int(refined.q.shape[0])
+        info["refine_spacing"] = refined.spacing
+
+    min_points = max(1, math.ceil(noise_fraction * p_grid))
+    info["noise_rule"] = (
+        f"components with fewer than {min_points} points "
+        f"(noise_fraction {noise_fraction:g} of {p_grid} grid points) are noise (-1)"
+    )
+    t0 = time.perf_counter()
+    if cluster == "grid":
+        comps = grid_components(
+            grid.valid,
+            grid.fold_ok,
+            plug.folds,
+            grid.closed,
+            junctions=[(grid.index_of(par), groups) for par, groups in junctions],
+            min_points=min_points,
+        )
+        labels = comps.labels
+        info.update(
+            sheets=comps.sheets,
+            seam_joins=comps.seam_joins,
+            fold_joins=comps.fold_joins,
+            junction_joins=comps.junction_joins,
+            noise_components=comps.noise_components,
+        )
+        if refined is not None:
+            labels = np.concatenate([labels, labels[refined.parent]])
+    elif cluster == "dbscan":
+        pts = q if refined is None else np.concatenate([q, refined.q])
+        if pts.shape[0] > DBSCAN_MAX_POINTS:
+            raise InvalidParameter(
+                "cluster",
+                "dbscan",
+                f"grid or none for more than {DBSCAN_MAX_POINTS:,} points "
+                f"(n={n} gives {pts.shape[0]:,})",
+            )
+        step = max((a[1] - a[0]) for a in grid.axes) if n > 1 else 1.0
+        eps_used = float(eps) if eps is not None else DBSCAN_EPS_STEPS * float(step)
+        db = TorusDBSCAN(
+            eps=eps_used, min_samples=min_samples, periodic=robot.periodic, min_points=min_points
+        ).fit(pts)
+        labels = db.labels_
+        info.update(
+            dbscan_eps=eps_used, dbscan_min_samples=min_samples, dbscan_algorithm=db.algorithm_
+        )
+    else:
+        total = p_grid + (0 if refined is None else refined.q.shape[0])
+        labels = np.zeros(total, dtype=np.int64)
+    timings["cluster_s"] = time.perf_counter() - t0
+    if refined is not None:
+        q = np.concatenate([q, refined.q])
+
+    t0 = time.perf_counter()
+    max_residual, checked = _residual(plug, robot, task, q, check)
+    timings["check_s"] = time.perf_counter() - t0
+    info["residual_checked"] = checked
+    if q.shape[0] == 0:
+        info["empty_reason"] = empty_reason or (
+            f"no grid cell has a solution at n={n}: the manifold is empty or smaller "
+            "than the grid step; try a larger n"
+        )
+    if warnings:
+        info["warnings"] = warnings
+    info.update({k: round(v, 6) for k, v in timings.items()})
+    return ManifoldSet(
+        q=q,
+        component=labels,
+        method="sweep",
+        robot=robot.source,
+        task=task.to_dict(),
+        joint_names=list(robot.joint_names),
+        params=params,
+        seconds=time.perf_counter() - t_start,
+        max_residual=max_residual,
+        locked_joints=list(robot.locked_joints),
+        info=info,
+    )

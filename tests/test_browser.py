@@ -1,0 +1,213 @@
+"""The standalone page in a real headless Chromium, and the loopback-only viewer.
+
+Chromium comes from Debian's ``chromium`` package (``.ci/run`` installs it).
+Outside CI a missing browser skips the screenshot tests; with ``CI=true`` it fails.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+from test_viz_data import dh5_set, panda_page
+
+from smm_pin.exceptions import InvalidParameter
+from smm_pin.path import self_motion_path
+from smm_pin.viz.html import write_animation_html
+from smm_pin.viz.server import LoopbackViewer
+
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--hide-scrollbars",
+    "--virtual-time-budget=2000",
+]
+SIZE = (480, 360)
+
+
+def chromium() -> str:
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe is None:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("chromium is not installed (apt-get install chromium); CI needs it")
+        pytest.skip("chromium is not installed (apt-get install chromium)")
+    return exe
+
+
+def screenshot(page: Path, fragment: str, out: Path) -> np.ndarray:
+    exe = chromium()
+    with tempfile.TemporaryDirectory(prefix="smm-chromium-") as profile:
+        cmd = [
+            exe,
+            *FLAGS,
+            f"--user-data-dir={profile}",
+            f"--window-size={SIZE[0]},{SIZE[1]}",
+            f"--screenshot={out}",
+            f"{page.resolve().as_uri()}#{fragment}",
+        ]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    assert out.is_file(), f"no screenshot (exit {proc.returncode}): {proc.stderr[-2000:]}"
+    return np.asarray(Image.open(out).convert("RGB")).astype(float) / 255.0
+
+
+def hue_mask(img: np.ndarray, lo: float, hi: float, min_sat: float = 0.5) -> np.ndarray:
+    """Pixels whose hue is in [lo, hi] degrees, saturated and not dark."""
+    mx, mn = img.max(axis=2), img.min(axis=2)
+    delta = np.where(mx - mn > 1e-9, mx - mn, 1.0)
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    hue = np.where(
+        mx == r,
+        (60 * (g - b) / delta) % 360,
+        np.where(mx == g, 60 * (b - r) / delta + 120, 60 * (r - g) / delta + 240),
+    )
+    sat = np.where(mx > 0, (mx - mn) / np.where(mx > 0, mx, 1), 0)
+    return (hue >= lo) & (hue <= hi) & (sat >= min_sat) & (mx >= 0.25) & (mx - mn > 1e-9)
+
+
+@pytest.fixture(scope="module")
+def dh5_page(tmp_path_factory):
+    path = self_motion_path(dh5_set(), step=0.08)
+    out = tmp_path_factory.mktemp("browser") / "dh5.html"
+    write_animation_html(path, out, ghosts=0)
+    return out, path
+
+
+@pytest.mark.browser
+def test_dh5_animation_draws_the_robot_and_moves(tmp_path, dh5_page):
+    page, path = dh5_page
+    half = path.points // 2
+    a = screenshot(page, "frame=0,still", tmp_path / "a.png")
+    b = screenshot(page, f"frame={half},still", tmp_path / "b.png")
+    assert a.shape == b.shape == (SIZE[1], SIZE[0], 3)
+    # dh5 links are orange (rgba 0.85 0.45 0.1, hue 28°); the sky background is blue
+    orange_a, orange_b = hue_mask(a, 15, 45), hue_mask(b, 15, 45)
+    assert orange_a.sum() > 300 and orange_b.sum() > 300, (orange_a.sum(), orange_b.sum())
+    # the robot moved: its pixels are elsewhere, and the images differ
+    moved = np.logical_xor(orange_a, orange_b).sum()
+    assert moved > 300, moved
+    changed = (np.abs(a - b).sum(axis=2) > 0.2).mean()
+    assert changed > 0.005, changed
+    # ``#t=SECONDS`` freezes the same pose as ``#frame=K`` (K / fps seconds)
+    c = screenshot(page, f"t={half / 30.0},still", tmp_path / "c.png")
+    assert (np.abs(b - c).sum(axis=2) > 0.2).mean() < 0.001
+
+
+@pytest.mark.browser
+def test_panda_meshes_are_drawn(tmp_path):
+    """example-robot-data meshes (Collada, gzip-embedded in the page) render."""
+    path, text = panda_page()
+    page = tmp_path / "panda.html"
+    page.write_text(text, encoding="utf-8")
+    a = screenshot(page, f"frame={path.points // 3},still", tmp_path / "a.png")
+    # the Panda's white shells: bright, unsaturated pixels (the background is saturated blue)
+    white = (a.min(axis=2) > 0.7) & (a.max(axis=2) - a.min(axis=2) < 0.12)
+    assert white.sum() > 500, white.sum()
+    # its black joint covers, and the red target marker
+    assert (a.max(axis=2) < 0.2).sum() > 50
+    assert (hue_mask(a, 0, 8) | hue_mask(a, 352, 360)).sum() > 30
+
+
+# -- the loopback viewer ------------------------------------------------------------------
+
+
+def _listening(pid: int) -> list[str]:
+    """Addresses ``ip:port`` of the TCP sockets process ``pid`` listens on (Linux /proc)."""
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            link = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        m = re.fullmatch(r"socket:\[(\d+)\]", link)
+        if m:
+            inodes.add(m.group(1))
+    out = []
+    for proto in ("tcp", "tcp6"):
+        try:
+            lines = Path(f"/proc/{pid}/net/{proto}").read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            fields = line.split()
+            if fields[3] == "0A" and fields[9] in inodes:  # 0A: LISTEN
+                hexaddr, hexport = fields[1].split(":")
+                raw = bytes.fromhex(hexaddr)
+                # /proc prints each 32-bit word in host (little-endian) order
+                raw = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))
+                family = socket.AF_INET if len(raw) == 4 else socket.AF_INET6
+                out.append(f"{socket.inet_ntop(family, raw)}:{int(hexport, 16)}")
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_serve_binds_loopback_only_and_stops_on_ctrl_c(tmp_path):
+    path = self_motion_path(dh5_set(), step=0.1)
+    f = path.save(tmp_path / "p.npz")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "smm_pin", "animate", str(f), "--serve", "--port", "0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        url = None
+        deadline = time.monotonic() + 120
+        while url is None and time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            m = re.match(r"url: (http://\S+)", line)
+            url = m.group(1) if m else None
+        assert url is not None, proc.stderr.read() if proc.poll() is not None else "no url"
+        assert url.startswith("http://127.0.0.1:")
+        addrs = _listening(proc.pid)
+        assert addrs, "the viewer listens on no socket"
+        assert all(a.startswith("127.0.0.1:") for a in addrs), addrs
+        assert url.rstrip("/").endswith(addrs[0].split(":")[1])
+        with urllib.request.urlopen(url, timeout=30) as resp:
+            body = resp.read().decode()
+        assert resp.status == 200 and "MeshCat.Viewer" in body
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=30)
+        err = proc.stderr.read()
+        assert code == 0 and "viewer stopped" in err and "Traceback" not in err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_viewer_refuses_other_interfaces():
+    for host in ("0.0.0.0", "192.168.1.10", "::", "localhost", "example.org"):
+        with pytest.raises(InvalidParameter, match="loopback"):
+            LoopbackViewer("<html></html>", host=host)
+
+
+def test_viewer_serves_the_page_in_process():
+    with LoopbackViewer("<html>smm</html>") as viewer:
+        assert viewer.host == "127.0.0.1" and viewer.port > 0
+        with urllib.request.urlopen(viewer.url, timeout=30) as resp:
+            assert resp.read() == b"<html>smm</html>"
+        viewer.update("<html>new</html>")
+        with urllib.request.urlopen(viewer.url + "index.html", timeout=30) as resp:
+            assert resp.read() == b"<html>new</html>"
+        with pytest.raises(urllib.error.HTTPError):
+            urllib.request.urlopen(viewer.url + "secret", timeout=30)
