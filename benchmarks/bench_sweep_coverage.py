@@ -6,8 +6,8 @@ Coverage figure: the largest wrap-around joint-space distance [rad] from a dense
 reference set on the manifold to the nearest point of a sweep (a one-sided
 Hausdorff distance, :func:`smm_pin.neighbors.coverage_distance`); also its 99th
 percentile and mean. The reference (:func:`smm_pin.sweep.refine.reference_set`)
-is every branch at 100,000 random (off-grid) (q4, q5) pairs, plus a sweep at
-N = 601 refined along its folds to a quarter of its grid step, so it samples
+is every branch at 20,000 random (off-grid) (q4, q5) pairs, plus a sweep at
+N = 301 refined along its folds to a quarter of its grid step, so it samples
 the folds and their corners, where uniform sweeps are sparsest. N = 6000
 (5.7 × 10⁷ points) is evaluated chunk by chunk of rows, never held whole.
 """
@@ -57,6 +57,8 @@ def uniform_chunked(plugin, robot, target, reference, n, rows=200):
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--target", nargs=3, type=float, default=[0.2, 0.0, 0.3])
+    ap.add_argument("--random-cells", type=int, default=20_000)
+    ap.add_argument("--ref-n", type=int, default=301, help="N of the refined reference sweep")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     robot = smm_pin.load_robot("dh5")
@@ -64,8 +66,10 @@ def main() -> int:
     plugin = Dh5Plugin()
     target = np.asarray(args.target)
     t0 = time.perf_counter()
-    ref = reference_set(plugin, robot, target, random_cells=100_000, n=601)
+    ref = reference_set(plugin, robot, target, random_cells=args.random_cells, n=args.ref_n)
     rows = [{"set": "reference", "points": int(ref.shape[0]), "seconds": time.perf_counter() - t0}]
+    if not args.json:
+        print(rows[-1], flush=True)
     for n, refine in ((300, False), (300, True), (1000, False), (1000, True), (3000, False)):
         m = sweep(task, n=n, refine=refine, cluster="none")
         rows.append(

@@ -22,18 +22,36 @@ Classes and functions (``Q`` is always (B, n), joint coordinates [rad / m]):
 - :class:`BatchTask` ``(task)`` (or :func:`batch_task`): the batched twin of a
   :class:`~smm_pin.tasks.Task` (position, pose, axis):
   ``residual(Q) -> (B, m)``, ``residual_and_jacobian(Q) -> ((B, m), (B, m, n))``,
-  ``errors(Q) -> (B,)`` equal to :meth:`Task.error` row by row.
+  ``errors(Q) -> (B,)`` equal to :meth:`Task.error` row by row (the axis task's
+  error rejects a reversed axis).
 - :func:`newton_project` ``(btask, Q0, ...) -> BatchProjection``: the batched
   twin of :func:`smm_pin.newton.project` (pseudo-inverse steps, eq. 14), with a
-  per-row step bound, a per-row distance budget, an optional coordinate held
-  fixed per row (projection onto M ∩ {q_i = const}), and clipping to the joint
-  box.
+  per-row step bound, a per-row distance budget, coordinates held fixed per row
+  (projection onto M ∩ {q_i = const}), and clipping to the joint box.
+  ``BatchProjection`` has ``q``, ``converged``, ``iterations``, ``error`` and
+  ``distance``, one row per start; like :func:`~smm_pin.newton.project`, a row
+  is converged when its error is ≤ 10 · tol.
+- :func:`batch_log3`: rotation vectors of (B, 3, 3) rotations (``pinocchio.log3``).
+
+Cost: one FK + Jacobian is about 0.5 µs per configuration for blocks of
+10³–10⁴ (dh5, 5 joints, on a 2-core Xeon); a Newton step with the solve about
+1.5 µs. Blocks larger than ~4096 rows get slower (cache); split them.
+
+Layout: inside, arrays keep the batch axis last ("structure of arrays":
+rotations (3, 3, B), Jacobians (m, n, B)), so each operation is one long
+contiguous NumPy loop; the private ``_soa`` methods take and return that
+layout (q as (n, B)) for callers that iterate, like the cellular automaton.
 
 Example:
-    >>> bk = BatchKinematics(robot)                      # doctest: +SKIP
-    >>> R, p, J = bk.frame_jacobian(Q)                   # Q: (B, n)
-    >>> proj = newton_project(batch_task(task), Q)       # B projections at once
-    >>> proj.q[proj.converged]                           # points on the manifold
+    >>> import numpy as np
+    >>> from smm_pin import PositionTask, load_robot
+    >>> from smm_pin.batch_kinematics import BatchKinematics, batch_task, newton_project
+    >>> robot = load_robot("dh5")
+    >>> task = PositionTask(robot, [0.2, 0.0, 0.3])
+    >>> Q = robot.random_configurations(1000, np.random.default_rng(0))
+    >>> R, p, J = BatchKinematics(robot).frame_jacobian(Q)   # (1000, 3, 3), (1000, 3), (1000, 6, 5)
+    >>> proj = newton_project(batch_task(task), Q, max_step=0.5)   # 1000 projections at once
+    >>> on_manifold = proj.q[proj.converged]                     # ‖f‖ ≤ 1e-11 each
 """
 
 from __future__ import annotations

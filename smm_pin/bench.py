@@ -22,7 +22,7 @@ from dataclasses import dataclass
 __all__ = ["CASE_MODULES", "BenchCase", "benchmark", "cases", "machine", "run_case"]
 
 #: Modules that register benchmark cases when imported.
-CASE_MODULES: tuple[str, ...] = ("smm_pin.sweep.bench", "smm_pin.atlas.bench")
+CASE_MODULES: tuple[str, ...] = ("smm_pin.sweep.bench", "smm_pin.atlas.bench", "smm_pin.ca.bench")
 
 Setup = Callable[[], "tuple[Callable[[], object], Callable[[object], dict] | None]"]
 

@@ -33,13 +33,12 @@ from scipy import ndimage, sparse
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from sklearn.base import BaseEstimator, ClusterMixin
-from sklearn.cluster import DBSCAN
 
 from .angles import wrapped_distance
 from .exceptions import InvalidParameter
 from .neighbors import WrappedKDTree
 
-__all__ = ["SKLEARN_MAX_PAIRS", "GridComponents", "TorusDBSCAN", "grid_components", "relabel"]
+__all__ = ["GridComponents", "SKLEARN_MAX_PAIRS", "TorusDBSCAN", "grid_components", "relabel"]
 
 #: ``TorusDBSCAN(algorithm="auto")`` uses scikit-learn up to this many neighbour pairs.
 SKLEARN_MAX_PAIRS = 5_000_000
@@ -184,6 +183,8 @@ class TorusDBSCAN(ClusterMixin, BaseEstimator):
         i = np.concatenate([pairs[:, 0], pairs[:, 1]])
         j = np.concatenate([pairs[:, 1], pairs[:, 0]])
         graph = sparse.csr_matrix((np.concatenate([d, d]), (i, j)), shape=(p, p))
+        from sklearn.cluster import DBSCAN
+
         db = DBSCAN(eps=eps, min_samples=min_samples, metric="precomputed").fit(graph)
         return db.labels_, np.asarray(db.core_sample_indices_)
 

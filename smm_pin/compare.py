@@ -1,114 +1,83 @@
-"""Cross-method comparison: match components, measure mutual coverage.
+"""Run the methods on one task and compare them: the paper's Table 2, measured here.
 
-Different methods label the same manifold differently. :func:`match_components`
-pairs the components of two results by nearest-neighbour votes (with
-wrap-around): each point of one result votes for the component of its nearest
-point in the other; components that are each other's majority choice are the
-same manifold. What does not pair up is reported as a disagreement, never
-dropped.
+:func:`compare_methods` runs each method ``repeat`` times (median wall time),
+matches every result's components against a reference
+(:func:`smm_pin.matching.match_components`: the sweep when it applies, else
+the cellular automaton), and collects points, components, coverage of each
+method by the reference and of the reference by it, and the largest residual.
+Disagreements — a component one method has and another lacks — are listed.
 
-Coverage of A by B, per matched pair, is the largest wrap-around distance from
-a point of A's component to the nearest point of B's (a one-sided Hausdorff
-distance, :func:`smm_pin.neighbors.coverage_distance`) [rad].
+The default line-up (:func:`default_methods`) for a robot a sweep plugin
+models: sweep N = 300 (with ``full``: N = 6000 and N = 300 refined), the atlas
+with the paper's parameters on all components seeded by random starts only
+(the pure continuation method), the cellular automaton, and the hybrid. For
+other robots: CA, atlas and hybrid (CA finder).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import statistics
+import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .exceptions import InvalidParameter
 from .manifold import ManifoldSet
-from .neighbors import WrappedKDTree, coverage_distance
+from .matching import ComponentMatch, match_components
+from .tasks import Task
 
-__all__ = ["ComponentMatch", "Comparison", "compare_results", "match_components"]
+__all__ = [
+    "PAPER_TABLE2",
+    "Comparison",
+    "compare_methods",
+    "compare_results",
+    "default_methods",
+]
 
+#: The paper's Table 2 (i7-9700F, Python): method → (runtime [s], points).
+PAPER_TABLE2: dict[str, tuple[float, float | None]] = {
+    "sweep": (0.46, 144_648),
+    "sweep-6000": (165.46, 5.7e7),
+    "atlas": (11.9, 2_227),
+    "ca": (11_347.0, None),
+}
 
-@dataclass(frozen=True)
-class ComponentMatch:
-    """One manifold as seen by two methods.
-
-    Attributes:
-        label_a: component label in result A.
-        label_b: component label in result B.
-        share_ab: fraction of A's points whose nearest B point is in ``label_b``.
-        share_ba: fraction of B's points whose nearest A point is in ``label_a``.
-        coverage_ab: largest distance from A's points to B's component [rad].
-        coverage_ba: largest distance from B's points to A's component [rad].
-    """
-
-    label_a: int
-    label_b: int
-    share_ab: float
-    share_ba: float
-    coverage_ab: float
-    coverage_ba: float
+Runner = Callable[[Task], ManifoldSet]
 
 
-def _votes(
-    src: ManifoldSet, dst: ManifoldSet, periodic: np.ndarray
-) -> dict[int, tuple[int, float]]:
-    """For each component of src: (majority component of dst, its share of the votes)."""
-    keep = dst.component >= 0
-    tree = WrappedKDTree(dst.q[keep], periodic)
-    dst_labels = dst.component[keep]
-    out: dict[int, tuple[int, float]] = {}
-    for k in src.labels:
-        _, idx = tree.query(src.q[src.component == k])
-        votes = np.bincount(dst_labels[np.asarray(idx)])
-        best = int(np.argmax(votes))
-        out[k] = (best, float(votes[best] / votes.sum()))
-    return out
-
-
-def match_components(
-    a: ManifoldSet, b: ManifoldSet, periodic: np.ndarray
-) -> tuple[list[ComponentMatch], list[str]]:
-    """Pair the components of two results and measure coverage both ways.
+def default_methods(
+    task: Task, *, full: bool = False, ca_cell: float = 0.05, rng: int = 0
+) -> dict[str, Runner]:
+    """The methods compared by ``smm compare``, by name.
 
     Args:
-        a: first result.
-        b: second result (same robot and task).
-        periodic: the robot's periodic-joint mask, shape (n,).
+        task: the task.
+        full: add the sweep at N = 6000 and the refined N = 300 sweep.
+        ca_cell: cellular-automaton cell side [rad].
+        rng: seed of the atlas's random starts.
 
     Returns:
-        The matches (sorted by A's label) and human-readable disagreements
-        (components of either result that pair with nothing, or pair ambiguously).
+        Name → function of the task returning a result; the reference first.
     """
-    if a.n_components == 0 or b.n_components == 0:
-        if a.n_components == b.n_components:
-            return [], []
-        return [], [f"{a.method}: {a.n_components} components, {b.method}: {b.n_components}"]
-    ab = _votes(a, b, periodic)
-    ba = _votes(b, a, periodic)
-    matches: list[ComponentMatch] = []
-    issues: list[str] = []
-    for ka, (kb, share) in ab.items():
-        back, share_back = ba[kb]
-        if back != ka:
-            issues.append(
-                f"{a.method} component {ka} lies mostly on {b.method} component {kb}, "
-                f"which lies mostly on {a.method} component {back}"
-            )
-            continue
-        pa, pb = a.component_points(ka), b.component_points(kb)
-        matches.append(
-            ComponentMatch(
-                ka,
-                kb,
-                share,
-                share_back,
-                float(coverage_distance(pa, pb, periodic).max()),
-                float(coverage_distance(pb, pa, periodic).max()),
-            )
-        )
-    matched_b = {m.label_b for m in matches}
-    for kb in b.labels:
-        if kb not in matched_b:
-            issues.append(f"{b.method} component {kb} matches no {a.method} component")
-    return matches, issues
+    from .atlas import all_components
+    from .ca import cellular_automata
+    from .hybrid import hybrid, sweep_applies
+
+    methods: dict[str, Runner] = {}
+    has_sweep = sweep_applies(task)
+    if has_sweep:
+        from .sweep import sweep
+
+        methods["sweep"] = lambda t: sweep(t, n=300)
+        if full:
+            methods["sweep-6000"] = lambda t: sweep(t, n=6000, progress=False)
+            methods["sweep-refined"] = lambda t: sweep(t, n=300, refine=True)
+    methods["ca"] = lambda t: cellular_automata(t, cell=ca_cell)
+    methods["atlas"] = lambda t: all_components(t, use_sweep=False, rng=rng)
+    methods["hybrid"] = lambda t: hybrid(t, ca_cell=max(ca_cell, 0.1))
+    return methods
 
 
 @dataclass
@@ -116,11 +85,11 @@ class Comparison:
     """Results of several methods on one task, matched against a reference.
 
     Attributes:
-        results: the results by method name.
+        results: the (last) result of each method, by name.
         reference: the name of the result the others are matched against.
         matches: per other method, its component matches with the reference.
         disagreements: everything that did not pair up, as sentences.
-        seconds: per method, the wall times measured (one per repeat) [s].
+        seconds: per method, the wall time of each run [s].
     """
 
     results: dict[str, ManifoldSet]
@@ -144,14 +113,19 @@ class Comparison:
         out = []
         for name, r in self.results.items():
             times = self.seconds.get(name) or [r.seconds]
+            paper = PAPER_TABLE2.get(name)
             row = {
                 "method": name,
-                "median_s": float(np.median(times)),
+                "median_s": statistics.median(times),
                 "runs": len(times),
+                "paper_s": paper[0] if paper else None,
+                "paper_points": paper[1] if paper else None,
                 "points": r.points,
                 "components": r.n_components,
                 "component_sizes": r.component_sizes,
                 "max_residual": r.max_residual,
+                "coverage_of_ref": None,
+                "coverage_by_ref": None,
             }
             if name != self.reference:
                 ms = self.matches.get(name, [])
@@ -170,6 +144,34 @@ class Comparison:
             "matches": {name: [m.__dict__ for m in ms] for name, ms in self.matches.items()},
             "disagreements": list(self.disagreements),
         }
+
+    def table(self) -> str:
+        """The comparison as a Markdown table (the paper's Table 2 beside this machine's)."""
+        head = (
+            "| method | median s (runs) | paper s | points | paper points | components "
+            f"| covers {self.reference} [rad] | covered by {self.reference} [rad] "
+            "| max residual |"
+        )
+        lines = [head, "|" + "---|" * 9]
+        for row in self.rows():
+            lines.append(
+                f"| {row['method']} | {row['median_s']:.4g} ({row['runs']}) "
+                f"| {_num(row['paper_s'])} | {row['points']:,} | {_num(row['paper_points'])} "
+                f"| {row['components']} {row['component_sizes']} "
+                f"| {_num(row['coverage_of_ref'])} | {_num(row['coverage_by_ref'])} "
+                f"| {row['max_residual']:.1e} |"
+            )
+        return "\n".join(lines)
+
+
+def _num(v: float | None) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float) and v >= 1e6:
+        return f"{v:.2g}"
+    if isinstance(v, int) or float(v).is_integer():
+        return f"{int(v):,}"
+    return f"{v:.3g}"
 
 
 def compare_results(
@@ -210,3 +212,41 @@ def compare_results(
                 f"{name} has {results[name].n_components}"
             )
     return Comparison(dict(results), ref, matches, issues, dict(seconds or {}))
+
+
+def compare_methods(
+    task: Task,
+    methods: Mapping[str, Runner] | None = None,
+    *,
+    repeat: int = 1,
+    progress: Callable[[str], None] | None = None,
+    **options,
+) -> Comparison:
+    """Run methods on one task ``repeat`` times each and compare their results.
+
+    Args:
+        task: the task.
+        methods: name → runner; :func:`default_methods` (with ``options``) when None.
+            The first is the reference.
+        repeat: runs per method; the table gives the median wall time.
+        progress: called with a line of text before each method runs.
+        **options: passed to :func:`default_methods` (``full``, ``ca_cell``, ``rng``).
+
+    Returns:
+        The :class:`Comparison` (the last run's result of each method).
+    """
+    if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
+        raise InvalidParameter("repeat", repeat, "an integer ≥ 1")
+    methods = dict(methods) if methods is not None else default_methods(task, **options)
+    results: dict[str, ManifoldSet] = {}
+    seconds: dict[str, list[float]] = {}
+    for name, run in methods.items():
+        if progress is not None:
+            progress(f"running {name} ({repeat}×)")
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            results[name] = run(task)
+            times.append(time.perf_counter() - t0)
+        seconds[name] = times
+    return compare_results(results, task.robot.periodic, seconds=seconds)

@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .angles import wrap, wrapped_distance
+from .angles import wrap, wrap_to_pi, wrapped_delta
 from .exceptions import (
     FrameNotFound,
     InvalidParameter,
@@ -206,6 +206,8 @@ class Robot:
         if np.any(~self.periodic & unlimited):
             bad = self.joint_names[int(np.argmax(~self.periodic & unlimited))]
             raise MalformedUrdf(source, f"prismatic joint {bad!r} has no finite limits")
+        self._all_periodic = bool(self.periodic.all())
+        self._q_shape = (int(self.model.nq),)
         self.lower = np.where(self.periodic, -math.pi, lo)
         self.upper = np.where(self.periodic, math.pi, hi)
         self.frames = [f.name for f in self.model.frames]
@@ -270,11 +272,19 @@ class Robot:
     # -- configurations -------------------------------------------------------------
     def wrap(self, q: ArrayLike) -> NDArray[np.float64]:
         """Wrap the periodic coordinates of ``q`` (shape (..., n)) to [−π, π)."""
+        if self._all_periodic:  # fast path: no mask indexing (hot in Newton loops)
+            return wrap_to_pi(q)
         return wrap(q, self.periodic)
+
+    def delta(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
+        """Shortest difference ``a − b`` with wrap-around, shapes (..., n)."""
+        if self._all_periodic:
+            return wrap_to_pi(np.subtract(a, b, dtype=float))
+        return wrapped_delta(a, b, self.periodic)
 
     def distance(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
         """Joint-space distance with wrap-around, shapes (..., n) → (...)."""
-        return wrapped_distance(a, b, self.periodic)
+        return np.linalg.norm(self.delta(a, b), axis=-1)
 
     def within_limits(self, q: ArrayLike, tol: float = 1e-9) -> NDArray[np.bool_]:
         """True where the bounded coordinates of ``q`` (shape (..., n)) are inside limits."""
@@ -293,7 +303,7 @@ class Robot:
     # -- kinematics -----------------------------------------------------------------
     def _q(self, q: ArrayLike) -> NDArray[np.float64]:
         q = np.asarray(q, dtype=float)
-        if q.shape != (self.nq,):
+        if q.shape != self._q_shape:
             raise InvalidParameter("configuration shape", q.shape, f"({self.nq},)")
         return q
 
@@ -331,11 +341,26 @@ class Robot:
             The frame placement and its Jacobian (6, n).
         """
         fid = self.frame_id(frame)
-        q = self._q(q)
-        pin.computeJointJacobians(self.model, self.data, q)
-        pin.updateFramePlacements(self.model, self.data)
-        jac = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
-        return self.data.oMf[fid].copy(), np.array(jac)
+        # computeFrameJacobian runs forward kinematics and one frame Jacobian, much
+        # cheaper than all joint Jacobians, and stores the frame placement in
+        # data.oMf[fid] (oMi[parent] * placement): copy it rather than recompute it.
+        jac = pin.computeFrameJacobian(
+            self.model, self.data, self._q(q), fid, pin.LOCAL_WORLD_ALIGNED
+        )
+        return self.data.oMf[fid].copy(), jac
+
+    def _translation_jacobian(
+        self, q: ArrayLike, fid: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`frame_jacobian` for a frame index, returning only the origin [m] (3,).
+
+        The hot path of position tasks: no placement copy. Same kinematics pass
+        and values as :meth:`frame_jacobian`.
+        """
+        jac = pin.computeFrameJacobian(
+            self.model, self.data, self._q(q), fid, pin.LOCAL_WORLD_ALIGNED
+        )
+        return self.data.oMf[fid].translation, jac
 
     def describe(self) -> dict:
         """Summary for ``smm info``: joints, limits, periodic flags, frames."""

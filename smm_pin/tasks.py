@@ -15,6 +15,7 @@ r = n − rank J(q).
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import ClassVar
@@ -104,6 +105,15 @@ class Task(ABC):
         """Distance from satisfying the task: ‖f(q)‖ (subclasses may be stricter)."""
         return float(np.linalg.norm(self.residual(q)))
 
+    def error_given_residual(self, q: ArrayLike, f: NDArray[np.float64]) -> float:
+        """:meth:`error` at q when f = f(q) is already known (saves a kinematics pass).
+
+        Args:
+            q: configuration (n,).
+            f: the residual at q, (m,).
+        """
+        return float(np.sqrt(f @ f))
+
     def errors(self, qs: ArrayLike) -> NDArray[np.float64]:
         """:meth:`error` of each row of ``qs`` (P, n), shape (P,)."""
         qs = np.asarray(qs, dtype=float).reshape(-1, self.robot.nq)
@@ -152,8 +162,9 @@ class PositionTask(Task):
         self, q: ArrayLike
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Residual p(q) − p* [m] (3,) and dp/dq (3, n)."""
-        placement, jac = self.robot.frame_jacobian(q, self.frame)
-        return placement.translation - self.position, jac[:3]
+        # = robot.frame_jacobian(q, self.frame) without the placement copy (hot path)
+        position, jac = self.robot._translation_jacobian(q, self.robot.frame_id(self.frame))
+        return position - self.position, jac[:3]
 
     def target_numbers(self) -> list[float]:
         """``[x, y, z]``."""
@@ -247,6 +258,8 @@ class AxisTask(Task):
         e1 = np.cross(self.direction, helper)
         e1 /= np.linalg.norm(e1)
         self._perp = np.vstack([e1, np.cross(self.direction, e1)])
+        self._perp_rows = self._perp.tolist()  # plain floats for the hot-path cross products
+        self._axis_index = _AXES[tool_axis]
         super().__init__(robot, frame)
 
     def _axis(self, rotation: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -257,9 +270,14 @@ class AxisTask(Task):
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Residual (5,) and Jacobian (5, n)."""
         placement, jac = self.robot.frame_jacobian(q, self.frame)
-        u = self._axis(placement.rotation)
-        # du/dt = ω × u, so d(e·u)/dt = (u × e) · ω.
-        j_dir = np.cross(u, self._perp) @ jac[3:]
+        u = placement.rotation[:, self._axis_index]
+        # du/dt = ω × u, so d(e·u)/dt = (u × e) · ω. The rows u × e_k in plain floats
+        # (the same products and differences as np.cross, without its overhead).
+        u0, u1, u2 = u.tolist()
+        cross = np.array(
+            [[u1 * z - u2 * y, u2 * x - u0 * z, u0 * y - u1 * x] for x, y, z in self._perp_rows]
+        )
+        j_dir = cross @ jac[3:]
         f = np.concatenate([placement.translation - self.position, self._perp @ u])
         return f, np.vstack([jac[:3], j_dir])
 
@@ -267,11 +285,12 @@ class AxisTask(Task):
         """‖[p(q) − p*, u(q) − d]‖: zero only with the axis pointing along d, not against."""
         placement = self.robot.frame_placement(q, self.frame)
         u = self._axis(placement.rotation)
-        return float(
-            np.linalg.norm(
-                np.concatenate([placement.translation - self.position, u - self.direction])
-            )
-        )
+        e = np.concatenate([placement.translation - self.position, u - self.direction])
+        return math.sqrt(e @ e)  # = np.linalg.norm(e) (its 1-D path is sqrt(e·e))
+
+    def error_given_residual(self, q: ArrayLike, f: NDArray[np.float64]) -> float:
+        """:meth:`error` (the residual cannot tell a reversed axis, so recompute)."""
+        return self.error(q)
 
     def target_numbers(self) -> list[float]:
         """``[x, y, z, dx, dy, dz]``."""

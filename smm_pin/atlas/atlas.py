@@ -34,14 +34,25 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ..angles import wrapped_delta
+from ..angles import wrap_to_pi, wrapped_delta
 from ..exceptions import InvalidParameter
 from ..manifold import ManifoldSet
+from ..newton import project
 from ..tasks import Task
-from .chart import Chart, MemoTask, chart_point, principal_cosine, tangent_space
-from .polytope import Polygon, make_domain
+from .chart import (
+    Chart,
+    MemoTask,
+    chart_point,
+    principal_cosine,
+    tangent_from_jacobian,
+    tangent_space,
+)
+from .polytope import ChartDomain, Polygon, make_domain
 
 __all__ = ["AtlasBuilder", "check_parameters", "limit_fraction"]
+
+#: Newton step budget of φ_c (as :func:`~smm_pin.atlas.chart.chart_point`).
+_CHART_MAX_ITER = 20
 
 
 def check_parameters(
@@ -127,6 +138,9 @@ class AtlasBuilder:
         self.beta, self.alpha_min, self.max_charts = float(beta), float(alpha_min), int(max_charts)
         self.tol = float(tol)
         self.general = bool(general_polytope)
+        self._polygon = self.dim == 2 and not self.general
+        self._all_periodic = bool(self.periodic.all())
+        self._any_bounded = bool(self.bounded.any())
         self.cos_theta = math.cos(self.theta)
         n = self.robot.nq
         self.charts: list[Chart] = []
@@ -152,114 +166,142 @@ class AtlasBuilder:
         self.truncated = False
 
     # -- charts -------------------------------------------------------------------------
-    def _add_chart(self, q: NDArray[np.float64], basis: NDArray[np.float64], residual: float) -> int:
+    def _new_domain(self) -> ChartDomain:
+        """The initial domain of a new chart (the cube around the ball of radius σ)."""
+        if self._polygon:
+            return Polygon(self.sigma)
+        return make_domain(self.dim, self.sigma, general=self.general)
+
+    def _add_chart(
+        self, q: NDArray[np.float64], basis: NDArray[np.float64], residual: float
+    ) -> int:
         """Store a chart and cut it against its neighbours; returns its index."""
-        t0 = time.perf_counter()
+        perf = time.perf_counter
+        t0 = perf()
         i = len(self.charts)
-        chart = Chart(q, basis, make_domain(self.dim, self.sigma, general=self.general))
-        near = self.index.within(q, 2.0 * self.sigma)
+        own = self._new_domain()
+        chart = Chart(q, basis, own)
+        index = self.index
+        near = index.within(q, 2.0 * self.sigma)
         if near.size:
-            d = wrapped_delta(self.index.points[near], q, self.periodic)  # q_j ⊖ q_i
+            pts = index.points[near]
+            # q_j ⊖ q_i
+            d = wrap_to_pi(pts - q) if self._all_periodic else wrapped_delta(pts, q, self.periodic)
             r_ij = d @ basis  # q_j in chart i
-            r_ji = -np.einsum("knr,kn->kr", self._bases[near], d)  # q_i in chart j
-            # squared normal deviations (orthonormal bases): ‖d‖² − ‖Φᵀd‖²
+            m_ji = np.einsum("knr,kn->kr", self._bases[near], d)  # −(q_i in chart j)
+            # squared normal deviations (orthonormal bases): ‖d‖² − ‖Φᵀd‖², both ≤ 4ε²
+            # (the larger of the two is the one with the smaller ‖Φᵀd‖²)
             dd = np.einsum("kn,kn->k", d, d)
-            h_ij = 0.5 * np.einsum("kr,kr->k", r_ij, r_ij)
-            h_ji = 0.5 * np.einsum("kr,kr->k", r_ji, r_ji)
-            lim = 4.0 * self.epsilon * self.epsilon
-            ok = (dd - 2.0 * h_ij <= lim) & (dd - 2.0 * h_ji <= lim)
-            near, r_ij, r_ji, h_ij, h_ji = near[ok], r_ij[ok], r_ji[ok], h_ij[ok], h_ji[ok]
-        t1 = time.perf_counter()
-        self.times["search"] += t1 - t0
+            s_ij = np.einsum("kr,kr->k", r_ij, r_ij)
+            s_ji = np.einsum("kr,kr->k", m_ji, m_ji)
+            ok = dd - np.minimum(s_ij, s_ji) <= 4.0 * self.epsilon * self.epsilon
+            if not ok.all():
+                near, r_ij, m_ji, s_ij, s_ji = near[ok], r_ij[ok], m_ji[ok], s_ij[ok], s_ji[ok]
+        t1 = perf()
+        times = self.times
+        times["search"] += t1 - t0
         if near.size:
-            own = chart.domain
-            charts = self.charts
-            if isinstance(own, Polygon):
-                rows = zip(near.tolist(), r_ij.tolist(), h_ij.tolist(), r_ji.tolist(), h_ji.tolist())
-                for j, (ax, ay), hi, (bx, by), hj in rows:
-                    own.clip_xy(ax, ay, hi)
-                    charts[j].domain.clip_xy(bx, by, hj)  # type: ignore[attr-defined]
-                    self.edges.append((j, i))
+            charts, edges = self.charts, self.edges
+            # bisectors (eq. 22): 2 xᵀ r ≤ ‖r‖², i.e. rᵀ x ≤ ‖r‖²/2
+            if self._polygon:
+                rows = zip(
+                    near.tolist(),
+                    r_ij.tolist(),
+                    s_ij.tolist(),
+                    m_ji.tolist(),
+                    s_ji.tolist(),
+                    strict=True,
+                )
+                own_clip = own.clip_xy  # type: ignore[attr-defined]
+                for j, (ax, ay), si, (bx, by), sj in rows:
+                    own_clip(ax, ay, 0.5 * si)
+                    charts[j].domain.clip_xy(-bx, -by, 0.5 * sj)  # type: ignore[attr-defined]
+                    edges.append((j, i))
             else:
                 for k, j in enumerate(near.tolist()):
-                    own.clip(r_ij[k], h_ij[k])
-                    charts[j].domain.clip(r_ji[k], h_ji[k])
-                    self.edges.append((j, i))
-        t2 = time.perf_counter()
-        self.times["clipping"] += t2 - t1
+                    own.clip(r_ij[k], 0.5 * s_ij[k])
+                    charts[j].domain.clip(-m_ji[k], 0.5 * s_ji[k])
+                    edges.append((j, i))
+        t2 = perf()
+        times["clipping"] += t2 - t1
         self.charts.append(chart)
         self.residuals.append(float(residual))
         self.seed_label.append(self.seeds - 1)
         if i == self._bases.shape[0]:
             self._bases = np.concatenate([self._bases, np.empty_like(self._bases)])
         self._bases[i] = basis
-        self.index.add(q)
-        self.times["search"] += time.perf_counter() - t2
+        index.add(q)
+        times["search"] += perf() - t2
         return i
 
-    def _extend(self, c: int, v: NDArray[np.float64]) -> int | None:
-        """Try to make a chart from chart c towards vertex v; returns the new index or None."""
+    def _extend(self, c: int, u: NDArray[np.float64]) -> int | None:
+        """Try to make a chart from chart c in the unit direction u (r,).
+
+        Returns:
+            The new chart's index, or None (the domain of c was cut instead).
+        """
         chart = self.charts[c]
-        u = v / math.sqrt(float(v @ v))
+        centre, basis = chart.centre, chart.basis
         alpha = 1.0
         task, counts, times = self._memo, self.counts, self.times
+        sigma, tol, beta, epsilon = self.sigma, self.tol, self.beta, self.epsilon
+        perf = time.perf_counter
         last, bound = alpha, None
         while alpha >= self.alpha_min:
             last = alpha
-            coords = (alpha * self.sigma) * u
-            t0 = time.perf_counter()
-            p = chart_point(
-                task,
-                chart.centre,
-                chart.basis,
-                coords,
-                tol=self.tol,
-            )
-            t1 = time.perf_counter()
+            coords = (alpha * sigma) * u
+            t0 = perf()
+            # φ_c(r) (chart_point, inlined): Newton projection of q_c + Φ_c r
+            p = project(task, centre + basis @ coords, tol=tol, max_iter=_CHART_MAX_ITER)
+            t1 = perf()
             times["projection"] += t1 - t0
             counts["projections"] += 1
             if not p.converged:
                 counts["newton_failures"] += 1
-                alpha *= self.beta
+                alpha *= beta
                 continue
-            if p.distance > self.epsilon:
+            if p.distance > epsilon:
                 counts["c1_failures"] += 1
-                alpha *= self.beta
+                alpha *= beta
                 continue
-            if self.bounded.any() and not self.robot.within_limits(p.q, tol=0.0):
+            if self._any_bounded and not self.robot.within_limits(p.q, tol=0.0):
                 counts["limit_failures"] += 1
-                step = chart.basis @ coords
+                step = basis @ coords
                 frac = limit_fraction(
-                    chart.centre, step, self.robot.lower, self.robot.upper, self.bounded
+                    centre, step, self.robot.lower, self.robot.upper, self.bounded
                 )
                 bound = frac * alpha if bound is None else min(bound, frac * alpha)
-                alpha *= min(self.beta, 0.95 * frac) if frac > 0 else 0.0
+                alpha *= min(beta, 0.95 * frac) if frac > 0 else 0.0
                 continue
-            ts = tangent_space(task, p.q)
-            if ts.basis is None:
-                times["tangent"] += time.perf_counter() - t1
+            # the Jacobian of project()'s last kinematics pass, when it was at p.q
+            new_basis = tangent_from_jacobian(task.jacobian(p.q)).basis
+            if new_basis is None:
+                times["tangent"] += perf() - t1
                 counts["singular"] += 1
-                alpha *= self.beta
+                alpha *= beta
                 continue
-            cos = principal_cosine(chart.basis, ts.basis)
-            times["tangent"] += time.perf_counter() - t1
+            cos = principal_cosine(basis, new_basis)
+            times["tangent"] += perf() - t1
             if cos < self.cos_theta:
                 counts["c2_failures"] += 1
-                alpha *= self.beta
+                alpha *= beta
                 continue
-            return self._add_chart(p.q, ts.basis, p.error)
+            return self._add_chart(p.q, new_basis, p.error)
         # no valid chart in this direction: the chart meets a boundary here, cut
         # strictly inside the ball (so the chart gets bounded in finitely many cuts)
-        t0 = time.perf_counter()
+        t0 = perf()
         chart.domain.clip(u, self._boundary_radius(last, bound))
         chart.boundary = True
         counts["boundary_cuts"] += 1
-        self.times["clipping"] += time.perf_counter() - t0
+        times["clipping"] += perf() - t0
         return None
 
     def _boundary_radius(self, last: float, bound: float | None) -> float:
-        """Where a failed direction is cut [rad]: the last step tried, or the joint
-        limit's linear estimate, clamped to [α_min σ, β σ]."""
+        """Where a failed direction is cut [rad].
+
+        The last step tried, or the joint limit's linear estimate, clamped to
+        [α_min σ, β σ] (strictly inside the ball, so the chart gets bounded).
+        """
         d = last if bound is None else min(last, bound)
         return min(max(d, self.alpha_min), self.beta) * self.sigma
 
@@ -290,24 +332,41 @@ class AtlasBuilder:
         return len(self.charts) - start
 
     def _grow(self, queue: deque[int]) -> None:
-        charts, sigma = self.charts, self.sigma
+        charts, sigma, times = self.charts, self.sigma, self.times
+        perf = time.perf_counter
+        polygon = self._polygon
         while queue:
             c = queue[0]
-            t0 = time.perf_counter()
-            v = charts[c].domain.outside_vertex(sigma)
-            self.times["clipping"] += time.perf_counter() - t0
+            t0 = perf()
+            dom = charts[c].domain
+            # the farthest vertex beyond σ (r = 2: as plain floats, no small arrays)
+            v = dom.farthest_xy(sigma) if polygon else dom.outside_vertex(sigma)  # type: ignore[attr-defined]
+            times["clipping"] += perf() - t0
             if v is None:
                 queue.popleft()
                 continue
             if len(charts) >= self.max_charts:
                 self.truncated = True
                 return
-            new = self._extend(c, v)
-            if new is not None:
-                queue.append(new)
-                if charts[c].domain.contains(v, tol=1e-12):
-                    # the new chart did not cut v off (Newton drifted): cut it explicitly
-                    charts[c].domain.clip(v / math.sqrt(float(v @ v)), 0.5 * sigma)
+            if polygon:
+                x, y = v
+                norm = math.sqrt(x * x + y * y)
+                u = np.array((x / norm, y / norm))
+            else:
+                u = v / math.sqrt(float(v @ v))
+            new = self._extend(c, u)
+            if new is None:
+                continue
+            queue.append(new)
+            if polygon:
+                # cheap radius test first: beyond every vertex, v cannot be inside
+                r2 = dom.rmax * dom.rmax * (1.0 + 1e-6)  # type: ignore[attr-defined]
+                inside = x * x + y * y <= r2 and dom.contains_xy(x, y, 1e-12)  # type: ignore[attr-defined]
+            else:
+                inside = dom.contains(v, 1e-12)
+            if inside:
+                # the new chart did not cut v off (Newton drifted): cut it explicitly
+                dom.clip(u, 0.5 * sigma)
 
     def covers(self, q: ArrayLike) -> bool:
         """True when q lies on an atlas already built (near a chart, same sheet).
@@ -349,9 +408,9 @@ class AtlasBuilder:
         return {
             "chart_centres": self.index.points.copy().reshape(k, n),
             "chart_bases": self._bases[:k].copy(),
-            "chart_vertices": (
-                np.concatenate(verts) if k else np.empty((0, self.dim))
-            ).astype(np.float64),
+            "chart_vertices": (np.concatenate(verts) if k else np.empty((0, self.dim))).astype(
+                np.float64
+            ),
             "chart_vertex_offsets": offsets,
             "chart_edges": edges,
             "chart_component": comp,
@@ -379,7 +438,9 @@ class AtlasBuilder:
             "seconds_clipping": round(self.times["clipping"], 6),
         }
 
-    def result(self, *, params: dict, seconds: float, extra_info: dict | None = None) -> ManifoldSet:
+    def result(
+        self, *, params: dict, seconds: float, extra_info: dict | None = None
+    ) -> ManifoldSet:
         """The :class:`~smm_pin.manifold.ManifoldSet`: q = chart centres, with chart data."""
         arrays = self.arrays()
         info = self.info()

@@ -60,6 +60,8 @@ def _report(result) -> dict:
         "components": result.n_components,
         "component_sizes": result.component_sizes,
         "charts_per_s": round(info["charts"] / result.seconds, 1) if result.seconds else None,
+        # CPU time of the run (process_time): steadier than wall time on a shared machine
+        "cpu_s": info.get("cpu_seconds"),
         "max_residual": result.max_residual,
     }
     for key in ("projection", "tangent", "search", "clipping"):

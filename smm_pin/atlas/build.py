@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -76,7 +77,7 @@ def build_atlas(
         InvalidParameter: bad parameters or seed; no seed found from ``starts`` starts.
         SingularConfiguration: the given seed is singular.
     """
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     params = dict(
         sigma=sigma,
         epsilon=epsilon,
@@ -104,7 +105,8 @@ def build_atlas(
     builder.add_seed(q0, residual=err)
     seconds = time.perf_counter() - t0
     out_params = {**params, "seed": [float(v) for v in q0], "all_components": False}
-    return builder.result(params=out_params, seconds=seconds)
+    cpu = {"cpu_seconds": round(time.process_time() - c0, 6)}
+    return builder.result(params=out_params, seconds=seconds, extra_info=cpu)
 
 
 def all_components(
@@ -120,13 +122,16 @@ def all_components(
     starts: int = 200,
     use_sweep: bool = True,
     sweep_n: int = 300,
+    seeds: Sequence[ArrayLike] = (),
     tol: float = 1e-12,
     general_polytope: bool = False,
 ) -> ManifoldSet:
     """Atlases of every disjoint manifold the seeds reach, labelled by component.
 
-    Seeds: one per cluster of the analytic sweep when a sweep plugin models the
-    robot (``use_sweep``), then Newton projections of ``starts`` random starts.
+    Seeds: the given ``seeds`` (projected first), one per cluster of the analytic
+    sweep when a sweep plugin models the robot (``use_sweep``), then Newton
+    projections of ``starts`` random starts (:func:`smm_pin.hybrid.hybrid` gives
+    one seed per component found by a complete method, and no random starts).
     A seed lying on an atlas already built (within 1.5σ of a chart centre and
     re-projected through that chart within ε/2) is skipped. Component labels
     are the connected components of the chart adjacency graph, largest first,
@@ -134,12 +139,19 @@ def all_components(
 
     Args:
         task: the task.
-        sigma, epsilon, theta, beta, alpha_min, max_charts, tol, general_polytope:
-            as in :func:`build_atlas` (``max_charts`` over all components).
+        sigma: chart radius σ [rad].
+        epsilon: C1 tolerance ε [rad].
+        theta: C2 angle θ [rad].
+        beta: step reduction factor β.
+        alpha_min: smallest step fraction α before a direction is a boundary.
+        max_charts: chart budget over all components.
+        tol: Newton tolerance on ‖f‖ [m / rad].
+        general_polytope: r = 2 with the general polytope instead of exact polygons.
         rng: generator or integer seed for the random starts (default 0).
         starts: random starts.
         use_sweep: also seed from the sweep's clusters when available.
         sweep_n: sweep resolution for those seeds.
+        seeds: configurations (n,) to seed from first, e.g. one per known component.
 
     Returns:
         A :class:`~smm_pin.manifold.ManifoldSet` with every component found;
@@ -147,7 +159,7 @@ def all_components(
     """
     if isinstance(starts, bool) or not isinstance(starts, (int, np.integer)) or starts < 0:
         raise InvalidParameter("starts", starts, "an integer ≥ 0")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     params = dict(
         sigma=sigma,
         epsilon=epsilon,
@@ -158,8 +170,10 @@ def all_components(
         tol=tol,
     )
     builder = make_builder(task, general_polytope=general_polytope, **params)
-    seeds, sweep_count = sweep_seeds(task, n=sweep_n) if use_sweep else ([], None)
-    n_sweep_seeds = len(seeds)
+    given = [project_seed(task, q, tol=tol) for q in seeds]
+    found, sweep_count = sweep_seeds(task, n=sweep_n) if use_sweep else ([], None)
+    seeds = given + found
+    n_fixed_seeds = len(seeds)
     t_seed = time.perf_counter()
     seeds = seeds + random_seeds(task, starts, _rng(rng), tol=tol)
     seconds_seeding = time.perf_counter() - t_seed
@@ -175,12 +189,14 @@ def all_components(
             added = 0
         if added:
             grown += 1
-            from_random += int(k >= n_sweep_seeds)
+            from_random += int(k >= n_fixed_seeds)
     seconds = time.perf_counter() - t0
     extra = {
+        "cpu_seconds": round(time.process_time() - c0, 6),
         "seeds_tried": len(seeds),
         "seeds_skipped": skipped,
-        "seeds_from_sweep": n_sweep_seeds,
+        "seeds_given": len(given),
+        "seeds_from_sweep": len(found),
         "atlases_from_random_seeds": from_random,
         "sweep_components": sweep_count,
         "seconds_seeding": round(seconds_seeding, 6),

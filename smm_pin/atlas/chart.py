@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import lapack
 
 from ..angles import wrapped_delta
 from ..newton import Projection, project
@@ -94,8 +95,12 @@ class MemoTask:
         # (x + π) − π ≠ x: equal within 1e-13 rad counts as the same configuration.
         if self._q is None:
             return False
-        d = np.asarray(q, dtype=float) - self._q
-        return bool(np.abs(d).max() <= 1e-13)
+        d = np.subtract(q, self._q, dtype=float).tolist()  # n floats: plain Python is cheaper
+        return max(map(abs, d)) <= 1e-13
+
+    def error_given_residual(self, q: ArrayLike, f: NDArray[np.float64]) -> float:
+        """As :meth:`Task.error_given_residual` (delegated without ``__getattr__``)."""
+        return self.task.error_given_residual(q, f)
 
     def error(self, q: ArrayLike) -> float:
         """As :meth:`Task.error`, from the last pass when q is the same."""
@@ -155,10 +160,14 @@ def tangent_from_jacobian(
 ) -> TangentSpace:
     """:func:`tangent_space` from a Jacobian already computed (m, n)."""
     m = jac.shape[0]
-    _, s, vt = np.linalg.svd(jac)
-    top = s[0] if s.size and s[0] > 0 else 0.0
-    cond = float(s[m - 1] / top) if top > 0 and s.size >= m else 0.0
-    rank = int(np.sum(s > 1e-8 * top)) if top > 0 else 0
+    # LAPACK gesdd directly (what np.linalg.svd calls, without its per-call overhead)
+    _, s, vt, info = lapack.dgesdd(jac)
+    if info != 0:
+        _, s, vt = np.linalg.svd(jac)
+    sv = s.tolist()  # a handful of floats: plain Python from here
+    top = sv[0] if sv and sv[0] > 0 else 0.0
+    cond = sv[m - 1] / top if top > 0 and len(sv) >= m else 0.0
+    rank = sum(1 for v in sv if v > 1e-8 * top) if top > 0 else 0
     if not math.isfinite(cond) or cond < singular_rtol:
         return TangentSpace(None, rank, cond if math.isfinite(cond) else 0.0)
     return TangentSpace(np.ascontiguousarray(vt[m:].T), rank, cond)
@@ -175,7 +184,7 @@ def principal_cosine(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
     if r == 1:
         return abs(float(m[0, 0]))
     if r == 2:
-        p, q, s, t = float(m[0, 0]), float(m[0, 1]), float(m[1, 0]), float(m[1, 1])
+        (p, q), (s, t) = m.tolist()
         fro = p * p + q * q + s * s + t * t
         det = p * t - q * s
         disc = max(fro * fro - 4.0 * det * det, 0.0)

@@ -207,7 +207,9 @@ class CurveBuilder:
     def _tangents(self) -> NDArray[np.float64]:
         return np.array([t for c in self.curves for t in c[1]]).reshape(-1, self.robot.nq)
 
-    def result(self, *, params: dict, seconds: float, extra_info: dict | None = None) -> ManifoldSet:
+    def result(
+        self, *, params: dict, seconds: float, extra_info: dict | None = None
+    ) -> ManifoldSet:
         """Curves as a :class:`~smm_pin.manifold.ManifoldSet`, largest curve first."""
         n = self.robot.nq
         order = sorted(range(len(self.curves)), key=lambda i: -len(self.curves[i][0]))

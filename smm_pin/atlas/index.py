@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..angles import TWO_PI, wrapped_delta
+from ..angles import TWO_PI, wrap_to_pi, wrapped_delta
 from ..neighbors import WrappedKDTree
 
 __all__ = ["ChartIndex"]
@@ -28,7 +28,7 @@ class ChartIndex:
         min_buffer: the buffer is scanned linearly up to this size at least.
     """
 
-    def __init__(self, periodic: ArrayLike, capacity: int = 1024, min_buffer: int = 96) -> None:
+    def __init__(self, periodic: ArrayLike, capacity: int = 1024, min_buffer: int = 64) -> None:
         self.periodic = np.asarray(periodic, dtype=bool)
         self._pts = np.empty((max(capacity, 16), self.periodic.size))
         self.n = 0
@@ -49,7 +49,7 @@ class ChartIndex:
             self._pts = np.concatenate([self._pts, np.empty_like(self._pts)])
         self._pts[self.n] = q
         self.n += 1
-        if self.n - self._in_tree > max(self._min_buffer, self._in_tree // 4):
+        if self.n - self._in_tree > max(self._min_buffer, self._in_tree // 8):
             self._tree = WrappedKDTree(self._pts[: self.n], self.periodic)
             self._in_tree = self.n
             self.rebuilds += 1
@@ -58,25 +58,31 @@ class ChartIndex:
     def within(self, q: ArrayLike, radius: float) -> NDArray[np.intp]:
         """Indices of stored configurations within ``radius`` of q (n,), unsorted."""
         q = np.asarray(q, dtype=float)
-        parts = []
+        found: list[int] = []
         if self._tree is not None and self._in_tree:
             if self._all_periodic:
                 # every coordinate on the circle: the tree holds q mod 2π (see
                 # smm_pin.neighbors); query its cKDTree directly, without the
                 # general mapping's per-call overhead
                 m = np.mod(q, TWO_PI)
-                m[m >= TWO_PI] = 0.0
+                if m.max() >= TWO_PI:
+                    m[m >= TWO_PI] = 0.0
                 found = self._tree.tree.query_ball_point(m, radius)
             else:
                 found = self._tree.query_ball_point(q, radius)[0]
-            parts.append(np.asarray(found, dtype=np.intp))
         if self.n > self._in_tree:
-            d = wrapped_delta(self._pts[self._in_tree : self.n], q, self.periodic)
+            recent = self._pts[self._in_tree : self.n]
+            if self._all_periodic:  # no mask indexing
+                d = wrap_to_pi(recent - q)
+            else:
+                d = wrapped_delta(recent, q, self.periodic)
             near = np.flatnonzero(np.einsum("ij,ij->i", d, d) <= radius * radius)
-            parts.append(near + self._in_tree)
-        if not parts:
-            return np.empty(0, dtype=np.intp)
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+            if near.size:
+                near += self._in_tree
+                if not found:
+                    return near
+                found = [*found, *near.tolist()]
+        return np.array(found, dtype=np.intp)
 
     def nearest(self, q: ArrayLike) -> tuple[float, int]:
         """Distance to and index of the nearest stored configuration ((inf, -1) when empty)."""

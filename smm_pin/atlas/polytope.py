@@ -139,20 +139,25 @@ class Polygon(ChartDomain):
         if max(s) <= CLIP_TOL:
             return False
         out: list[tuple[float, float]] = []
+        append = out.append
+        lo, hi = -CLIP_TOL, CLIP_TOL
         k = len(vs)
-        for i in range(k):
+        for i in range(k):  # edge (v_i, v_{i+1}): keep v_i when inside, add the crossing
             s1 = s[i]
             j = i + 1 if i + 1 < k else 0
             s2 = s[j]
-            if s1 <= CLIP_TOL:
-                out.append(vs[i])
-            if (s1 < -CLIP_TOL and s2 > CLIP_TOL) or (s1 > CLIP_TOL and s2 < -CLIP_TOL):
-                t = s1 / (s1 - s2)
-                x1, y1 = vs[i]
-                x2, y2 = vs[j]
-                out.append((x1 + t * (x2 - x1), y1 + t * (y2 - y1)))
+            if s1 <= hi:
+                append(vs[i])
+                if s1 >= lo or s2 <= hi:
+                    continue
+            elif s2 >= lo:
+                continue
+            t = s1 / (s1 - s2)
+            x1, y1 = vs[i]
+            x2, y2 = vs[j]
+            append((x1 + t * (x2 - x1), y1 + t * (y2 - y1)))
         self._v = out
-        self.rmax = math.sqrt(max(x * x + y * y for x, y in out))
+        self.rmax = math.sqrt(max([x * x + y * y for x, y in out]))
         return True
 
     def contains(self, x: ArrayLike, tol: float = 1e-9) -> bool:
@@ -176,12 +181,18 @@ class Polygon(ChartDomain):
 
     def outside_vertex(self, radius: float) -> NDArray[np.float64] | None:
         """The farthest vertex when it lies beyond ``radius``, else None."""
+        best = self.farthest_xy(radius)
+        return None if best is None else np.array(best)
+
+    def farthest_xy(self, radius: float) -> tuple[float, float] | None:
+        """:meth:`outside_vertex` as two floats (the fast path), or None."""
         best, best_d = None, radius * radius * (1.0 + 1e-12)
-        for x, y in self._v:
+        for v in self._v:
+            x, y = v
             d = x * x + y * y
             if d > best_d:
-                best, best_d = (x, y), d
-        return None if best is None else np.array(best)
+                best, best_d = v, d
+        return best
 
     def vertices(self) -> NDArray[np.float64]:
         """Counter-clockwise vertices, shape (k, 2)."""
@@ -206,9 +217,7 @@ class Polytope(ChartDomain):
         # facet 2i is x_i ≤ h, facet 2i + 1 is −x_i ≤ h
         self._a = [np.eye(dim)[i // 2] * (1.0 if i % 2 == 0 else -1.0) for i in range(2 * dim)]
         self._b = [h] * (2 * dim)
-        self._f = [
-            frozenset(2 * i + (0 if s[i] > 0 else 1) for i in range(dim)) for s in signs
-        ]
+        self._f = [frozenset(2 * i + (0 if s[i] > 0 else 1) for i in range(dim)) for s in signs]
 
     def clip(self, a: ArrayLike, b: float) -> bool:
         """Cut by ``a·x ≤ b``: drop vertices outside, add one per cut edge."""

@@ -107,7 +107,7 @@ def sweep_seeds(task: Task, *, n: int = 300) -> tuple[list[tuple[NDArray, float]
         if sweep_mod.find_plugin(task.robot) is None:
             return [], None
         result = sweep_mod.sweep(task, n=n, cluster="grid")
-    except Exception:  # noqa: BLE001 - a sweep that does not apply just gives no seeds
+    except Exception:  # a sweep that does not apply to this task just gives no seeds
         return [], None
     seeds = []
     labels = result.labels

@@ -4,16 +4,19 @@
   cells, seeded from a projected stratified sample, evolved until no new
   occupied cell is found; one representative point per occupied cell.
 - :class:`CellGrid` — the grid: cell sides, int64 keys, wrap-aware adjacency.
+- :class:`KeyMap` — the vectorised int64 hash map that stores occupied/visited cells.
 - :func:`stratified_sample`, :func:`project_seeds`, :func:`miss_probability` —
   the seeding and its miss-probability bound.
 """
 
 from .automaton import cellular_automata
 from .grid import CellGrid
+from .keyset import KeyMap
 from .seeding import miss_probability, project_seeds, stratified_sample
 
 __all__ = [
     "CellGrid",
+    "KeyMap",
     "cellular_automata",
     "miss_probability",
     "project_seeds",

@@ -19,25 +19,34 @@ its 2n face neighbours C' not yet occupied (:mod:`smm_pin.ca.faces`):
    the face plane {q_i = b} in an (r−1)-flat. The face is kept as a candidate
    only when that flat meets the face enlarged by ``margin`` cell sides in the
    other coordinates (exact interval test for r = 1 and r = 2, a distance
-   bound for r ≥ 3). The margin covers the deviation of M from T, ½κd² over
-   the cell (d ≤ one diagonal): with curvature κ ≤ 1/(2·diag) it is below half
-   a side. A false candidate costs one Newton solve; a rejected face is one the
-   linearised manifold cannot reach.
-2. *Occupancy test.* Newton (batched, pseudo-inverse, step ≤ half a diagonal,
-   at most two diagonals from the start) projects the candidate point onto
-   M ∩ {q_i = b}, holding q_i at the face plane. A converged point p lies on
-   the shared face plane, so it belongs to both closed cells on either side of
-   the plane where it landed (C and C' when it stays on the face); both are
-   marked occupied with p as representative. Tolerances: ‖f(p)‖ ≤ tol (1e-12 by
-   default, far below the 1e-9 m a result must satisfy), and cell membership is
-   exact up to rounding (1e-9 rad in :meth:`CellGrid.contains`) because p_i is
-   the face plane itself and the other coordinates are binned by ``floor``.
+   bound for r ≥ 3). The margin covers the deviation ½κd² of M from T over the
+   cell (d ≤ one diagonal, √n·h): with the default 0.5 that holds for radii of
+   curvature 1/κ ≥ n·h (0.25 rad for dh5 at h = 0.05). A false candidate costs
+   one Newton solve; a face missed where M curves more sharply is usually
+   entered from another side (the cell is found later); against the N = 300
+   sweep at the paper's target every sweep point's cell is found (h = 0.1, 0.05).
+2. *Occupancy test.* Batched pseudo-inverse Newton (step ≤ half a diagonal,
+   at most two diagonals from the start) projects the candidate's start — the
+   middle of the flat's segment inside the face, so thin clipped corners are
+   entered — onto M ∩ {q_i = b}, holding q_i on the face plane. A converged
+   point p lies on that plane, so it is in the closures of both cells on
+   either side of it where it landed (C and C' when it stays on the face);
+   both are occupied with p as representative.
+
+   Tolerances. Residual: ‖f(p)‖ ≤ ``tol`` = 1e-12 by default; Newton converges
+   quadratically, so this costs about one step more than 1e-9 and leaves three
+   orders of magnitude below the 1e-9 m a result must meet (every
+   representative's error is evaluated again at the end: ``max_residual``).
+   Membership: no geometric tolerance is needed — p_i *is* the face plane and
+   the other coordinates are binned by ``floor``, so p lies in its closed cell
+   up to rounding (checked within 1e-9 rad by :meth:`CellGrid.contains`).
 
 Evolution stops when no occupied cell is left unprocessed (or at
 ``max_cells``). Components are the face-adjacency components of the occupied
-cells (wrap-around aware), so two manifolds closer than about three cell sides
-(face-adjacent cells) may be reported as one; the cell side must be smaller
-than the gap between components.
+cells (wrap-around aware; :meth:`CellGrid.face_components`). Points of two
+face-adjacent cells are at most √(n + 3)·h apart, so two manifolds closer than
+that (0.14 rad for n = 5, h = 0.05) may be reported as one: the cell side must
+be below the gap between components divided by √(n + 3).
 
 Seeds come from :mod:`smm_pin.ca.seeding` (stratified sample, projected).
 """
@@ -48,7 +57,7 @@ import sys
 import time
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..batch_kinematics import BatchTask
 from ..exceptions import InvalidParameter
@@ -88,7 +97,7 @@ class _Cells:
 def cellular_automata(
     task: Task,
     *,
-    cell: float = 0.05,
+    cell: float | ArrayLike = 0.05,
     seeds: int = 4096,
     seed: int = 0,
     max_cells: int = 2_000_000,
@@ -101,8 +110,8 @@ def cellular_automata(
 
     Args:
         task: the task (position, pose or axis) on any URDF robot.
-        cell: cell side h [rad] (per joint the side is shrunk so the range is an
-            integer number of cells; prismatic coordinates in m).
+        cell: cell side h [rad], or one per joint (n,) (each side is shrunk so the
+            joint's range is an integer number of cells; prismatic joints in m).
         seeds: size S of the stratified seed sample (see :mod:`smm_pin.ca.seeding`).
         seed: random seed of the sample.
         max_cells: stop after this many occupied cells (``info["complete"]`` False).
@@ -118,15 +127,23 @@ def cellular_automata(
         ``cells_per_second`` and the seeding figures, and ``arrays["cells"]``
         (P, n) int64 cell indices (row i is the cell of ``q[i]``).
     """
-    for name, value, ok in (
-        ("seeds", seeds, isinstance(seeds, (int, np.integer)) and seeds >= 1),
-        ("max_cells", max_cells, isinstance(max_cells, (int, np.integer)) and max_cells >= 1),
-        ("batch", batch, isinstance(batch, (int, np.integer)) and batch >= 1),
-        ("margin", margin, np.isfinite(margin) and margin >= 0),
-        ("tol", tol, np.isfinite(tol) and 0 < tol < 1e-6),
+
+    def integer(v: object) -> bool:
+        return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
+    def number(v: object) -> bool:
+        return isinstance(v, (int, float, np.number)) and bool(np.isfinite(v))
+
+    for name, value, ok, valid in (
+        ("seeds", seeds, integer(seeds) and seeds >= 1, "an integer >= 1"),
+        ("seed", seed, integer(seed), "an integer"),
+        ("max_cells", max_cells, integer(max_cells) and max_cells >= 1, "an integer >= 1"),
+        ("batch", batch, integer(batch) and batch >= 1, "an integer >= 1"),
+        ("margin", margin, number(margin) and margin >= 0, "a finite number >= 0 [cell sides]"),
+        ("tol", tol, number(tol) and 0 < tol <= 1e-9, "a number in (0, 1e-9] [m / rad]"),
     ):
         if not ok:
-            raise InvalidParameter(name, value, "a positive number (tol < 1e-6, margin >= 0)")
+            raise InvalidParameter(name, value, valid)
     t_start = time.perf_counter()
     robot = task.robot
     btask = BatchTask(task)
@@ -218,6 +235,7 @@ def cellular_automata(
         "cells": int(cells.size),
         "cells_visited": len(visited),
         "cells_occupied": int(cells.size),
+        "components": n_comp,
         "cells_per_second": float(cells.size / seconds) if seconds > 0 else 0.0,
         "grid_shape": [int(k) for k in grid.shape],
         "cell_side": [float(s) for s in grid.side],
@@ -236,7 +254,7 @@ def cellular_automata(
         task=task.to_dict(),
         joint_names=list(robot.joint_names),
         params={
-            "cell": float(cell),
+            "cell": float(cell) if np.ndim(cell) == 0 else [float(c) for c in np.ravel(cell)],
             "seeds": int(seeds),
             "seed": int(seed),
             "max_cells": int(max_cells),

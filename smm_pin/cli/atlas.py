@@ -34,12 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--theta", type=positive_float, default=math.pi / 6, help="C2 angle θ [rad] (< π/2)"
     )
     p.add_argument("--beta", type=positive_float, default=0.8, help="step reduction β (0..1)")
-    p.add_argument(
-        "--alpha-min", type=positive_float, default=0.1, help="smallest step fraction α"
-    )
-    p.add_argument(
-        "--max-charts", type=positive_int, default=100_000, help="stop after K charts"
-    )
+    p.add_argument("--alpha-min", type=positive_float, default=0.1, help="smallest step fraction α")
+    p.add_argument("--max-charts", type=positive_int, default=100_000, help="stop after K charts")
     p.add_argument(
         "--seed-config",
         nargs="+",

@@ -19,7 +19,19 @@ from ..exceptions import SmmError
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Subcommand modules, in help order.
-COMMANDS: tuple[str, ...] = ("info", "bench", "path", "animate", "plot", "sweep", "atlas")
+COMMANDS: tuple[str, ...] = (
+    "demo",
+    "info",
+    "sweep",
+    "atlas",
+    "ca",
+    "hybrid",
+    "compare",
+    "path",
+    "animate",
+    "plot",
+    "bench",
+)
 
 EXIT_BAD_INPUT = 2
 

@@ -43,7 +43,7 @@ from numpy.typing import NDArray
 from ..exceptions import InvalidTarget
 from .plugin import GridSolutions, Solutions, SweepPlugin
 
-__all__ = ["AXIS_TOL", "BLOCK_CELLS", "REACH", "Dh5Plugin"]
+__all__ = ["AXIS_TOL", "BLOCK_CELLS", "Dh5Plugin", "REACH"]
 
 #: Reach of the arm: four links of 0.25 m [m].
 REACH = 1.0

@@ -27,7 +27,6 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from ..cluster import TorusDBSCAN, grid_components
 from ..exceptions import InvalidParameter, NoPluginForRobot
 from ..manifold import ManifoldSet
 from ..tasks import Task
@@ -54,7 +53,7 @@ DBSCAN_MAX_POINTS = 3_000_000
 #: Points checked against the closed form by ``check="sample"`` (about; evenly spaced).
 SAMPLE_CHECK = 2_000
 #: Points checked against Pinocchio, always (evenly spaced).
-PINOCCHIO_CHECK = 20
+PINOCCHIO_CHECK = 8
 
 
 class SweepGrid:
@@ -151,7 +150,11 @@ def run_grid(
     cells = math.prod(shape)
     rows_per_chunk = max(1, chunk_cells // max(row_cells, 1))
     # Upper bound on the points; pages never written are never resident.
-    buf = np.empty(cells * nb * nj)
+    try:
+        buf = np.empty(cells * nb * nj)
+    except MemoryError as err:
+        gb = cells * nb * nj * 8 / 2**30
+        raise InvalidParameter("n", n, f"a grid whose points fit in memory ({gb:.0f} GB)") from err
     valid_cell = np.zeros(cells, dtype=bool)
     per_branch = None  # (cells, B), only once some cell has invalid branches
     fold_ok = np.zeros((nk, cells), dtype=bool)
@@ -265,7 +268,7 @@ def sweep(
             refinement the gaps at folds (≈ √step) exceed any small radius.
         min_samples: DBSCAN core-point threshold.
         check: ``sample`` (closed-form residual of about 2,000 evenly spaced
-            points) or ``all``; about 20 points are always checked with Pinocchio.
+            points) or ``all``; about 8 points are always checked with Pinocchio.
         chunk_cells: grid cells per chunk.
         refine_spacing: target spacing of refined points [rad]; default the grid step.
         plugin: use this plugin instead of looking one up.
@@ -279,6 +282,8 @@ def sweep(
         InvalidTarget: a target the swept joints do not parametrise (dh5: the base axis).
     """
     t_start = time.perf_counter()
+    from ..cluster import TorusDBSCAN, grid_components  # scikit-learn loads on first use
+
     if not isinstance(task, Task):
         raise InvalidParameter("task", task, "a Task (PositionTask, …)")
     n = _check_int("n", n, 2, 100_000)

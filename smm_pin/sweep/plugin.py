@@ -36,6 +36,7 @@ Example, a plugin for another arm::
 
 from __future__ import annotations
 
+import weakref
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -222,15 +223,23 @@ class SweepPlugin(ABC):
 
         Compares Pinocchio's forward kinematics with :meth:`forward` at six
         fixed configurations (to :data:`MATCH_TOL`), so the arm is recognised
-        by its kinematics whatever its URDF's name or path.
+        by its kinematics whatever its URDF's name or path. The answer is
+        cached per robot object and frame.
         """
         if robot.nq != self.n_joints or any(k != "revolute" for k in robot.joint_kinds):
             return False
-        qs = np.random.default_rng(20250101).uniform(-np.pi, np.pi, size=(6, self.n_joints))
-        qs[0] = 0.0
-        expected = self.forward(qs)
-        got = np.array([robot.frame_position(q, frame) for q in qs])
-        return bool(got.shape == expected.shape and np.max(np.abs(got - expected)) < MATCH_TOL)
+        cache = self.__dict__.setdefault("_match_cache", weakref.WeakKeyDictionary())
+        key = frame or robot.default_frame
+        known = cache.setdefault(robot, {})
+        if key not in known:
+            qs = np.random.default_rng(20250101).uniform(-np.pi, np.pi, size=(6, self.n_joints))
+            qs[0] = 0.0
+            expected = self.forward(qs)
+            got = np.array([robot.frame_position(q, frame) for q in qs])
+            known[key] = bool(
+                got.shape == expected.shape and np.max(np.abs(got - expected)) < MATCH_TOL
+            )
+        return known[key]
 
     def __repr__(self) -> str:
         return f"<sweep plugin {self.name!r}: swept {self.swept}, {self.n_branches} branches>"

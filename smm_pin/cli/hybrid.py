@@ -1,0 +1,68 @@
+"""``smm hybrid ROBOT --target ... [--finder auto|sweep|ca]``: every component, atlas-covered.
+
+A complete method (the sweep when a plugin models the robot, else the cellular
+automaton) finds every component; one atlas per component covers it
+(:func:`smm_pin.hybrid.hybrid`). Output as ``smm atlas``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ..hybrid import FINDERS, hybrid
+from .common import (
+    add_output_args,
+    add_robot_args,
+    add_task_args,
+    build_task,
+    finish,
+    load_robot_from_args,
+    positive_float,
+    positive_int,
+)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``hybrid`` subcommand."""
+    p = sub.add_parser(
+        "hybrid",
+        help="find every component with the sweep or CA, cover each with an atlas",
+    )
+    add_robot_args(p)
+    add_task_args(p)
+    p.add_argument(
+        "--finder",
+        choices=FINDERS,
+        default="auto",
+        help="method that finds the components (default: sweep if it applies, else ca)",
+    )
+    p.add_argument("--sweep-n", type=positive_int, default=300, help="sweep grid points (300)")
+    p.add_argument("--ca-cell", type=positive_float, default=0.1, help="CA cell side [rad] (0.1)")
+    p.add_argument("--sigma", type=positive_float, default=0.3, help="chart radius σ [rad]")
+    p.add_argument("--epsilon", type=positive_float, default=0.1, help="C1 tolerance ε [rad]")
+    p.add_argument(
+        "--theta", type=positive_float, default=math.pi / 6, help="C2 angle θ [rad] (default π/6)"
+    )
+    p.add_argument("--max-charts", type=positive_int, default=100_000, help="chart budget")
+    p.add_argument("--progress", action="store_true", help="progress bar on stderr")
+    add_output_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the hybrid method and print its summary."""
+    robot = load_robot_from_args(args)
+    task = build_task(robot, args)
+    result = hybrid(
+        task,
+        finder=args.finder,
+        sweep_n=args.sweep_n,
+        ca_cell=args.ca_cell,
+        sigma=args.sigma,
+        epsilon=args.epsilon,
+        theta=args.theta,
+        max_charts=args.max_charts,
+        progress=args.progress,
+    )
+    return finish(result, args)
