@@ -30,7 +30,18 @@ from smm_pin.sweep.refine import coverage, reference_set
 def uniform_chunked(plugin, robot, target, reference, n, rows=200):
     """Coverage of the uniform N-grid sweep without holding it: min over row chunks."""
     axis = np.linspace(-np.pi, np.pi, n)
+    step = axis[1] - axis[0]
+    # Upper bound first: the grid cells around the reference point's own (q4, q5).
+    centre = np.rint((reference[:, 3:] + np.pi) / step).astype(int)
     best = np.full(reference.shape[0], np.inf)
+    for d4 in range(-2, 3):
+        for d5 in range(-2, 3):
+            idx = np.clip(centre + [d4, d5], 0, n - 1)
+            sol = plugin.solve(target, axis[idx])
+            delta = (sol.q - reference[:, None, :] + np.pi) % (2 * np.pi) - np.pi
+            dist = np.where(sol.valid, np.linalg.norm(delta, axis=2), np.inf)
+            best = np.minimum(best, dist.min(axis=1))
+    edges = [0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, np.inf]
     points = 0
     for r0 in range(0, n, rows):
         sol = plugin.solve_grid(target, (axis[r0 : r0 + rows], axis))
@@ -42,11 +53,11 @@ def uniform_chunked(plugin, robot, target, reference, n, rows=200):
         lo, hi = axis[r0], axis[min(r0 + rows, n) - 1]
         # a reference point farther in q4 than its current best cannot improve
         dq4 = np.abs(np.angle(np.exp(1j * (reference[:, 3] - 0.5 * (lo + hi))))) - 0.5 * (hi - lo)
-        sel = np.flatnonzero(dq4 < best)
-        if sel.size == 0:
-            continue
-        d, _ = tree.query(reference[sel], distance_upper_bound=float(best[sel].max()))
-        best[sel] = np.minimum(best[sel], d)
+        for lo_b, hi_b in zip(edges[:-1], edges[1:], strict=True):
+            sel = np.flatnonzero((dq4 < best) & (best > lo_b) & (best <= hi_b))
+            if sel.size:
+                d, _ = tree.query(reference[sel], distance_upper_bound=hi_b)
+                best[sel] = np.minimum(best[sel], d)
     return {
         "max": float(best.max()),
         "p99": float(np.quantile(best, 0.99)),

@@ -1,0 +1,34 @@
+"""Panda with an axis task: the tool tip at a point, its z axis along a direction.
+
+A tool that may spin about its own axis (welding, drilling, spraying) leaves
+the 7-DOF Panda two redundant degrees of freedom (m = 5): 2-D manifolds in
+7-D joint space, cut by the joint limits. The cellular automaton finds every
+component in the joint box; the atlas covers them uniformly.
+
+    python examples/03_panda_axis_task.py
+"""
+
+import numpy as np
+
+import smm_pin
+from smm_pin.atlas import all_components
+from smm_pin.ca import cellular_automata
+
+robot = smm_pin.load_robot("panda")  # fingers locked
+q_ready = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+tool = robot.frame_placement(q_ready)
+target = [*tool.translation, *tool.rotation[:, 2]]  # point and tool z axis of the ready pose
+task = smm_pin.AxisTask(robot, target)
+print(
+    "target", np.round(target, 3).tolist(), "manifold dimension", task.manifold_dimension(q_ready)
+)
+
+ca = cellular_automata(task, cell=0.3)
+print(f"CA: {ca.n_components} components, sizes {ca.component_sizes}, {ca.seconds:.1f} s")
+atlas = all_components(task, sigma=0.5, starts=200)
+print(
+    f"atlas: {atlas.n_components} components, {atlas.points} charts, {atlas.seconds:.1f} s,"
+    f" max residual {atlas.max_residual:.1e}"
+)
+atlas.save("panda_axis.npz")
+print("saved panda_axis.npz (smm plot panda_axis.npz --out panda_axis.png)")
