@@ -15,6 +15,7 @@ the folds and their corners, where uniform sweeps are sparsest. N = 6000
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 import time
@@ -36,7 +37,7 @@ def uniform_chunked(plugin, robot, target, reference, n, rows=200):
     best = np.full(reference.shape[0], np.inf)
     for d4 in range(-2, 3):
         for d5 in range(-2, 3):
-            idx = np.clip(centre + [d4, d5], 0, n - 1)
+            idx = np.clip(centre + np.array([d4, d5]), 0, n - 1)
             sol = plugin.solve(target, axis[idx])
             delta = (sol.q - reference[:, None, :] + np.pi) % (2 * np.pi) - np.pi
             dist = np.where(sol.valid, np.linalg.norm(delta, axis=2), np.inf)
@@ -53,7 +54,7 @@ def uniform_chunked(plugin, robot, target, reference, n, rows=200):
         lo, hi = axis[r0], axis[min(r0 + rows, n) - 1]
         # a reference point farther in q4 than its current best cannot improve
         dq4 = np.abs(np.angle(np.exp(1j * (reference[:, 3] - 0.5 * (lo + hi))))) - 0.5 * (hi - lo)
-        for lo_b, hi_b in zip(edges[:-1], edges[1:], strict=True):
+        for lo_b, hi_b in itertools.pairwise(edges):
             sel = np.flatnonzero((dq4 < best) & (best > lo_b) & (best <= hi_b))
             if sel.size:
                 d, _ = tree.query(reference[sel], distance_upper_bound=hi_b)
