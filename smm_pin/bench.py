@@ -19,7 +19,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["CASE_MODULES", "BenchCase", "benchmark", "cases", "machine", "run_case"]
+__all__ = [
+    "BenchCase",
+    "CASE_MODULES",
+    "benchmark",
+    "cases",
+    "machine",
+    "run_case",
+]
 
 #: Modules that register benchmark cases when imported.
 CASE_MODULES: tuple[str, ...] = ("smm_pin.sweep.bench", "smm_pin.atlas.bench", "smm_pin.ca.bench")

@@ -7,7 +7,8 @@ first; ties by first point), and −1 for noise:
   radius-neighbour graph built with :class:`~smm_pin.neighbors.WrappedKDTree`,
   so distances wrap on periodic coordinates (a manifold crossing ±π is one
   cluster). Quadratic-ish in density, for up to a few million points.
-- :func:`grid_components`: the connectivity of the sweep's own grid. Each IK
+- :func:`grid_components` (defined in :mod:`smm_pin.grid_graph`, which does not
+  import scikit-learn, re-exported here): the connectivity of the sweep's own grid. Each IK
   branch b over the grid of swept joints is a set of valid cells; its
   face-connected regions ("sheets") are nodes of a small graph. Sheets are
   joined (i) across the seam of a periodic swept joint, where the first and
@@ -23,64 +24,23 @@ number of points (see :func:`smm_pin.sweep.sweep`).
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-from dataclasses import dataclass
-
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage, sparse
+from numpy.typing import ArrayLike
+from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from sklearn.base import BaseEstimator, ClusterMixin
 
 from .angles import wrapped_distance
 from .exceptions import InvalidParameter
+from .grid_graph import GridComponents, grid_components
+from .labels import check_min_points, relabel
 from .neighbors import WrappedKDTree
 
 __all__ = ["GridComponents", "SKLEARN_MAX_PAIRS", "TorusDBSCAN", "grid_components", "relabel"]
 
 #: ``TorusDBSCAN(algorithm="auto")`` uses scikit-learn up to this many neighbour pairs.
 SKLEARN_MAX_PAIRS = 5_000_000
-
-
-def _order_by_size(
-    sizes: NDArray[np.int64], first: NDArray[np.int64], min_points: int
-) -> NDArray[np.int64]:
-    """Map raw component ids to final labels: by size descending, ties by ``first``."""
-    keep = np.flatnonzero(sizes >= min_points)
-    order = keep[np.lexsort((first[keep], -sizes[keep]))]
-    mapping = np.full(sizes.size, -1, dtype=np.int64)
-    mapping[order] = np.arange(order.size)
-    return mapping
-
-
-def relabel(labels: ArrayLike, min_points: int = 1) -> NDArray[np.int64]:
-    """Stable component labels: 0 = largest, …; components below ``min_points`` → −1.
-
-    Args:
-        labels: raw labels, shape (P,), −1 for noise, other ids arbitrary.
-        min_points: the noise rule: a component with fewer points becomes noise.
-
-    Returns:
-        New labels, shape (P,): sizes descending, ties broken by the index of
-        each component's first point; −1 for noise.
-    """
-    labels = np.asarray(labels, dtype=np.int64).reshape(-1)
-    if labels.size == 0:
-        return labels.copy()
-    ids, inverse, counts = np.unique(labels, return_inverse=True, return_counts=True)
-    first = np.full(ids.size, labels.size, dtype=np.int64)
-    np.minimum.at(first, inverse, np.arange(labels.size))
-    counts = np.where(ids < 0, 0, counts)  # noise stays noise
-    mapping = _order_by_size(counts, first, max(int(min_points), 1))
-    return mapping[inverse]
-
-
-def _check_min_points(value: object, name: str = "min_points") -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise InvalidParameter(name, value, "an integer >= 1")
-    return int(value)
 
 
 class TorusDBSCAN(ClusterMixin, BaseEstimator):
@@ -142,8 +102,8 @@ class TorusDBSCAN(ClusterMixin, BaseEstimator):
             raise InvalidParameter("eps", self.eps, "a finite number > 0") from err
         if not (np.isfinite(eps) and eps > 0):
             raise InvalidParameter("eps", self.eps, "a finite number > 0")
-        min_samples = _check_min_points(self.min_samples, "min_samples")
-        min_points = _check_min_points(self.min_points)
+        min_samples = check_min_points(self.min_samples, "min_samples")
+        min_points = check_min_points(self.min_points)
         if self.algorithm not in ("auto", "sklearn", "blocked"):
             raise InvalidParameter("algorithm", self.algorithm, "auto, sklearn or blocked")
         n = X.shape[1]
@@ -219,241 +179,3 @@ class TorusDBSCAN(ClusterMixin, BaseEstimator):
                 first = np.r_[True, i[1:] != i[:-1]]
                 labels[i[first]] = comp[j[first]]
         return labels, core_idx
-
-
-@dataclass
-class GridComponents:
-    """Result of :func:`grid_components`.
-
-    Attributes:
-        labels: component per valid (cell, branch), C order over cells then
-            branches (the sweep's point order), shape (P,), −1 for noise.
-        sizes: points per component, label order.
-        sheets: face-connected regions of valid cells, summed over branches.
-        seam_joins: sheet pairs joined across periodic seams.
-        fold_joins: sheet pairs joined across folds.
-        junction_joins: sheet pairs joined at junctions.
-        noise_components: components dropped by the noise rule.
-        noise_points: points in them.
-    """
-
-    labels: NDArray[np.int64]
-    sizes: list[int]
-    sheets: int
-    seam_joins: int
-    fold_joins: int
-    junction_joins: int
-    noise_components: int
-    noise_points: int
-
-    @property
-    def n_components(self) -> int:
-        """Number of components (noise excluded)."""
-        return len(self.sizes)
-
-
-def _next_to_violation(ok: NDArray[np.bool_], closed: Sequence[bool]) -> NDArray[np.bool_]:
-    """Cells where ``ok`` holds and a face neighbour (seams wrapped) violates it."""
-    bad = ~ok
-    near = np.zeros_like(ok)
-    full = (slice(None),) * ok.ndim
-    for axis, is_closed in enumerate(closed):
-        n = ok.shape[axis]
-        if n < 2:
-            continue
-
-        def at(sl, axis=axis):
-            return (*full[:axis], sl, *full[axis + 1 :])
-
-        near[at(slice(1, None))] |= bad[at(slice(None, -1))]
-        near[at(slice(None, -1))] |= bad[at(slice(1, None))]
-        if is_closed and n > 2:  # index n-1 is index 0: neighbours of 0 are 1 and n-2
-            near[at(0)] |= bad[at(n - 2)]
-            near[at(n - 1)] |= bad[at(1)]
-    near &= ok
-    return near
-
-
-def _cells_near(
-    location: NDArray[np.float64], shape: tuple[int, ...], closed: Sequence[bool], radius: float
-) -> tuple[NDArray[np.intp], ...]:
-    """Grid cells within ``radius`` (index units) of a fractional index location."""
-    per_axis = []
-    for c, n, is_closed in zip(location, shape, closed, strict=True):
-        offs = np.arange(math.floor(c - radius), math.ceil(c + radius) + 1)
-        if is_closed and n > 1:
-            idx = np.mod(offs, n - 1)
-            # index 0 is also index n-1 (the same angle)
-            offs = np.concatenate([offs, offs[idx == 0]])
-            idx = np.concatenate([idx, np.full(int(np.sum(idx == 0)), n - 1)])
-        else:
-            keep = (offs >= 0) & (offs < n)
-            offs, idx = offs[keep], offs[keep]
-        per_axis.append((offs.astype(float) - c, idx))
-    mesh_d = np.meshgrid(*[d for d, _ in per_axis], indexing="ij")
-    mesh_i = np.meshgrid(*[i for _, i in per_axis], indexing="ij")
-    near = sum(d * d for d in mesh_d) <= radius * radius
-    return tuple(m[near] for m in mesh_i)
-
-
-def grid_components(
-    valid: ArrayLike,
-    fold_ok: ArrayLike | None = None,
-    fold_pairs: Sequence[Sequence[tuple[int, int]]] = (),
-    closed: Sequence[bool] | None = None,
-    *,
-    junctions: Sequence[tuple[ArrayLike, Sequence[Sequence[int]]]] = (),
-    junction_radius: float = 3.0,
-    min_points: int = 1,
-    chunk_cells: int = 1 << 20,
-) -> GridComponents:
-    """Components of the sweep's grid graph: sheets joined across seams and folds.
-
-    Args:
-        valid: shape (*grid, B): True where branch b has a solution in the cell.
-        fold_ok: shape (*grid, K): True where fold margin k is ≥ 0 (None: no folds).
-        fold_pairs: per fold k, the branch pairs that coincide on it.
-        closed: per grid axis, True when the axis spans a full turn with both
-            ends included (index N−1 is the same angle as index 0).
-        junctions: points of the grid where the swept joints stop parametrising
-            the manifold and branches meet (dh5: a' = 0, where a circle of q3
-            sits over one cell): ``(location, groups)`` with the location in
-            fractional grid indices, shape (r,), and groups of branches; every
-            sheet of a group's branches with a valid cell within
-            ``junction_radius`` cells of the location is joined.
-        junction_radius: radius around a junction [grid cells].
-        min_points: the noise rule: components with fewer points become −1.
-        chunk_cells: cells per block when writing the point labels.
-
-    Returns:
-        Labels in the sweep's point order and the graph's figures.
-    """
-    valid = np.asarray(valid, dtype=bool)
-    if valid.ndim < 2:
-        raise InvalidParameter("valid", valid.shape, "shape (*grid, branches)")
-    shape, nb = valid.shape[:-1], valid.shape[-1]
-    closed = tuple(closed) if closed is not None else (False,) * len(shape)
-    if len(closed) != len(shape):
-        raise InvalidParameter("closed", closed, f"one flag per grid axis ({len(shape)})")
-    min_points = _check_min_points(min_points)
-    structure = ndimage.generate_binary_structure(len(shape), 1)
-
-    # Sheets: face-connected valid cells of each branch (branches with equal masks share work).
-    flat = valid.reshape(-1, nb)
-    # a broadcast view (stride 0 over branches) is shared by construction
-    shared = nb == 1 or valid.strides[-1] == 0 or bool(np.all(flat == flat[:, :1]))
-    masks: list[NDArray[np.bool_]] = []
-    labels_of: list[NDArray[np.int32]] = []
-    counts_of: list[NDArray[np.int64]] = []
-    which: list[int] = []  # label array of each branch
-    base = np.zeros(nb + 1, dtype=np.int64)
-    for b in range(nb):
-        if shared and masks:
-            same = 0
-        else:
-            mask = np.ascontiguousarray(valid[..., b])
-            same = next((d for d, m in enumerate(masks) if np.array_equal(m, mask)), None)
-        if same is None:
-            lab = np.zeros(shape, dtype=np.int32)
-            count = ndimage.label(mask, structure=structure, output=lab)
-            masks.append(mask)
-            labels_of.append(lab)
-            counts_of.append(np.bincount(lab.reshape(-1), minlength=count + 1)[1:])
-            same = len(masks) - 1
-        which.append(same)
-        base[b + 1] = base[b] + counts_of[same].size
-    n_nodes = int(base[-1])
-    node_size = np.concatenate([counts_of[which[b]] for b in range(nb)]) if nb else np.zeros(0)
-
-    def node(b: int, lab: NDArray[np.int32]) -> NDArray[np.int64]:
-        return base[b] + lab.astype(np.int64) - 1
-
-    edges: list[NDArray[np.int64]] = []
-    seam_joins = 0
-    for axis, is_closed in enumerate(closed):
-        if not is_closed:
-            continue
-        for b in range(nb):
-            lab = labels_of[which[b]]
-            l0, l1 = lab.take(0, axis=axis), lab.take(-1, axis=axis)
-            sel = (l0 > 0) & (l1 > 0)
-            e = np.unique(np.stack([node(b, l0[sel]), node(b, l1[sel])], axis=1), axis=0)
-            seam_joins += int(np.sum(e[:, 0] != e[:, 1]))
-            edges.append(e)
-    fold_joins = 0
-    if fold_ok is not None and len(fold_pairs):
-        fold_ok = np.asarray(fold_ok, dtype=bool)
-        if fold_ok.shape[:-1] != shape or fold_ok.shape[-1] != len(fold_pairs):
-            raise InvalidParameter(
-                "fold_ok", fold_ok.shape, f"shape {(*shape, len(fold_pairs))} matching fold_pairs"
-            )
-        for k, pairs in enumerate(fold_pairs):
-            edge_cells = _next_to_violation(np.ascontiguousarray(fold_ok[..., k]), closed)
-            shared_labels: dict[int, NDArray[np.int32]] = {}
-            for b0, b1 in pairs:
-                if which[b0] == which[b1]:  # same mask and labels: join sheet l of b0 to l of b1
-                    d = which[b0]
-                    if d not in shared_labels:
-                        shared_labels[d] = np.unique(labels_of[d][edge_cells & masks[d]])
-                    l0 = l1 = shared_labels[d]
-                else:
-                    sel = edge_cells & masks[which[b0]] & masks[which[b1]]
-                    l0, l1 = labels_of[which[b0]][sel], labels_of[which[b1]][sel]
-                e = np.unique(np.stack([node(b0, l0), node(b1, l1)], axis=1), axis=0)
-                fold_joins += int(e.shape[0])
-                edges.append(e)
-    junction_joins = 0
-    for location, groups in junctions:
-        cells = _cells_near(np.asarray(location, dtype=float), shape, closed, junction_radius)
-        for group in groups:
-            nodes = np.unique(
-                np.concatenate(
-                    [node(b, labels_of[which[b]][cells][masks[which[b]][cells]]) for b in group]
-                )
-            )
-            if nodes.size > 1:
-                edges.append(np.stack([nodes[:-1], nodes[1:]], axis=1))
-                junction_joins += nodes.size - 1
-    e = np.concatenate(edges) if edges else np.zeros((0, 2), dtype=np.int64)
-    adj = sparse.coo_matrix((np.ones(e.shape[0]), (e[:, 0], e[:, 1])), shape=(n_nodes, n_nodes))
-    _, comp = connected_components(adj, directed=False)
-    n_comp = int(comp.max()) + 1 if n_nodes else 0
-    sizes = np.bincount(comp, weights=node_size, minlength=n_comp).astype(np.int64)
-    first = np.full(n_comp, n_nodes, dtype=np.int64)
-    np.minimum.at(first, comp, np.arange(n_nodes))
-    final = _order_by_size(sizes, first, min_points)[comp] if n_nodes else comp
-
-    # Point labels in the sweep's order (cells in C order, branches within a cell).
-    flat_labels = [lab.reshape(-1) for lab in labels_of]
-    cells = flat.shape[0]
-    total = int(sum(int(counts_of[which[b]].sum()) for b in range(nb)))
-    out = np.empty(total, dtype=np.int64)
-    p = 0
-    if shared:  # one mask: labels of a cell's branches are a row of a small table
-        table = final.reshape(nb, -1).T.copy() if n_nodes else np.zeros((0, nb), np.int64)
-        mask_flat = masks[0].reshape(-1)
-        for c0 in range(0, cells, chunk_cells):
-            lv = flat_labels[0][c0 : c0 + chunk_cells][mask_flat[c0 : c0 + chunk_cells]]
-            k = lv.size * nb
-            out[p : p + k] = table[lv - 1].reshape(-1)
-            p += k
-    else:
-        maps = [np.concatenate([[-1], final[base[b] : base[b + 1]]]) for b in range(nb)]
-        for c0 in range(0, cells, chunk_cells):
-            c1 = min(c0 + chunk_cells, cells)
-            v = flat[c0:c1]
-            block = np.stack([maps[b][flat_labels[which[b]][c0:c1]] for b in range(nb)], axis=1)
-            k = int(v.sum())
-            out[p : p + k] = block[v]
-            p += k
-    kept = sizes >= min_points
-    return GridComponents(
-        labels=out,
-        sizes=sorted((int(s) for s in sizes[kept]), reverse=True),
-        sheets=n_nodes,
-        seam_joins=seam_joins,
-        fold_joins=fold_joins,
-        junction_joins=junction_joins,
-        noise_components=int(np.sum(~kept)),
-        noise_points=int(sizes[~kept].sum()),
-    )

@@ -29,8 +29,8 @@ from .matching import ComponentMatch, match_components
 from .tasks import Task
 
 __all__ = [
-    "PAPER_TABLE2",
     "Comparison",
+    "PAPER_TABLE2",
     "compare_methods",
     "compare_results",
     "default_methods",

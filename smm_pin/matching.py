@@ -21,7 +21,7 @@ import numpy as np
 from .manifold import ManifoldSet
 from .neighbors import WrappedKDTree, coverage_distance
 
-__all__ = ["ComponentMatch", "match_components"]
+__all__ = ["ComponentMatch", "MAX_MATCH_POINTS", "match_components"]
 
 
 @dataclass(frozen=True)
@@ -45,24 +45,36 @@ class ComponentMatch:
     coverage_ba: float
 
 
+#: Results with more (non-noise) points are subsampled to this many, seeded, for
+#: matching and coverage (the N = 6000 sweep has 5.7e7): coverage *by* such a result
+#: is then measured against the subsample, so it can only read high, never low.
+MAX_MATCH_POINTS = 500_000
+
+
+def _points(r: ManifoldSet, max_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Non-noise points and labels of ``r``, subsampled (seed 0) above ``max_points``."""
+    keep = np.flatnonzero(r.component >= 0)
+    if keep.size > max_points:
+        keep = np.sort(np.random.default_rng(0).choice(keep, max_points, replace=False))
+    return r.q[keep], r.component[keep]
+
+
 def _votes(
-    src: ManifoldSet, dst: ManifoldSet, periodic: np.ndarray
+    src: tuple[np.ndarray, np.ndarray], dst: tuple[np.ndarray, np.ndarray], periodic: np.ndarray
 ) -> dict[int, tuple[int, float]]:
     """For each component of src: (majority component of dst, its share of the votes)."""
-    keep = dst.component >= 0
-    tree = WrappedKDTree(dst.q[keep], periodic)
-    dst_labels = dst.component[keep]
+    tree = WrappedKDTree(dst[0], periodic)
     out: dict[int, tuple[int, float]] = {}
-    for k in src.labels:
-        _, idx = tree.query(src.q[src.component == k])
-        votes = np.bincount(dst_labels[np.asarray(idx)])
+    for k in np.unique(src[1]):
+        _, idx = tree.query(src[0][src[1] == k])
+        votes = np.bincount(dst[1][np.asarray(idx)])
         best = int(np.argmax(votes))
-        out[k] = (best, float(votes[best] / votes.sum()))
+        out[int(k)] = (best, float(votes[best] / votes.sum()))
     return out
 
 
 def match_components(
-    a: ManifoldSet, b: ManifoldSet, periodic: np.ndarray
+    a: ManifoldSet, b: ManifoldSet, periodic: np.ndarray, *, max_points: int = MAX_MATCH_POINTS
 ) -> tuple[list[ComponentMatch], list[str]]:
     """Pair the components of two results and measure coverage both ways.
 
@@ -70,6 +82,7 @@ def match_components(
         a: first result.
         b: second result (same robot and task).
         periodic: the robot's periodic-joint mask, shape (n,).
+        max_points: larger results are subsampled to this many points (seeded).
 
     Returns:
         The matches (sorted by A's label) and human-readable disagreements
@@ -79,8 +92,9 @@ def match_components(
         if a.n_components == b.n_components:
             return [], []
         return [], [f"{a.method}: {a.n_components} components, {b.method}: {b.n_components}"]
-    ab = _votes(a, b, periodic)
-    ba = _votes(b, a, periodic)
+    pa, pb = _points(a, max_points), _points(b, max_points)
+    ab = _votes(pa, pb, periodic)
+    ba = _votes(pb, pa, periodic)
     matches: list[ComponentMatch] = []
     issues: list[str] = []
     for ka, (kb, share) in ab.items():
@@ -91,15 +105,15 @@ def match_components(
                 f"which lies mostly on {a.method} component {back}"
             )
             continue
-        pa, pb = a.component_points(ka), b.component_points(kb)
+        qa, qb = pa[0][pa[1] == ka], pb[0][pb[1] == kb]
         matches.append(
             ComponentMatch(
                 ka,
                 kb,
                 share,
                 share_back,
-                float(coverage_distance(pa, pb, periodic).max()),
-                float(coverage_distance(pb, pa, periodic).max()),
+                float(coverage_distance(qa, qb, periodic).max()),
+                float(coverage_distance(qb, qa, periodic).max()),
             )
         )
     matched_b = {m.label_b for m in matches}

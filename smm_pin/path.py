@@ -45,8 +45,8 @@ from .tasks import Task
 
 __all__ = [
     "DEFAULT_STEP",
-    "SNAP_DISTANCE",
     "PathGraph",
+    "SNAP_DISTANCE",
     "densify",
     "result_edges",
     "self_motion_path",

@@ -9,12 +9,22 @@ def test_all_is_sorted_and_resolves():
         assert getattr(smm_pin, name) is not None
 
 
-def test_submodule_all_resolves():
-    for mod in ("angles", "dh", "exceptions", "manifold", "newton", "robot", "tasks"):
-        m = importlib.import_module(f"smm_pin.{mod}")
-        assert m.__all__ == sorted(m.__all__), mod
-        for name in m.__all__:
-            assert hasattr(m, name), (mod, name)
+def test_every_module_all_is_sorted_and_resolves():
+    import pkgutil
+
+    seen = 0
+    for info in pkgutil.walk_packages(smm_pin.__path__, "smm_pin."):
+        if info.name.endswith("__main__"):
+            continue
+        m = importlib.import_module(info.name)
+        names = getattr(m, "__all__", None)
+        if names is None:
+            continue
+        seen += 1
+        assert list(names) == sorted(names), info.name
+        for name in names:
+            assert hasattr(m, name), (info.name, name)
+    assert seen >= 30
 
 
 def test_version_matches_metadata():

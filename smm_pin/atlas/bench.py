@@ -16,7 +16,12 @@ import numpy as np
 
 from ..bench import benchmark
 
-__all__ = ["DH5_LARGEST_SEED", "PAPER_TARGET", "PANDA_READY", "panda_axis_task"]
+__all__ = [
+    "DH5_LARGEST_SEED",
+    "PANDA_READY",
+    "PAPER_TARGET",
+    "panda_axis_task",
+]
 
 PAPER_TARGET = (0.2, 0.0, 0.3)
 

@@ -11,7 +11,7 @@ arm with a registered :class:`~smm_pin.sweep.plugin.SweepPlugin`:
    memory stays near the size of the output;
 3. joint limits of bounded joints filter the solutions;
 4. the points are clustered into disjoint manifolds, by the grid graph
-   (:func:`~smm_pin.cluster.grid_components`) or by :class:`~smm_pin.cluster.TorusDBSCAN`;
+   (:func:`~smm_pin.grid_graph.grid_components`) or by :class:`~smm_pin.cluster.TorusDBSCAN`;
 5. optionally, points are added along the folds (:mod:`smm_pin.sweep.refine`).
 
 Points come in grid order: cells in C order (first swept joint slowest), the
@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InvalidParameter, NoPluginForRobot
+from ..grid_graph import grid_components
 from ..manifold import ManifoldSet
 from ..tasks import Task
 from .plugin import SweepPlugin, find_plugin, plugins
@@ -282,8 +283,6 @@ def sweep(
         InvalidTarget: a target the swept joints do not parametrise (dh5: the base axis).
     """
     t_start = time.perf_counter()
-    from ..cluster import TorusDBSCAN, grid_components  # scikit-learn loads on first use
-
     if not isinstance(task, Task):
         raise InvalidParameter("task", task, "a Task (PositionTask, …)")
     n = _check_int("n", n, 2, 100_000)
@@ -376,6 +375,8 @@ def sweep(
             )
         step = max((a[1] - a[0]) for a in grid.axes) if n > 1 else 1.0
         eps_used = float(eps) if eps is not None else DBSCAN_EPS_STEPS * float(step)
+        from ..cluster import TorusDBSCAN  # scikit-learn loads only for DBSCAN
+
         db = TorusDBSCAN(
             eps=eps_used, min_samples=min_samples, periodic=robot.periodic, min_points=min_points
         ).fit(pts)
