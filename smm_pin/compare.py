@@ -31,9 +31,11 @@ from .tasks import Task
 __all__ = [
     "Comparison",
     "PAPER_TABLE2",
+    "PAPER_TARGET",
     "compare_methods",
     "compare_results",
     "default_methods",
+    "is_paper_case",
 ]
 
 #: The paper's Table 2 (i7-9700F, Python): method → (runtime [s], points).
@@ -43,6 +45,9 @@ PAPER_TABLE2: dict[str, tuple[float, float | None]] = {
     "atlas": (11.9, 2_227),
     "ca": (11_347.0, None),
 }
+
+#: The paper's target (Table 2) [m].
+PAPER_TARGET = (0.2, 0.0, 0.3)
 
 Runner = Callable[[Task], ManifoldSet]
 
@@ -90,6 +95,8 @@ class Comparison:
         matches: per other method, its component matches with the reference.
         disagreements: everything that did not pair up, as sentences.
         seconds: per method, the wall time of each run [s].
+        paper: the paper's figures by method name (:data:`PAPER_TABLE2` for the
+            paper's own case, else empty).
     """
 
     results: dict[str, ManifoldSet]
@@ -97,6 +104,7 @@ class Comparison:
     matches: dict[str, list[ComponentMatch]]
     disagreements: list[str]
     seconds: dict[str, list[float]] = field(default_factory=dict)
+    paper: dict[str, tuple[float, float | None]] = field(default_factory=dict)
 
     @property
     def agree(self) -> bool:
@@ -113,7 +121,7 @@ class Comparison:
         out = []
         for name, r in self.results.items():
             times = self.seconds.get(name) or [r.seconds]
-            paper = PAPER_TABLE2.get(name)
+            paper = self.paper.get(name)
             row = {
                 "method": name,
                 "median_s": statistics.median(times),
@@ -249,4 +257,16 @@ def compare_methods(
             results[name] = run(task)
             times.append(time.perf_counter() - t0)
         seconds[name] = times
-    return compare_results(results, task.robot.periodic, seconds=seconds)
+    comparison = compare_results(results, task.robot.periodic, seconds=seconds)
+    if is_paper_case(task):
+        comparison.paper = dict(PAPER_TABLE2)
+    return comparison
+
+
+def is_paper_case(task: Task) -> bool:
+    """True for the paper's Table 2 case: dh5, position task at [0.2, 0, 0.3] m."""
+    return (
+        task.robot.source == "dh5"
+        and task.kind == "position"
+        and np.allclose(task.target_numbers(), PAPER_TARGET, atol=1e-12)
+    )

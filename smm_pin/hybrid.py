@@ -103,6 +103,7 @@ def hybrid(
     epsilon: float = 0.1,
     theta: float = math.pi / 6,
     beta: float = 0.8,
+    alpha_min: float = 0.1,
     max_charts: int = 100_000,
     progress: bool = False,
 ) -> ManifoldSet:
@@ -117,6 +118,7 @@ def hybrid(
         epsilon: atlas C1 tolerance ε [rad] (paper: 0.1).
         theta: atlas C2 angle θ [rad] (paper: π/6).
         beta: atlas step reduction β (paper: 0.8).
+        alpha_min: atlas smallest step fraction before a boundary.
         max_charts: chart budget over all components.
         progress: progress bar on stderr (finder).
 
@@ -141,6 +143,7 @@ def hybrid(
         epsilon=epsilon,
         theta=theta,
         beta=beta,
+        alpha_min=alpha_min,
         max_charts=max_charts,
     )
     matches, issues = match_components(found, atlas, task.robot.periodic)
@@ -165,6 +168,7 @@ def hybrid(
             "epsilon": epsilon,
             "theta": theta,
             "beta": beta,
+            "alpha_min": alpha_min,
             "max_charts": max_charts,
         },
         seconds=seconds,

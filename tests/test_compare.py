@@ -112,4 +112,6 @@ def test_demo_writes_its_files(tmp_path, capsys):
     ):
         assert (tmp_path / name).stat().st_size > 0, name
     assert {r["method"] for r in out["rows"]} == {"sweep", "ca", "atlas", "hybrid"}
+    paper = {r["method"]: r["paper_s"] for r in out["rows"]}
+    assert paper["sweep"] == 0.46 and paper["atlas"] == 11.9 and paper["ca"] == 11_347.0
     assert "| sweep |" in (tmp_path / "comparison.md").read_text()

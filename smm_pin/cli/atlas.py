@@ -18,6 +18,18 @@ from .common import (
 )
 
 
+def add_chart_args(p: argparse.ArgumentParser) -> None:
+    """The atlas parameters (shared with ``smm hybrid``); defaults are the paper's."""
+    p.add_argument("--sigma", type=positive_float, default=0.3, help="chart radius σ [rad]")
+    p.add_argument("--epsilon", type=positive_float, default=0.1, help="C1 tolerance ε [rad]")
+    p.add_argument(
+        "--theta", type=positive_float, default=math.pi / 6, help="C2 angle θ [rad] (< π/2)"
+    )
+    p.add_argument("--beta", type=positive_float, default=0.8, help="step reduction β (0..1)")
+    p.add_argument("--alpha-min", type=positive_float, default=0.1, help="smallest step fraction α")
+    p.add_argument("--max-charts", type=positive_int, default=100_000, help="stop after K charts")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``atlas`` subcommand."""
     p = sub.add_parser(
@@ -28,14 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_robot_args(p)
     add_task_args(p)
-    p.add_argument("--sigma", type=positive_float, default=0.3, help="chart radius σ [rad]")
-    p.add_argument("--epsilon", type=positive_float, default=0.1, help="C1 tolerance ε [rad]")
-    p.add_argument(
-        "--theta", type=positive_float, default=math.pi / 6, help="C2 angle θ [rad] (< π/2)"
-    )
-    p.add_argument("--beta", type=positive_float, default=0.8, help="step reduction β (0..1)")
-    p.add_argument("--alpha-min", type=positive_float, default=0.1, help="smallest step fraction α")
-    p.add_argument("--max-charts", type=positive_int, default=100_000, help="stop after K charts")
+    add_chart_args(p)
     p.add_argument(
         "--seed-config",
         nargs="+",

@@ -8,9 +8,9 @@ automaton) finds every component; one atlas per component covers it
 from __future__ import annotations
 
 import argparse
-import math
 
 from ..hybrid import FINDERS, hybrid
+from .atlas import add_chart_args
 from .common import (
     add_output_args,
     add_robot_args,
@@ -39,12 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--sweep-n", type=positive_int, default=300, help="sweep grid points (300)")
     p.add_argument("--ca-cell", type=positive_float, default=0.1, help="CA cell side [rad] (0.1)")
-    p.add_argument("--sigma", type=positive_float, default=0.3, help="chart radius σ [rad]")
-    p.add_argument("--epsilon", type=positive_float, default=0.1, help="C1 tolerance ε [rad]")
-    p.add_argument(
-        "--theta", type=positive_float, default=math.pi / 6, help="C2 angle θ [rad] (default π/6)"
-    )
-    p.add_argument("--max-charts", type=positive_int, default=100_000, help="chart budget")
+    add_chart_args(p)
     p.add_argument("--progress", action="store_true", help="progress bar on stderr")
     add_output_args(p)
     p.set_defaults(func=run)
@@ -62,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
         sigma=args.sigma,
         epsilon=args.epsilon,
         theta=args.theta,
+        beta=args.beta,
+        alpha_min=args.alpha_min,
         max_charts=args.max_charts,
         progress=args.progress,
     )

@@ -1,0 +1,77 @@
+"""The hybrid method and the comparison command on a robot without a sweep plugin."""
+
+import json
+
+import numpy as np
+import pytest
+
+import smm_pin
+from smm_pin.cli.main import main
+from smm_pin.hybrid import find_components, hybrid, sweep_applies
+
+Q_READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+
+
+@pytest.fixture(scope="module")
+def panda_axis(panda):
+    tool = panda.frame_placement(Q_READY)
+    return smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
+
+
+def test_finder_choice(paper_task, panda_axis):
+    assert sweep_applies(paper_task)
+    assert not sweep_applies(panda_axis)
+    with pytest.raises(smm_pin.InvalidParameter, match="finder"):
+        find_components(paper_task, "dbscan")
+
+
+def test_hybrid_on_panda_uses_ca_and_agrees(panda_axis):
+    r = hybrid(panda_axis, ca_cell=0.4, sigma=0.5)
+    assert r.method == "hybrid" and r.params["finder"] == "ca"
+    assert r.n_components == r.info["finder_components"] == 3
+    assert r.info["disagreements"] == []
+    assert panda_axis.errors(r.q).max() <= 1e-10
+    assert panda_axis.robot.within_limits(r.q).all()
+    assert "chart_edges" in r.arrays
+
+
+def test_hybrid_cli_json(capsys, tmp_path):
+    out = tmp_path / "h.npz"
+    code = main(["hybrid", "dh5", "--sigma", "0.45", "--out", str(out), "--json"])
+    s = json.loads(capsys.readouterr().out)
+    assert code == 0 and s["method"] == "hybrid" and s["components"] == 2
+    assert smm_pin.ManifoldSet.load(out).n_components == 2
+
+
+def test_compare_cli_without_plugin_runs_atlas_and_ca(capsys, tmp_path):
+    target = ["0.307", "0", "0.487", "0", "0", "-1"]
+    report = tmp_path / "r.md"
+    code = main(
+        [
+            "compare",
+            "--robot",
+            "panda",
+            "--task",
+            "axis",
+            "--target",
+            *target,
+            "--ca-cell",
+            "0.4",
+            "--json",
+            "--report",
+            str(report),
+        ]
+    )
+    s = json.loads(capsys.readouterr().out)
+    assert {r["method"] for r in s["rows"]} == {"ca", "atlas", "hybrid"}
+    assert s["reference"] == "ca"
+    assert s["agree"] and code == 0
+    assert all(r["paper_s"] is None for r in s["rows"])  # the paper's figures are for dh5 only
+    assert "| ca |" in report.read_text()
+
+
+def test_compare_bad_repeat_is_exit_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["compare", "--repeat", "0"])
+    assert exc.value.code == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
