@@ -55,6 +55,20 @@ __all__ = ["AtlasBuilder", "check_parameters", "limit_fraction"]
 _CHART_MAX_ITER = 20
 
 
+#: Events counted by the builders (reported in ``info``).
+COUNTERS = (
+    "projections",
+    "newton_failures",
+    "c1_failures",
+    "c2_failures",
+    "limit_failures",
+    "singular",
+    "boundary_cuts",
+)
+#: Stages timed by the builders [s] (reported in ``info`` as ``seconds_<stage>``).
+TIMERS = ("projection", "tangent", "search", "clipping")
+
+
 def check_parameters(
     *, sigma: float, epsilon: float, theta: float, beta: float, alpha_min: float, max_charts: int
 ) -> None:
@@ -149,19 +163,8 @@ class AtlasBuilder:
         self.index = ChartIndex(self.periodic)
         self._bases = np.empty((1024, n, self.dim))
         self.edges: list[tuple[int, int]] = []
-        self.counts = dict.fromkeys(
-            (
-                "projections",
-                "newton_failures",
-                "c1_failures",
-                "c2_failures",
-                "limit_failures",
-                "singular",
-                "boundary_cuts",
-            ),
-            0,
-        )
-        self.times = dict.fromkeys(("projection", "tangent", "search", "clipping"), 0.0)
+        self.counts = dict.fromkeys(COUNTERS, 0)
+        self.times = dict.fromkeys(TIMERS, 0.0)
         self.seeds = 0
         self.truncated = False
 

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..angles import wrapped_delta
 from ..manifold import ManifoldSet
 from ..tasks import Task
-from .atlas import check_parameters, limit_fraction
+from .atlas import COUNTERS, TIMERS, check_parameters, limit_fraction
 from .chart import MemoTask, chart_point, tangent_space
 from .index import ChartIndex
 
@@ -78,19 +78,8 @@ class CurveBuilder:
         self.index = ChartIndex(self.periodic)
         self.total = 0
         self.truncated = False
-        self.counts = dict.fromkeys(
-            (
-                "projections",
-                "newton_failures",
-                "c1_failures",
-                "c2_failures",
-                "limit_failures",
-                "singular",
-                "boundary_cuts",
-            ),
-            0,
-        )
-        self.times = dict.fromkeys(("projection", "tangent", "search", "clipping"), 0.0)
+        self.counts = dict.fromkeys(COUNTERS, 0)
+        self.times = dict.fromkeys(TIMERS, 0.0)
 
     def _step(
         self, q: NDArray[np.float64], t: NDArray[np.float64]
