@@ -30,6 +30,15 @@ def add_chart_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-charts", type=positive_int, default=100_000, help="stop after K charts")
 
 
+#: The options :func:`add_chart_args` adds, as keyword names of the atlas functions.
+CHART_OPTIONS = ("sigma", "epsilon", "theta", "beta", "alpha_min", "max_charts")
+
+
+def chart_options(args: argparse.Namespace) -> dict:
+    """The atlas parameters parsed by :func:`add_chart_args`, as keyword arguments."""
+    return {name: getattr(args, name) for name in CHART_OPTIONS}
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``atlas`` subcommand."""
     p = sub.add_parser(
@@ -70,16 +79,7 @@ def run(args: argparse.Namespace) -> int:
 
     robot = load_robot_from_args(args)
     task = build_task(robot, args)
-    options = dict(
-        sigma=args.sigma,
-        epsilon=args.epsilon,
-        theta=args.theta,
-        beta=args.beta,
-        alpha_min=args.alpha_min,
-        max_charts=args.max_charts,
-        rng=args.rng_seed,
-        starts=args.starts,
-    )
+    options = dict(chart_options(args), rng=args.rng_seed, starts=args.starts)
     if args.all_components:
         if args.seed_config is not None:
             raise InvalidParameter(

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 
 from ..hybrid import FINDERS, hybrid
-from .atlas import add_chart_args
+from .atlas import add_chart_args, chart_options
 from .common import (
     add_output_args,
     add_robot_args,
@@ -54,12 +54,7 @@ def run(args: argparse.Namespace) -> int:
         finder=args.finder,
         sweep_n=args.sweep_n,
         ca_cell=args.ca_cell,
-        sigma=args.sigma,
-        epsilon=args.epsilon,
-        theta=args.theta,
-        beta=args.beta,
-        alpha_min=args.alpha_min,
-        max_charts=args.max_charts,
         progress=args.progress,
+        **chart_options(args),
     )
     return finish(result, args)
