@@ -16,8 +16,10 @@ __all__ = [
     "InvalidParameter",
     "InvalidTarget",
     "MalformedUrdf",
+    "MemoryBudgetExceeded",
     "NoPluginForRobot",
     "NotRedundant",
+    "OutputFileError",
     "PathNotFound",
     "ResultFileError",
     "RobotFileNotFound",
@@ -25,7 +27,23 @@ __all__ = [
     "SmmError",
     "UnknownRobot",
     "UnsupportedJoint",
+    "plain",
 ]
+
+
+def plain(value: object) -> str:
+    """A value as it reads in a message: NumPy scalars and arrays as plain Python numbers.
+
+    ``np.float64(1.0)`` reads ``1.0``, an array ``[1.0, 2.0]``, a huge float ``1e+308``,
+    strings keep their quotes (``'abc'``) so an empty or blank value stays visible.
+    """
+    if hasattr(value, "tolist") and type(value).__module__ == "numpy":
+        value = value.tolist()  # type: ignore[union-attr]
+    if isinstance(value, tuple):
+        return "(" + ", ".join(plain(v) for v in value) + ("," if len(value) == 1 else "") + ")"
+    if isinstance(value, list):
+        return "[" + ", ".join(plain(v) for v in value) + "]"
+    return repr(value)
 
 
 def _close_matches(name: str, choices: Iterable[str], n: int = 3) -> list[str]:
@@ -105,7 +123,7 @@ class InvalidTarget(SmmError, ValueError):
     """A task target of the wrong length or with non-finite entries."""
 
     def __init__(self, target: object, expected: str) -> None:
-        super().__init__(f"invalid target {target!r}: expected {expected}")
+        super().__init__(f"invalid target {plain(target)}: expected {expected}")
         self.target = target
         self.expected = expected
 
@@ -114,10 +132,39 @@ class InvalidParameter(SmmError, ValueError):
     """A parameter outside its valid range or set of choices."""
 
     def __init__(self, name: str, value: object, valid: str) -> None:
-        super().__init__(f"invalid {name} {value!r}: valid is {valid}")
+        super().__init__(f"invalid {name} {plain(value)}: valid is {valid}")
         self.name = name
         self.value = value
         self.valid = valid
+
+
+class MemoryBudgetExceeded(SmmError, MemoryError):
+    """Work whose estimated memory exceeds the budget (see :mod:`smm_pin.validation`)."""
+
+    def __init__(self, what: str, needed: float, budget: float, hint: str = "") -> None:
+        from .validation import format_bytes  # local: validation imports this module
+
+        advice = f"{hint}; " if hint else ""
+        super().__init__(
+            f"{what} needs about {format_bytes(needed)}, over the memory budget of "
+            f"{format_bytes(budget)}; {advice}raise the budget with SMM_MEMORY_BUDGET "
+            "(e.g. SMM_MEMORY_BUDGET=32G) if the machine has the memory"
+        )
+        self.what = what
+        self.needed = needed
+        self.budget = budget
+
+
+class OutputFileError(SmmError, OSError):
+    """An output path that cannot be written (a folder, missing parent, read-only, full)."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        super().__init__(f"cannot write {path!r}: {reason}")
+        self.path = path
+        self.reason = reason
+
+    def __str__(self) -> str:  # OSError would format its own (errno, strerror) pair
+        return str(self.args[0])
 
 
 class NotRedundant(SmmError, ValueError):

@@ -20,10 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage, sparse
-from scipy.sparse.csgraph import connected_components
 
 from .exceptions import InvalidParameter
+from .labeling import SMALL_GRID_CELLS, graph_components, label_grid
 from .labels import check_min_points, order_by_size
 
 __all__ = ["GridComponents", "grid_components"]
@@ -104,6 +103,16 @@ def _cells_near(
     return tuple(m[near] for m in mesh_i)
 
 
+def _scipy_label(mask: NDArray[np.bool_]) -> tuple[NDArray[np.int32], int]:
+    """:func:`~smm_pin.labeling.label_grid` by ``scipy.ndimage`` (faster on large grids)."""
+    from scipy import ndimage
+
+    lab = np.zeros(mask.shape, dtype=np.int32)
+    structure = ndimage.generate_binary_structure(mask.ndim, 1)
+    count = ndimage.label(mask, structure=structure, output=lab)
+    return lab, int(count)
+
+
 def grid_components(
     valid: ArrayLike,
     fold_ok: ArrayLike | None = None,
@@ -144,7 +153,8 @@ def grid_components(
     if len(closed) != len(shape):
         raise InvalidParameter("closed", closed, f"one flag per grid axis ({len(shape)})")
     min_points = check_min_points(min_points)
-    structure = ndimage.generate_binary_structure(len(shape), 1)
+    # small grids (the paper's N = 300) are labelled without importing SciPy (≈ 0.3 s)
+    label = label_grid if math.prod(shape) <= SMALL_GRID_CELLS else _scipy_label
 
     # Sheets: face-connected valid cells of each branch (branches with equal masks share work).
     flat = valid.reshape(-1, nb)
@@ -162,8 +172,7 @@ def grid_components(
             mask = np.ascontiguousarray(valid[..., b])
             same = next((d for d, m in enumerate(masks) if np.array_equal(m, mask)), None)
         if same is None:
-            lab = np.zeros(shape, dtype=np.int32)
-            count = ndimage.label(mask, structure=structure, output=lab)
+            lab, count = label(mask)
             masks.append(mask)
             labels_of.append(lab)
             counts_of.append(np.bincount(lab.reshape(-1), minlength=count + 1)[1:])
@@ -223,8 +232,7 @@ def grid_components(
                 edges.append(np.stack([nodes[:-1], nodes[1:]], axis=1))
                 junction_joins += nodes.size - 1
     e = np.concatenate(edges) if edges else np.zeros((0, 2), dtype=np.int64)
-    adj = sparse.coo_matrix((np.ones(e.shape[0]), (e[:, 0], e[:, 1])), shape=(n_nodes, n_nodes))
-    _, comp = connected_components(adj, directed=False)
+    comp = graph_components(e, n_nodes)  # a small graph: one node per sheet
     n_comp = int(comp.max()) + 1 if n_nodes else 0
     sizes = np.bincount(comp, weights=node_size, minlength=n_comp).astype(np.int64)
     first = np.full(n_comp, n_nodes, dtype=np.int64)

@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import tempfile
+import threading
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,15 +29,51 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import InvalidParameter, ResultFileError
+from .exceptions import InvalidParameter, OutputFileError, ResultFileError, SmmError
 
-__all__ = ["ManifoldSet", "atomic_write"]
+__all__ = ["ManifoldSet", "atomic_write", "check_output_path"]
 
 _RESERVED = ("q", "component", "meta")
 
 
+def check_output_path(path: str | Path) -> Path:
+    """Refuse, before any work, an output path that cannot be written.
+
+    Args:
+        path: the file to be written.
+
+    Returns:
+        The path.
+
+    Raises:
+        OutputFileError: ``path`` is a folder, its folder does not exist or is not writable.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise OutputFileError(str(path), "it is a folder; give a file name")
+    parent = path.resolve().parent
+    if not parent.is_dir():
+        raise OutputFileError(str(path), f"folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputFileError(str(path), f"folder {str(parent)!r} is not writable")
+    return path
+
+
+class _Terminated(SystemExit):
+    """SIGTERM arrived while a file was being written (exit status 128 + 15)."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise _Terminated(128 + signal.SIGTERM)
+
+
 def atomic_write(path: str | Path, write: Any) -> Path:
     """Write a file atomically: ``write(tmp_path)`` then rename over ``path``.
+
+    The temporary file is removed on any failure, on Ctrl-C and on SIGTERM
+    (while writing, in the main thread, SIGTERM's default action is replaced by
+    an exception that unwinds through the cleanup; the process then exits with
+    status 143 as it would have).
 
     Args:
         path: destination.
@@ -44,23 +82,37 @@ def atomic_write(path: str | Path, write: Any) -> Path:
     Returns:
         The destination path, with the usual permissions (0666 less the umask;
         ``mkstemp`` would leave 0600). On failure the destination is left untouched.
+
+    Raises:
+        OutputFileError: the path cannot be written (a folder, no such folder,
+            read-only, disk full, …).
     """
-    path = Path(path)
+    path = check_output_path(path)
     parent = path.resolve().parent
-    if not parent.is_dir():
-        raise InvalidParameter("output folder", str(parent), "an existing folder")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
-    os.close(fd)
+    guard = (
+        threading.current_thread() is threading.main_thread()
+        and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    )
+    if guard:
+        signal.signal(signal.SIGTERM, _on_sigterm)
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
+        os.close(fd)
         write(tmp)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+    except BaseException as err:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(err, OSError) and not isinstance(err, SmmError):
+            raise OutputFileError(str(path), err.strerror or str(err)) from err
         raise
+    finally:
+        if guard:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
     return path
 
 
@@ -232,10 +284,18 @@ class ManifoldSet:
         p = str(path)
         if not Path(p).is_file():
             raise ResultFileError(p, "no such file")
+        if not zipfile.is_zipfile(p):
+            raise ResultFileError(p, "not a readable .npz file (not a zip archive)")
         try:
             with np.load(p, allow_pickle=False) as npz:
                 contents = {k: npz[k] for k in npz.files}
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
+        except ValueError as err:
+            if "pickle" in str(err):
+                raise ResultFileError(
+                    p, "it holds Python objects (pickled), which smm_pin never writes"
+                ) from err
+            raise ResultFileError(p, f"not a readable .npz file ({err})") from err
+        except (OSError, zipfile.BadZipFile, EOFError) as err:
             raise ResultFileError(p, f"not a readable .npz file ({err})") from err
         missing = [k for k in _RESERVED if k not in contents]
         if missing:
@@ -246,19 +306,75 @@ class ManifoldSet:
             meta = json.loads(str(contents.pop("meta")))
         except json.JSONDecodeError as err:
             raise ResultFileError(p, f"meta is not JSON ({err})") from err
+        meta = _check_meta(p, meta)
         q = contents.pop("q")
         component = contents.pop("component")
-        return cls(
-            q=q,
-            component=component,
-            method=meta["method"],
-            robot=meta["robot"],
-            task=meta["task"],
-            joint_names=meta["joint_names"],
-            params=meta.get("params", {}),
-            seconds=meta.get("seconds", 0.0),
-            max_residual=meta.get("max_residual", 0.0),
-            locked_joints=meta.get("locked_joints", []),
-            info=meta.get("info", {}),
-            arrays=contents,
+        _check_arrays(p, q, component, len(meta["joint_names"]))
+        try:
+            return cls(
+                q=q,
+                component=component,
+                method=meta["method"],
+                robot=meta["robot"],
+                task=meta["task"],
+                joint_names=meta["joint_names"],
+                params=meta.get("params", {}),
+                seconds=meta.get("seconds", 0.0),
+                max_residual=meta.get("max_residual", 0.0),
+                locked_joints=meta.get("locked_joints", []),
+                info=meta.get("info", {}),
+                arrays=contents,
+            )
+        except SmmError as err:
+            raise ResultFileError(p, str(err)) from err
+
+
+#: Entries of ``meta`` a result file must have, with their JSON types.
+_META_TYPES: dict[str, tuple[type, str]] = {
+    "method": (str, "a string"),
+    "robot": (str, "a string"),
+    "task": (dict, "an object"),
+    "joint_names": (list, "a list of joint names"),
+}
+#: Optional entries and their types.
+_META_OPTIONAL: dict[str, tuple[type | tuple[type, ...], str]] = {
+    "params": (dict, "an object"),
+    "info": (dict, "an object"),
+    "locked_joints": (list, "a list"),
+    "seconds": ((int, float), "a number"),
+    "max_residual": ((int, float), "a number"),
+}
+
+
+def _check_meta(path: str, meta: object) -> dict:
+    """``meta`` of a result file as a dict with the required entries, or ResultFileError."""
+    if not isinstance(meta, dict):
+        raise ResultFileError(path, f"meta is a JSON {type(meta).__name__}, not an object")
+    for key, (kind, what) in _META_TYPES.items():
+        if key not in meta:
+            raise ResultFileError(path, f"meta has no {key!r} entry")
+        if not isinstance(meta[key], kind):
+            raise ResultFileError(path, f"meta[{key!r}] is not {what}")
+    for key, (kind, what) in _META_OPTIONAL.items():
+        if key in meta and (not isinstance(meta[key], kind) or isinstance(meta[key], bool)):
+            raise ResultFileError(path, f"meta[{key!r}] is not {what}")
+    names = meta["joint_names"]
+    if not names or not all(isinstance(n, str) for n in names):
+        raise ResultFileError(path, "meta['joint_names'] is not a non-empty list of strings")
+    return meta
+
+
+def _check_arrays(path: str, q: np.ndarray, component: np.ndarray, n: int) -> None:
+    """``q`` (P, n) finite reals and ``component`` (P,) integers, or ResultFileError."""
+    if q.dtype.kind not in "fiu" or q.ndim != 2 or q.shape[1] != n:
+        raise ResultFileError(
+            path, f"q has shape {q.shape} and dtype {q.dtype}; expected (P, {n}) floats"
+        )
+    if not np.all(np.isfinite(q)):
+        raise ResultFileError(path, "q holds NaN or infinite values")
+    if component.dtype.kind not in "iu" or component.shape != (q.shape[0],):
+        raise ResultFileError(
+            path,
+            f"component has shape {component.shape} and dtype {component.dtype}; "
+            f"expected ({q.shape[0]},) integers",
         )

@@ -11,11 +11,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..manifold import ManifoldSet
-from ..viz.html import animation_html, write_animation_html
-from ..viz.server import DEFAULT_HOST, LoopbackViewer
 from .common import emit, positive_float
 from .path import add_path_args, compute_path
+
+#: Default ``--host`` (= :data:`smm_pin.viz.server.DEFAULT_HOST`, kept here so that
+#: building the parser does not import the HTTP server; a test checks both agree).
+DEFAULT_HOST = "127.0.0.1"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -42,6 +43,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Take or compute the path, then write the page or serve it."""
+    from ..manifold import ManifoldSet
+    from ..viz.html import animation_html, write_animation_html
+    from ..viz.server import LoopbackViewer
+
     result = ManifoldSet.load(args.result)
     path = result if result.method == "path" else compute_path(args, result)
     options = {"fps": args.fps, "ghosts": args.ghosts}

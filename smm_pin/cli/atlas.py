@@ -13,6 +13,7 @@ from .common import (
     build_task,
     finish,
     load_robot_from_args,
+    nonnegative_int,
     positive_float,
     positive_int,
 )
@@ -65,7 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--starts", type=positive_int, default=200, help="random starts for seeding (default 200)"
     )
-    p.add_argument("--rng-seed", type=int, default=0, help="seed of the random starts")
+    p.add_argument("--rng-seed", type=nonnegative_int, default=0, help="seed of the random starts")
     p.add_argument(
         "--no-sweep", action="store_true", help="with --all-components: do not seed from a sweep"
     )

@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..ca import cellular_automata
 from .common import (
     add_output_args,
     add_robot_args,
@@ -19,6 +18,7 @@ from .common import (
     build_task,
     finish,
     load_robot_from_args,
+    nonnegative_int,
     positive_float,
     positive_int,
 )
@@ -41,7 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--seeds", type=positive_int, default=4096, help="stratified seed samples (default 4096)"
     )
-    p.add_argument("--rng-seed", type=int, default=0, help="seed of the sample (default 0)")
+    p.add_argument(
+        "--rng-seed", type=nonnegative_int, default=0, help="seed of the sample (default 0)"
+    )
     p.add_argument(
         "--max-cells",
         type=positive_int,
@@ -63,6 +65,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the automaton and print its summary."""
+    from ..ca import cellular_automata
+
     robot = load_robot_from_args(args)
     task = build_task(robot, args)
     progress = bool(args.progress) or (not args.no_progress and sys.stderr.isatty())

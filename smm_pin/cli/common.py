@@ -6,15 +6,19 @@ import argparse
 import json
 import math
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..exceptions import InvalidParameter
-from ..manifold import ManifoldSet
-from ..robot import Robot, load_robot
-from ..tasks import TASK_KINDS, Task, make_task
+
+if TYPE_CHECKING:  # the modules below import Pinocchio: loaded when a command runs
+    from ..manifold import ManifoldSet
+    from ..robot import Robot
+    from ..tasks import Task
 
 __all__ = [
+    "DEFAULT_ROBOT",
     "DEFAULT_TARGETS",
+    "TASK_CHOICES",
     "add_output_args",
     "add_robot_args",
     "add_task_args",
@@ -22,9 +26,17 @@ __all__ = [
     "emit",
     "finish",
     "load_robot_from_args",
+    "nonnegative_int",
     "positive_float",
     "positive_int",
+    "robot_name",
 ]
+
+#: Task kinds ``--task`` offers (the keys of :data:`smm_pin.tasks.TASK_KINDS`, kept
+#: here so that building the parser does not import Pinocchio; a test checks both agree).
+TASK_CHOICES = ("axis", "pose", "position")
+#: The robot of commands whose ROBOT is optional (``smm sweep``, ``smm compare``).
+DEFAULT_ROBOT = "dh5"
 
 #: Default target per (robot, task kind): the paper's target for dh5.
 DEFAULT_TARGETS: dict[tuple[str, str], list[float]] = {("dh5", "position"): [0.2, 0.0, 0.3]}
@@ -52,13 +64,35 @@ def positive_int(text: str) -> int:
     return v
 
 
-def add_robot_args(parser: argparse.ArgumentParser, *, positional: bool = True) -> None:
-    """ROBOT (or ``--robot``), ``--frame`` and ``--lock``."""
+def nonnegative_int(text: str) -> int:
+    """Argparse type: an integer ≥ 0 (random seeds)."""
+    try:
+        v = int(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from err
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be an integer ≥ 0")
+    return v
+
+
+def add_robot_args(parser: argparse.ArgumentParser, *, optional: bool = False) -> None:
+    """ROBOT (first positional argument), ``--frame`` and ``--lock``.
+
+    Args:
+        parser: the subcommand's parser.
+        optional: ROBOT may be left out (it is then :data:`DEFAULT_ROBOT`); the old
+            spelling ``--robot NAME`` is still accepted, with a deprecation note on stderr.
+    """
     help_ = "dh5, an example-robot-data name (panda, ur5, …) or a URDF path"
-    if positional:
-        parser.add_argument("robot", metavar="ROBOT", help=help_)
+    if optional:
+        parser.add_argument(
+            "robot", metavar="ROBOT", nargs="?", default=None, help=f"{help_} (default: dh5)"
+        )
+        parser.add_argument(
+            "--robot", dest="robot_option", default=None, help="deprecated: give ROBOT first"
+        )
     else:
-        parser.add_argument("--robot", default="dh5", help=help_ + " (default: dh5)")
+        parser.add_argument("robot", metavar="ROBOT", help=help_)
     parser.add_argument("--frame", default=None, help="tool frame (default: the robot's)")
     parser.add_argument(
         "--lock",
@@ -73,7 +107,7 @@ def add_task_args(parser: argparse.ArgumentParser) -> None:
     """``--task``, ``--target`` and ``--tool-axis``."""
     parser.add_argument(
         "--task",
-        choices=sorted(TASK_KINDS),
+        choices=TASK_CHOICES,
         default="position",
         help="task kind (default: position)",
     )
@@ -99,13 +133,33 @@ def add_output_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
+def robot_name(args: argparse.Namespace) -> str:
+    """ROBOT from the parsed arguments: positional, else the deprecated ``--robot``, else dh5."""
+    old = getattr(args, "robot_option", None)
+    if old is not None:
+        sys.stderr.write(
+            f"smm {getattr(args, 'command', '')}: note: --robot is deprecated; "
+            f"give the robot first: smm {getattr(args, 'command', '')} {old} …\n"
+        )
+        if args.robot is not None and args.robot != old:
+            raise InvalidParameter(
+                "--robot", old, f"the same robot as ROBOT ({args.robot!r}), or left out"
+            )
+        return old
+    return args.robot if args.robot is not None else DEFAULT_ROBOT
+
+
 def load_robot_from_args(args: argparse.Namespace) -> Robot:
     """Load ROBOT with ``--frame`` and ``--lock``."""
-    return load_robot(args.robot, frame=args.frame, locked_joints=args.lock)
+    from ..robot import load_robot
+
+    return load_robot(robot_name(args), frame=args.frame, locked_joints=args.lock)
 
 
 def build_task(robot: Robot, args: argparse.Namespace) -> Task:
     """Build the task of ``--task`` / ``--target`` / ``--frame`` / ``--tool-axis``."""
+    from ..tasks import TASK_KINDS, make_task
+
     target: Any = args.target
     if target is None:
         target = DEFAULT_TARGETS.get((robot.source, args.task))

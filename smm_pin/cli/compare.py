@@ -1,12 +1,13 @@
 """``smm compare``: the paper's Table 2 beside this machine's figures, methods matched.
 
-``smm compare [--robot dh5] [--target X Y Z] [--repeat R] [--full] [--json] [--report OUT.md]``
+``smm compare [ROBOT] [--target X Y Z] [--repeat R] [--full] [--json] [--report OUT.md]``
 runs, on one target, the sweep (N = 300; with ``--full`` also N = 6000 and the
 refined sweep) when a plugin models the robot, the cellular automaton, the
 atlas on all components seeded by random starts only, and the hybrid; prints
 the median runtime over R runs, points, components, coverage of each method
 by the reference and of the reference by it, and the largest residual. A
-disagreement between methods is printed, and makes the exit status 1.
+disagreement between methods is printed, and makes the exit status 1. ROBOT
+defaults to dh5; ``--robot NAME`` is the deprecated spelling.
 """
 
 from __future__ import annotations
@@ -14,10 +15,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..bench import machine
-from ..compare import Comparison, compare_methods
-from ..manifold import atomic_write
 from .common import (
     add_robot_args,
     add_task_args,
@@ -28,11 +27,14 @@ from .common import (
     positive_int,
 )
 
+if TYPE_CHECKING:
+    from ..compare import Comparison
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``compare`` subcommand."""
     p = sub.add_parser("compare", help="run every method on one target and compare them")
-    add_robot_args(p, positional=False)
+    add_robot_args(p, optional=True)
     add_task_args(p)
     add_compare_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -56,6 +58,8 @@ def add_compare_args(p: argparse.ArgumentParser) -> None:
 
 def report_markdown(comparison: Comparison, title: str) -> str:
     """A Markdown report: machine, the table, matches, disagreements."""
+    from ..bench import machine
+
     info = machine()
     lines = [
         f"# {title}",
@@ -75,6 +79,8 @@ def report_markdown(comparison: Comparison, title: str) -> str:
 
 def run_comparison(args: argparse.Namespace) -> tuple[Comparison, str]:
     """Build the task from ``args``, run the comparison, return it with a title."""
+    from ..compare import compare_methods
+
     robot = load_robot_from_args(args)
     task = build_task(robot, args)
 
@@ -91,6 +97,11 @@ def run_comparison(args: argparse.Namespace) -> tuple[Comparison, str]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the comparison; exit 1 when the methods disagree."""
+    from ..bench import machine
+    from ..manifold import atomic_write, check_output_path
+
+    if args.report:  # refuse a report path that cannot be written before computing
+        check_output_path(args.report)
     comparison, title = run_comparison(args)
     text = report_markdown(comparison, title)
     if args.report:

@@ -16,9 +16,6 @@ import argparse
 import time
 from pathlib import Path
 
-from ..path import self_motion_path
-from ..viz.html import write_animation_html
-from ..viz.plot import plot_manifolds
 from .common import emit
 from .compare import report_markdown, run_comparison
 
@@ -35,6 +32,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo; exit 1 if the methods disagree."""
+    from ..path import self_motion_path
+    from ..viz.html import write_animation_html
+    from ..viz.plot import plot_manifolds
+
     t0 = time.perf_counter()
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 
-from ..hybrid import FINDERS, hybrid
 from .atlas import add_chart_args, chart_options
 from .common import (
     add_output_args,
@@ -21,6 +20,10 @@ from .common import (
     positive_float,
     positive_int,
 )
+
+#: ``--finder`` choices (= :data:`smm_pin.hybrid.FINDERS`, kept here so that building the
+#: parser does not import the methods; a test checks both agree).
+FINDERS = ("auto", "sweep", "ca")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -47,6 +50,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the hybrid method and print its summary."""
+    from ..hybrid import hybrid
+
     robot = load_robot_from_args(args)
     task = build_task(robot, args)
     result = hybrid(

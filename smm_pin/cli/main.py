@@ -5,18 +5,25 @@ Each subcommand lives in its own module ``smm_pin.cli.<name>`` with a
 ``COMMANDS`` lists them in the order ``smm --help`` shows. Bad input
 (any :class:`~smm_pin.exceptions.SmmError`, or an argparse error) ends with
 exit status 2 and one line on stderr, never a traceback.
+
+Start-up is kept short: registering a subcommand imports only argparse code;
+each ``run`` imports the methods it needs (``python -X importtime -m smm_pin
+info dh5`` shows what a command loads). Negative numbers in exponent form
+(``--target -2e-1 0 0.3``, FK output such as ``-2.7e-16``) are values, not
+options, in every subcommand (:class:`OneLineParser`).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Sequence
 
 from ..exceptions import SmmError
 
-__all__ = ["COMMANDS", "build_parser", "main"]
+__all__ = ["COMMANDS", "NEGATIVE_NUMBER", "OneLineParser", "build_parser", "main"]
 
 #: Subcommand modules, in help order.
 COMMANDS: tuple[str, ...] = (
@@ -36,8 +43,23 @@ COMMANDS: tuple[str, ...] = (
 EXIT_BAD_INPUT = 2
 
 
+#: What reads as a negative number, not an option: ``-1``, ``-.5``, ``-2e-1``, ``-2.7E+16``,
+#: ``-inf``, ``-nan`` (argparse's own pattern misses the exponent forms).
+NEGATIVE_NUMBER = re.compile(
+    r"^-(?:\d+\.?\d*(?:[eE][-+]?\d+)?|\.\d+(?:[eE][-+]?\d+)?|inf|nan)$", re.IGNORECASE
+)
+
+
 class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line on stderr and exit status 2."""
+    """An ArgumentParser whose errors are one line on stderr and exit status 2.
+
+    It also reads every negative number (exponent forms included) as a value.
+    """
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        # argparse consults this private pattern to tell "-2e-1" (a value) from an option.
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
         """Print ``smm <cmd>: error: message`` and exit 2."""
@@ -73,6 +95,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `smm info panda --json | head`
         sys.stderr.close()
         return 0
+    except OSError as err:  # the environment refused a file: one line, not a traceback
+        where = f": {err.filename!r}" if getattr(err, "filename", None) else ""
+        sys.stderr.write(f"smm {args.command}: error: {err.strerror or err}{where}\n")
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         sys.stderr.write(f"smm {args.command}: interrupted\n")
         return 130

@@ -6,10 +6,16 @@ A continuous self-motion on one component of a result (see :mod:`smm_pin.path`).
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
-from ..manifold import ManifoldSet
-from ..path import DEFAULT_STEP, self_motion_path
 from .common import add_output_args, finish, positive_float, positive_int
+
+if TYPE_CHECKING:
+    from ..manifold import ManifoldSet
+
+#: Default ``--step`` [rad] (= :data:`smm_pin.path.DEFAULT_STEP`, kept here so that
+#: building the parser does not import SciPy; a test checks both agree).
+DEFAULT_STEP = 0.05
 
 
 def add_path_args(p: argparse.ArgumentParser) -> None:
@@ -55,6 +61,8 @@ def add_path_args(p: argparse.ArgumentParser) -> None:
 
 def compute_path(args: argparse.Namespace, result: ManifoldSet) -> ManifoldSet:
     """Run :func:`self_motion_path` with the parsed options."""
+    from ..path import self_motion_path
+
     return self_motion_path(
         result,
         component=args.component,
@@ -79,6 +87,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compute the path, save it with ``--out``, print its summary."""
+    from ..manifold import ManifoldSet
+
     result = ManifoldSet.load(args.result)
     path = compute_path(args, result)
     path.params["source"] = str(args.result)

@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import argparse
 
-from ..manifold import ManifoldSet
-from ..viz.plot import DEFAULT_MAX_POINTS, plot_manifolds
 from .common import emit, positive_float, positive_int
+
+#: Default ``--max-points`` (= :data:`smm_pin.viz.plot.DEFAULT_MAX_POINTS`, kept here so
+#: that building the parser does not import Matplotlib; a test checks both agree).
+DEFAULT_MAX_POINTS = 30_000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -41,6 +43,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Load the files and draw them."""
+    from ..manifold import ManifoldSet
+    from ..viz.plot import plot_manifolds
+
     results = [ManifoldSet.load(f) for f in args.results]
     panels = [results] if args.overlay else [[r] for r in results]
     summary = plot_manifolds(

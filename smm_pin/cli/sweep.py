@@ -1,10 +1,11 @@
-"""``smm sweep [--robot dh5] --target X Y Z [--n N] [--cluster grid|dbscan|none] [--refine]``.
+"""``smm sweep [ROBOT] --target X Y Z [--n N] [--cluster grid|dbscan|none] [--refine]``.
 
 The analytic sweep (paper §3) for a robot with a closed-form plugin. Output as
 DESIGN.md: the summary (``--json``: one object on stdout) and ``--out F.npz``.
 An unreachable target is not an error: zero points, exit 0, and the reason in
 ``empty_reason``. A target on the base axis, or a robot no plugin models, is
-bad input (exit 2, one line).
+bad input (exit 2, one line). ROBOT defaults to dh5; ``--robot NAME`` is the
+deprecated spelling.
 """
 
 from __future__ import annotations
@@ -12,7 +13,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..sweep import sweep
 from .common import (
     add_output_args,
     add_robot_args,
@@ -33,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Grid the redundant joints (N per axis, both ends included), solve all "
         "closed-form IK branches, cluster into disjoint self-motion manifolds.",
     )
-    add_robot_args(p, positional=False)
+    add_robot_args(p, optional=True)
     add_task_args(p)
     p.add_argument("--n", type=positive_int, default=300, help="grid points per axis (300)")
     p.add_argument(
@@ -57,6 +57,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sweep and print its summary."""
+    from ..sweep import sweep
+
     robot = load_robot_from_args(args)
     task = build_task(robot, args)
     if args.n < 2:

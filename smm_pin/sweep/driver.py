@@ -302,6 +302,11 @@ def sweep(
     robot = task.robot
     plug = plugin if plugin is not None else find_plugin(robot, task.frame)
     if plug is None:
+        # the robot is right but the frame is not (``--frame link3`` on dh5): say so
+        frames = [f for f in robot.frames if f != task.frame and find_plugin(robot, f)]
+        if frames:
+            valid = f"a frame a sweep plugin solves for: {', '.join(frames)}"
+            raise InvalidParameter("frame", task.frame, valid)
         raise NoPluginForRobot(robot.source, plugins())
     if task.kind not in plug.task_kinds:
         kinds = ", ".join(plug.task_kinds)

@@ -1,0 +1,149 @@
+"""Checks shared by every entry point: plain types, numbers in range, the memory budget.
+
+Methods validate their keyword arguments on entry with these helpers, so a
+wrong type or a value that makes a method meaningless is an
+:class:`~smm_pin.exceptions.InvalidParameter` naming the value and what is
+valid, not a ``TypeError`` deep inside NumPy.
+
+Memory budget: work whose size is known before it starts (grid points, seed
+samples, neighbour graphs, path frames) is estimated in bytes and refused with
+:class:`~smm_pin.exceptions.MemoryBudgetExceeded` when the estimate exceeds
+:func:`memory_budget`: 8 GiB by default, or the environment variable
+``SMM_MEMORY_BUDGET`` (bytes, or a number with a K/M/G/T suffix, powers of
+1024: ``SMM_MEMORY_BUDGET=32G``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+
+import numpy as np
+
+from .exceptions import InvalidParameter, MemoryBudgetExceeded
+
+__all__ = [
+    "DEFAULT_MEMORY_BUDGET",
+    "MEMORY_BUDGET_ENV",
+    "check_int",
+    "check_memory",
+    "check_number",
+    "format_bytes",
+    "memory_budget",
+    "parse_bytes",
+]
+
+#: Default memory budget [bytes] (8 GiB).
+DEFAULT_MEMORY_BUDGET = 8 * 2**30
+#: Environment variable that overrides the budget.
+MEMORY_BUDGET_ENV = "SMM_MEMORY_BUDGET"
+
+_UNITS = {"": 1, "B": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
+_SIZE = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*([KMGT]?)(?:I?B)?\s*$", re.I)
+
+
+def parse_bytes(text: str) -> int:
+    """Bytes of a size such as ``8G``, ``512M``, ``1.5GiB`` or ``1000000``.
+
+    Raises:
+        InvalidParameter: not a positive size.
+    """
+    m = _SIZE.match(str(text))
+    value = float(m.group(1)) * _UNITS[m.group(2).upper()] if m else 0.0
+    if not (m and math.isfinite(value) and value >= 1):
+        raise InvalidParameter(
+            MEMORY_BUDGET_ENV, text, "a size in bytes ≥ 1, optionally with K, M, G or T (8G)"
+        )
+    return int(value)
+
+
+def memory_budget() -> int:
+    """The memory budget [bytes]: ``SMM_MEMORY_BUDGET`` if set, else 8 GiB."""
+    text = os.environ.get(MEMORY_BUDGET_ENV, "").strip()
+    return parse_bytes(text) if text else DEFAULT_MEMORY_BUDGET
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes in the largest binary unit that keeps it ≥ 1 (``3.2 GiB``)."""
+    n = float(n)
+    for unit, size in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if abs(n) >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+def check_memory(what: str, nbytes: float, hint: str = "") -> None:
+    """Refuse work estimated at ``nbytes`` bytes when it exceeds :func:`memory_budget`.
+
+    Args:
+        what: the work, for the message (``"a sweep at N = 12000"``).
+        nbytes: the estimate [bytes] (may be inf).
+        hint: how to make the work smaller (``"use a smaller --n"``).
+
+    Raises:
+        MemoryBudgetExceeded: the estimate is over the budget.
+    """
+    budget = memory_budget()
+    if not nbytes <= budget:  # also catches NaN
+        raise MemoryBudgetExceeded(what, nbytes, budget, hint)
+
+
+def check_number(
+    name: str,
+    value: object,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = True,
+    high_open: bool = False,
+    unit: str = "",
+    valid: str | None = None,
+) -> float:
+    """A real number (not a bool, not NaN or inf) inside a range; returns it as a float.
+
+    Args:
+        name: the parameter, for the message.
+        value: what the caller passed.
+        low: lower bound (None: unbounded below).
+        high: upper bound (None: unbounded above).
+        low_open: the lower bound itself is excluded.
+        high_open: the upper bound itself is excluded.
+        unit: unit for the message (``"rad"``).
+        valid: the whole "valid is …" text, when the range alone does not explain it.
+
+    Raises:
+        InvalidParameter: a non-number or a value outside the range.
+    """
+    if valid is None:
+        bounds = []
+        if low is not None:
+            bounds.append(f"{'>' if low_open else '≥'} {low:g}")
+        if high is not None:
+            bounds.append(f"{'<' if high_open else '≤'} {high:g}")
+        valid = " ".join(["a finite number", " and ".join(bounds)]).strip()
+        valid += f" [{unit}]" if unit else ""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise InvalidParameter(name, value, valid)
+    v = float(value)
+    if not math.isfinite(v):
+        raise InvalidParameter(name, value, valid)
+    if low is not None and (v < low or (low_open and v == low)):
+        raise InvalidParameter(name, value, valid)
+    if high is not None and (v > high or (high_open and v == high)):
+        raise InvalidParameter(name, value, valid)
+    return v
+
+
+def check_int(name: str, value: object, *, low: int = 1, high: int | None = None) -> int:
+    """An integer (not a bool) in ``[low, high]``; returns it as an int.
+
+    Raises:
+        InvalidParameter: a non-integer or a value outside the range.
+    """
+    valid = f"an integer ≥ {low}" if high is None else f"an integer in [{low}, {high}]"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise InvalidParameter(name, value, valid)
+    if value < low or (high is not None and value > high):
+        raise InvalidParameter(name, value, valid)
+    return int(value)
