@@ -36,11 +36,35 @@ from .exceptions import InvalidParameter
 from .grid_graph import GridComponents, grid_components
 from .labels import check_min_points, relabel
 from .neighbors import WrappedKDTree
+from .validation import check_memory
 
 __all__ = ["GridComponents", "SKLEARN_MAX_PAIRS", "TorusDBSCAN", "grid_components", "relabel"]
 
 #: ``TorusDBSCAN(algorithm="auto")`` uses scikit-learn up to this many neighbour pairs.
 SKLEARN_MAX_PAIRS = 5_000_000
+
+
+#: Memory per neighbour pair of scikit-learn's precomputed graph [bytes] (pair indices,
+#: distances, both directions, CSR arrays) and of a block of the blocked algorithm.
+_PAIR_BYTES, _BLOCK_PAIR_BYTES = 100, 48
+
+
+def _check_pair_memory(tree: WrappedKDTree, mapped: np.ndarray, eps: float, algorithm: str):
+    """Refuse an ``eps`` whose neighbour pairs would not fit the memory budget.
+
+    The mean neighbour count is measured on up to 256 evenly spaced points (a
+    radius as large as the data makes every pair a neighbour: P²/2 pairs).
+    """
+    p = mapped.shape[0]
+    sample = mapped[:: max(1, p // 256)]
+    mean = float(np.mean(tree.tree.query_ball_point(sample, eps, return_length=True)))
+    pairs = mean * p / 2
+    if algorithm == "sklearn" or (algorithm == "auto" and pairs <= SKLEARN_MAX_PAIRS):
+        need = pairs * _PAIR_BYTES
+    else:
+        need = min(p, 20_000) * mean * _BLOCK_PAIR_BYTES
+    what = f"DBSCAN with eps = {eps:g} (about {pairs:.3g} neighbour pairs)"
+    check_memory(what, need, "use a smaller eps")
 
 
 class TorusDBSCAN(ClusterMixin, BaseEstimator):
@@ -119,6 +143,7 @@ class TorusDBSCAN(ClusterMixin, BaseEstimator):
             return self
         tree = WrappedKDTree(X, periodic)
         mapped = tree._queries(X)
+        _check_pair_memory(tree, mapped, eps, self.algorithm)
         counts = np.asarray(tree.tree.query_ball_point(mapped, eps, return_length=True))
         self.n_pairs_ = int((counts.sum() - p) // 2)
         if self.algorithm == "auto":

@@ -42,9 +42,12 @@ from .manifold import ManifoldSet
 from .neighbors import WrappedKDTree
 from .newton import project
 from .tasks import Task
+from .validation import check_int, check_memory
 
 __all__ = [
     "DEFAULT_STEP",
+    "KNN_BYTES_PER_EDGE",
+    "MAX_FRAMES",
     "PathGraph",
     "SNAP_DISTANCE",
     "densify",
@@ -54,6 +57,11 @@ __all__ = [
 
 #: Default bound on the joint-space distance between consecutive frames [rad].
 DEFAULT_STEP = 0.05
+#: Most frames a path may have (each is a Newton projection, ≈ 50 µs: about a minute).
+MAX_FRAMES = 1_000_000
+#: Memory per edge of the k-nearest-neighbour graph [bytes] (query distances and
+#: indices, both directions of the sparse matrix).
+KNN_BYTES_PER_EDGE = 48
 
 #: Names under which methods store a neighbour edge list (E, 2) of indices into ``q``.
 EDGE_ARRAYS = ("edges", "chart_edges", "adjacency", "grid_edges")
@@ -292,6 +300,7 @@ class _Builder:
             nodes = self.graph.route(s, t, ban)
             if nodes is None or self.node(s) is None or self.node(t) is None:
                 return None
+            self._check_frames(nodes)
             frames = [self.nodes[s][None, :]]
             failed = None
             for a, b in itertools.pairwise(nodes):
@@ -311,6 +320,18 @@ class _Builder:
             if self.bad_nodes[failed[0]] or self.bad_nodes[failed[1]]:
                 continue
             self.graph.remove_edge(*failed)
+
+    def _check_frames(self, nodes: list[int]) -> None:
+        """Refuse a route that would take more than :data:`MAX_FRAMES` frames at ``step``."""
+        pts = self.graph.points[nodes]
+        length = float(np.sum(self.task.robot.distance(pts[1:], pts[:-1])))
+        if length / self.step > MAX_FRAMES:
+            raise InvalidParameter(
+                "step",
+                self.step,
+                f"≥ {length / MAX_FRAMES:.3g} [rad] for this route of {length:.3g} rad "
+                f"(at most {MAX_FRAMES:,} frames, each projected onto the manifold)",
+            )
 
 
 def _as_config(value: ArrayLike | None, n: int, name: str) -> NDArray[np.float64] | None:
@@ -400,6 +421,7 @@ def self_motion_path(
     t0 = time.perf_counter()
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
         raise InvalidParameter("step", step, "a finite number > 0 [rad]")
+    neighbors = check_int("neighbors", neighbors)
     for name, v in (("max_points", max_points), ("max_repairs", max_repairs)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise InvalidParameter(name, v, "an integer ≥ 1")
@@ -437,6 +459,12 @@ def self_motion_path(
         rng = np.random.default_rng(seed)
         index = np.sort(rng.choice(index, size=max_points, replace=False))
     points = result.q[index]
+    k = min(neighbors, max(points.shape[0] - 1, 1))  # the k-NN graph: query and sparse matrix
+    check_memory(
+        f"a {neighbors}-nearest-neighbour graph of {points.shape[0]:,} points",
+        points.shape[0] * k * KNN_BYTES_PER_EDGE,
+        "use fewer --neighbors",
+    )
     if own is not None:
         local = np.full(result.points, -1, dtype=np.int64)
         local[index] = np.arange(index.size)

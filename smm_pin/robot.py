@@ -106,11 +106,22 @@ def _erd_share() -> Path:
     raise MalformedUrdf("example-robot-data", "installed distribution has no robots folder")
 
 
-def _rewrite_urdf(xml: str, source: str) -> tuple[str, dict[str, str]]:
-    """Turn continuous joints into revolute joints with limits [−π, π].
+def _rewrite_urdf(
+    xml: str, source: str, locked: Sequence[str] = ()
+) -> tuple[str, dict[str, str], dict[str, str]]:
+    """Check joint limits and axes; turn continuous joints into revolute joints on [−π, π].
+
+    A locked joint that has the name of a link (so100's joint ``gripper`` moves
+    link ``jaw`` and hangs from link ``gripper``) is renamed: Pinocchio's reduced
+    model would otherwise have two frames of that name and refuse to build.
 
     Returns:
-        The rewritten URDF and the original type of every movable joint.
+        The rewritten URDF, the original type of every movable joint, and the
+        renamed locked joints (user name → name in the rewritten URDF).
+
+    Raises:
+        MalformedUrdf: not XML, not a robot, a joint with lower limit > upper
+            limit, or a joint axis that is zero or not three finite numbers.
     """
     try:
         root = ET.fromstring(xml)
@@ -118,13 +129,25 @@ def _rewrite_urdf(xml: str, source: str) -> tuple[str, dict[str, str]]:
         raise MalformedUrdf(source, f"not well-formed XML ({err})") from err
     if root.tag != "robot":
         raise MalformedUrdf(source, f"root element is <{root.tag}>, expected <robot>")
+    links = {link.get("name", "") for link in root.iter("link")}
+    joint_names = {j.get("name", "") for j in root.iter("joint")}
     kinds: dict[str, str] = {}
+    renamed: dict[str, str] = {}
     for joint in root.iter("joint"):
         kind = joint.get("type", "")
         name = joint.get("name", "")
         if kind == "fixed" or joint.find("parent") is None:  # skip transmission joints
             continue
         kinds[name] = kind
+        _check_axis(joint, name, source)
+        if kind in ("revolute", "prismatic"):
+            _check_limits(joint, name, source)
+        if name in locked and name in links:
+            new = f"{name}_joint"
+            while new in joint_names or new in links:
+                new += "_"
+            joint.set("name", new)
+            renamed[name] = new
         if kind == "continuous":
             joint.set("type", "revolute")
             limit = joint.find("limit")
@@ -132,7 +155,44 @@ def _rewrite_urdf(xml: str, source: str) -> tuple[str, dict[str, str]]:
                 limit = ET.SubElement(joint, "limit", effort="0", velocity="0")
             limit.set("lower", repr(-math.pi))
             limit.set("upper", repr(math.pi))
-    return ET.tostring(root, encoding="unicode"), kinds
+    return ET.tostring(root, encoding="unicode"), kinds, renamed
+
+
+def _numbers(text: str | None, count: int) -> list[float] | None:
+    """``count`` finite numbers from a URDF attribute, or None."""
+    try:
+        values = [float(v) for v in (text or "").split()]
+    except ValueError:
+        return None
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        return None
+    return values
+
+
+def _check_axis(joint: ET.Element, name: str, source: str) -> None:
+    axis = joint.find("axis")
+    if axis is None or axis.get("xyz") is None:
+        return  # URDF default: (1, 0, 0)
+    xyz = _numbers(axis.get("xyz"), 3)
+    if xyz is None or math.hypot(*xyz) < 1e-12:
+        raise MalformedUrdf(
+            source,
+            f"joint {name!r} has axis {axis.get('xyz')!r}: need 3 finite numbers, not all 0",
+        )
+
+
+def _check_limits(joint: ET.Element, name: str, source: str) -> None:
+    limit = joint.find("limit")
+    if limit is None:
+        return
+    lo, hi = limit.get("lower"), limit.get("upper")
+    bounds = _numbers(f"{lo or 0} {hi or 0}", 2)
+    if bounds is None:
+        raise MalformedUrdf(source, f"joint {name!r} has limits {lo!r}, {hi!r}: need numbers")
+    if bounds[0] > bounds[1]:
+        raise MalformedUrdf(
+            source, f"joint {name!r} has lower limit {bounds[0]:g} > upper limit {bounds[1]:g}"
+        )
 
 
 class Robot:
@@ -163,7 +223,8 @@ class Robot:
         default_frame: str | None = None,
         locked_joints: Sequence[str] = (),
     ) -> None:
-        xml, kinds = _rewrite_urdf(urdf, source)
+        locked_joints = _joint_names(locked_joints)
+        xml, kinds, renamed = _rewrite_urdf(urdf, source, locked_joints)
         try:
             full = pin.buildModelFromXML(xml)
         except (RuntimeError, ValueError) as err:
@@ -173,11 +234,20 @@ class Robot:
                 if jname not in locked_joints:
                     raise UnsupportedJoint(jname, kind)
         movable = [full.names[i] for i in range(1, full.njoints)]
+        user_name = {new: old for old, new in renamed.items()}
+        movable = [user_name.get(j, j) for j in movable]
         unknown = [j for j in locked_joints if j not in movable]
         if unknown:
             raise InvalidParameter("locked joint", unknown[0], f"one of {movable}")
+        if locked_joints and set(locked_joints) >= set(movable):
+            raise InvalidParameter(
+                "locked joints",
+                list(locked_joints),
+                f"at most {len(movable) - 1} of the {len(movable)} movable joints "
+                f"({', '.join(movable)}): at least one must move",
+            )
         if locked_joints:
-            ids = [full.getJointId(j) for j in locked_joints]
+            ids = [full.getJointId(renamed.get(j, j)) for j in locked_joints]
             q_ref = np.clip(pin.neutral(full), full.lowerPositionLimit, full.upperPositionLimit)
             self.model = pin.buildReducedModel(full, ids, q_ref)
         else:
@@ -265,6 +335,8 @@ class Robot:
         return self._frame_ids[self._check_frame(frame or self.default_frame)]
 
     def _check_frame(self, frame: str) -> str:
+        if not isinstance(frame, str):
+            raise InvalidParameter("frame", frame, f"a frame name, one of {self.frames[:12]}…")
         if frame not in self._frame_ids:
             raise FrameNotFound(frame, self.frames)
         return frame
@@ -392,6 +464,15 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nq={self.nq}, frame={self.default_frame!r})"
+
+
+def _joint_names(names: object) -> tuple[str, ...]:
+    """Locked joint names as a tuple of strings, or InvalidParameter."""
+    if isinstance(names, str) or not isinstance(names, (list, tuple)):
+        raise InvalidParameter("locked_joints", names, "a list of joint names")
+    if not all(isinstance(n, str) for n in names):
+        raise InvalidParameter("locked_joints", list(names), "a list of joint names (strings)")
+    return tuple(names)
 
 
 def _robot_name(urdf: str) -> str:

@@ -77,8 +77,10 @@ class Task(ABC):
     target_help: ClassVar[str]
 
     def __init__(self, robot: Robot, frame: str | None = None) -> None:
+        if not isinstance(robot, Robot):
+            raise InvalidParameter("robot", robot, "a Robot (smm_pin.load_robot('dh5'), …)")
         self.robot = robot
-        self.frame = frame or robot.default_frame
+        self.frame = robot.default_frame if frame is None else frame
         self._fid = robot.frame_id(self.frame)
         if robot.nq <= self.dim:
             raise NotRedundant(robot.name, robot.nq, self.kind, self.dim)
@@ -116,7 +118,10 @@ class Task(ABC):
 
     def errors(self, qs: ArrayLike) -> NDArray[np.float64]:
         """:meth:`error` of each row of ``qs`` (P, n), shape (P,)."""
-        qs = np.asarray(qs, dtype=float).reshape(-1, self.robot.nq)
+        qs = np.asarray(qs, dtype=float)
+        n = self.robot.nq
+        if qs.ndim != 2 or qs.shape[1] != n:
+            raise InvalidParameter("configurations shape", qs.shape, f"(P, {n})")
         return np.array([self.error(q) for q in qs])
 
     def rank(self, q: ArrayLike) -> int:

@@ -20,6 +20,7 @@ import os
 import re
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .exceptions import InvalidParameter, MemoryBudgetExceeded
 
@@ -29,6 +30,7 @@ __all__ = [
     "check_int",
     "check_memory",
     "check_number",
+    "check_vector",
     "format_bytes",
     "memory_budget",
     "parse_bytes",
@@ -147,3 +149,27 @@ def check_int(name: str, value: object, *, low: int = 1, high: int | None = None
     if value < low or (high is not None and value > high):
         raise InvalidParameter(name, value, valid)
     return int(value)
+
+
+def check_vector(name: str, value: object, length: int, what: str) -> NDArray[np.float64]:
+    """``length`` finite real numbers (a configuration, a cell side per joint), as floats.
+
+    Args:
+        name: the parameter, for the message.
+        value: what the caller passed (a sequence or array).
+        length: how many numbers.
+        what: what the numbers are (``"joint values [rad / m]"``).
+
+    Raises:
+        InvalidParameter: not numbers, the wrong count, or NaN / inf entries.
+    """
+    valid = f"{length} finite numbers ({what})"
+    if isinstance(value, (str, bytes, dict)):
+        raise InvalidParameter(name, value, valid)
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise InvalidParameter(name, value, valid) from err
+    if v.shape != (length,) or not np.all(np.isfinite(v)):
+        raise InvalidParameter(name, value, valid)
+    return v

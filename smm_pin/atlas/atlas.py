@@ -86,6 +86,23 @@ def check_parameters(
         raise InvalidParameter("max_charts", max_charts, "an integer ≥ 1")
     if max_charts < 1:
         raise InvalidParameter("max_charts", max_charts, "an integer ≥ 1")
+    # Ranges that keep the method meaningful (README "Limits and budgets"):
+    # σ ≤ π/2: neighbours are searched within 2σ; at 2σ ≥ π (half a turn) every chart
+    # neighbours every other across the wrap and the domains stop describing the manifold.
+    if sigma > math.pi / 2:
+        raise InvalidParameter("sigma", sigma, "a chart radius in (0, π/2] [rad]")
+    # ε < σ: C1 accepts a projected point within ε of the tangent step of length σ; with
+    # ε ≥ σ it accepts any point, even one behind the chart centre.
+    if epsilon >= sigma:
+        raise InvalidParameter("epsilon", epsilon, f"a C1 tolerance in (0, σ = {sigma:g}) [rad]")
+    # θ above the tangent turn C1 allows over the smallest step: C1 accepts curvature up
+    # to κ = 2ε/σ², which turns the tangent by κ·α_min·σ = 2·α_min·ε/σ over a step of
+    # α_min·σ; a smaller θ rejects steps C1 accepts at every length and the atlas stalls.
+    theta_min = 2.0 * alpha_min * epsilon / sigma
+    if theta <= theta_min:
+        raise InvalidParameter(
+            "theta", theta, f"an angle in ({theta_min:.3g}, π/2) [rad] (> 2·α_min·ε/σ)"
+        )
 
 
 def limit_fraction(

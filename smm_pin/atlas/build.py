@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 from ..exceptions import InvalidParameter, SmmError
 from ..manifold import ManifoldSet
 from ..tasks import Task
+from ..validation import check_int, check_vector
 from .atlas import AtlasBuilder
 from .curve import CurveBuilder
 from .seeds import project_seed, random_seeds, sweep_seeds
@@ -89,18 +90,21 @@ def build_atlas(
     )
     builder = make_builder(task, general_polytope=general_polytope, **params)
     if seed is not None:
+        seed = check_vector("seed configuration", seed, task.robot.nq, "joint values [rad / m]")
         q0, err = project_seed(task, seed, tol=tol)
     else:
+        starts = check_int("starts", starts, low=1)
         gen = _rng(rng)
         found = []
         for _ in range(int(starts)):
             found = random_seeds(task, 1, gen, tol=tol)
             if found:
                 break
-        if not found:
-            raise InvalidParameter(
-                "target", task.target_numbers(), f"a reachable target (no seed in {starts} starts)"
-            )
+        if not found:  # README: an unreachable target is zero points and exit 0, not an error
+            reason = f"no seed: Newton projection from {starts} random starts never converged"
+            info = {"empty_reason": reason, "complete": False}
+            out = {**params, "all_components": False}
+            return builder.result(params=out, seconds=time.perf_counter() - t0, extra_info=info)
         q0, err = found[0]
     builder.add_seed(q0, residual=err)
     seconds = time.perf_counter() - t0

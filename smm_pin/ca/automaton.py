@@ -63,12 +63,18 @@ from ..batch_kinematics import BatchTask
 from ..exceptions import InvalidParameter
 from ..manifold import ManifoldSet
 from ..tasks import Task
+from ..validation import check_memory
 from .faces import face_starts, face_tests, tangent_projectors
 from .grid import CellGrid
 from .keyset import KeyMap
 from .seeding import project_seeds, stratified_sample
 
-__all__ = ["cellular_automata"]
+__all__ = ["SEED_BYTES_PER_COORDINATE", "cellular_automata"]
+
+#: Peak memory of the seed sample and its projection per seed coordinate [bytes]: up to
+#: 1.5 S samples, index grids, copies and projections, ≈ 15 float64 arrays of S × n
+#: (measured: S = 10⁶ on dh5 peaks ≈ 0.5 GB above the start).
+SEED_BYTES_PER_COORDINATE = 120
 
 
 class _Cells:
@@ -146,6 +152,9 @@ def cellular_automata(
             raise InvalidParameter(name, value, valid)
     t_start = time.perf_counter()
     robot = task.robot
+    # the seed sample and its projections: about SEED_BYTES_PER_COORDINATE per coordinate
+    need = float(seeds) * robot.nq * SEED_BYTES_PER_COORDINATE
+    check_memory(f"a seed sample of {seeds:,} points", need, "use fewer seeds (--seeds)")
     btask = BatchTask(task)
     grid = CellGrid(robot, cell)
     n, r = robot.nq, robot.nq - task.dim

@@ -43,10 +43,23 @@ class CellGrid:
 
     def __init__(self, robot: Robot, cell: float | ArrayLike) -> None:
         n = robot.nq
-        h = np.broadcast_to(np.asarray(cell, dtype=float), (n,)).copy()
+        valid = "a finite number > 0 (or one per joint) [rad / m]"
+        if isinstance(cell, (str, bytes, bool)):
+            raise InvalidParameter("cell", cell, valid)
+        try:
+            h = np.broadcast_to(np.asarray(cell, dtype=float), (n,)).copy()
+        except (TypeError, ValueError) as err:
+            raise InvalidParameter("cell", cell, valid) from err
         if not np.all(np.isfinite(h) & (h > 0)):
-            raise InvalidParameter("cell", cell, "a finite number > 0 (or one per joint)")
+            raise InvalidParameter("cell", cell, valid)
         span = robot.upper - robot.lower
+        # int64 keys: fewer than 2^62 cells, checked in floats before any integer cast
+        # (span / 1e-300 would overflow int64 into a nonsense grid)
+        if float(np.prod(np.maximum(1.0, np.ceil(span / h - 1e-9)))) >= 2.0**62:
+            h_min = float(np.prod(span)) ** (1.0 / n) / 2.0 ** (62.0 / n)
+            raise InvalidParameter(
+                "cell", cell, f"a cell side ≥ {h_min:.3g} [rad] (the grid must have < 2^62 cells)"
+            )
         self.shape = np.maximum(1, np.ceil(span / h - 1e-9)).astype(np.int64)
         total = math.prod(int(k) for k in self.shape)
         if total >= _MAX_CELLS:

@@ -16,6 +16,7 @@ import argparse
 import time
 from pathlib import Path
 
+from ..exceptions import OutputFileError
 from .common import emit
 from .compare import report_markdown, run_comparison
 
@@ -32,13 +33,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo; exit 1 if the methods disagree."""
+    from ..manifold import check_output_path
     from ..path import self_motion_path
     from ..viz.html import write_animation_html
     from ..viz.plot import plot_manifolds
 
     t0 = time.perf_counter()
     out = Path(args.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise OutputFileError(str(out), "it is a file; --out-dir takes a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputFileError(str(out), err.strerror or str(err)) from err
+    check_output_path(out / "comparison.md")  # a folder we can write in, before computing
     ns = argparse.Namespace(
         robot="dh5",
         frame=None,

@@ -31,6 +31,7 @@ from ..exceptions import InvalidParameter, NoPluginForRobot
 from ..grid_graph import grid_components
 from ..manifold import ManifoldSet
 from ..tasks import Task
+from ..validation import check_memory
 from .plugin import SweepPlugin, find_plugin, plugins
 
 __all__ = [
@@ -41,6 +42,7 @@ __all__ = [
     "SweepGrid",
     "run_grid",
     "sweep",
+    "sweep_bytes",
 ]
 
 #: Clustering choices of :func:`sweep`.
@@ -218,6 +220,25 @@ def run_grid(
     return grid
 
 
+def sweep_bytes(plugin: SweepPlugin, robot, target: NDArray[np.float64], n: int) -> float:
+    """Estimated peak memory of a sweep with grid clustering at N = n [bytes].
+
+    The points P are estimated from a coarse sweep (N = 33: the fraction of
+    cell-branches with a solution, times the cells and branches at N = n, plus
+    10 %). The peak holds the points and their labels, P (8 n_joints + 8) bytes,
+    and per cell the validity, fold and label arrays, (1 + K + 5 B) bytes for B
+    branches and K folds (measured at N = 6000: 3.1 GB; this gives 3.6 GB).
+    """
+    r, nb, nk = len(plugin.swept), plugin.n_branches, len(plugin.folds)
+    coarse = 33
+    if n <= coarse:
+        return 0.0
+    fill = run_grid(plugin, robot, target, coarse).q.shape[0] / (coarse**r * nb)
+    cells = float(n) ** r
+    points = min(1.0, 1.1 * fill) * cells * nb
+    return points * (8 * robot.nq + 8) + cells * (1 + nk + 5 * nb)
+
+
 def _residual(plugin, robot, task, q, check: str) -> tuple[float, int]:
     """Largest task error: closed form on a sample (or all), Pinocchio on a few points."""
     p = q.shape[0]
@@ -325,6 +346,9 @@ def sweep(
     if junctions:
         info["junctions"] = len(junctions)
 
+    check_memory(
+        f"a sweep at N = {n}", sweep_bytes(plug, robot, target, n), "use a smaller N (--n)"
+    )
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     grid = run_grid(plug, robot, target, n, chunk_cells=chunk_cells, progress=progress)

@@ -23,10 +23,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InvalidParameter, SmmError
-from ..manifold import ManifoldSet, atomic_write
+from ..manifold import ManifoldSet, atomic_write, check_output_path
 
 __all__ = [
     "DEFAULT_MAX_POINTS",
+    "MAX_PIXELS",
+    "MIN_PIXELS",
     "axis_indices",
     "default_axes",
     "display_subsample",
@@ -36,6 +38,9 @@ __all__ = [
 
 #: Points drawn per panel at most; larger sets are subsampled for display.
 DEFAULT_MAX_POINTS = 30_000
+#: Image sides allowed [px]: Agg draws at most 2^16 px a side; 16,384 keeps an image
+#: under 1 GiB of RGBA (16,384² × 4 bytes); below 16 px nothing is legible.
+MIN_PIXELS, MAX_PIXELS = 16, 16_384
 _COLORS = plt.get_cmap("tab10").colors
 _NOISE = (0.6, 0.6, 0.6)
 
@@ -185,6 +190,20 @@ def plot_manifolds(
     width, height = size if size is not None else (5.0 * len(panels), 4.5)
     if not (width > 0 and height > 0):
         raise InvalidParameter("size", size, "a positive width and height [inch]")
+    lo, hi = MIN_PIXELS / dpi, MAX_PIXELS / dpi
+    if not (lo <= width <= hi and lo <= height <= hi):
+        raise InvalidParameter(
+            "size",
+            (width, height),
+            f"a width and height in [{lo:.3g}, {hi:.3g}] inch at {dpi} dpi "
+            f"({MIN_PIXELS} to {MAX_PIXELS:,} pixels a side)",
+        )
+    fmt = Path(out).suffix.lstrip(".").lower() or "png"
+    formats = plt.figure().canvas.get_supported_filetypes()
+    plt.close("all")
+    if fmt not in formats:
+        raise InvalidParameter("image format", fmt, f"one of {', '.join(sorted(formats))}")
+    check_output_path(out)
     fig = plt.figure(figsize=(width, height), dpi=dpi)
     summary_panels = []
     try:
@@ -215,7 +234,8 @@ def plot_manifolds(
             ax.set_zlabel(axes[2])
             title = titles[i] if titles is not None else "\n".join(lines)
             ax.set_title(title, fontsize=9)
-            if sum(1 for _ in ax.collections) <= 8:
+            labelled = [c for c in ax.collections if not c.get_label().startswith("_")]
+            if 0 < len(labelled) <= 8:  # an empty result has nothing to put in a legend
                 ax.legend(loc="upper left", fontsize=7, markerscale=3, frameon=False)
             summary_panels.append(
                 {"points": [r.points for r in group], "drawn": drawn, "title": title}
@@ -223,7 +243,7 @@ def plot_manifolds(
         fig.subplots_adjust(left=0.02, right=0.98, bottom=0.04, top=0.9, wspace=0.08)
 
         def write(tmp: str) -> None:
-            fig.savefig(tmp, dpi=dpi, format=Path(out).suffix.lstrip(".") or "png")
+            fig.savefig(tmp, dpi=dpi, format=fmt)
 
         atomic_write(out, write)
     finally:
