@@ -29,6 +29,7 @@ from .robot import Robot
 
 __all__ = [
     "AxisTask",
+    "MAX_TARGET_MAGNITUDE",
     "PoseTask",
     "PositionTask",
     "TASK_KINDS",
@@ -39,6 +40,9 @@ __all__ = [
 
 #: Relative singular-value threshold for the rank of a task Jacobian.
 RANK_RTOL = 1e-8
+#: Largest target coordinate accepted [m / rad]: squares of residuals must stay finite
+#: in float64 (|x| < 1.3e154), with room for sums over coordinates.
+MAX_TARGET_MAGNITUDE = 1e150
 
 
 def _finite_vector(values: ArrayLike, length: int, what: str) -> NDArray[np.float64]:
@@ -50,6 +54,12 @@ def _finite_vector(values: ArrayLike, length: int, what: str) -> NDArray[np.floa
         raise InvalidTarget(_plain(values), f"{what} ({length} numbers, got {v.size})")
     if not np.all(np.isfinite(v)):
         raise InvalidTarget(_plain(values), f"{what} with finite numbers (no NaN or inf)")
+    if np.max(np.abs(v)) > MAX_TARGET_MAGNITUDE:
+        raise InvalidTarget(
+            _plain(values),
+            f"{what} with numbers of magnitude ≤ {MAX_TARGET_MAGNITUDE:g} "
+            "(beyond, residual norms overflow float64)",
+        )
     return v
 
 

@@ -91,10 +91,10 @@ def check_parameters(
     # neighbours every other across the wrap and the domains stop describing the manifold.
     if sigma > math.pi / 2:
         raise InvalidParameter("sigma", sigma, "a chart radius in (0, π/2] [rad]")
-    # ε < σ: C1 accepts a projected point within ε of the tangent step of length σ; with
-    # ε ≥ σ it accepts any point, even one behind the chart centre.
-    if epsilon >= sigma:
-        raise InvalidParameter("epsilon", epsilon, f"a C1 tolerance in (0, σ = {sigma:g}) [rad]")
+    # ε ≤ σ: C1 accepts a projected point within ε of the tangent step of length σ; with
+    # ε > σ it accepts points behind the chart centre, and the step no longer advances.
+    if epsilon > sigma:
+        raise InvalidParameter("epsilon", epsilon, f"a C1 tolerance in (0, σ = {sigma:g}] [rad]")
     # θ above the tangent turn C1 allows over the smallest step: C1 accepts curvature up
     # to κ = 2ε/σ², which turns the tangent by κ·α_min·σ = 2·α_min·ε/σ over a step of
     # α_min·σ; a smaller θ rejects steps C1 accepts at every length and the atlas stalls.

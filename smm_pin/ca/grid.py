@@ -55,8 +55,9 @@ class CellGrid:
         span = robot.upper - robot.lower
         # int64 keys: fewer than 2^62 cells, checked in floats before any integer cast
         # (span / 1e-300 would overflow int64 into a nonsense grid)
-        if float(np.prod(np.maximum(1.0, np.ceil(span / h - 1e-9)))) >= 2.0**62:
-            h_min = float(np.prod(span)) ** (1.0 / n) / 2.0 ** (62.0 / n)
+        counts = [max(1.0, math.ceil(s / c - 1e-9)) for s, c in zip(span, h, strict=True)]
+        if math.prod(counts) >= 2.0**62:
+            h_min = math.prod(float(s) for s in span) ** (1.0 / n) / 2.0 ** (62.0 / n)
             raise InvalidParameter(
                 "cell", cell, f"a cell side ≥ {h_min:.3g} [rad] (the grid must have < 2^62 cells)"
             )

@@ -97,7 +97,7 @@ class Dh5Plugin(SweepPlugin):
                 "q1 is free and (q4, q5) do not parametrise the manifold; use the atlas or "
                 "ca method",
             )
-        dist = math.sqrt(x * x + y * y + z * z)
+        dist = math.hypot(x, y, z)  # no overflow to inf at 1e308
         if dist > REACH:
             return (
                 f"unreachable: the target is {dist:.6g} m from the base, beyond the arm's "
