@@ -520,7 +520,7 @@ def load_robot(
             share = _erd_share()
             path = share / "example-robot-data" / "robots" / spec.urdf
             package_dirs = [str(share)]
-        locked = spec.locked if locked_joints is None else tuple(locked_joints)
+        locked = spec.locked if locked_joints is None else _joint_names(locked_joints)
         return Robot(
             key,
             path.read_text(),
@@ -543,7 +543,7 @@ def load_robot(
             source=str(path.resolve()),
             package_dirs=[str(path.resolve().parent)],
             default_frame=frame,
-            locked_joints=tuple(locked_joints or ()),
+            locked_joints=() if locked_joints is None else _joint_names(locked_joints),
         )
     raise UnknownRobot(key, known_robots())
 
