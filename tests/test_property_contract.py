@@ -1,0 +1,172 @@
+"""The contract under random input: a result that satisfies its task, or an SmmError.
+
+Hypothesis feeds random URDF fragments to the loader, and random targets and
+parameters (sensible, absurd and of the wrong type) to the methods. Nothing
+else may come out: no TypeError, no NumPy error, no result whose points miss
+the task. Small ``max_examples``, derandomized, so the run is quick and repeatable.
+"""
+
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+
+from smm_pin import PositionTask, Robot, SmmError, build_atlas, cellular_automata, load_robot
+from smm_pin.sweep import sweep
+
+SETTINGS = settings(
+    max_examples=40,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+#: Largest task error accepted on a returned point [m].
+TOL = 1e-9
+
+numbers = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(-3, 3),
+    st.sampled_from([0.0, -0.0, 1e-300, -1e-300, 1e308, 2 * math.pi]),
+)
+attribute = st.one_of(
+    st.lists(numbers, min_size=0, max_size=4).map(lambda v: " ".join(repr(x) for x in v)),
+    st.sampled_from(["", "x", "1 2 3", "0 0 0", "0 0 1", "nan 0 1", "1e400 0 0"]),
+)
+
+
+@st.composite
+def urdf_fragments(draw):
+    """A chain of random joints with random types, axes, limits and origins; maybe corrupted."""
+    n = draw(st.integers(0, 6))
+    kinds = st.sampled_from(
+        ["revolute", "continuous", "prismatic", "fixed", "floating", "planar", "bogus", ""]
+    )
+    links = "".join(f'<link name="l{i}"/>' for i in range(n + 1))
+    parts = [f'<robot name="r">{links}']
+    for i in range(n):
+        kind = draw(kinds)
+        limit = ""
+        if draw(st.booleans()):
+            limit = (
+                f'<limit lower="{draw(attribute)}" upper="{draw(attribute)}" '
+                'effort="1" velocity="1"/>'
+            )
+        parent = draw(st.sampled_from([f"l{i}", f"l{i}", "nowhere"]))
+        parts.append(
+            f'<joint name="j{i}" type="{kind}"><parent link="{parent}"/>'
+            f'<child link="l{i + 1}"/><origin xyz="{draw(attribute)}"/>'
+            f'<axis xyz="{draw(attribute)}"/>{limit}</joint>'
+        )
+    parts.append("</robot>")
+    text = "".join(parts)
+    if draw(st.booleans()) and draw(st.booleans()):
+        text = text[: draw(st.integers(0, len(text)))]  # truncated XML
+    return text
+
+
+@SETTINGS
+@given(urdf_fragments())
+def test_urdf_loader_contract(text):
+    try:
+        robot = Robot.from_urdf_string(text)
+    except SmmError as err:
+        event(type(err).__name__)
+        return
+    event("robot")
+    assert robot.nq >= 1
+    assert np.all(robot.lower <= robot.upper)
+    assert np.all(np.isfinite(robot.lower)) and np.all(np.isfinite(robot.upper))
+    q = robot.random_configurations(3, np.random.default_rng(0))
+    assert np.all(robot.within_limits(q))
+    for row in q:
+        assert np.all(np.isfinite(robot.frame_position(row)))
+
+
+def mostly(valid, invalid):
+    """``valid`` three times out of four: most examples reach the method and its result."""
+    return st.integers(0, 3).flatmap(lambda k: invalid if k == 0 else valid)
+
+
+reachable = st.tuples(st.floats(0.05, 0.9), st.floats(-math.pi, math.pi), st.floats(-0.6, 0.6))
+targets = mostly(
+    reachable.map(lambda t: [t[0] * math.cos(t[1]), t[0] * math.sin(t[1]), t[2]]),
+    st.one_of(
+        st.lists(numbers, min_size=0, max_size=5),
+        st.sampled_from(["abc", None, [[0.2, 0, 0.3]], {"x": 1}]),
+    ),
+)
+
+
+def _satisfies(task, result) -> None:
+    """Every point of the result satisfies the task and the joint limits."""
+    event(f"result with {'some' if result.points else 'no'} points")
+    if result.points:
+        assert np.max(task.errors(result.q)) <= TOL
+        assert np.all(task.robot.within_limits(result.q))
+    assert result.component.shape == (result.points,)
+
+
+@SETTINGS
+@given(
+    target=targets,
+    n=mostly(st.integers(2, 60), st.sampled_from([-2, 0, 1, 1.5, "10", None, True, 10**6])),
+    cluster=mostly(st.sampled_from(["grid", "dbscan", "none"]), st.sampled_from(["kmeans", 3])),
+)
+def test_sweep_contract(dh5, target, n, cluster):
+    try:
+        task = PositionTask(dh5, target)
+        result = sweep(task, n=n, cluster=cluster)
+    except SmmError as err:
+        event(type(err).__name__)
+        return
+    _satisfies(task, result)
+
+
+@SETTINGS
+@given(
+    target=targets,
+    sigma=mostly(st.floats(0.2, 1.5), st.one_of(numbers, st.just("a"))),
+    epsilon=mostly(st.floats(0.02, 0.2), numbers),
+    theta=mostly(st.floats(0.3, 1.5), numbers),
+    seed=mostly(
+        st.one_of(st.none(), st.lists(st.floats(-3, 3), min_size=5, max_size=5)),
+        st.sampled_from(["q", [0.1], [math.nan] * 5]),
+    ),
+)
+def test_atlas_contract(dh5, target, sigma, epsilon, theta, seed):
+    try:
+        task = PositionTask(dh5, target)
+        result = build_atlas(
+            task, seed, sigma=sigma, epsilon=epsilon, theta=theta, max_charts=30, starts=5
+        )
+    except SmmError as err:
+        event(type(err).__name__)
+        return
+    _satisfies(task, result)
+
+
+@settings(SETTINGS, max_examples=20)
+@given(
+    target=targets,
+    cell=mostly(st.floats(0.35, 1.0), st.one_of(numbers, st.sampled_from(["a", [0.5, 0.5]]))),
+    seeds=mostly(st.integers(1, 64), st.sampled_from([-1, 0, 10**9, 2.5])),
+)
+def test_ca_contract(dh5, target, cell, seeds):
+    try:
+        task = PositionTask(dh5, target)
+        result = cellular_automata(task, cell=cell, seeds=seeds, max_cells=3000)
+    except SmmError as err:
+        event(type(err).__name__)
+        return
+    _satisfies(task, result)
+
+
+def test_random_robots_from_the_known_list_load():
+    # the loaders' other half: names, paths, wrong types
+    for bad in (5, "", "nope", "/no/such.urdf", None):
+        try:
+            load_robot(bad)
+        except SmmError:
+            continue
+        raise AssertionError(f"load_robot({bad!r}) did not raise")
