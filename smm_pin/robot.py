@@ -14,9 +14,13 @@ robot of the example-robot-data package by name, a URDF path, or a URDF string
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
+import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -225,10 +229,18 @@ class Robot:
     ) -> None:
         locked_joints = _joint_names(locked_joints)
         xml, kinds, renamed = _rewrite_urdf(urdf, source, locked_joints)
-        try:
-            full = pin.buildModelFromXML(xml)
-        except (RuntimeError, ValueError) as err:
-            raise MalformedUrdf(source, str(err).strip().splitlines()[0]) from err
+        with _captured_stderr() as said:
+            try:
+                full = pin.buildModelFromXML(xml)
+            except (RuntimeError, ValueError) as err:
+                failure = err
+            else:
+                failure = None
+        if failure is not None:  # urdfdom's own first "Error:" line says what is wrong
+            said_lines = [ln.strip() for ln in said() if ln.strip().startswith("Error:")]
+            reason = said_lines[0][len("Error:") :].strip() if said_lines else ""
+            first = str(failure).strip().splitlines()[0]
+            raise MalformedUrdf(source, f"{first} ({reason})" if reason else first) from failure
         for jname, kind in kinds.items():
             if kind not in ("revolute", "continuous", "prismatic"):
                 if jname not in locked_joints:
@@ -464,6 +476,32 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nq={self.nq}, frame={self.default_frame!r})"
+
+
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[Callable[[], list[str]]]:
+    """Capture what C++ code writes to file descriptor 2 (urdfdom's console messages).
+
+    Pinocchio's URDF parser prints its diagnostics straight to fd 2, which would
+    put several lines on the terminal beside smm's one-line error. Yields a
+    function returning the captured lines (after the block).
+    """
+    lines: list[str] = []
+    try:
+        saved = os.dup(2)
+    except OSError:  # no stderr at all: nothing to capture
+        yield lambda: lines
+        return
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield lambda: lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            lines.extend(tmp.read().decode("utf-8", "replace").splitlines())
 
 
 def _joint_names(names: object) -> tuple[str, ...]:

@@ -35,32 +35,50 @@ attribute = st.one_of(
 )
 
 
+def mostly(valid, invalid, odds: int = 3):
+    """``valid`` ``odds`` times to one ``invalid``: most examples reach the method's result."""
+    return st.sampled_from([True] * odds + [False]).flatmap(lambda ok: valid if ok else invalid)
+
+
+def triple(lo: float, hi: float):
+    return st.lists(st.floats(lo, hi), min_size=3, max_size=3).map(
+        lambda v: " ".join(repr(x) for x in v)
+    )
+
+
 @st.composite
 def urdf_fragments(draw):
     """A chain of random joints with random types, axes, limits and origins; maybe corrupted."""
-    n = draw(st.integers(0, 6))
-    kinds = st.sampled_from(
-        ["revolute", "continuous", "prismatic", "fixed", "floating", "planar", "bogus", ""]
+    n = draw(mostly(st.integers(1, 6), st.just(0)))
+    # every attribute is broken once in 25: a chain of a few joints loads about half the time
+    kind_of = mostly(
+        st.sampled_from(["revolute", "continuous", "prismatic", "fixed"]),
+        st.sampled_from(["floating", "planar", "bogus", ""]),
+        odds=24,
+    )
+    bound = st.floats(-4, 4)
+    limits = mostly(
+        st.tuples(bound, bound).map(lambda b: f'lower="{min(b)!r}" upper="{max(b)!r}"'),
+        st.tuples(attribute, attribute).map(lambda b: f'lower="{b[0]}" upper="{b[1]}"'),
+        odds=24,
     )
     links = "".join(f'<link name="l{i}"/>' for i in range(n + 1))
     parts = [f'<robot name="r">{links}']
     for i in range(n):
-        kind = draw(kinds)
-        limit = ""
-        if draw(st.booleans()):
-            limit = (
-                f'<limit lower="{draw(attribute)}" upper="{draw(attribute)}" '
-                'effort="1" velocity="1"/>'
-            )
-        parent = draw(st.sampled_from([f"l{i}", f"l{i}", "nowhere"]))
+        limit = f'<limit {draw(limits)} effort="1" velocity="1"/>'
+        if not draw(mostly(st.just(True), st.just(False))):
+            limit = ""
+        parent = draw(mostly(st.just(f"l{i}"), st.just("nowhere"), odds=24))
+        origin = draw(mostly(triple(-0.5, 0.5), attribute, odds=24))
+        axis = draw(mostly(triple(-1, 1), attribute, odds=24))
         parts.append(
-            f'<joint name="j{i}" type="{kind}"><parent link="{parent}"/>'
-            f'<child link="l{i + 1}"/><origin xyz="{draw(attribute)}"/>'
-            f'<axis xyz="{draw(attribute)}"/>{limit}</joint>'
+            f'<joint name="j{i}" type="{draw(kind_of)}"><parent link="{parent}"/>'
+            f'<child link="l{i + 1}"/><origin xyz="{origin}"/>'
+            f'<axis xyz="{axis}"/>{limit}</joint>'
         )
     parts.append("</robot>")
     text = "".join(parts)
-    if draw(st.booleans()) and draw(st.booleans()):
+    if not draw(mostly(st.just(True), st.just(False), odds=7)):
         text = text[: draw(st.integers(0, len(text)))]  # truncated XML
     return text
 
@@ -81,11 +99,6 @@ def test_urdf_loader_contract(text):
     assert np.all(robot.within_limits(q))
     for row in q:
         assert np.all(np.isfinite(robot.frame_position(row)))
-
-
-def mostly(valid, invalid):
-    """``valid`` three times out of four: most examples reach the method and its result."""
-    return st.integers(0, 3).flatmap(lambda k: invalid if k == 0 else valid)
 
 
 reachable = st.tuples(st.floats(0.05, 0.9), st.floats(-math.pi, math.pi), st.floats(-0.6, 0.6))

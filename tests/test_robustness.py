@@ -205,3 +205,13 @@ def test_parse_bytes_and_budget(monkeypatch):
             parse_bytes(bad)
     monkeypatch.delenv("SMM_MEMORY_BUDGET", raising=False)
     assert memory_budget() == DEFAULT_MEMORY_BUDGET
+
+
+def test_urdf_parser_messages_stay_off_the_terminal(tmp_path, capfd):
+    # urdfdom prints its diagnostics on file descriptor 2: they become part of our one line
+    f = tmp_path / "orphan.urdf"
+    joint = _joint().replace('<parent link="l1"/>', '<parent link="nowhere"/>')
+    f.write_text(_urdf(joint))
+    assert main(["info", str(f)]) == 2
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and "parent link [nowhere]" in err
