@@ -8,7 +8,6 @@ catch either ``SmmError`` or, for instance, ``ValueError``.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Iterable, Sequence
 
 __all__ = [
@@ -47,6 +46,8 @@ def plain(value: object) -> str:
 
 
 def _close_matches(name: str, choices: Iterable[str], n: int = 3) -> list[str]:
+    import difflib  # only for messages: kept off the start-up path
+
     return difflib.get_close_matches(name, list(choices), n=n, cutoff=0.5)
 
 

@@ -22,7 +22,6 @@ import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -96,6 +95,8 @@ def _erd_share() -> Path:
     example-robot-data/robots``; meshes are referenced as
     ``package://example-robot-data/...``, so ``share`` is the package directory.
     """
+    from importlib import metadata  # ≈ 30 ms of imports: only for example-robot-data names
+
     try:
         dist = metadata.distribution("example-robot-data")
     except metadata.PackageNotFoundError as err:  # pragma: no cover - a core dependency

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from ..bench import cases, machine, run_case
 from ..exceptions import InvalidParameter
 from .common import emit, positive_int
 
@@ -21,6 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the selected cases and print a table (or JSON)."""
+    from ..bench import cases, machine, run_case
+
     known = cases()
     if args.list:
         for name, case in known.items():
