@@ -78,6 +78,9 @@ KNOWN_ROBOTS: dict[str, RobotSpec] = {
     "xarm7": RobotSpec("xarm_description/urdf/xarm7.urdf", "link_eef"),
     "kinova": RobotSpec("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
     "z1": RobotSpec("z1_description/urdf/z1.urdf", "gripperStator", ("jointGripper",)),
+    # so100 has no tool-centre frame: the tool is the body of link "gripper" (the fixed
+    # jaw, on the wrist-roll axis). Its joint "gripper" (moving the jaw) has the same
+    # name; locking it renames it (_rewrite_urdf), so the frame name stays unambiguous.
     "so100": RobotSpec("so_arm_description/urdf/so100.urdf", "gripper", ("gripper",)),
     "so101": RobotSpec("so_arm_description/urdf/so101.urdf", "gripper_frame_link", ("gripper",)),
 }
