@@ -178,9 +178,11 @@ def test_singular_seed_detected(dh5):
 
 
 def test_unreachable_target(dh5):
+    # README: an unreachable target is zero points with a reason, not an error
     task = smm_pin.PositionTask(dh5, (2.0, 0.0, 0.0))
-    with pytest.raises(InvalidParameter):
-        build_atlas(task, starts=5)
+    res = build_atlas(task, starts=5)
+    assert res.points == 0 and res.info["complete"] is False
+    assert "5 random starts" in res.info["empty_reason"]
 
 
 def test_paper_target_constant():

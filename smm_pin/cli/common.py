@@ -137,10 +137,14 @@ def robot_name(args: argparse.Namespace) -> str:
     """ROBOT from the parsed arguments: positional, else the deprecated ``--robot``, else dh5."""
     old = getattr(args, "robot_option", None)
     if old is not None:
-        sys.stderr.write(
-            f"smm {getattr(args, 'command', '')}: note: --robot is deprecated; "
-            f"give the robot first: smm {getattr(args, 'command', '')} {old} …\n"
-        )
+        command = getattr(args, "command", "")
+        note = f"smm {command}: note: --robot is deprecated; give the robot first: "
+        note += f"smm {command} {old} …"
+        notes = getattr(args, "notes", None)  # main() prints them once the command succeeded,
+        if notes is None:  # so that bad input still gets exactly one line
+            sys.stderr.write(note + "\n")
+        else:
+            notes.append(note)
         if args.robot is not None and args.robot != old:
             raise InvalidParameter(
                 "--robot", old, f"the same robot as ROBOT ({args.robot!r}), or left out"

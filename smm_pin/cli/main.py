@@ -87,8 +87,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run ``smm`` with ``argv`` (``sys.argv[1:]`` when None); returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.notes = []  # deprecation notes, printed after a successful run
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        for note in args.notes:
+            sys.stderr.write(note + "\n")
+        return code
     except SmmError as err:
         sys.stderr.write(f"smm {args.command}: error: {err}\n")
         return EXIT_BAD_INPUT
