@@ -175,8 +175,8 @@ def test_ca_contract(dh5, target, cell, seeds):
     _satisfies(task, result)
 
 
-def test_random_robots_from_the_known_list_load():
-    # the loaders' other half: names, paths, wrong types
+def test_load_robot_refuses_bad_names():
+    # the loader's other input: names, paths, wrong types
     for bad in (5, "", "nope", "/no/such.urdf", None):
         try:
             load_robot(bad)
