@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import InvalidParameter
-from .labeling import SMALL_GRID_CELLS, graph_components, label_grid
+from .labeling import SMALL_GRID_CELLS, graph_components, label_grid, unique_rows, unique_values
 from .labels import check_min_points, order_by_size
 
 __all__ = ["GridComponents", "grid_components"]
@@ -194,7 +194,7 @@ def grid_components(
             lab = labels_of[which[b]]
             l0, l1 = lab.take(0, axis=axis), lab.take(-1, axis=axis)
             sel = (l0 > 0) & (l1 > 0)
-            e = np.unique(np.stack([node(b, l0[sel]), node(b, l1[sel])], axis=1), axis=0)
+            e = unique_rows(np.stack([node(b, l0[sel]), node(b, l1[sel])], axis=1))
             seam_joins += int(np.sum(e[:, 0] != e[:, 1]))
             edges.append(e)
     fold_joins = 0
@@ -211,19 +211,19 @@ def grid_components(
                 if which[b0] == which[b1]:  # same mask and labels: join sheet l of b0 to l of b1
                     d = which[b0]
                     if d not in shared_labels:
-                        shared_labels[d] = np.unique(labels_of[d][edge_cells & masks[d]])
+                        shared_labels[d] = unique_values(labels_of[d][edge_cells & masks[d]])
                     l0 = l1 = shared_labels[d]
                 else:
                     sel = edge_cells & masks[which[b0]] & masks[which[b1]]
                     l0, l1 = labels_of[which[b0]][sel], labels_of[which[b1]][sel]
-                e = np.unique(np.stack([node(b0, l0), node(b1, l1)], axis=1), axis=0)
+                e = unique_rows(np.stack([node(b0, l0), node(b1, l1)], axis=1))
                 fold_joins += int(e.shape[0])
                 edges.append(e)
     junction_joins = 0
     for location, groups in junctions:
         cells = _cells_near(np.asarray(location, dtype=float), shape, closed, junction_radius)
         for group in groups:
-            nodes = np.unique(
+            nodes = unique_values(
                 np.concatenate(
                     [node(b, labels_of[which[b]][cells][masks[which[b]][cells]]) for b in group]
                 )

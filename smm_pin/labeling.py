@@ -13,6 +13,10 @@ that touch across another axis are joined by a vectorised union-find (hooking
 to the smaller root, then pointer jumping until every edge has one root).
 Labels are numbered as SciPy numbers them: in order of each region's first
 cell (C order) for grids, of each component's smallest node for graphs.
+
+:func:`unique_values` and :func:`unique_rows` are ``np.unique`` (and
+``np.unique(axis=0)``) by sorting: NumPy ≥ 2.3's ``np.unique`` imports
+``numpy.ma`` on its first call, ≈ 40 ms of the paper's ≈ 0.3 s ``smm sweep``.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["SMALL_GRID_CELLS", "graph_components", "label_grid"]
+__all__ = ["SMALL_GRID_CELLS", "graph_components", "label_grid", "unique_rows", "unique_values"]
 
 #: Grids up to this many cells are labelled here; larger ones by ``scipy.ndimage``
 #: (faster per cell, and its import cost no longer matters).
@@ -101,3 +105,20 @@ def label_grid(mask: ArrayLike) -> tuple[NDArray[np.int32], int]:
     labels[m] = comp[run[m]] + 1
     count = int(comp.max()) + 1 if n_runs else 0
     return labels.reshape(shape), count
+
+
+def unique_values(values: ArrayLike) -> NDArray:
+    """Sorted distinct values of an array (flattened), as ``np.unique(values)``."""
+    v = np.sort(np.asarray(values).reshape(-1))
+    keep = np.ones(v.size, dtype=bool)
+    keep[1:] = v[1:] != v[:-1]
+    return v[keep]
+
+
+def unique_rows(rows: ArrayLike) -> NDArray:
+    """Sorted distinct rows of a 2-D array, as ``np.unique(rows, axis=0)``."""
+    r = np.asarray(rows)
+    r = r[np.lexsort(r.T[::-1])] if r.shape[0] else r.copy()
+    keep = np.ones(r.shape[0], dtype=bool)
+    keep[1:] = np.any(r[1:] != r[:-1], axis=1)
+    return r[keep]

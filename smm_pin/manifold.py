@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .exceptions import InvalidParameter, OutputFileError, ResultFileError, SmmError
+from .labeling import unique_values
 
 __all__ = ["ManifoldSet", "atomic_write", "check_output_path"]
 
@@ -168,7 +169,7 @@ class ManifoldSet:
     @property
     def labels(self) -> list[int]:
         """Component labels present (noise excluded), sorted."""
-        return [int(v) for v in np.unique(self.component[self.component >= 0])]
+        return [int(v) for v in unique_values(self.component[self.component >= 0])]
 
     @property
     def n_components(self) -> int:

@@ -5,7 +5,7 @@ import pytest
 from scipy import ndimage, sparse
 from scipy.sparse.csgraph import connected_components
 
-from smm_pin.labeling import graph_components, label_grid
+from smm_pin.labeling import graph_components, label_grid, unique_rows, unique_values
 
 
 @pytest.mark.parametrize(
@@ -40,3 +40,14 @@ def test_graph_components_equals_scipy(n):
     got = graph_components(edges, n)
     adj = sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
     np.testing.assert_array_equal(got, connected_components(adj, directed=False)[1])
+
+
+@pytest.mark.parametrize("size", [0, 1, 7, 500])
+def test_unique_equals_numpy(size):
+    rng = np.random.default_rng(size)
+    values = rng.integers(-5, 20, size=size).astype(np.int32)
+    got = unique_values(values)
+    np.testing.assert_array_equal(got, np.unique(values))
+    assert got.dtype == values.dtype
+    rows = rng.integers(0, 6, size=(size, 2))
+    np.testing.assert_array_equal(unique_rows(rows), np.unique(rows, axis=0).reshape(-1, 2))
