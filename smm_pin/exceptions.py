@@ -139,11 +139,13 @@ class NotRedundant(SmmError, ValueError):
 class SingularConfiguration(SmmError, ArithmeticError):
     """The task Jacobian lost rank where a full-rank one is needed."""
 
-    def __init__(self, rank: int, m: int, where: str = "") -> None:
+    def __init__(self, rank: int, m: int, where: str = "", rtol: float | None = None) -> None:
         loc = f" at {where}" if where else ""
-        super().__init__(f"singular configuration{loc}: task Jacobian rank {rank} < {m}")
+        thr = f" (singular values below {rtol:g} × the largest count as zero)" if rtol else ""
+        super().__init__(f"singular configuration{loc}: task Jacobian rank {rank} < {m}{thr}")
         self.rank = rank
         self.m = m
+        self.rtol = rtol
 
 
 class NoPluginForRobot(SmmError, LookupError):

@@ -4,13 +4,16 @@ As the paper's conclusion suggests, each method does what it is good at:
 
 1. a *finder* that is complete over the joint box — the analytic sweep when a
    plugin models the robot and task, else the cellular automaton at a coarse
-   cell — says how many disjoint manifolds there are and gives a point on each;
-2. one atlas per component (:func:`smm_pin.atlas.all_components` seeded with
-   those points, no random starts) covers it uniformly.
+   cell — says how many disjoint manifolds there are and gives points on each;
+2. one atlas per component (:func:`smm_pin.atlas.all_components` seeded from
+   those points, no random starts) covers it uniformly, and the cover is
+   checked: finder points farther than σ from every chart seed new charts until
+   covered (:mod:`smm_pin.atlas.cover`); singular components are kept, flagged.
 
 The atlas components are matched back to the finder's
-(:func:`smm_pin.matching.match_components`) and every disagreement is reported
-in ``info["disagreements"]``, not hidden.
+(:func:`smm_pin.matching.match_components`); coverage figures and every
+disagreement are reported in ``info`` (``finder_coverage``,
+``disagreements``), never hidden, and ``complete`` is false unless they agree.
 """
 
 from __future__ import annotations
@@ -18,10 +21,10 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import InvalidParameter
+from .atlas.cuts import DEFAULT_ALPHA_MIN
+from .exceptions import InvalidParameter, InvalidTarget
 from .manifold import ManifoldSet
 from .tasks import Task
 
@@ -51,7 +54,9 @@ def find_components(
 
     Args:
         task: the task.
-        finder: ``sweep``, ``ca``, or ``auto`` (the sweep when it applies, else CA).
+        finder: ``sweep``, ``ca``, or ``auto`` (the sweep when it applies, else CA;
+            also CA when the sweep refuses the target, e.g. dh5 on its base axis,
+            with the sweep's message in ``info["finder_fallback"]``).
         sweep_n: sweep grid points per swept joint.
         ca_cell: cellular-automaton cell side [rad].
         progress: progress bar on stderr.
@@ -61,15 +66,22 @@ def find_components(
     """
     if finder not in FINDERS:
         raise InvalidParameter("finder", finder, f"one of {', '.join(FINDERS)}")
-    if finder == "auto":
-        finder = "sweep" if sweep_applies(task) else "ca"
-    if finder == "sweep":
+    fallback = None
+    if finder in ("auto", "sweep") and (finder == "sweep" or sweep_applies(task)):
         from .sweep import sweep
 
-        return sweep(task, n=sweep_n, cluster="grid", progress=progress)
+        try:
+            return sweep(task, n=sweep_n, cluster="grid", progress=progress)
+        except InvalidTarget as err:
+            if finder == "sweep":
+                raise
+            fallback = f"the sweep refused the target ({err}); the CA found the components"
     from .ca import cellular_automata
 
-    return cellular_automata(task, cell=ca_cell, progress=progress)
+    found = cellular_automata(task, cell=ca_cell, progress=progress)
+    if fallback:
+        found.info["finder_fallback"] = fallback
+    return found
 
 
 def component_seeds(task: Task, found: ManifoldSet, per_component: int = 64) -> list[NDArray]:
@@ -83,14 +95,12 @@ def component_seeds(task: Task, found: ManifoldSet, per_component: int = 64) -> 
     Returns:
         Seeds (n,), in the order of ``found.labels``.
     """
-    seeds = []
-    for k in found.labels:
-        pts = found.component_points(k)
-        pick = pts[np.linspace(0, len(pts) - 1, min(per_component, len(pts))).astype(int)]
-        # the largest smallest-singular-value: far from singular, a safe chart centre
-        sv = [np.linalg.svd(task.jacobian(q), compute_uv=False)[-1] for q in pick]
-        seeds.append(pick[int(np.argmax(sv))].copy())
-    return seeds
+    from .atlas.cover import candidate_seeds
+
+    return [
+        candidate_seeds(task, found.component_points(k), per_component)[0][0].copy()
+        for k in found.labels
+    ]
 
 
 def hybrid(
@@ -103,11 +113,18 @@ def hybrid(
     epsilon: float = 0.1,
     theta: float = math.pi / 6,
     beta: float = 0.8,
-    alpha_min: float = 0.1,
+    alpha_min: float = DEFAULT_ALPHA_MIN,
     max_charts: int = 100_000,
     progress: bool = False,
 ) -> ManifoldSet:
     """Find every component with a complete method, then cover each with an atlas.
+
+    The atlas is checked against the finder (:mod:`smm_pin.atlas.cover`): every
+    finder point must lie within σ of a chart of its own component; uncovered
+    finder points seed new charts until covered. Coverage figures and every
+    remaining disagreement are in ``info``. A singular finder component (J
+    rank-deficient everywhere; no chart can be centred on it) is kept as the
+    finder's points and flagged in ``info["component_singular"]``.
 
     Args:
         task: the task.
@@ -118,14 +135,15 @@ def hybrid(
         epsilon: atlas C1 tolerance ε [rad] (paper: 0.1).
         theta: atlas C2 angle θ [rad] (paper: π/6).
         beta: atlas step reduction β (paper: 0.8).
-        alpha_min: atlas smallest step fraction before a boundary.
+        alpha_min: atlas step floor α_min (see :mod:`smm_pin.atlas.cuts`).
         max_charts: chart budget over all components.
         progress: progress bar on stderr (finder).
 
     Returns:
         A :class:`ManifoldSet` with method ``hybrid``: the atlases' chart centres
-        and chart data (as the atlas method), labelled by component; ``info`` has
-        the finder's name, component count and time, and the disagreements.
+        (then the points of singular components) and chart data (as the atlas
+        method), labelled by component; ``info`` has the finder's name, component
+        count and time, the coverage figures, ``complete`` and the disagreements.
     """
     from .atlas import all_components
     from .matching import match_components
@@ -133,12 +151,9 @@ def hybrid(
     t0 = time.perf_counter()
     found = find_components(task, finder, sweep_n=sweep_n, ca_cell=ca_cell, progress=progress)
     t_found = time.perf_counter() - t0
-    seeds = component_seeds(task, found)
     atlas = all_components(
         task,
-        seeds=seeds,
-        starts=0,
-        use_sweep=False,
+        finder_result=found,
         sigma=sigma,
         epsilon=epsilon,
         theta=theta,
@@ -146,12 +161,23 @@ def hybrid(
         alpha_min=alpha_min,
         max_charts=max_charts,
     )
-    matches, issues = match_components(found, atlas, task.robot.periodic)
-    if atlas.n_components != found.n_components:
-        issues.append(
-            f"{found.method} found {found.n_components} components, the atlases "
-            f"{atlas.n_components}"
-        )
+    info = dict(atlas.info)
+    issues = list(info.pop("disagreements", []))
+    matches = []
+    if atlas.points and found.points:
+        matches, more = match_components(found, atlas, task.robot.periodic)
+        issues += [m for m in more if m not in issues]
+    info.update(
+        {
+            "finder_seconds": round(t_found, 6),
+            "atlas_seconds": round(time.perf_counter() - t0 - t_found, 6),
+            "charts": int(atlas.arrays["chart_centres"].shape[0]),
+            "matched": len(matches),
+            "finder_match_distance": max((m.coverage_ab for m in matches), default=None),
+            "disagreements": issues,
+        }
+    )
+    info["complete"] = bool(info["complete"] and not issues)
     seconds = time.perf_counter() - t0
     return ManifoldSet(
         q=atlas.q,
@@ -174,15 +200,6 @@ def hybrid(
         seconds=seconds,
         max_residual=atlas.max_residual,
         locked_joints=atlas.locked_joints,
-        info={
-            "finder_components": found.n_components,
-            "finder_points": found.points,
-            "finder_seconds": round(t_found, 6),
-            "atlas_seconds": round(seconds - t_found, 6),
-            "charts": atlas.points,
-            "matched": len(matches),
-            "finder_coverage": max((m.coverage_ab for m in matches), default=None),
-            "disagreements": issues,
-        },
+        info=info,
         arrays=atlas.arrays,
     )

@@ -12,8 +12,11 @@ the ball, a candidate r = α σ v/‖v‖ is mapped to q_i = φ_c(r) and accepte
 - q_i is not singular (rank J = m) and Newton converged;
 
 otherwise α ← β α (for a limit violation, at once to the fraction of the
-step that stays inside) until α < α_min, where the chart's domain is cut by
-the half-space v̂·x ≤ α σ: the chart meets a boundary and stops there.
+step that stays inside) until α < α_min (the step floor, default 0.01), where
+the chart's domain is cut by the half-space v̂·x ≤ α σ: the chart meets a
+boundary and stops there. Each cut is logged by cause (joint limit,
+singularity, or the floor: a warning with its configuration;
+:mod:`smm_pin.atlas.cuts`).
 A new chart C_i and every chart C_j whose centre lies within 2σ (on the same
 sheet: normal deviation ≤ 2ε) cut each other's domains by the bisectors
 2 xᵀ r ≤ ‖r‖² (eq. 22 as an inequality) and become adjacent.
@@ -47,6 +50,7 @@ from .chart import (
     tangent_from_jacobian,
     tangent_space,
 )
+from .cuts import DEFAULT_ALPHA_MIN, CutLog
 from .polytope import ChartDomain, Polygon, make_domain
 
 __all__ = ["AtlasBuilder", "check_parameters", "limit_fraction"]
@@ -113,7 +117,8 @@ class AtlasBuilder:
         epsilon: C1 tolerance ε [rad].
         theta: C2 angle θ [rad].
         beta: step reduction factor β.
-        alpha_min: smallest step fraction before a direction is a boundary.
+        alpha_min: the step floor: smallest step fraction before a direction is
+            cut (a cut at the floor away from limits and singularities is a warning).
         max_charts: stop once the atlas has this many charts.
         tol: Newton tolerance on ‖f‖ [m / rad].
         general_polytope: use the general polytope even for r = 2.
@@ -127,7 +132,7 @@ class AtlasBuilder:
         epsilon: float = 0.1,
         theta: float = math.pi / 6,
         beta: float = 0.8,
-        alpha_min: float = 0.1,
+        alpha_min: float = DEFAULT_ALPHA_MIN,
         max_charts: int = 100_000,
         tol: float = 1e-12,
         general_polytope: bool = False,
@@ -167,6 +172,7 @@ class AtlasBuilder:
         self.times = dict.fromkeys(TIMERS, 0.0)
         self.seeds = 0
         self.truncated = False
+        self.cuts = CutLog(self.alpha_min, self.sigma)
 
     # -- charts -------------------------------------------------------------------------
     def _new_domain(self) -> ChartDomain:
@@ -249,7 +255,7 @@ class AtlasBuilder:
         task, counts, times = self._memo, self.counts, self.times
         sigma, tol, beta, epsilon = self.sigma, self.tol, self.beta, self.epsilon
         perf = time.perf_counter
-        last, bound = alpha, None
+        last, bound, singular = alpha, None, False
         while alpha >= self.alpha_min:
             last = alpha
             coords = (alpha * sigma) * u
@@ -281,6 +287,7 @@ class AtlasBuilder:
             if new_basis is None:
                 times["tangent"] += perf() - t1
                 counts["singular"] += 1
+                singular = True
                 alpha *= beta
                 continue
             cos = principal_cosine(basis, new_basis)
@@ -296,6 +303,8 @@ class AtlasBuilder:
         chart.domain.clip(u, self._boundary_radius(last, bound))
         chart.boundary = True
         counts["boundary_cuts"] += 1
+        cause = "limit" if bound is not None else "singular" if singular else "floor"
+        self.cuts.add(cause, centre, basis @ u)
         times["clipping"] += perf() - t0
         return None
 
@@ -374,16 +383,21 @@ class AtlasBuilder:
     def covers(self, q: ArrayLike) -> bool:
         """True when q lies on an atlas already built (near a chart, same sheet).
 
-        Within σ of a chart centre c, and φ_c(φ_c⁻¹(q)) lands within ε/2 of q.
+        Within 1.5σ of a chart centre c, and φ_c(φ_c⁻¹(q)) lands within ε/2 of q.
         """
+        return self.covering(q) >= 0
+
+    def covering(self, q: ArrayLike) -> int:
+        """Index of the chart that covers q (as :meth:`covers`), or −1."""
         q = np.asarray(q, dtype=float)
         dist, c = self.index.nearest(q)
         if c < 0 or dist > 1.5 * self.sigma:
-            return False
+            return -1
         chart = self.charts[c]
         coords = chart.basis.T @ wrapped_delta(q, chart.centre, self.periodic)
         p = chart_point(self.task, chart.centre, chart.basis, coords, tol=self.tol)
-        return bool(p.converged and float(self.robot.distance(p.q, q)) <= 0.5 * self.epsilon)
+        ok = p.converged and float(self.robot.distance(p.q, q)) <= 0.5 * self.epsilon
+        return c if ok else -1
 
     # -- output -------------------------------------------------------------------------
     def components(self) -> NDArray[np.int64]:
@@ -399,6 +413,10 @@ class AtlasBuilder:
         relabel = np.empty_like(order)
         relabel[order] = np.arange(order.size)
         return relabel[raw].astype(np.int64)
+
+    def chart_labels(self) -> NDArray[np.int64]:
+        """Component label of each chart, in the order of ``index`` (= :meth:`components`)."""
+        return self.components()
 
     def arrays(self) -> dict[str, NDArray]:
         """The chart data saved in the result file (see :mod:`smm_pin.atlas`)."""
@@ -432,8 +450,11 @@ class AtlasBuilder:
             "edges": len(set(self.edges)),
             "boundary_charts": int(sum(c.boundary for c in self.charts)),
             "unbounded_charts": int(unbounded),
-            "complete": bool(not self.truncated and unbounded == 0),
+            "complete": bool(
+                not self.truncated and unbounded == 0 and not self.cuts.counts["floor"]
+            ),
             **self.counts,
+            **self.cuts.info(),
             "index_rebuilds": self.index.rebuilds,
             "seconds_projection": round(self.times["projection"], 6),
             "seconds_tangent": round(self.times["tangent"], 6),

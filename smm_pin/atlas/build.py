@@ -9,14 +9,24 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..exceptions import InvalidParameter, SmmError
+from ..exceptions import InvalidParameter
 from ..manifold import ManifoldSet
 from ..tasks import Task
+from ..unseen import DEFAULT_UNSEEN_BOUND
 from .atlas import AtlasBuilder
+from .cover import cover_components
 from .curve import CurveBuilder
-from .seeds import project_seed, random_seeds, sweep_seeds
+from .cuts import DEFAULT_ALPHA_MIN
+from .seeds import first_good_seed, project_seed, random_seeds
 
-__all__ = ["all_components", "build_atlas", "make_builder"]
+__all__ = ["DEFAULT_CA_CELL", "SEEDINGS", "all_components", "build_atlas", "make_builder"]
+
+#: Seeding strategies of :func:`all_components`.
+SEEDINGS = ("finder", "random")
+#: Cell side of the CA finder behind the atlas's default seeding [rad]: coarse,
+#: because uncovered CA points seed new charts (components the coarse grid merges
+#: are still found by the atlas, and reported as a disagreement).
+DEFAULT_CA_CELL = 0.2
 
 
 def make_builder(task: Task, **params) -> AtlasBuilder | CurveBuilder:
@@ -45,7 +55,7 @@ def build_atlas(
     epsilon: float = 0.1,
     theta: float = math.pi / 6,
     beta: float = 0.8,
-    alpha_min: float = 0.1,
+    alpha_min: float = DEFAULT_ALPHA_MIN,
     max_charts: int = 100_000,
     rng: np.random.Generator | int | None = None,
     starts: int = 200,
@@ -57,12 +67,13 @@ def build_atlas(
     Args:
         task: the task; its manifold dimension is r = n − m.
         seed: a configuration (n,) [rad / m] projected onto the manifold first;
-            None finds one by Newton projection from random starts.
+            None finds one by Newton projection from random starts (none
+            converging gives an empty result with ``info["empty_reason"]``).
         sigma: chart radius σ [rad] (paper: 0.3).
         epsilon: C1 tolerance ε [rad] (paper: 0.1).
         theta: C2 angle θ [rad] (paper: π/6).
         beta: step reduction factor β (paper: 0.8).
-        alpha_min: smallest step fraction α before a direction counts as a boundary.
+        alpha_min: the step floor α_min (see :mod:`smm_pin.atlas.cuts`).
         max_charts: stop after this many charts (``info['complete']`` is then False).
         rng: generator or integer seed for the random starts (default 0).
         starts: random starts tried when ``seed`` is None.
@@ -74,7 +85,7 @@ def build_atlas(
         centres, one component, chart data in ``arrays`` (see :mod:`smm_pin.atlas`).
 
     Raises:
-        InvalidParameter: bad parameters or seed; no seed found from ``starts`` starts.
+        InvalidParameter: bad parameters or seed.
         SingularConfiguration: the given seed is singular.
     """
     t0, c0 = time.perf_counter(), time.process_time()
@@ -98,15 +109,55 @@ def build_atlas(
             if found:
                 break
         if not found:
-            raise InvalidParameter(
-                "target", task.target_numbers(), f"a reachable target (no seed in {starts} starts)"
+            out_params = {**params, "seed": None, "all_components": False}
+            reason = (
+                f"no random start converged onto the manifold ({int(starts)} starts): "
+                "the target is probably unreachable"
             )
+            extra = {"cpu_seconds": round(time.process_time() - c0, 6), "empty_reason": reason}
+            extra["complete"] = False
+            seconds = time.perf_counter() - t0
+            return builder.result(params=out_params, seconds=seconds, extra_info=extra)
         q0, err = found[0]
     builder.add_seed(q0, residual=err)
     seconds = time.perf_counter() - t0
     out_params = {**params, "seed": [float(v) for v in q0], "all_components": False}
     cpu = {"cpu_seconds": round(time.process_time() - c0, 6)}
     return builder.result(params=out_params, seconds=seconds, extra_info=cpu)
+
+
+def _random_seeding(builder, task, rng, *, starts, max_starts, bound, tol) -> dict:
+    """Batches of random starts until the Good–Turing unseen mass ≤ bound, or the budget.
+
+    A converged start hits the component of the chart that covers it, or grows
+    a new atlas (its first chart). Hits are counted per final component label.
+    """
+    from ..unseen import completeness_summary, good_turing_unseen
+
+    hit_charts: list[int] = []
+    tried = batches = 0
+    while tried < max_starts:
+        count = min(starts, max_starts - tried)
+        tried += count
+        batches += 1
+        for q, err in random_seeds(task, count, rng, tol=tol):
+            c = builder.covering(q)
+            if c < 0:
+                first = len(builder.index.points)
+                if builder.add_seed(q, residual=err):
+                    c = first
+            if c >= 0:
+                hit_charts.append(c)
+        labels = builder.chart_labels()
+        hits = np.bincount(labels[hit_charts], minlength=int(labels.max(initial=-1)) + 1)
+        if hit_charts and good_turing_unseen(hits) <= bound:
+            break
+    labels = builder.chart_labels()
+    hits = np.bincount(labels[hit_charts], minlength=int(labels.max(initial=-1)) + 1)
+    out = completeness_summary(hits, bound=bound)
+    out["starts_tried"] = tried
+    out["start_batches"] = batches
+    return out
 
 
 def all_components(
@@ -116,26 +167,45 @@ def all_components(
     epsilon: float = 0.1,
     theta: float = math.pi / 6,
     beta: float = 0.8,
-    alpha_min: float = 0.1,
+    alpha_min: float = DEFAULT_ALPHA_MIN,
     max_charts: int = 100_000,
-    rng: np.random.Generator | int | None = None,
-    starts: int = 200,
+    seeding: str = "finder",
+    finder: str = "auto",
+    finder_result: ManifoldSet | None = None,
     use_sweep: bool = True,
     sweep_n: int = 300,
+    ca_cell: float = DEFAULT_CA_CELL,
+    rng: np.random.Generator | int | None = None,
+    starts: int = 200,
+    max_starts: int = 5000,
+    unseen_bound: float = DEFAULT_UNSEEN_BOUND,
     seeds: Sequence[ArrayLike] = (),
     tol: float = 1e-12,
     general_polytope: bool = False,
 ) -> ManifoldSet:
-    """Atlases of every disjoint manifold the seeds reach, labelled by component.
+    """Atlases of every disjoint manifold, labelled by component.
 
-    Seeds: the given ``seeds`` (projected first), one per cluster of the analytic
-    sweep when a sweep plugin models the robot (``use_sweep``), then Newton
-    projections of ``starts`` random starts (:func:`smm_pin.hybrid.hybrid` gives
-    one seed per component found by a complete method, and no random starts).
-    A seed lying on an atlas already built (within 1.5σ of a chart centre and
-    re-projected through that chart within ε/2) is skipped. Component labels
-    are the connected components of the chart adjacency graph, largest first,
-    so atlases grown from two seeds that meet are merged.
+    Seeding (``seeding``):
+
+    - ``"finder"`` (default): a complete finder (:func:`smm_pin.hybrid.find_components`:
+      the sweep where a plugin applies, else the cellular automaton) gives points on
+      every component; each is seeded, and finder points not covered by a chart
+      seed new atlases until covered (:func:`smm_pin.atlas.cover.cover_components`).
+      Singular components (J rank-deficient everywhere) are kept as the finder's
+      points, flagged in ``info["component_singular"]``. ``complete`` is true only
+      when the finder is complete, every finder point is covered and finder and
+      atlas agree (``info["disagreements"]`` empty), within the chart budget.
+    - ``"random"``: Newton projections of random starts, in batches of ``starts``,
+      until the Good–Turing unseen mass (:mod:`smm_pin.unseen`) is at most
+      ``unseen_bound`` or ``max_starts`` are spent; ``info`` has the
+      per-component hit counts, the estimate and ``unseen_bound_met``.
+      ``complete`` is always false: the estimate is about the random starts'
+      Newton basins, and a small component may have a tiny basin.
+
+    The given ``seeds`` are tried first (a bad one is skipped and reported). A
+    seed on an atlas already built is not grown again. Labels are the connected
+    components of the chart adjacency graph, largest first (singular components
+    after them).
 
     Args:
         task: the task.
@@ -143,22 +213,32 @@ def all_components(
         epsilon: C1 tolerance ε [rad].
         theta: C2 angle θ [rad].
         beta: step reduction factor β.
-        alpha_min: smallest step fraction α before a direction is a boundary.
+        alpha_min: the step floor α_min (see :mod:`smm_pin.atlas.cuts`).
         max_charts: chart budget over all components.
+        seeding: ``finder`` or ``random``.
+        finder: ``auto``, ``sweep`` or ``ca`` (finder seeding).
+        finder_result: a finder's result to seed from instead of running the finder.
+        use_sweep: False forbids the sweep as the finder (``auto`` then means CA).
+        sweep_n: sweep resolution of the finder.
+        ca_cell: cell side of the CA finder [rad].
+        rng: generator or integer seed for the random starts (default 0).
+        starts: random starts per batch (random seeding).
+        max_starts: random-start budget (random seeding).
+        unseen_bound: bound on the Good–Turing unseen mass (random seeding).
+        seeds: configurations (n,) to seed from first.
         tol: Newton tolerance on ‖f‖ [m / rad].
         general_polytope: r = 2 with the general polytope instead of exact polygons.
-        rng: generator or integer seed for the random starts (default 0).
-        starts: random starts.
-        use_sweep: also seed from the sweep's clusters when available.
-        sweep_n: sweep resolution for those seeds.
-        seeds: configurations (n,) to seed from first, e.g. one per known component.
 
     Returns:
-        A :class:`~smm_pin.manifold.ManifoldSet` with every component found;
-        ``info`` has ``seeds_tried``, ``seeds_skipped``, ``sweep_components``.
+        A :class:`~smm_pin.manifold.ManifoldSet` (method ``atlas``): q = the chart
+        centres, then the points of singular components (no charts); chart data in
+        ``arrays``. ``empty_reason`` is set when nothing was found.
     """
-    if isinstance(starts, bool) or not isinstance(starts, (int, np.integer)) or starts < 0:
-        raise InvalidParameter("starts", starts, "an integer ≥ 0")
+    if seeding not in SEEDINGS:
+        raise InvalidParameter("seeding", seeding, f"one of {', '.join(SEEDINGS)}")
+    for name, v, lo in (("starts", starts, 0), ("max_starts", max_starts, 0)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise InvalidParameter(name, v, f"an integer ≥ {lo}")
     t0, c0 = time.perf_counter(), time.process_time()
     params = dict(
         sigma=sigma,
@@ -170,43 +250,139 @@ def all_components(
         tol=tol,
     )
     builder = make_builder(task, general_polytope=general_polytope, **params)
-    given = [project_seed(task, q, tol=tol) for q in seeds]
-    found, sweep_count = sweep_seeds(task, n=sweep_n) if use_sweep else ([], None)
-    seeds = given + found
-    n_fixed_seeds = len(seeds)
+    extra: dict = {"seeding": seeding}
+    warnings: list[str] = []
+    given = 0
+    for q in seeds:
+        seed, failed = first_good_seed(task, [q], tol=tol)
+        warnings += [f"given seed skipped: {m}" for m in failed]
+        if seed is not None and not builder.covers(seed[0]) and builder.add_seed(*seed):
+            given += 1
+    extra["seeds_given"] = len(seeds)
+    extra["atlases_from_given_seeds"] = given
     t_seed = time.perf_counter()
-    seeds = seeds + random_seeds(task, starts, _rng(rng), tol=tol)
+    coverage = None
+    if seeding == "random":
+        stats = _random_seeding(
+            builder,
+            task,
+            _rng(rng),
+            starts=max(int(starts), 1),
+            max_starts=int(max_starts),
+            bound=unseen_bound,
+            tol=tol,
+        )
+        # the stopping rule's verdict; random starts never make the result complete
+        extra["unseen_bound_met"] = stats.pop("complete")
+        extra.update(stats)
+    else:
+        found = finder_result
+        if found is None:
+            from ..hybrid import find_components
+
+            choice = "ca" if (finder == "auto" and not use_sweep) else finder
+            found = find_components(task, choice, sweep_n=sweep_n, ca_cell=ca_cell)
+        coverage = cover_components(builder, task, found, tol=tol)
+        extra.update(_finder_info(found))
+        extra.update(coverage.info)
     seconds_seeding = time.perf_counter() - t_seed
-    skipped = grown = 0
-    from_random = 0
-    for k, (q, err) in enumerate(seeds):
-        if builder.covers(q):
-            skipped += 1
-            continue
-        try:
-            added = builder.add_seed(q, residual=err)
-        except SmmError:  # pragma: no cover - seeds are checked before
-            added = 0
-        if added:
-            grown += 1
-            from_random += int(k >= n_fixed_seeds)
-    seconds = time.perf_counter() - t0
-    extra = {
-        "cpu_seconds": round(time.process_time() - c0, 6),
-        "seeds_tried": len(seeds),
-        "seeds_skipped": skipped,
-        "seeds_given": len(given),
-        "seeds_from_sweep": len(found),
-        "atlases_from_random_seeds": from_random,
-        "sweep_components": sweep_count,
-        "seconds_seeding": round(seconds_seeding, 6),
-    }
-    out_params = {
+    result = builder.result(params={}, seconds=0.0, extra_info={})
+    info = result.info
+    if coverage is not None:
+        result = _with_singular(result, coverage, task)
+        info = result.info
+        info["disagreements"] = coverage.disagreements
+        n_atlas = result.n_components
+        if n_atlas != found.n_components:
+            info["disagreements"].append(
+                f"{found.method} found {found.n_components} components, the atlas "
+                f"(with singular ones) {n_atlas}"
+            )
+        info["complete"] = bool(
+            extra["finder_complete"]
+            and not builder.truncated
+            and not coverage.disagreements
+            and info.get("unbounded_charts", 0) == 0
+        )
+    else:
+        info["complete"] = False
+    warnings = warnings + info.get("warnings", [])
+    info.update(extra)
+    info["warnings"] = warnings
+    info["seconds_seeding"] = round(seconds_seeding, 6)
+    info["cpu_seconds"] = round(time.process_time() - c0, 6)
+    if result.points == 0:
+        info["empty_reason"] = _empty_reason(task, seeding, info)
+    result.seconds = time.perf_counter() - t0
+    info["charts_per_second"] = (
+        round(info["charts"] / result.seconds, 1) if result.seconds > 0 else None
+    )
+    result.params = {
         **params,
         "all_components": True,
+        "seeding": seeding,
+        "finder": finder if seeding == "finder" else None,
         "starts": int(starts),
+        "max_starts": int(max_starts),
+        "unseen_bound": float(unseen_bound),
         "use_sweep": bool(use_sweep),
         "sweep_n": int(sweep_n),
+        "ca_cell": float(ca_cell),
         "rng": rng if isinstance(rng, int) else None,
     }
-    return builder.result(params=out_params, seconds=seconds, extra_info=extra)
+    return result
+
+
+def _finder_info(found: ManifoldSet) -> dict:
+    """The finder's figures as reported by the atlas."""
+    fi = found.info
+    # the sweep is exhaustive over its grid (all branches): complete unless it says otherwise
+    complete = fi.get("complete", found.method == "sweep" and found.points > 0)
+    out = {
+        "finder": found.method,
+        "finder_components": found.n_components,
+        "finder_component_sizes": found.component_sizes,
+        "finder_points": found.points,
+        "finder_complete": bool(complete),
+        "finder_seconds": round(float(found.seconds), 6),
+    }
+    for key in ("component_hits", "unseen_mass", "unseen_bound", "samples", "empty_reason"):
+        if key in fi:
+            out[f"finder_{key}"] = fi[key]
+    if "finder_fallback" in fi:
+        out["finder_fallback"] = fi["finder_fallback"]
+    return out
+
+
+def _with_singular(result: ManifoldSet, coverage, task: Task) -> ManifoldSet:
+    """Append the singular components' points (labelled after the atlas's) to ``result``."""
+    n_atlas = result.n_components
+    flags = [False] * n_atlas
+    parts_q, parts_c = [result.q], [result.component]
+    sing_labels = [k for k, v in sorted(coverage.singular.items()) if v]
+    for j, k in enumerate(sing_labels):
+        pts = coverage.singular_points[coverage.singular_labels == k]
+        parts_q.append(pts)
+        parts_c.append(np.full(len(pts), n_atlas + j, dtype=np.int64))
+        flags.append(True)
+    if sing_labels:
+        extra = np.concatenate(parts_q[1:])
+        result.max_residual = max(result.max_residual, float(task.errors(extra).max()))
+        result.q = np.concatenate(parts_q)
+        result.component = np.concatenate(parts_c)
+    result.info["component_singular"] = flags
+    result.info["singular_components"] = len(sing_labels)
+    return result
+
+
+def _empty_reason(task: Task, seeding: str, info: dict) -> str:
+    """Why an atlas run found nothing."""
+    if seeding == "random":
+        return (
+            f"no random start converged onto the manifold ({info.get('starts_tried', 0)} "
+            "starts): the target is probably unreachable"
+        )
+    reason = info.get("finder_empty_reason")
+    if reason:
+        return f"{info.get('finder', 'the finder')} found nothing: {reason}"
+    return f"{info.get('finder', 'the finder')} found no point on the manifold"

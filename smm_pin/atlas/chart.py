@@ -124,13 +124,15 @@ class TangentSpace:
 
     Attributes:
         basis: Φ, shape (n, r) with r = n − m, or None when singular.
-        rank: numerical rank of J.
+        rank: numerical rank of J: singular values above ``rtol`` × the largest.
         conditioning: smallest / largest singular value of J.
+        rtol: the relative threshold behind ``rank`` and the singular test.
     """
 
     basis: NDArray[np.float64] | None
     rank: int
     conditioning: float
+    rtol: float = SINGULAR_RTOL
 
     @property
     def singular(self) -> bool:
@@ -167,10 +169,13 @@ def tangent_from_jacobian(
     sv = s.tolist()  # a handful of floats: plain Python from here
     top = sv[0] if sv and sv[0] > 0 else 0.0
     cond = sv[m - 1] / top if top > 0 and len(sv) >= m else 0.0
-    rank = sum(1 for v in sv if v > 1e-8 * top) if top > 0 else 0
+    # the rank with the same threshold as the singular test: singular ⇔ rank < m
+    rank = sum(1 for v in sv[:m] if v >= singular_rtol * top) if top > 0 else 0
     if not math.isfinite(cond) or cond < singular_rtol:
-        return TangentSpace(None, rank, cond if math.isfinite(cond) else 0.0)
-    return TangentSpace(np.ascontiguousarray(vt[m:].T), rank, cond)
+        return TangentSpace(
+            None, min(rank, m - 1), cond if math.isfinite(cond) else 0.0, singular_rtol
+        )
+    return TangentSpace(np.ascontiguousarray(vt[m:].T), rank, cond, singular_rtol)
 
 
 def principal_cosine(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:

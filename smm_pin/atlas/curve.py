@@ -4,7 +4,9 @@ From a seed, step along the oriented null-space direction t (predictor
 q + α σ t), project with Newton (:func:`smm_pin.atlas.chart.chart_point`),
 and accept under the atlas conditions C1 (‖q_i ⊖ (q + α σ t)‖ ≤ ε), C2
 (|tᵀ t_i| ≥ cos θ), C3 (joint limits) and non-singularity; on failure
-α ← β α down to α_min, where the curve meets a boundary. The loop closes when
+α ← β α down to the floor α_min (default 0.01), where the curve meets a
+boundary: a joint limit, a singularity, or the floor itself (a warning with
+its configuration, :mod:`smm_pin.atlas.cuts`). The loop closes when
 the seed lies ahead within one step (along t, normal deviation ≤ ε); an open
 arc (ended by limits or singularities) is traced in both directions from the
 seed. Each point is a chart with an interval domain, so the result carries
@@ -25,6 +27,7 @@ from ..manifold import ManifoldSet
 from ..tasks import Task
 from .atlas import COUNTERS, TIMERS, check_parameters, limit_fraction
 from .chart import MemoTask, chart_point, tangent_space
+from .cuts import DEFAULT_ALPHA_MIN, CutLog
 from .index import ChartIndex
 
 __all__ = ["CurveBuilder"]
@@ -39,7 +42,8 @@ class CurveBuilder:
         epsilon: C1 tolerance ε [rad].
         theta: C2 angle θ [rad].
         beta: step reduction factor β.
-        alpha_min: smallest step fraction before the curve ends at a boundary.
+        alpha_min: the step floor: smallest step fraction before the curve ends
+            (an end at the floor away from limits and singularities is a warning).
         max_charts: stop after this many points in all.
         tol: Newton tolerance on ‖f‖ [m / rad].
     """
@@ -52,7 +56,7 @@ class CurveBuilder:
         epsilon: float = 0.1,
         theta: float = math.pi / 6,
         beta: float = 0.8,
-        alpha_min: float = 0.1,
+        alpha_min: float = DEFAULT_ALPHA_MIN,
         max_charts: int = 100_000,
         tol: float = 1e-12,
     ) -> None:
@@ -80,12 +84,13 @@ class CurveBuilder:
         self.truncated = False
         self.counts = dict.fromkeys(COUNTERS, 0)
         self.times = dict.fromkeys(TIMERS, 0.0)
+        self.cuts = CutLog(self.alpha_min, self.sigma)
 
     def _step(
         self, q: NDArray[np.float64], t: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None, float, float]:
         """One predictor–corrector step; returns (q_i, t_i, residual, last α) or Nones."""
-        alpha, last, bound = 1.0, 1.0, None
+        alpha, last, bound, singular = 1.0, 1.0, None, False
         counts, times = self.counts, self.times
         basis = t.reshape(-1, 1)
         while alpha >= self.alpha_min:
@@ -116,6 +121,7 @@ class CurveBuilder:
             times["tangent"] += time.perf_counter() - t1
             if ts.basis is None:
                 counts["singular"] += 1
+                singular = True
                 alpha *= self.beta
                 continue
             t_new = ts.basis[:, 0]
@@ -126,6 +132,7 @@ class CurveBuilder:
                 continue
             return p.q, (t_new if dot > 0 else -t_new), p.error, last
         counts["boundary_cuts"] += 1
+        self.cuts.add("limit" if bound is not None else "singular" if singular else "floor", q, t)
         d = last if bound is None else min(last, bound)
         return None, None, 0.0, min(max(d, self.alpha_min), self.beta)
 
@@ -183,15 +190,28 @@ class CurveBuilder:
 
     def covers(self, q: ArrayLike) -> bool:
         """True when q lies on a curve already traced (near a point, same sheet)."""
+        return self.covering(q) >= 0
+
+    def covering(self, q: ArrayLike) -> int:
+        """Index (in ``index``) of the traced point that covers q (as :meth:`covers`), or −1."""
         q = np.asarray(q, dtype=float)
         dist, k = self.index.nearest(q)
         if k < 0 or dist > 1.5 * self.sigma:
-            return False
+            return -1
         centre = self.index.points[k]
         tan = self._tangents()[k].reshape(-1, 1)
         coords = tan.T @ wrapped_delta(q, centre, self.periodic)
         p = chart_point(self.task, centre, tan, coords, tol=self.tol)
-        return bool(p.converged and float(self.robot.distance(p.q, q)) <= 0.5 * self.epsilon)
+        ok = p.converged and float(self.robot.distance(p.q, q)) <= 0.5 * self.epsilon
+        return k if ok else -1
+
+    def chart_labels(self) -> NDArray[np.int64]:
+        """Component label of each point, in the order of ``index`` (as in :meth:`result`)."""
+        order = sorted(range(len(self.curves)), key=lambda i: -len(self.curves[i][0]))
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        parts = [np.full(len(c[0]), rank[i], dtype=np.int64) for i, c in enumerate(self.curves)]
+        return np.concatenate(parts) if parts else np.empty(0, dtype=np.int64)
 
     def _tangents(self) -> NDArray[np.float64]:
         return np.array([t for c in self.curves for t in c[1]]).reshape(-1, self.robot.nq)
@@ -256,8 +276,9 @@ class CurveBuilder:
             "closed_curves": int(sum(closed_flags)),
             "open_curves": int(len(closed_flags) - sum(closed_flags)),
             "boundary_charts": int(arrays["chart_boundary"].sum()),
-            "complete": not self.truncated,
+            "complete": not self.truncated and self.cuts.counts["floor"] == 0,
             **self.counts,
+            **self.cuts.info(),
             "seconds_projection": round(self.times["projection"], 6),
             "seconds_tangent": round(self.times["tangent"], 6),
             "seconds_search": round(self.times["search"], 6),

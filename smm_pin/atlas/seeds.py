@@ -1,9 +1,13 @@
 """Seeds for continuation: configurations on the manifold to grow atlases from.
 
-- :func:`project_seed`: a given configuration, projected and checked;
+- :func:`project_seed`: a given configuration, projected and checked; a
+  projection on or at most :data:`LIMIT_CLAMP` past a joint limit is clamped
+  onto the limit (and its task error re-checked against :data:`CLAMPED_TOL`);
+- :func:`first_good_seed`: the first of several candidate points of one
+  component that makes a valid seed (a bad candidate is skipped, never fatal);
 - :func:`random_seeds`: Newton projections (damped steps) from uniform random
-  starts in the joint box, kept when they converge inside the limits away
-  from singularities;
+  starts in the joint box, kept when they converge inside the limits (clamped
+  as above) away from singularities;
 - :func:`sweep_seeds`: for robots a sweep plugin models (dh5), one point per
   cluster of the analytic sweep (:mod:`smm_pin.sweep`, imported only when
   present), largest cluster first.
@@ -14,16 +18,66 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..exceptions import InvalidParameter, SingularConfiguration
+from ..exceptions import InvalidParameter, SingularConfiguration, SmmError
 from ..newton import project
 from ..tasks import Task
 from .chart import tangent_space
 
-__all__ = ["project_seed", "random_seeds", "sweep_seeds"]
+__all__ = [
+    "CLAMPED_TOL",
+    "LIMIT_CLAMP",
+    "clamp_to_limits",
+    "first_good_seed",
+    "project_seed",
+    "random_seeds",
+    "sweep_seeds",
+]
 
 #: Newton settings for seeds from far away: damped steps, a larger budget.
 SEED_MAX_STEP = 0.5
 SEED_MAX_ITER = 100
+#: A seed at most this far past a joint limit is clamped onto it [rad / m].
+LIMIT_CLAMP = 1e-6
+#: Largest task error a clamped seed may keep [m / rad].
+CLAMPED_TOL = 1e-9
+
+
+def clamp_to_limits(robot, q: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    """Q with its bounded joints clipped to the limits, if none is past by > LIMIT_CLAMP.
+
+    Args:
+        robot: the robot (``lower``, ``upper``, ``periodic``).
+        q: configuration (n,) [rad / m].
+
+    Returns:
+        The clamped configuration (n,), q itself when inside, or None when a
+        bounded joint is more than :data:`LIMIT_CLAMP` outside its range.
+    """
+    bounded = ~robot.periodic
+    over = np.maximum(robot.lower - q, q - robot.upper)
+    worst = float(over[bounded].max()) if bounded.any() else 0.0
+    if worst <= 0.0:
+        return q
+    if worst > LIMIT_CLAMP:
+        return None
+    return np.where(bounded, np.clip(q, robot.lower, robot.upper), q)
+
+
+def _settle(task: Task, q0: NDArray[np.float64], tol: float):
+    """Project q0; clamp a result a hair past a limit. Returns (q, error) or a reason."""
+    robot = task.robot
+    p = project(task, q0, tol=tol, max_iter=SEED_MAX_ITER, max_step=SEED_MAX_STEP)
+    if not p.converged:
+        return f"Newton did not converge (error {p.error:.3g})"
+    q = clamp_to_limits(robot, p.q)
+    if q is None:
+        return "outside the joint limits"
+    if q is p.q:
+        return p.q, p.error
+    err = task.error(q)
+    if err > max(CLAMPED_TOL, 10.0 * tol):
+        return f"outside the joint limits (clamped onto them, error {err:.3g} > {CLAMPED_TOL:g})"
+    return q, err
 
 
 def project_seed(task: Task, q: ArrayLike, *, tol: float = 1e-12) -> tuple[NDArray, float]:
@@ -38,28 +92,52 @@ def project_seed(task: Task, q: ArrayLike, *, tol: float = 1e-12) -> tuple[NDArr
         The projected seed (n,) and its task error.
 
     Raises:
-        InvalidParameter: wrong shape, Newton failed, or outside the joint limits.
+        InvalidParameter: wrong shape, Newton failed, or more than
+            :data:`LIMIT_CLAMP` outside the joint limits.
         SingularConfiguration: the Jacobian has rank < m there.
     """
     robot = task.robot
     arr = np.asarray(q, dtype=float).reshape(-1)
     if arr.shape != (robot.nq,) or not np.all(np.isfinite(arr)):
         raise InvalidParameter("seed configuration", list(arr), f"{robot.nq} finite numbers")
-    p = project(task, arr, tol=tol, max_iter=SEED_MAX_ITER, max_step=SEED_MAX_STEP)
-    if not p.converged:
+    settled = _settle(task, arr, tol)
+    if isinstance(settled, str):
+        shown = [round(float(v), 6) for v in arr]
         raise InvalidParameter(
             "seed configuration",
-            [round(float(v), 6) for v in arr],
-            f"a configuration Newton can project onto the manifold (error {p.error:.3g})",
+            shown,
+            f"a configuration Newton projects onto the manifold inside the joint limits "
+            f"(within {LIMIT_CLAMP:g}); here: {settled}",
         )
-    if not robot.within_limits(p.q, tol=0.0):
-        raise InvalidParameter(
-            "seed configuration", [round(float(v), 6) for v in p.q], "one inside the joint limits"
-        )
-    ts = tangent_space(task, p.q)
+    q_on, err = settled
+    ts = tangent_space(task, q_on)
     if ts.singular:
-        raise SingularConfiguration(ts.rank, task.dim, "the seed")
-    return p.q, p.error
+        raise SingularConfiguration(ts.rank, task.dim, "the seed", ts.rtol)
+    return q_on, err
+
+
+def first_good_seed(
+    task: Task, candidates: ArrayLike, *, tol: float = 1e-12, tries: int = 8
+) -> tuple[tuple[NDArray[np.float64], float] | None, list[str]]:
+    """The first candidate (in the given order) that :func:`project_seed` accepts.
+
+    Args:
+        task: the task.
+        candidates: configurations of one component (k, n), best first.
+        tol: Newton tolerance.
+        tries: candidates tried at most.
+
+    Returns:
+        ``((q, error), failures)``, or ``(None, failures)`` when none works;
+        ``failures`` has one message per rejected candidate.
+    """
+    failures: list[str] = []
+    for q in np.asarray(candidates, dtype=float).reshape(-1, task.robot.nq)[: int(tries)]:
+        try:
+            return project_seed(task, q, tol=tol), failures
+        except SmmError as err:
+            failures.append(str(err))
+    return None, failures
 
 
 def random_seeds(
@@ -79,12 +157,10 @@ def random_seeds(
     robot = task.robot
     out = []
     for q0 in robot.random_configurations(int(count), rng):
-        p = project(task, q0, tol=tol, max_iter=SEED_MAX_ITER, max_step=SEED_MAX_STEP)
-        if not p.converged or not robot.within_limits(p.q, tol=0.0):
+        settled = _settle(task, q0, tol)
+        if isinstance(settled, str) or tangent_space(task, settled[0]).singular:
             continue
-        if tangent_space(task, p.q).singular:
-            continue
-        out.append((p.q, p.error))
+        out.append(settled)
     return out
 
 

@@ -1,0 +1,258 @@
+"""Covering a complete finder's components with charts, and checking the cover.
+
+A *finder* (the analytic sweep or the cellular automaton,
+:func:`smm_pin.hybrid.find_components`) gives points on every component. The
+atlas must cover all of them:
+
+1. one seed per component, largest first: the best-conditioned of a few of its
+   points (:func:`smm_pin.atlas.seeds.first_good_seed`: a candidate on or a
+   hair past a limit is clamped, a bad one is skipped and the next tried);
+2. *coverage*: a finder point is covered when a chart centre lies within
+   σ of it, or within 1.5 σ and the point re-projects through that chart
+   (the builders' ``covers``). Every uncovered point of a component is a
+   candidate seed of a new atlas; rounds of reseeding run until every point is
+   covered, no candidate makes a seed, the chart budget is spent or
+   ``max_rounds`` pass;
+3. *agreement*: each finder component should be covered by exactly one atlas
+   component and each atlas component should cover exactly one finder
+   component. Everything else (uncovered points, a component split or merged,
+   an atlas component holding no finder point) is a sentence in
+   ``disagreements``.
+
+A component on which the task Jacobian is rank-deficient at every point
+examined (``singular``; taken from the finder's ``info["component_singular"]``
+when it has one) cannot carry a chart: it is kept as the finder's points,
+flagged, and excluded from the coverage figures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..manifold import ManifoldSet
+from ..neighbors import WrappedKDTree
+from ..tasks import Task
+from .chart import tangent_space
+from .seeds import first_good_seed
+
+__all__ = ["Coverage", "candidate_seeds", "cover_components"]
+
+#: Points of a component examined for its seed and for the singular test.
+CANDIDATES = 64
+#: Uncovered points of one component tried as seeds per round.
+TRIES_PER_ROUND = 8
+#: Uncovered points re-checked through their nearest chart per round (the rest by distance).
+MAX_REPROJECTION_CHECKS = 2000
+#: A finder point is singular when σ_min / σ_max of J is below this. Looser than the
+#: atlas's own test (1e-6): a finder point within its residual tolerance of a
+#: singular set lies up to ~√tol from it, where the conditioning is ~√tol.
+SINGULAR_POINT_RTOL = 1e-4
+
+
+@dataclass
+class Coverage:
+    """What :func:`cover_components` did and found.
+
+    Attributes:
+        singular: per finder label, True when the component is singular.
+        singular_points: the finder's points of singular components, (S, n).
+        singular_labels: their finder labels, (S,).
+        info: JSON-ready figures (see :func:`cover_components`).
+        disagreements: sentences; empty when finder and atlas agree.
+    """
+
+    singular: dict[int, bool]
+    singular_points: NDArray[np.float64]
+    singular_labels: NDArray[np.int64]
+    info: dict = field(default_factory=dict)
+    disagreements: list[str] = field(default_factory=list)
+
+
+def candidate_seeds(task: Task, points: NDArray[np.float64], count: int = CANDIDATES):
+    """Up to ``count`` evenly spread points of one component, best-conditioned first.
+
+    Args:
+        task: the task.
+        points: the component's points (P, n).
+        count: candidates examined.
+
+    Returns:
+        ``(candidates (k, n), conditioning (k,))``: σ_min / σ_max of J at each,
+        0 where singular (see :func:`smm_pin.atlas.chart.tangent_space`).
+    """
+    pick = points[np.linspace(0, len(points) - 1, min(count, len(points))).astype(int)]
+    cond = np.array([tangent_space(task, q).conditioning for q in pick])
+    order = np.argsort(-cond, kind="stable")
+    return pick[order], cond[order]
+
+
+def _fmt(q: NDArray) -> str:
+    return "[" + ", ".join(f"{v:.4f}" for v in q) + "]"
+
+
+def cover_components(
+    builder,
+    task: Task,
+    found: ManifoldSet,
+    *,
+    tol: float = 1e-12,
+    max_rounds: int = 20,
+) -> Coverage:
+    """Seed ``builder`` from every component of ``found`` until its points are covered.
+
+    Args:
+        builder: an :class:`~smm_pin.atlas.atlas.AtlasBuilder` or
+            :class:`~smm_pin.atlas.curve.CurveBuilder` (charts may exist already).
+        task: the task.
+        found: the finder's result (points labelled by component).
+        tol: Newton tolerance of the seeds.
+        max_rounds: reseeding rounds at most.
+
+    Returns:
+        The :class:`Coverage`; ``info`` has ``finder_points_checked``,
+        ``finder_points_covered``, ``finder_coverage`` (their fraction),
+        ``coverage_radius`` [rad], ``max_uncovered_distance`` [rad],
+        ``uncovered_examples`` (≤ 5 configurations), ``seeds_from_finder``,
+        ``seeds_from_uncovered``, ``seed_failures``, ``reseed_rounds`` and
+        ``finder_points_singular`` (uncovered points of regular components where
+        J is singular, conditioning < :data:`SINGULAR_POINT_RTOL`: no chart can
+        be centred there, so they are not counted as checked).
+    """
+    periodic = task.robot.periodic
+    sigma = builder.sigma
+    flags = found.info.get("component_singular")
+    singular: dict[int, bool] = {}
+    seeds_first = failures = 0
+    labels = sorted(found.labels, key=lambda k: -int(np.sum(found.component == k)))
+    for k in labels:
+        cands, cond = candidate_seeds(task, found.component_points(k))
+        if flags is not None and k < len(flags):
+            singular[k] = bool(flags[k])
+        else:
+            singular[k] = bool(cond[0] < SINGULAR_POINT_RTOL)
+        if singular[k] or builder.covers(cands[0]):
+            continue
+        seed, failed = first_good_seed(task, cands[cond >= SINGULAR_POINT_RTOL], tol=tol)
+        failures += len(failed)
+        if seed is not None and builder.add_seed(seed[0], residual=seed[1]):
+            seeds_first += 1
+    # the finder's points to cover: every point of a non-singular component
+    mask = np.array([not singular.get(int(k), True) for k in found.component], dtype=bool)
+    mask[found.component < 0] = False
+    todo = np.flatnonzero(mask)
+    checked = int(todo.size)
+    tried = np.zeros(found.points, dtype=bool)
+    dist = np.full(found.points, np.inf)
+    reseeds = rounds = 0
+    for rounds in range(1, max_rounds + 1):  # noqa: B007 - the count is reported
+        todo, dist[todo] = _uncovered(builder, found.q, todo, periodic, sigma)
+        if todo.size == 0 or builder.truncated:
+            break
+        grown = 0
+        for k in np.unique(found.component[todo]):
+            pool = todo[(found.component[todo] == k) & ~tried[todo]]
+            if pool.size == 0:
+                continue
+            pool = pool[np.argsort(-dist[pool], kind="stable")][:TRIES_PER_ROUND]
+            tried[pool] = True
+            cond = np.array([tangent_space(task, found.q[i]).conditioning for i in pool])
+            pool = pool[cond >= SINGULAR_POINT_RTOL]  # no chart can be centred there
+            if pool.size == 0:
+                continue
+            seed, failed = first_good_seed(task, found.q[pool], tol=tol, tries=len(pool))
+            failures += len(failed)
+            if seed is not None and not builder.covers(seed[0]):
+                if builder.add_seed(seed[0], residual=seed[1]):
+                    grown += 1
+        reseeds += grown
+        if grown == 0 and not (~tried[todo]).any():
+            break
+    todo, dist[todo] = _uncovered(builder, found.q, todo, periodic, sigma)
+    # uncovered points where J itself is singular: no chart can be centred there
+    cond = np.array([tangent_space(task, found.q[i]).conditioning for i in todo])
+    at_singular = todo[cond < SINGULAR_POINT_RTOL]
+    todo = todo[cond >= SINGULAR_POINT_RTOL]
+    checked -= int(at_singular.size)
+    info = {
+        "finder_points_checked": checked,
+        "finder_points_covered": checked - int(todo.size),
+        "finder_coverage": round(1.0 - todo.size / checked, 6) if checked else None,
+        "coverage_radius": sigma,
+        "max_uncovered_distance": float(dist[todo].max()) if todo.size else 0.0,
+        "uncovered_examples": [[float(v) for v in found.q[i]] for i in todo[:5]],
+        "seeds_from_finder": seeds_first,
+        "seeds_from_uncovered": reseeds,
+        "seed_failures": failures,
+        "reseed_rounds": rounds,
+        "finder_points_singular": int(at_singular.size),
+    }
+    sing = np.flatnonzero(~mask & (found.component >= 0))
+    cov = Coverage(
+        singular=singular,
+        singular_points=found.q[sing],
+        singular_labels=found.component[sing],
+        info=info,
+    )
+    cov.disagreements = _disagreements(builder, found, mask, todo, dist, periodic)
+    return cov
+
+
+def _uncovered(builder, q_all, todo, periodic, sigma):
+    """The points of ``todo`` not covered by the builder's charts, and their distances."""
+    centres = builder.index.points
+    if todo.size == 0:
+        return todo, np.empty(0)
+    if len(centres) == 0:
+        return todo, np.full(todo.size, np.inf)
+    d, _ = WrappedKDTree(centres, periodic).query(q_all[todo])
+    d = np.asarray(d, dtype=float)
+    far = d > sigma
+    # between σ and 1.5σ: covered when the point re-projects through its nearest chart
+    near = np.flatnonzero(far & (d <= 1.5 * sigma))[:MAX_REPROJECTION_CHECKS]
+    for i in near:
+        if builder.covers(q_all[todo[i]]):
+            far[i] = False
+    return todo[far], d[far]
+
+
+def _disagreements(builder, found, mask, todo, dist, periodic) -> list[str]:
+    """Sentences for every way the atlas and the finder do not agree."""
+    out: list[str] = []
+    for k in np.unique(found.component[todo]):
+        sel = todo[found.component[todo] == k]
+        worst = sel[int(np.argmax(dist[sel]))]
+        out.append(
+            f"{sel.size} of {int(np.sum(found.component == k))} points of {found.method} "
+            f"component {int(k)} are not covered by a chart (farther than σ = "
+            f"{builder.sigma:g} rad; worst {dist[worst]:.3g} rad at q = {_fmt(found.q[worst])})"
+        )
+    centres = builder.index.points
+    if len(centres) == 0:
+        return out
+    atlas_labels = builder.chart_labels()
+    keep = np.flatnonzero(mask)
+    _, idx = WrappedKDTree(centres, periodic).query(found.q[keep])
+    nearest = atlas_labels[np.asarray(idx)]
+    seen_by: dict[int, set[int]] = {}
+    for k in np.unique(found.component[keep]):
+        cov = set(np.unique(nearest[found.component[keep] == k]).tolist())
+        if len(cov) > 1:
+            out.append(
+                f"{found.method} component {int(k)} is covered by atlas components "
+                f"{sorted(cov)}: the atlas did not connect them"
+            )
+        for a in cov:
+            seen_by.setdefault(int(a), set()).add(int(k))
+    for a, ks in sorted(seen_by.items()):
+        if len(ks) > 1:
+            out.append(
+                f"atlas component {a} covers {found.method} components {sorted(ks)}: "
+                "merged by the atlas, or split by the finder"
+            )
+    for a in np.unique(atlas_labels):
+        if int(a) not in seen_by:
+            out.append(f"atlas component {int(a)} holds no {found.method} point")
+    return out

@@ -1,0 +1,84 @@
+"""Why continuation stopped in a direction: the record of chart cuts.
+
+Both builders (:class:`~smm_pin.atlas.atlas.AtlasBuilder`, r ≥ 2, and
+:class:`~smm_pin.atlas.curve.CurveBuilder`, r = 1) shrink a failed step by β,
+down to the floor α_min (default :data:`DEFAULT_ALPHA_MIN`), before they cut
+a chart. A cut has one of three causes:
+
+- ``limit``: a step left the joint box (condition C3);
+- ``singular``: a step landed where the task Jacobian lost rank;
+- ``floor``: every step down to α_min σ failed Newton, C1 or C2 without
+  meeting a limit or a singularity. The manifold may go on there (a bend too
+  sharp for the floor), so each such cut is a *warning*, reported with the
+  chart centre and the direction in ``info["warnings"]`` and
+  ``info["floor_cuts"]``.
+"""
+
+from __future__ import annotations
+
+from numpy.typing import NDArray
+
+__all__ = ["CUT_CAUSES", "DEFAULT_ALPHA_MIN", "MAX_REPORTED_CUTS", "CutLog"]
+
+#: Default floor of the step fraction α (a step is never shorter than α_min σ).
+DEFAULT_ALPHA_MIN = 0.01
+#: Causes of a chart cut, in the order they are reported.
+CUT_CAUSES = ("limit", "singular", "floor")
+#: Floor cuts reported with their configuration (all are counted).
+MAX_REPORTED_CUTS = 20
+
+
+class CutLog:
+    """Counts chart cuts by cause and keeps the configurations of floor cuts.
+
+    Args:
+        alpha_min: the step floor α_min the builder uses (quoted in warnings).
+        sigma: the step (chart radius) σ [rad].
+    """
+
+    def __init__(self, alpha_min: float, sigma: float) -> None:
+        self.alpha_min = float(alpha_min)
+        self.sigma = float(sigma)
+        self.counts = dict.fromkeys(CUT_CAUSES, 0)
+        self.floor: list[dict] = []
+
+    def add(self, cause: str, q: NDArray, direction: NDArray) -> None:
+        """Record one cut.
+
+        Args:
+            cause: one of :data:`CUT_CAUSES`.
+            q: the centre of the chart that was cut (n,) [rad / m].
+            direction: the unit step direction that failed, in joint space (n,).
+        """
+        self.counts[cause] += 1
+        if cause == "floor" and len(self.floor) < MAX_REPORTED_CUTS:
+            self.floor.append(
+                {
+                    "configuration": [round(float(v), 9) for v in q],
+                    "direction": [round(float(v), 6) for v in direction],
+                }
+            )
+
+    def info(self) -> dict:
+        """The JSON-ready fields of the cuts.
+
+        Returns:
+            ``cuts_at_limit``, ``cuts_at_singularity``, ``cuts_at_floor``,
+            ``floor_cuts`` (≤ :data:`MAX_REPORTED_CUTS`, configuration and
+            direction) and ``warnings`` (one line per floor cut reported).
+        """
+        n = self.counts["floor"]
+        warnings = [
+            f"chart cut at the step floor α_min σ = {self.alpha_min * self.sigma:.3g} rad "
+            f"(Newton, C1 or C2 failed at every step) at q = {c['configuration']}"
+            for c in self.floor
+        ]
+        if n > len(self.floor):
+            warnings.append(f"… and {n - len(self.floor)} more cuts at the step floor")
+        return {
+            "cuts_at_limit": self.counts["limit"],
+            "cuts_at_singularity": self.counts["singular"],
+            "cuts_at_floor": n,
+            "floor_cuts": list(self.floor),
+            "warnings": warnings,
+        }
