@@ -1,0 +1,403 @@
+"""Independent references for the component counts: used by tests only, never by the toolkit.
+
+Two kinds, neither computed by a method of the package:
+
+- :func:`panda_pose_reference` — closed form. frankik (He & Liu 2021, an
+  analytic IK of the Franka Panda, PyPI ``frankik``) returns, for a flange pose
+  and a value of joint 7, every IK solution (up to four branches). Sweeping q7
+  densely over its limits, keeping the in-limit solutions and gluing them into
+  arcs gives the self-motion curves of the pose task exactly, up to the q7
+  resolution.
+- :func:`brute_force_reference` — brute force. A dense seeded (stratified)
+  sample of the joint box is projected onto the manifold by pseudo-inverse
+  Newton (:func:`smm_pin.batch_kinematics.newton_project`: projection, not a
+  method), the converged in-limit points are joined when within a stated
+  radius (wrap-around distances), and the connected components are counted.
+- :func:`dh5_axis_reference` — the dh5 base-axis target [0, 0, 0.5]: brute force
+  for the regular part plus the analytic singular circle.
+
+Random reachable targets: :func:`random_reachable` (FK of a seeded random
+in-limit configuration).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+import smm_pin
+from smm_pin.batch_kinematics import BatchTask, newton_project
+from smm_pin.ca.seeding import stratified_sample
+from smm_pin.neighbors import WrappedKDTree
+
+__all__ = [
+    "ARM4_URDF",
+    "Reference",
+    "brute_force_reference",
+    "dh5_axis_reference",
+    "panda_pose_reference",
+    "random_reachable",
+]
+
+#: A 4R arm that has no sweep plugin (any URDF): z, y, y, x joints, limits on three of
+#: them, tool 0.15 m past the last joint off its axis. Position task: r = 1 curves.
+ARM4_URDF = """<?xml version="1.0"?>
+<robot name="arm4">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="l4"/>
+  <link name="tool"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.2"/><axis xyz="0 0 1"/>
+    <limit lower="-2.6" upper="2.6" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>
+    <limit lower="-2.0" upper="2.0" effort="1" velocity="1"/></joint>
+  <joint name="j3" type="continuous"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.3 0 0"/><axis xyz="0 1 0"/></joint>
+  <joint name="j4" type="revolute"><parent link="l3"/><child link="l4"/>
+    <origin xyz="0.25 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="-2.8" upper="2.8" effort="1" velocity="1"/></joint>
+  <joint name="tool_joint" type="fixed"><parent link="l4"/><child link="tool"/>
+    <origin xyz="0.05 0.15 0"/></joint>
+</robot>
+"""
+
+
+@dataclass
+class Reference:
+    """A reference set of components.
+
+    Attributes:
+        count: number of connected components.
+        points: configurations on the manifold, (P, n) [rad].
+        labels: component label of each point, (P,) in 0..count−1.
+        valid: False when the reference cannot vouch for its count (``note`` says why).
+        note: how the count was obtained / why it is not valid.
+    """
+
+    count: int
+    points: np.ndarray
+    labels: np.ndarray
+    valid: bool = True
+    note: str = ""
+    sizes: list[int] = field(default_factory=list)
+
+
+def _components(n_nodes: int, edges: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of an undirected graph given as an (E, 2) edge list."""
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    graph = coo_matrix((np.ones(e.shape[0]), (e[:, 0], e[:, 1])), shape=(n_nodes, n_nodes))
+    k, labels = connected_components(graph, directed=False)
+    return int(k), labels.astype(np.int64)
+
+
+def random_reachable(robot: smm_pin.Robot, seed: int, margin: float = 0.05) -> np.ndarray:
+    """A random in-limit configuration (``margin`` [rad] inside the box), seeded."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(robot.lower + margin, robot.upper - margin)
+
+
+# --------------------------------------------------------------------------------------------
+# Panda pose task: frankik's closed form, glued along q7
+# --------------------------------------------------------------------------------------------
+def _panda_geometry(robot: smm_pin.Robot) -> dict:
+    """Fixed transforms of the Pinocchio Panda that frankik's conventions need.
+
+    frankik's ``fk`` returns the ``panda_hand_tcp`` frame of the fingers-locked model
+    (checked in the tests to 1e-9), but its ``ik_full`` takes the *flange*
+    (``panda_link8``) pose: O_T_flange = O_T_tcp · (link8_T_tcp)⁻¹.
+
+    The elbow: |O2 O6| (joint 2 origin to the joint 5/6 axes' intersection) depends on
+    q4 only and is symmetric about q4 = c (≈ −0.467 rad). frankik returns only the
+    solutions with q4 ≤ c; those with q4 ∈ (c, upper] are missed. We compute |O2 O6|(q4)
+    so that a target whose q7 sweep could meet that region is flagged not valid.
+    """
+    q = np.zeros(robot.nq)
+    q[3], q[5] = -1.5, 1.5
+    tcp = robot.frame_placement(q, "panda_hand_tcp")
+    l8 = robot.frame_placement(q, "panda_link8")
+    link8_tcp = l8.inverse() * tcp
+    q4 = np.linspace(robot.lower[3], robot.upper[3], 20001)
+    lengths = []
+    for v in q4:
+        qq = q.copy()
+        qq[3] = v
+        lengths.append(
+            np.linalg.norm(
+                robot.frame_position(qq, "panda_link6") - robot.frame_position(qq, "panda_link2")
+            )
+        )
+    lengths = np.asarray(lengths)
+    return {"link8_tcp": link8_tcp, "q4": q4, "elbow": lengths}
+
+
+def _o6(robot: smm_pin.Robot, flange: pin.SE3, q7: float) -> np.ndarray:
+    """The joint 5/6 intersection for a flange pose and q7 [m] (depends on q7 only)."""
+    q = np.zeros(robot.nq)
+    q[3], q[5], q[6] = -1.5, 1.5, q7
+    link6_l8 = robot.frame_placement(q, "panda_link6").inverse() * robot.frame_placement(
+        q, "panda_link8"
+    )
+    return (flange * link6_l8.inverse()).translation
+
+
+def panda_pose_reference(
+    robot: smm_pin.Robot,
+    tcp_pose: pin.SE3,
+    *,
+    n_q7: int = 6001,
+    join: float = 0.05,
+    glue: float = 1e-3,
+) -> Reference:
+    """All self-motion components of the Panda pose task, from frankik's closed form.
+
+    Method: q7 takes ``n_q7`` values over its limits (step ≈ 1e-3 rad at the default).
+    At each, ``frankik.ik_full`` gives up to four branches; in-limit solutions are the
+    nodes. Nodes are joined (a) along the same branch at consecutive q7 samples
+    (closed-form branches are continuous while they exist), (b) across branches at
+    consecutive samples when within ``join`` rad (a label swap). Where a branch starts
+    or stops between two samples, the end is located by bisection on q7 (50 halvings,
+    so to ~1e-15 rad) and its configuration becomes a node; ends that coincide within
+    ``glue`` rad are joined — two branches meeting at a fold, where q7 stops
+    parametrising the curve, meet in one configuration (the branches separate like
+    √|Δq7|, so ~1e-7 rad apart at the bisected ends). Ends at a joint limit stay ends.
+    Components are the connected components of that graph.
+
+    Why the count is trustworthy: every node satisfies the pose (checked by the tests
+    by Pinocchio FK); two distinct components would only be merged by (b) if they
+    came within ``join`` = 0.05 rad at the same q7, or by the glue within 1e-3 rad.
+    frankik misses the elbow branch q4 ∈ (c, upper] (see :func:`_panda_geometry`);
+    when some q7 admits an elbow distance in that range the reference says
+    ``valid=False`` and tests must pick another target.
+
+    Args:
+        robot: ``load_robot("panda")`` (fingers locked, tool frame ``panda_hand_tcp``).
+        tcp_pose: the target pose of ``panda_hand_tcp``.
+        n_q7: q7 samples.
+        join: cross-branch join radius [rad].
+        glue: end-gluing radius [rad].
+
+    Returns:
+        The :class:`Reference`.
+    """
+    import frankik
+
+    geo = _panda_geometry(robot)
+    flange = tcp_pose * geo["link8_tcp"].inverse()
+    t_flange = flange.homogeneous
+    lo, hi = robot.lower, robot.upper
+    o2 = robot.frame_position(np.zeros(robot.nq), "panda_link2")
+    # region frankik cannot see: elbow lengths reached by q4 ∈ (c, upper], c the stretch
+    lens = geo["elbow"]
+    blind = lens[int(np.argmax(lens)) :]
+    blind_lo, blind_hi = float(blind.min()), float(blind.max())
+
+    def solve(q7: float) -> np.ndarray:
+        s = np.asarray(frankik.ik_full(t_flange, None, float(q7), False), dtype=float)
+        ok = np.all(np.isfinite(s), axis=1)
+        ok[ok] &= np.all((s[ok] >= lo - 1e-12) & (s[ok] <= hi + 1e-12), axis=1)
+        s[~ok] = np.nan
+        return s
+
+    q7s = np.linspace(lo[6], hi[6], n_q7)
+    sols = np.stack([solve(v) for v in q7s])  # (n_q7, 4, 7)
+    valid = np.all(np.isfinite(sols), axis=2)
+    unsafe = False
+    for v in q7s[:: max(1, n_q7 // 600)]:
+        d = np.linalg.norm(_o6(robot, flange, v) - o2)
+        if blind_lo < d < blind_hi:
+            unsafe = True
+            break
+    nodes = [sols[i, j] for i, j in zip(*np.nonzero(valid), strict=True)]
+    index = -np.ones(valid.shape, dtype=np.int64)
+    index[valid] = np.arange(len(nodes))
+    edges: list[tuple[int, int]] = []
+    for i in range(n_q7 - 1):
+        for j in range(4):
+            if valid[i, j] and valid[i + 1, j]:
+                edges.append((index[i, j], index[i + 1, j]))
+            for k in range(4):
+                if k != j and valid[i, j] and valid[i + 1, k]:
+                    if np.linalg.norm(sols[i, j] - sols[i + 1, k]) < join:
+                        edges.append((index[i, j], index[i + 1, k]))
+    ends: list[int] = []
+    for i in range(n_q7 - 1):
+        for j in range(4):
+            if valid[i, j] != valid[i + 1, j]:
+                a, b = (q7s[i], q7s[i + 1]) if valid[i, j] else (q7s[i + 1], q7s[i])
+                for _ in range(50):  # a valid, b not
+                    m = 0.5 * (a + b)
+                    if np.all(np.isfinite(solve(m)[j])):
+                        a = m
+                    else:
+                        b = m
+                q_end = solve(a)[j]
+                nodes.append(q_end)
+                ends.append(len(nodes) - 1)
+                edges.append((index[i if valid[i, j] else i + 1, j], len(nodes) - 1))
+    pts = np.asarray(nodes).reshape(-1, robot.nq)
+    if ends:
+        e = np.asarray(ends)
+        tree = WrappedKDTree(pts[e], np.zeros(robot.nq, dtype=bool))
+        for a, b in tree.query_pairs(glue):
+            edges.append((e[a], e[b]))
+    k, labels = _components(pts.shape[0], np.asarray(edges))
+    note = (
+        f"frankik closed form, {n_q7} q7 samples, join {join} rad, glue {glue} rad"
+        if not unsafe
+        else "the q7 sweep reaches the elbow branch frankik does not return (q4 > c)"
+    )
+    return Reference(
+        count=k,
+        points=pts,
+        labels=labels,
+        valid=not unsafe,
+        note=note,
+        sizes=np.bincount(labels, minlength=k).tolist(),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Brute force: dense projection + connectivity
+# --------------------------------------------------------------------------------------------
+def brute_force_reference(
+    task: smm_pin.Task,
+    *,
+    samples: int = 20_000,
+    radius: float = 0.3,
+    seed: int = 0,
+    rounds: int = 80,
+) -> Reference:
+    """Components of M from a dense projected sample, flooded, joined at ``radius``.
+
+    1. A stratified sample of ``samples`` points of the joint box (seeded) is projected
+       by damped pseudo-inverse Newton (steps ≤ 0.3 rad, 80 steps, residual ≤ 1e-12,
+       clipped to the box); converged in-limit points with task error ≤ 1e-9 are kept.
+    2. Flood: points are kept one per voxel of side radius/3. In each round, every
+       point of the frontier (the voxels new in the last round; all at first) gets
+       three jittered starts (Gaussian, σ = radius/3 per coordinate) projected with
+       a distance budget of one radius; points in new voxels form the next frontier.
+       Rounds stop when a round adds fewer than 0.2 % new voxels (or after ``rounds``).
+    3. Points within ``radius`` (wrap-around distance) are joined; the connected
+       components are counted.
+
+    Trust: the flood fills each component to voxel resolution, so a component is
+    counted once when its points are radius-connected; two components are merged only
+    when they come closer than ``radius``. A component whose Newton basin holds a
+    fraction v of the box is missed by step 1 with probability ≤ (1 − v)^samples.
+    ``note`` records whether the flood converged; ``valid`` is False when it did not.
+
+    Args:
+        task: any task.
+        samples: global sample size.
+        radius: join radius [rad].
+        seed: random seed.
+        rounds: flood rounds at most.
+
+    Returns:
+        The :class:`Reference`.
+    """
+    robot = task.robot
+    bt = BatchTask(task)
+    rng = np.random.default_rng(seed)
+
+    def project(starts: np.ndarray, budget: float | None) -> np.ndarray:
+        keep = []
+        for i in range(0, starts.shape[0], 4096):
+            p = newton_project(
+                bt,
+                starts[i : i + 4096],
+                tol=1e-12,
+                max_iter=80,
+                max_step=0.3,
+                max_distance=budget,
+            )
+            q = robot.wrap(p.q[p.converged])
+            keep.append(q[robot.within_limits(q)])
+        q = np.concatenate(keep) if keep else np.zeros((0, robot.nq))
+        return q[bt.errors(q) <= 1e-9] if q.shape[0] else q
+
+    voxel = radius / 3.0
+
+    def keys(q: np.ndarray) -> np.ndarray:
+        return np.floor((q - robot.lower) / voxel).astype(np.int64)
+
+    pts = project(stratified_sample(robot, samples, rng), None)
+    if pts.shape[0] == 0:
+        return Reference(0, pts, np.zeros(0, dtype=np.int64), note="no point converged")
+    _, first = np.unique(keys(pts), axis=0, return_index=True)
+    pts = pts[np.sort(first)]
+    converged = False
+    front = pts
+    for _ in range(rounds):
+        starts = np.repeat(front, 3, axis=0)
+        new = project(starts + rng.normal(0.0, voxel, starts.shape), radius)
+        both = np.concatenate([pts, new])
+        _, first = np.unique(keys(both), axis=0, return_index=True)
+        fresh = np.sort(first[first >= pts.shape[0]])
+        front = both[fresh]
+        pts = both[np.sort(first)]
+        if fresh.size < 0.002 * pts.shape[0]:
+            converged = True
+            break
+    tree = WrappedKDTree(pts, robot.periodic)
+    k, labels = _components(pts.shape[0], tree.query_pairs(radius))
+    return Reference(
+        count=k,
+        points=pts,
+        labels=labels,
+        valid=converged,
+        note=f"{samples} projected samples, flooded ({'converged' if converged else 'cut'}), "
+        f"join radius {radius} rad",
+        sizes=np.bincount(labels, minlength=k).tolist(),
+    )
+
+
+def dh5_axis_reference(z: float = 0.5, *, samples: int = 20_000, radius: float = 0.25) -> Reference:
+    """dh5 on the base axis [0, 0, z]: brute force for the regular part plus the singular circle.
+
+    At [0, 0, 0.5] the set {(q1, π/2, π, π, 0) : q1 ∈ S¹} reaches the target (the arm
+    up, folded down, up again: z = .25 − .25 + .25 + .25 = .5, x = y = 0) and the task
+    Jacobian has rank 2 < 3 on it; it is isolated: Newton rarely lands on it, so it is
+    added analytically (64 points on the circle), and it is a separate component when
+    no brute-force point comes within ``radius`` of it (checked here: else the
+    reference says ``valid=False``).
+
+    Args:
+        z: height [m] (the circle is added only for z = 0.5).
+        samples: brute-force sample size.
+        radius: join radius [rad].
+
+    Returns:
+        The :class:`Reference`.
+    """
+    robot = smm_pin.load_robot("dh5")
+    task = smm_pin.PositionTask(robot, [0.0, 0.0, z])
+    ref = brute_force_reference(task, samples=samples, radius=radius)
+    if not math.isclose(z, 0.5):
+        return ref
+    q1 = np.linspace(-math.pi, math.pi, 64, endpoint=False)
+    circle = np.column_stack(
+        [q1, np.full(64, math.pi / 2), np.full(64, math.pi), np.full(64, math.pi), np.zeros(64)]
+    )
+    circle = robot.wrap(circle)
+    near = WrappedKDTree(circle, robot.periodic).query(ref.points)[0] if ref.points.size else []
+    on_circle = np.asarray(near) < radius
+    regular = ref.points[~on_circle] if ref.points.size else ref.points
+    tree = WrappedKDTree(regular, robot.periodic)
+    k, labels = _components(regular.shape[0], tree.query_pairs(radius))
+    gap = float(np.min(near[~on_circle])) if np.any(~on_circle) else math.inf
+    pts = np.concatenate([regular, circle])
+    labels = np.concatenate([labels, np.full(64, k)])
+    return Reference(
+        count=k + 1,
+        points=pts,
+        labels=labels,
+        valid=gap > radius,
+        note=f"brute force + analytic singular circle (regular part {gap:.3f} rad away)",
+        sizes=np.bincount(labels, minlength=k + 1).tolist(),
+    )
