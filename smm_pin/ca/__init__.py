@@ -5,19 +5,22 @@
   occupied cell is found; one representative point per occupied cell.
 - :class:`CellGrid` — the grid: cell sides, int64 keys, wrap-aware adjacency.
 - :class:`KeyMap` — the vectorised int64 hash map that stores occupied/visited cells.
-- :func:`stratified_sample`, :func:`project_seeds`, :func:`miss_probability` —
-  the seeding and its miss-probability bound.
+- :func:`stratified_sample`, :func:`limit_face_sample`, :func:`project_seeds`,
+  :func:`miss_probability` — the seeding (box and joint-limit faces) and its
+  miss-probability bound; rounds stop on the Good–Turing unseen mass.
 """
 
-from .automaton import cellular_automata
+from .automaton import RANK_RTOL, cellular_automata
 from .grid import CellGrid
 from .keyset import KeyMap
-from .seeding import miss_probability, project_seeds, stratified_sample
+from .seeding import limit_face_sample, miss_probability, project_seeds, stratified_sample
 
 __all__ = [
     "CellGrid",
     "KeyMap",
+    "RANK_RTOL",
     "cellular_automata",
+    "limit_face_sample",
     "miss_probability",
     "project_seeds",
     "stratified_sample",

@@ -48,11 +48,17 @@ face-adjacent cells are at most √(n + 3)·h apart, so two manifolds closer tha
 that (0.14 rad for n = 5, h = 0.05) may be reported as one: the cell side must
 be below the gap between components divided by √(n + 3).
 
-Seeds come from :mod:`smm_pin.ca.seeding` (stratified sample, projected).
+Seeds come from :mod:`smm_pin.ca.seeding` (stratified box sample and joint-limit
+faces, projected), in rounds until the Good–Turing unseen mass of the seed
+hits is below a bound (:mod:`smm_pin.unseen`). Singular components — sets on
+which J is rank-deficient everywhere, like dh5's isolated circle at
+[0, 0, 0.5] — are occupied like any other (Newton converges onto them, only
+more slowly) and flagged ``singular`` with their numerical rank.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -63,12 +69,18 @@ from ..batch_kinematics import BatchTask
 from ..exceptions import InvalidParameter
 from ..manifold import ManifoldSet
 from ..tasks import Task
+from ..unseen import DEFAULT_UNSEEN_BOUND, completeness_summary
 from .faces import face_starts, face_tests, tangent_projectors
 from .grid import CellGrid
 from .keyset import KeyMap
-from .seeding import project_seeds, stratified_sample
+from .seeding import limit_face_sample, project_seeds, stratified_sample
 
-__all__ = ["cellular_automata"]
+__all__ = ["RANK_RTOL", "cellular_automata"]
+
+#: Relative threshold of the numerical rank: singular values σ_i > RANK_RTOL · σ_1 count.
+#: Regular dh5 points have σ_min/σ_1 ≥ 5e-3 at [0, 0, 0.5]; the singular circle's
+#: certified points (residual ≤ 1e-12, so ~1e-6 rad off it) have ≤ 1e-6.
+RANK_RTOL = 1e-4
 
 
 class _Cells:
@@ -94,6 +106,23 @@ class _Cells:
         return np.arange(start, stop)
 
 
+def _component_ranks(
+    btask: BatchTask, q: NDArray[np.float64], labels: NDArray[np.int64], n_comp: int
+) -> list[int]:
+    """Largest numerical rank of the task Jacobian over (up to 64 of) each component's points.
+
+    Numerical rank: the number of singular values σ_i > RANK_RTOL · σ_1.
+    """
+    ranks = []
+    for k in range(n_comp):
+        rows = np.nonzero(labels == k)[0]
+        rows = rows[np.linspace(0, rows.size - 1, min(rows.size, 64)).astype(np.intp)]
+        _, jac = btask._soa(np.ascontiguousarray(q[rows].T))
+        sv = np.linalg.svd(np.moveaxis(jac, -1, 0), compute_uv=False)
+        ranks.append(int((sv > RANK_RTOL * sv[:, :1]).sum(axis=1).max()))
+    return ranks
+
+
 def cellular_automata(
     task: Task,
     *,
@@ -104,27 +133,48 @@ def cellular_automata(
     margin: float = 0.5,
     batch: int = 1024,
     tol: float = 1e-12,
+    unseen_bound: float = DEFAULT_UNSEEN_BOUND,
+    max_rounds: int = 8,
+    limit_share: float = 0.25,
     progress: bool = False,
 ) -> ManifoldSet:
     """Every self-motion manifold inside the joint box, by cellular-automaton grid search.
+
+    Seeding runs in rounds: each round projects ``seeds`` stratified box samples plus
+    ``limit_share``·``seeds`` samples on the joint-limit faces (face coordinate held
+    fixed), occupies their cells and evolves the automaton until no new cell is found.
+    Every converged sample is a *hit* on the component of its cell. Rounds continue
+    until the Good–Turing unseen mass U = (components hit once) / (hits) is
+    ≤ ``unseen_bound`` with at least ``min_hits`` = ⌈3 / unseen_bound⌉ hits (U resolves
+    only 1/N, and a component whose basin holds ≥ ``unseen_bound`` of the sampling
+    distribution is then missed with probability ≤ e⁻³), or ``max_rounds`` rounds were
+    drawn; ``complete`` is true only when that holds and the ``max_cells`` cap was not
+    hit.
 
     Args:
         task: the task (position, pose or axis) on any URDF robot.
         cell: cell side h [rad], or one per joint (n,) (each side is shrunk so the
             joint's range is an integer number of cells; prismatic joints in m).
-        seeds: size S of the stratified seed sample (see :mod:`smm_pin.ca.seeding`).
+        seeds: stratified box samples per round (see :mod:`smm_pin.ca.seeding`).
         seed: random seed of the sample.
         max_cells: stop after this many occupied cells (``info["complete"]`` False).
         margin: enlargement of a face, in cell sides, for the linear candidate bound.
         batch: occupied cells processed per vectorised block.
         tol: residual tolerance of every representative [m / rad].
+        unseen_bound: bound on the Good–Turing unseen mass for ``complete``, in (0, 1).
+        max_rounds: seeding rounds at most (the sample budget is
+            ``max_rounds · (1 + limit_share) · seeds``).
+        limit_share: joint-limit face samples per round, as a fraction of ``seeds``.
         progress: show a tqdm progress bar on stderr.
 
     Returns:
         A :class:`ManifoldSet` with method ``"ca"``: one representative per
         occupied cell (``q``), face-adjacency component labels, ``info`` with
         ``cells_visited``, ``cells_occupied``, ``components``,
-        ``cells_per_second`` and the seeding figures, and ``arrays["cells"]``
+        ``cells_per_second``, the seeding figures, the completeness fields
+        (``complete``, ``component_hits``, ``samples``, ``unseen_mass``,
+        ``unseen_bound``, ``seed_rounds``, ``component_singular``,
+        ``component_rank``, ``empty_reason`` when empty), and ``arrays["cells"]``
         (P, n) int64 cell indices (row i is the cell of ``q[i]``).
     """
 
@@ -141,95 +191,143 @@ def cellular_automata(
         ("batch", batch, integer(batch) and batch >= 1, "an integer >= 1"),
         ("margin", margin, number(margin) and margin >= 0, "a finite number >= 0 [cell sides]"),
         ("tol", tol, number(tol) and 0 < tol <= 1e-9, "a number in (0, 1e-9] [m / rad]"),
+        (
+            "unseen_bound",
+            unseen_bound,
+            number(unseen_bound) and 0 < unseen_bound < 1,
+            "a number in (0, 1)",
+        ),
+        ("max_rounds", max_rounds, integer(max_rounds) and max_rounds >= 1, "an integer >= 1"),
+        (
+            "limit_share",
+            limit_share,
+            number(limit_share) and 0 <= limit_share <= 1,
+            "a number in [0, 1]",
+        ),
     ):
         if not ok:
             raise InvalidParameter(name, value, valid)
     t_start = time.perf_counter()
+    min_hits = math.ceil(3.0 / unseen_bound)
     robot = task.robot
     btask = BatchTask(task)
     grid = CellGrid(robot, cell)
     n, r = robot.nq, robot.nq - task.dim
     rng = np.random.default_rng(seed)
-    starts = stratified_sample(robot, int(seeds), rng)
-    sp = project_seeds(btask, starts, tol=tol, batch=max(batch, 256))
-    good = sp.converged & robot.within_limits(sp.q)
     cells = _Cells(grid)
-    seed_idx = grid.index(sp.q[good])
-    cells.add(seed_idx, sp.q[good])
     visited = KeyMap()
-    visited.add(grid.key(seed_idx))
     step, reach = 0.5 * grid.diagonal, 2.0 * grid.diagonal
     mu = margin * grid.side
     axes = np.repeat(np.arange(n), 2)  # the 2n faces: (axis, side) pairs
     sides = np.tile([-1, 1], n)
     n_tests = n_iters = 0
     head = 0  # cells[head:size] are occupied and not yet processed: the frontier
+    seed_keys = np.zeros(0, dtype=np.int64)  # the cell of every converged sample
+    n_samples = n_box = n_face = 0
+    best_error = np.inf
+    rounds = 0
+    summary: dict = {}
+    labels = np.zeros(0, dtype=np.int64)
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=None, unit="cell", file=sys.stderr, desc="ca", dynamic_ncols=True)
-    while head < cells.size and cells.size < max_cells:
-        rows = np.arange(head, min(head + batch, cells.size))
-        head = rows[-1] + 1
-        idx = cells.idx[rows]
-        x = grid.local(cells.q[rows], idx)
-        _, jac = btask._soa(np.ascontiguousarray(x.T))
-        proj, singular = tangent_projectors(jac)
-        # every (cell, face) pair whose neighbour is inside the box and not occupied
-        src = np.repeat(np.arange(rows.size), 2 * n)
-        ax = np.tile(axes, rows.size)
-        sd = np.tile(sides, rows.size)
-        nb = idx[src].copy()
-        f_rows = np.arange(src.size)
-        nb[f_rows, ax] += sd
-        k_max = grid.shape[ax]
-        inside = np.where(
-            grid.periodic[ax], k_max > 1, (nb[f_rows, ax] >= 0) & (nb[f_rows, ax] < k_max)
-        )
-        nb[f_rows, ax] %= k_max
-        nb_keys = grid.key(nb)
-        todo = np.nonzero(inside & ~cells.keys.contains(nb_keys))[0]
-        src, ax, sd, nb, nb_keys = src[todo], ax[todo], sd[todo], nb[todo], nb_keys[todo]
-        lo = grid.cell_lower(idx[src])
-        plane = lo[np.arange(src.size), ax] + np.where(sd > 0, grid.side[ax], 0.0)
-        cand, st = face_starts(
-            x[src], lo, proj[:, :, src], singular[src], ax, plane, grid.side, mu, r, reach
-        )
-        if cand.any():
-            c = np.nonzero(cand)[0]
-            visited.add(nb_keys[c])
-            found, reps, iters = face_tests(
-                btask,
-                grid,
-                st[c],
-                ax[c],
-                idx[src[c], ax[c]],
-                nb[c, ax[c]],
-                tol=tol,
-                step=step,
-                reach=reach,
+    while True:
+        rounds += 1
+        box = stratified_sample(robot, int(seeds), rng)
+        face, face_axis = limit_face_sample(robot, round(limit_share * seeds), rng)
+        starts = np.concatenate([box, face])
+        fixed = np.concatenate([np.full(box.shape[0], -1, dtype=np.int64), face_axis])
+        sp = project_seeds(btask, starts, tol=tol, batch=max(batch, 256), fixed=fixed)
+        n_samples += starts.shape[0]
+        n_box += box.shape[0]
+        n_face += face.shape[0]
+        if sp.error.size:
+            best_error = min(best_error, float(np.nanmin(sp.error)))
+        good = sp.converged & robot.within_limits(sp.q)
+        # a hair past a limit (within within_limits' 1e-9) is clamped onto it
+        q_seed = np.where(robot.periodic, sp.q[good], np.clip(sp.q[good], robot.lower, robot.upper))
+        seed_idx = grid.index(q_seed)
+        cells.add(seed_idx, q_seed)
+        seed_keys = np.concatenate([seed_keys, grid.key(seed_idx)])
+        visited.add(grid.key(seed_idx))
+        while head < cells.size and cells.size < max_cells:
+            rows = np.arange(head, min(head + batch, cells.size))
+            head = rows[-1] + 1
+            idx = cells.idx[rows]
+            x = grid.local(cells.q[rows], idx)
+            _, jac = btask._soa(np.ascontiguousarray(x.T))
+            with np.errstate(all="ignore"):  # singular cells: flagged, never candidates
+                proj, singular = tangent_projectors(jac)
+            # every (cell, face) pair whose neighbour is inside the box and not occupied
+            src = np.repeat(np.arange(rows.size), 2 * n)
+            ax = np.tile(axes, rows.size)
+            sd = np.tile(sides, rows.size)
+            nb = idx[src].copy()
+            f_rows = np.arange(src.size)
+            nb[f_rows, ax] += sd
+            k_max = grid.shape[ax]
+            inside = np.where(
+                grid.periodic[ax], k_max > 1, (nb[f_rows, ax] >= 0) & (nb[f_rows, ax] < k_max)
             )
-            n_tests += c.size
-            n_iters += iters
-            cells.add(found, reps)
-            visited.add(grid.key(found))
-        if bar is not None:
-            bar.update(rows.size)
-            bar.set_postfix(occupied=cells.size, frontier=cells.size - head, refresh=False)
+            nb[f_rows, ax] %= k_max
+            nb_keys = grid.key(nb)
+            todo = np.nonzero(inside & ~cells.keys.contains(nb_keys))[0]
+            src, ax, sd, nb, nb_keys = src[todo], ax[todo], sd[todo], nb[todo], nb_keys[todo]
+            lo = grid.cell_lower(idx[src])
+            plane = lo[np.arange(src.size), ax] + np.where(sd > 0, grid.side[ax], 0.0)
+            with np.errstate(all="ignore"):
+                cand, st = face_starts(
+                    x[src], lo, proj[:, :, src], singular[src], ax, plane, grid.side, mu, r, reach
+                )
+            if cand.any():
+                c = np.nonzero(cand)[0]
+                visited.add(nb_keys[c])
+                found, reps, iters = face_tests(
+                    btask,
+                    grid,
+                    st[c],
+                    ax[c],
+                    idx[src[c], ax[c]],
+                    nb[c, ax[c]],
+                    tol=tol,
+                    step=step,
+                    reach=reach,
+                )
+                n_tests += c.size
+                n_iters += iters
+                cells.add(found, reps)
+                visited.add(grid.key(found))
+            if bar is not None:
+                bar.update(rows.size)
+                bar.set_postfix(occupied=cells.size, frontier=cells.size - head, refresh=False)
+        keys_now = grid.key(cells.idx[: cells.size])
+        labels = grid.face_components(keys_now)
+        n_comp = int(labels.max()) + 1 if labels.size else 0
+        order_now = np.argsort(keys_now)
+        hit_rows = order_now[np.searchsorted(keys_now[order_now], seed_keys)]
+        hits = (
+            np.bincount(labels[hit_rows], minlength=n_comp) if seed_keys.size else np.zeros(n_comp)
+        )
+        summary = completeness_summary(hits, bound=unseen_bound)
+        # the estimate resolves 1/N: a bound is only met with N ≥ 3/bound hits, so a
+        # component with basin mass ≥ bound is missed with probability ≤ e^-3
+        summary["complete"] = bool(summary["complete"]) and summary["samples"] >= min_hits
+        capped = head < cells.size
+        if summary["complete"] or capped or rounds >= max_rounds:
+            break
     if bar is not None:
         bar.close()
-    complete = head >= cells.size
+    complete = bool(summary["complete"]) and bool(head >= cells.size)
     q = robot.wrap(cells.q[: cells.size])
     idx = cells.idx[: cells.size]
     keys = grid.key(idx)
-    labels = grid.face_components(keys)
     order = np.lexsort((keys, labels))
-    q, idx, labels, keys = q[order], idx[order], labels[order], keys[order]
+    q, idx, labels = q[order], idx[order], labels[order]
     errors = btask.errors(q) if q.shape[0] else np.zeros(0)
-    seed_rows = np.searchsorted(keys[np.argsort(keys)], grid.key(seed_idx))
-    seed_labels = labels[np.argsort(keys)][seed_rows] if seed_rows.size else seed_rows
     n_comp = int(labels.max()) + 1 if labels.size else 0
+    ranks = _component_ranks(btask, q, labels, n_comp)
     seconds = time.perf_counter() - t_start
     info = {
         "cells": int(cells.size),
@@ -239,13 +337,36 @@ def cellular_automata(
         "cells_per_second": float(cells.size / seconds) if seconds > 0 else 0.0,
         "grid_shape": [int(k) for k in grid.shape],
         "cell_side": [float(s) for s in grid.side],
-        "seed_samples": int(starts.shape[0]),
-        "seeds_converged": int(good.sum()),
-        "seed_hits": [int(c) for c in np.bincount(seed_labels, minlength=n_comp)],
+        "seed_samples": int(n_samples),
+        "seed_samples_box": int(n_box),
+        "seed_samples_limit_faces": int(n_face),
+        "seed_rounds": int(rounds),
+        "seeds_converged": int(seed_keys.size),
+        "seed_hits": summary["component_hits"],
         "face_tests": int(n_tests),
         "newton_iterations": int(n_iters),
-        "complete": bool(complete),
+        **summary,
+        "complete": complete,
+        "min_hits": int(min_hits),
+        "max_cells_hit": bool(head < cells.size),
+        "component_rank": ranks,
+        "component_singular": [k < task.dim for k in ranks],
+        "rank_threshold": f"sigma_i > {RANK_RTOL:g} sigma_1",
     }
+    singular_msgs = [
+        f"component {k}: task Jacobian numerical rank {v} < {task.dim} at every point "
+        f"(rank = #singular values > {RANK_RTOL:g}·σ_1)"
+        for k, v in enumerate(ranks)
+        if v < task.dim
+    ]
+    if singular_msgs:
+        info["singular_components"] = singular_msgs
+    if n_comp == 0:
+        info["empty_reason"] = (
+            f"no point of the task's manifold in the joint box: none of {n_samples} projected "
+            f"samples converged (smallest residual reached {best_error:.3g}); the target is "
+            "likely out of reach"
+        )
     return ManifoldSet(
         q=q,
         component=labels,
@@ -261,6 +382,9 @@ def cellular_automata(
             "margin": float(margin),
             "batch": int(batch),
             "tol": float(tol),
+            "unseen_bound": float(unseen_bound),
+            "max_rounds": int(max_rounds),
+            "limit_share": float(limit_share),
         },
         seconds=seconds,
         max_residual=float(errors.max()) if errors.size else 0.0,

@@ -16,6 +16,19 @@ stratum c misses it with probability ∏_c (1 − v_c) ≤ (1 − v)^S (AM–GM,
 Basins are at least tubes: if every point within ρ of a component of r-volume A
 projects onto it, then v ≥ A · ω_{n−r} ρ^{n−r} / V_box (ω_k the volume of the
 unit k-ball), which gives :func:`miss_probability` in terms of component size.
+
+Joint-limit faces: a component that ends at a joint limit (the Panda's pose
+arcs end at joint 7's) meets the face {q_i = limit} of the box. Small such
+components have small basins in the box, but on the face M ∩ {q_i = b} is a
+set of dimension r − 1 that Newton with q_i held at b converges onto from
+its own basin *in the face*: :func:`limit_face_sample` spreads a share of each
+round's samples over the 2·(bounded joints) faces, and those starts are
+projected with their face coordinate held fixed (:func:`project_seeds`
+``fixed``).
+
+Rounds and stopping: the automaton draws rounds of samples until the
+Good–Turing unseen mass of the seed hits (:mod:`smm_pin.unseen`) is below
+its bound; the estimate is over the mixture of the box and face samples.
 """
 
 from __future__ import annotations
@@ -29,7 +42,7 @@ from ..batch_kinematics import BatchProjection, BatchTask, newton_project
 from ..exceptions import InvalidParameter
 from ..robot import Robot
 
-__all__ = ["miss_probability", "project_seeds", "stratified_sample"]
+__all__ = ["limit_face_sample", "miss_probability", "project_seeds", "stratified_sample"]
 
 
 def stratified_sample(robot: Robot, count: int, rng: np.random.Generator) -> NDArray[np.float64]:
@@ -61,6 +74,35 @@ def stratified_sample(robot: Robot, count: int, rng: np.random.Generator) -> NDA
     return pts[rng.permutation(pts.shape[0])]
 
 
+def limit_face_sample(
+    robot: Robot, count: int, rng: np.random.Generator
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Stratified points on the joint-limit faces of the box, about ``count`` in all.
+
+    Args:
+        robot: the robot (its joint box; periodic joints have no faces).
+        count: total number of points wanted, split evenly over the 2·b faces of the b
+            bounded joints (at least one point per face).
+        rng: random generator.
+
+    Returns:
+        Points (F, n) with q_i on a limit, and the face coordinate i of each (F,),
+        to be held fixed in the projection; empty when every joint is periodic.
+    """
+    bounded = np.nonzero(~robot.periodic)[0]
+    if bounded.size == 0 or count < 1:
+        return np.zeros((0, robot.nq)), np.zeros(0, dtype=np.int64)
+    per_face = max(1, round(count / (2 * bounded.size)))
+    pts, axes = [], []
+    for i in bounded:
+        for bound in (robot.lower[i], robot.upper[i]):
+            p = stratified_sample(robot, per_face, rng)
+            p[:, i] = bound
+            pts.append(p)
+            axes.append(np.full(p.shape[0], i, dtype=np.int64))
+    return np.concatenate(pts), np.concatenate(axes)
+
+
 def project_seeds(
     btask: BatchTask,
     starts: NDArray[np.float64],
@@ -69,6 +111,7 @@ def project_seeds(
     max_step: float = 0.5,
     max_iter: int = 60,
     batch: int = 2048,
+    fixed: NDArray[np.int64] | None = None,
 ) -> BatchProjection:
     """Project seed starts onto the manifold (damped Newton, steps ≤ ``max_step`` rad).
 
@@ -79,12 +122,20 @@ def project_seeds(
         max_step: step bound [rad]: a damped start, so far starts approach gradually.
         max_iter: step budget.
         batch: rows per vectorised block.
+        fixed: per start, a coordinate held at its start value (−1: none), shape (S,).
 
     Returns:
         The projections of all starts (concatenated :class:`BatchProjection`).
     """
     parts = [
-        newton_project(btask, starts[i : i + batch], tol=tol, max_iter=max_iter, max_step=max_step)
+        newton_project(
+            btask,
+            starts[i : i + batch],
+            tol=tol,
+            max_iter=max_iter,
+            max_step=max_step,
+            fixed=None if fixed is None else fixed[i : i + batch],
+        )
         for i in range(0, max(starts.shape[0], 1), batch)
     ]
     return BatchProjection(
