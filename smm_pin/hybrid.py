@@ -48,6 +48,7 @@ def find_components(
     *,
     sweep_n: int = 300,
     ca_cell: float = 0.1,
+    ca_seeds: int = 4096,
     progress: bool = False,
 ) -> ManifoldSet:
     """Every component of the task's manifold, by a complete method.
@@ -59,6 +60,8 @@ def find_components(
             with the sweep's message in ``info["finder_fallback"]``).
         sweep_n: sweep grid points per swept joint.
         ca_cell: cellular-automaton cell side [rad].
+        ca_seeds: CA seed samples per round (the CA adds rounds until its
+            unseen-mass bound holds).
         progress: progress bar on stderr.
 
     Returns:
@@ -78,7 +81,7 @@ def find_components(
             fallback = f"the sweep refused the target ({err}); the CA found the components"
     from .ca import cellular_automata
 
-    found = cellular_automata(task, cell=ca_cell, progress=progress)
+    found = cellular_automata(task, cell=ca_cell, seeds=ca_seeds, progress=progress)
     if fallback:
         found.info["finder_fallback"] = fallback
     return found

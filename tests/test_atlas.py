@@ -100,7 +100,11 @@ def test_coverage_of_the_swept_manifold(atlas, swept, dh5):
 
 def test_all_components_matches_the_sweep(every, swept, dh5):
     assert every.n_components == swept.n_components == 2
-    assert every.info["sweep_components"] == swept.n_components
+    assert every.info["finder"] == "sweep" and every.info["seeding"] == "finder"
+    assert every.info["finder_components"] == swept.n_components
+    assert every.info["finder_points_covered"] == every.info["finder_points_checked"] > 0
+    assert every.info["disagreements"] == [] and every.info["complete"]
+    assert every.info["component_singular"] == [False, False]
     assert every.max_residual <= 1e-10
     # each swept manifold is covered by exactly one labelled atlas
     for label in swept.labels:
@@ -114,10 +118,16 @@ def test_all_components_matches_the_sweep(every, swept, dh5):
 
 
 def test_all_components_from_random_starts_only(paper_task, every):
-    random_only = all_components(paper_task, use_sweep=False, starts=60, rng=3)
+    random_only = all_components(paper_task, seeding="random", starts=60, rng=3)
+    info = random_only.info
     assert random_only.n_components == every.n_components
-    assert random_only.info["seeds_from_sweep"] == 0
-    assert random_only.info["seeds_skipped"] >= random_only.info["seeds_tried"] - 2
+    assert "finder" not in info and info["seeding"] == "random"
+    # per-component hits; the Good–Turing stopping rule met; never "complete"
+    assert len(info["component_hits"]) == random_only.n_components
+    assert sum(info["component_hits"]) == info["samples"] <= info["starts_tried"]
+    assert info["starts_tried"] % 60 == 0
+    assert info["unseen_mass"] <= info["unseen_bound"] and info["unseen_bound_met"]
+    assert info["complete"] is False
 
 
 def test_result_file_round_trip(atlas, tmp_path):
@@ -179,8 +189,12 @@ def test_singular_seed_detected(dh5):
 
 def test_unreachable_target(dh5):
     task = smm_pin.PositionTask(dh5, (2.0, 0.0, 0.0))
-    with pytest.raises(InvalidParameter):
-        build_atlas(task, starts=5)
+    for r in (build_atlas(task, starts=5), all_components(task)):
+        assert r.points == 0 and r.n_components == 0 and not r.info["complete"]
+        assert "unreachable" in r.info["empty_reason"]
+    r = all_components(task, seeding="random", starts=5, max_starts=10)
+    assert r.points == 0 and r.info["starts_tried"] == 10
+    assert "no random start converged" in r.info["empty_reason"]
 
 
 def test_paper_target_constant():

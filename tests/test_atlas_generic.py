@@ -11,6 +11,7 @@ import pytest
 import smm_pin
 from smm_pin.atlas import all_components, build_atlas
 from smm_pin.atlas.bench import PANDA_READY, panda_axis_task
+from smm_pin.atlas.cuts import DEFAULT_ALPHA_MIN
 
 from helpers import assert_finite
 
@@ -32,7 +33,8 @@ def check_curve(res, task, *, closed: bool, sigma: float = SIGMA):
     assert task.errors(q).max() <= 1e-10
     assert np.all(robot.within_limits(q, tol=0.0))
     step = robot.distance(q[1:], q[:-1])
-    assert step.max() <= sigma * (1 + 1e-9) and step.min() > 0.05 * sigma
+    # steps: at most σ, at least about the step floor α_min σ (a projected step may be shorter)
+    assert step.max() <= sigma * (1 + 1e-9) and step.min() > 0.5 * DEFAULT_ALPHA_MIN * sigma
     assert list(res.arrays["curve_closed"]) == [closed]
     e = res.arrays["chart_edges"]
     assert len(e) == len(q) - (0 if closed else 1)
@@ -131,11 +133,16 @@ def test_ur5_axis_closed_curve(ur5):
 def test_curve_all_components_skips_covered_seeds(ur5):
     m = ur5.frame_placement(UR5_Q)
     task = smm_pin.AxisTask(ur5, np.concatenate([m.translation, m.rotation[:, 2]]))
-    res = all_components(task, starts=30)
-    assert res.n_components >= 2  # several IK branches, each a closed loop
-    assert res.info["seeds_skipped"] + res.info["seeds_grown"] == res.info["seeds_tried"]
+    res = all_components(task)  # seeded by the CA (no sweep plugin for the ur5)
+    assert res.info["finder"] == "ca" and res.info["disagreements"] == []
+    assert res.n_components == res.info["finder_components"] >= 2  # IK branches, closed loops
     assert res.info["closed_curves"] == res.n_components
     assert res.max_residual <= 1e-10
+    # random starts: each start on a traced curve is a hit, not a new curve
+    rnd = all_components(task, seeding="random", starts=30)
+    assert rnd.info["seeds_grown"] == rnd.n_components <= res.n_components
+    assert sum(rnd.info["component_hits"]) == rnd.info["samples"] > rnd.n_components
+    assert rnd.max_residual <= 1e-10
 
 
 def test_r3_atlas_with_general_polytopes(ur5):

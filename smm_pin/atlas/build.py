@@ -19,7 +19,14 @@ from .curve import CurveBuilder
 from .cuts import DEFAULT_ALPHA_MIN
 from .seeds import first_good_seed, project_seed, random_seeds
 
-__all__ = ["DEFAULT_CA_CELL", "SEEDINGS", "all_components", "build_atlas", "make_builder"]
+__all__ = [
+    "DEFAULT_CA_CELL",
+    "DEFAULT_CA_SEEDS",
+    "SEEDINGS",
+    "all_components",
+    "build_atlas",
+    "make_builder",
+]
 
 #: Seeding strategies of :func:`all_components`.
 SEEDINGS = ("finder", "random")
@@ -27,6 +34,9 @@ SEEDINGS = ("finder", "random")
 #: because uncovered CA points seed new charts (components the coarse grid merges
 #: are still found by the atlas, and reported as a disagreement).
 DEFAULT_CA_CELL = 0.2
+#: CA seed samples per round behind the atlas's default seeding (the CA adds
+#: rounds until its Good–Turing bound holds, so fewer per round costs no bound).
+DEFAULT_CA_SEEDS = 1024
 
 
 def make_builder(task: Task, **params) -> AtlasBuilder | CurveBuilder:
@@ -175,6 +185,7 @@ def all_components(
     use_sweep: bool = True,
     sweep_n: int = 300,
     ca_cell: float = DEFAULT_CA_CELL,
+    ca_seeds: int = DEFAULT_CA_SEEDS,
     rng: np.random.Generator | int | None = None,
     starts: int = 200,
     max_starts: int = 5000,
@@ -221,6 +232,7 @@ def all_components(
         use_sweep: False forbids the sweep as the finder (``auto`` then means CA).
         sweep_n: sweep resolution of the finder.
         ca_cell: cell side of the CA finder [rad].
+        ca_seeds: CA seed samples per round.
         rng: generator or integer seed for the random starts (default 0).
         starts: random starts per batch (random seeding).
         max_starts: random-start budget (random seeding).
@@ -281,7 +293,9 @@ def all_components(
             from ..hybrid import find_components
 
             choice = "ca" if (finder == "auto" and not use_sweep) else finder
-            found = find_components(task, choice, sweep_n=sweep_n, ca_cell=ca_cell)
+            found = find_components(
+                task, choice, sweep_n=sweep_n, ca_cell=ca_cell, ca_seeds=ca_seeds
+            )
         coverage = cover_components(builder, task, found, tol=tol)
         extra.update(_finder_info(found))
         extra.update(coverage.info)
@@ -328,6 +342,7 @@ def all_components(
         "use_sweep": bool(use_sweep),
         "sweep_n": int(sweep_n),
         "ca_cell": float(ca_cell),
+        "ca_seeds": int(ca_seeds),
         "rng": rng if isinstance(rng, int) else None,
     }
     return result

@@ -140,15 +140,16 @@ def cover_components(
         if seed is not None and builder.add_seed(seed[0], residual=seed[1]):
             seeds_first += 1
     # the finder's points to cover: every point of a non-singular component
-    mask = np.array([not singular.get(int(k), True) for k in found.component], dtype=bool)
-    mask[found.component < 0] = False
+    regular = [k for k, v in singular.items() if not v]
+    mask = np.isin(found.component, regular) & (found.component >= 0)
     todo = np.flatnonzero(mask)
     checked = int(todo.size)
     tried = np.zeros(found.points, dtype=bool)
     dist = np.full(found.points, np.inf)
+    by = np.full(found.points, -1, dtype=np.int64)  # the chart that covers each point
     reseeds = rounds = 0
     for rounds in range(1, max_rounds + 1):  # noqa: B007 - the count is reported
-        todo, dist[todo] = _uncovered(builder, found.q, todo, periodic, sigma)
+        todo = _uncovered(builder, found.q, todo, periodic, sigma, dist, by)
         if todo.size == 0 or builder.truncated:
             break
         grown = 0
@@ -170,7 +171,7 @@ def cover_components(
         reseeds += grown
         if grown == 0 and not (~tried[todo]).any():
             break
-    todo, dist[todo] = _uncovered(builder, found.q, todo, periodic, sigma)
+    todo = _uncovered(builder, found.q, todo, periodic, sigma, dist, by)
     # uncovered points where J itself is singular: no chart can be centred there
     cond = np.array([tangent_space(task, found.q[i]).conditioning for i in todo])
     at_singular = todo[cond < SINGULAR_POINT_RTOL]
@@ -196,29 +197,34 @@ def cover_components(
         singular_labels=found.component[sing],
         info=info,
     )
-    cov.disagreements = _disagreements(builder, found, mask, todo, dist, periodic)
+    cov.disagreements = _disagreements(builder, found, mask, todo, dist, by)
     return cov
 
 
-def _uncovered(builder, q_all, todo, periodic, sigma):
-    """The points of ``todo`` not covered by the builder's charts, and their distances."""
+def _uncovered(builder, q_all, todo, periodic, sigma, dist, by) -> NDArray[np.intp]:
+    """The points of ``todo`` not covered by the builder's charts.
+
+    Fills ``dist`` (distance to the nearest chart centre) and ``by`` (the covering
+    chart) at the indices of ``todo``.
+    """
     centres = builder.index.points
-    if todo.size == 0:
-        return todo, np.empty(0)
-    if len(centres) == 0:
-        return todo, np.full(todo.size, np.inf)
-    d, _ = WrappedKDTree(centres, periodic).query(q_all[todo])
+    if todo.size == 0 or len(centres) == 0:
+        return todo
+    d, idx = WrappedKDTree(centres, periodic).query(q_all[todo])
     d = np.asarray(d, dtype=float)
+    dist[todo], by[todo] = d, idx
     far = d > sigma
     # between σ and 1.5σ: covered when the point re-projects through its nearest chart
     near = np.flatnonzero(far & (d <= 1.5 * sigma))[:MAX_REPROJECTION_CHECKS]
     for i in near:
-        if builder.covers(q_all[todo[i]]):
+        c = builder.covering(q_all[todo[i]])
+        if c >= 0:
             far[i] = False
-    return todo[far], d[far]
+            by[todo[i]] = c
+    return todo[far]
 
 
-def _disagreements(builder, found, mask, todo, dist, periodic) -> list[str]:
+def _disagreements(builder, found, mask, todo, dist, by) -> list[str]:
     """Sentences for every way the atlas and the finder do not agree."""
     out: list[str] = []
     for k in np.unique(found.component[todo]):
@@ -234,8 +240,8 @@ def _disagreements(builder, found, mask, todo, dist, periodic) -> list[str]:
         return out
     atlas_labels = builder.chart_labels()
     keep = np.flatnonzero(mask)
-    _, idx = WrappedKDTree(centres, periodic).query(found.q[keep])
-    nearest = atlas_labels[np.asarray(idx)]
+    keep = np.setdiff1d(keep[by[keep] >= 0], todo)  # the covered points
+    nearest = atlas_labels[by[keep]]
     seen_by: dict[int, set[int]] = {}
     for k in np.unique(found.component[keep]):
         cov = set(np.unique(nearest[found.component[keep] == k]).tolist())
