@@ -414,6 +414,10 @@ class AtlasBuilder:
         relabel[order] = np.arange(order.size)
         return relabel[raw].astype(np.int64)
 
+    def chart_bases(self) -> NDArray[np.float64]:
+        """Tangent bases of the charts (K, n, r), in the order of ``index``."""
+        return self._bases[: len(self.charts)]
+
     def chart_labels(self) -> NDArray[np.int64]:
         """Component label of each chart, in the order of ``index`` (= :meth:`components`)."""
         return self.components()

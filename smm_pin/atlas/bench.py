@@ -2,9 +2,17 @@
 
 - ``atlas-dh5``: dh5 at the paper's target, θ = π/6, ε = 0.1, σ = 0.3, one
   component (the largest, from :data:`DH5_LARGEST_SEED`); paper: 11.9 s, 2,227 charts.
-- ``atlas-dh5-all``: every component (sweep seeds + 200 random starts).
+- ``atlas-dh5-all``: every component, default seeding: the sweep (N = 300)
+  finds the components, the atlas covers them and every one of the 144,648
+  sweep points is checked to lie within σ of a chart (until issue 10 this case
+  seeded from the sweep plus 200 random starts, without the check).
+- ``atlas-dh5-random``: every component from random starts only (batches of
+  200 until the Good–Turing unseen mass ≤ 0.01), the old ``atlas-dh5-all``
+  seeding without the sweep.
 - ``atlas-panda-axis-all``: panda (fingers locked), axis task at the tool
-  pose of :data:`PANDA_READY`, every component, σ = 0.3.
+  pose of :data:`PANDA_READY`, every component, σ = 0.3, default seeding: the
+  CA (h = 0.2 rad, 1024 seeds per round) finds the components, the atlas covers
+  them, every CA point checked (until issue 10: 200 random starts, no finder).
 
 Each reports charts, charts per second and the time split (projection,
 tangent spaces, neighbour search, clipping).
@@ -104,11 +112,25 @@ def _dh5():
     return _case(_dh5_task, False, seed=np.array(DH5_LARGEST_SEED))
 
 
-@benchmark("atlas-dh5-all", description="dh5 continuation, every component (sweep + random seeds)")
+@benchmark(
+    "atlas-dh5-all",
+    description="dh5 continuation, every component (sweep finds, atlas covers, cover checked)",
+)
 def _dh5_all():
     return _case(_dh5_task, True)
 
 
-@benchmark("atlas-panda-axis-all", description="panda axis task, every component, sigma=0.3")
+@benchmark(
+    "atlas-dh5-random",
+    description="dh5 continuation, every component from random starts (Good–Turing stop)",
+)
+def _dh5_random():
+    return _case(_dh5_task, True, seeding="random")
+
+
+@benchmark(
+    "atlas-panda-axis-all",
+    description="panda axis task, every component, sigma=0.3 (CA finds, atlas covers)",
+)
 def _panda_all():
     return _case(panda_axis_task, True)

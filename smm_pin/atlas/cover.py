@@ -8,11 +8,12 @@ atlas must cover all of them:
    points (:func:`smm_pin.atlas.seeds.first_good_seed`: a candidate on or a
    hair past a limit is clamped, a bad one is skipped and the next tried);
 2. *coverage*: a finder point is covered when a chart centre lies within
-   σ of it, or within 1.5 σ and the point re-projects through that chart
-   (the builders' ``covers``). Every uncovered point of a component is a
-   candidate seed of a new atlas; rounds of reseeding run until every point is
-   covered, no candidate makes a seed, the chart budget is spent or
-   ``max_rounds`` pass;
+   σ of it and the point lies within ε of that chart's tangent plane (same
+   sheet: a nearby other component does not count), or within 1.5 σ and the
+   point re-projects through the chart (the builders' ``covering``). Every
+   uncovered point of a component is a candidate seed of a new atlas; rounds
+   of reseeding run until every point is covered, no candidate makes a seed,
+   the chart budget is spent or ``max_rounds`` pass;
 3. *agreement*: each finder component should be covered by exactly one atlas
    component and each atlas component should cover exactly one finder
    component. Everything else (uncovered points, a component split or merged,
@@ -32,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from ..angles import wrapped_delta
 from ..manifold import ManifoldSet
 from ..neighbors import WrappedKDTree
 from ..tasks import Task
@@ -44,12 +46,16 @@ __all__ = ["Coverage", "candidate_seeds", "cover_components"]
 CANDIDATES = 64
 #: Uncovered points of one component tried as seeds per round.
 TRIES_PER_ROUND = 8
+#: Nearest chart centres tried for each finder point.
+NEIGHBOURS = 4
 #: Uncovered points re-checked through their nearest chart per round (the rest by distance).
 MAX_REPROJECTION_CHECKS = 2000
 #: A finder point is singular when σ_min / σ_max of J is below this. Looser than the
 #: atlas's own test (1e-6): a finder point within its residual tolerance of a
 #: singular set lies up to ~√tol from it, where the conditioning is ~√tol.
 SINGULAR_POINT_RTOL = 1e-4
+#: Uncovered points tested for singularity at most (the rest stay uncovered).
+MAX_SINGULAR_CHECKS = 20_000
 
 
 @dataclass
@@ -173,9 +179,11 @@ def cover_components(
             break
     todo = _uncovered(builder, found.q, todo, periodic, sigma, dist, by)
     # uncovered points where J itself is singular: no chart can be centred there
-    cond = np.array([tangent_space(task, found.q[i]).conditioning for i in todo])
-    at_singular = todo[cond < SINGULAR_POINT_RTOL]
-    todo = todo[cond >= SINGULAR_POINT_RTOL]
+    # (only the first MAX_SINGULAR_CHECKS are tested: the rest count as uncovered)
+    look = todo[:MAX_SINGULAR_CHECKS]
+    cond = np.array([tangent_space(task, found.q[i]).conditioning for i in look])
+    at_singular = look[cond < SINGULAR_POINT_RTOL]
+    todo = np.setdiff1d(todo, at_singular)
     checked -= int(at_singular.size)
     info = {
         "finder_points_checked": checked,
@@ -204,18 +212,37 @@ def cover_components(
 def _uncovered(builder, q_all, todo, periodic, sigma, dist, by) -> NDArray[np.intp]:
     """The points of ``todo`` not covered by the builder's charts.
 
-    Fills ``dist`` (distance to the nearest chart centre) and ``by`` (the covering
-    chart) at the indices of ``todo``.
+    A point is covered by a chart when it lies within σ of the centre and within
+    ε of the chart's tangent plane (on the same sheet: a nearby *other*
+    component does not cover it); the :data:`NEIGHBOURS` nearest centres are
+    tried. Points within 1.5 σ that fail are re-projected through their nearest
+    chart (the builders' ``covering``). Fills ``dist`` (distance to the nearest
+    centre) and ``by`` (the covering chart, else the nearest) at ``todo``.
     """
     centres = builder.index.points
     if todo.size == 0 or len(centres) == 0:
         return todo
-    d, idx = WrappedKDTree(centres, periodic).query(q_all[todo])
-    d = np.asarray(d, dtype=float)
-    dist[todo], by[todo] = d, idx
-    far = d > sigma
-    # between σ and 1.5σ: covered when the point re-projects through its nearest chart
-    near = np.flatnonzero(far & (d <= 1.5 * sigma))[:MAX_REPROJECTION_CHECKS]
+    k = min(NEIGHBOURS, len(centres))
+    d, idx = WrappedKDTree(centres, periodic).query(q_all[todo], k=k)
+    d, idx = np.asarray(d, dtype=float).reshape(todo.size, k), np.asarray(idx).reshape(todo.size, k)
+    dist[todo], by[todo] = d[:, 0], idx[:, 0]
+    bases = builder.chart_bases()
+    far = np.ones(todo.size, dtype=bool)
+    for j in range(k):
+        sel = np.flatnonzero(far & (d[:, j] <= sigma))
+        if sel.size == 0:
+            continue
+        c = idx[sel, j]
+        delta = wrapped_delta(q_all[todo[sel]], centres[c], periodic)
+        tangential = np.einsum("knr,kn->kr", bases[c], delta)
+        normal2 = np.einsum("kn,kn->k", delta, delta) - np.einsum(
+            "kr,kr->k", tangential, tangential
+        )
+        ok = normal2 <= builder.epsilon**2
+        far[sel[ok]] = False
+        by[todo[sel[ok]]] = c[ok]
+    # within 1.5σ: covered when the point re-projects through its nearest chart
+    near = np.flatnonzero(far & (d[:, 0] <= 1.5 * sigma))[:MAX_REPROJECTION_CHECKS]
     for i in near:
         c = builder.covering(q_all[todo[i]])
         if c >= 0:

@@ -205,6 +205,10 @@ class CurveBuilder:
         ok = p.converged and float(self.robot.distance(p.q, q)) <= 0.5 * self.epsilon
         return k if ok else -1
 
+    def chart_bases(self) -> NDArray[np.float64]:
+        """Unit tangents of the points as (K, n, 1) bases, in the order of ``index``."""
+        return self._tangents()[:, :, None]
+
     def chart_labels(self) -> NDArray[np.int64]:
         """Component label of each point, in the order of ``index`` (as in :meth:`result`)."""
         order = sorted(range(len(self.curves)), key=lambda i: -len(self.curves[i][0]))

@@ -5,7 +5,11 @@ from __future__ import annotations
 import argparse
 import math
 
+from ..atlas.build import DEFAULT_CA_CELL, DEFAULT_CA_SEEDS, SEEDINGS
+from ..atlas.cuts import DEFAULT_ALPHA_MIN
 from ..exceptions import InvalidParameter
+from ..hybrid import FINDERS
+from ..unseen import DEFAULT_UNSEEN_BOUND
 from .common import (
     add_output_args,
     add_robot_args,
@@ -26,7 +30,12 @@ def add_chart_args(p: argparse.ArgumentParser) -> None:
         "--theta", type=positive_float, default=math.pi / 6, help="C2 angle θ [rad] (< π/2)"
     )
     p.add_argument("--beta", type=positive_float, default=0.8, help="step reduction β (0..1)")
-    p.add_argument("--alpha-min", type=positive_float, default=0.1, help="smallest step fraction α")
+    p.add_argument(
+        "--alpha-min",
+        type=positive_float,
+        default=DEFAULT_ALPHA_MIN,
+        help=f"step floor: smallest step fraction α before a cut (default {DEFAULT_ALPHA_MIN})",
+    )
     p.add_argument("--max-charts", type=positive_int, default=100_000, help="stop after K charts")
 
 
@@ -37,6 +46,33 @@ CHART_OPTIONS = ("sigma", "epsilon", "theta", "beta", "alpha_min", "max_charts")
 def chart_options(args: argparse.Namespace) -> dict:
     """The atlas parameters parsed by :func:`add_chart_args`, as keyword arguments."""
     return {name: getattr(args, name) for name in CHART_OPTIONS}
+
+
+def completeness_lines(s: dict) -> list[str]:
+    """Text lines of the seeding, coverage and completeness figures of a summary ``s``."""
+    lines = []
+    if "finder_points_checked" in s:
+        lines.append(
+            f"seeding: {s['finder']} found {s['finder_components']} components "
+            f"(complete: {s['finder_complete']}); {s['finder_points_covered']} of "
+            f"{s['finder_points_checked']} finder points within σ of a chart"
+        )
+    if "component_hits" in s:
+        lines.append(
+            f"seeding: {s['starts_tried']} random starts, hits per component "
+            f"{s['component_hits']}, unseen mass {s['unseen_mass']:.3g} "
+            f"(bound {s['unseen_bound']:g}, met: {s['unseen_bound_met']})"
+        )
+    if any(s.get("component_singular") or []):
+        flags = s["component_singular"]
+        lines.append(f"singular components: {[k for k, f in enumerate(flags) if f]}")
+    for w in s.get("warnings") or []:
+        lines.append(f"warning: {w}")
+    for d in s.get("disagreements") or []:
+        lines.append(f"disagreement: {d}")
+    if s.get("empty_reason"):
+        lines.append(f"empty: {s['empty_reason']}")
+    return lines
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -60,14 +96,48 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--all-components",
         action="store_true",
-        help="every disjoint manifold (seeds from the sweep's clusters and random starts)",
+        help="every disjoint manifold (seeded by a complete finder, see --seeding)",
     )
     p.add_argument(
-        "--starts", type=positive_int, default=200, help="random starts for seeding (default 200)"
+        "--seeding",
+        choices=SEEDINGS,
+        default="finder",
+        help="with --all-components: 'finder' (default: the sweep where a plugin applies, "
+        "else CA; every finder point checked to be covered) or 'random' (random starts "
+        "until the Good–Turing unseen mass ≤ --unseen-bound; never complete)",
+    )
+    p.add_argument(
+        "--finder", choices=FINDERS, default="auto", help="finder of --seeding finder (auto)"
+    )
+    p.add_argument(
+        "--ca-cell",
+        type=positive_float,
+        default=DEFAULT_CA_CELL,
+        help=f"cell side of the CA finder [rad] (default {DEFAULT_CA_CELL})",
+    )
+    p.add_argument(
+        "--starts",
+        type=positive_int,
+        default=200,
+        help="random starts: for one seed, or per batch with --seeding random (default 200)",
+    )
+    p.add_argument(
+        "--max-starts",
+        type=positive_int,
+        default=5000,
+        help="random-start budget of --seeding random (default 5000)",
+    )
+    p.add_argument(
+        "--unseen-bound",
+        type=positive_float,
+        default=DEFAULT_UNSEEN_BOUND,
+        help=f"Good–Turing unseen-mass bound of --seeding random (default {DEFAULT_UNSEEN_BOUND})",
     )
     p.add_argument("--rng-seed", type=int, default=0, help="seed of the random starts")
     p.add_argument(
-        "--no-sweep", action="store_true", help="with --all-components: do not seed from a sweep"
+        "--no-sweep",
+        action="store_true",
+        help="with --all-components: never use the sweep as the finder",
     )
     add_output_args(p)
     p.set_defaults(func=run)
@@ -85,7 +155,17 @@ def run(args: argparse.Namespace) -> int:
             raise InvalidParameter(
                 "--seed-config", " ".join(args.seed_config), "not given with --all-components"
             )
-        result = all_components(task, use_sweep=not args.no_sweep, **options)
+        result = all_components(
+            task,
+            seeding=args.seeding,
+            finder=args.finder,
+            ca_cell=args.ca_cell,
+            ca_seeds=DEFAULT_CA_SEEDS,
+            max_starts=args.max_starts,
+            unseen_bound=args.unseen_bound,
+            use_sweep=not args.no_sweep,
+            **options,
+        )
     else:
         seed = None
         if args.seed_config is not None:
@@ -109,6 +189,7 @@ def run(args: argparse.Namespace) -> int:
     ]
     if "closed_curves" in s:
         lines.append(f"curves: {s['closed_curves']} closed, {s['open_curves']} open")
+    lines += completeness_lines(s)
     if getattr(args, "out", None):
         lines.append(f"out: {args.out}")
     return finish(result, args, lines)
