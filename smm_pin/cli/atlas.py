@@ -57,6 +57,11 @@ def completeness_lines(s: dict) -> list[str]:
             f"(complete: {s['finder_complete']}); {s['finder_points_covered']} of "
             f"{s['finder_points_checked']} finder points within σ of a chart"
         )
+    if "finder_component_hits" in s:
+        lines.append(
+            f"seeding: {s['finder']} hits per component {s['finder_component_hits']}, "
+            f"unseen mass {s['finder_unseen_mass']:.3g} (bound {s['finder_unseen_bound']:g})"
+        )
     if "component_hits" in s:
         lines.append(
             f"seeding: {s['starts_tried']} random starts, hits per component "
