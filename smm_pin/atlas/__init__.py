@@ -8,11 +8,16 @@ Entry points:
 
 - :func:`build_atlas(task, seed=None, *, sigma=0.3, epsilon=0.1, theta=π/6, beta=0.8, …)
   <smm_pin.atlas.build.build_atlas>`: the manifold through one seed;
-- :func:`all_components(task, *, …) <smm_pin.atlas.build.all_components>`: every
-  disjoint manifold reached from the sweep's clusters (dh5) and random starts.
+- :func:`all_components(task, *, seeding="finder", …) <smm_pin.atlas.build.all_components>`:
+  every disjoint manifold, seeded by a complete finder (the sweep where a plugin
+  applies, else the cellular automaton) whose every point is checked to be
+  covered (:mod:`~smm_pin.atlas.cover`), or ``seeding="random"``: random starts
+  until the Good–Turing unseen mass meets a bound (never ``complete``).
 
 Both return a :class:`~smm_pin.manifold.ManifoldSet` with ``method == "atlas"``,
-``q`` = the chart centres (K × n) and ``component`` their labels. The chart
+``q`` = the chart centres (K × n; :func:`all_components` appends the finder's
+points of singular components, which carry no chart) and ``component`` their
+labels. The chart
 data are in ``result.arrays`` (and in the ``.npz`` file under the same names);
 K charts, n joints, r = manifold dimension:
 
@@ -45,7 +50,9 @@ Modules: :mod:`~smm_pin.atlas.chart` (charts, φ and φ⁻¹),
 :mod:`~smm_pin.atlas.polytope` (interval, exact polygon, general polytope),
 :mod:`~smm_pin.atlas.index` (incremental wrap-around neighbour search),
 :mod:`~smm_pin.atlas.atlas` (the loop), :mod:`~smm_pin.atlas.curve` (r = 1),
-:mod:`~smm_pin.atlas.seeds` (seeding), :mod:`~smm_pin.atlas.build` (entry points),
+:mod:`~smm_pin.atlas.cuts` (why charts were cut: limit, singularity, step floor),
+:mod:`~smm_pin.atlas.seeds` (seeding), :mod:`~smm_pin.atlas.cover` (covering a
+finder's components, checked), :mod:`~smm_pin.atlas.build` (entry points),
 :mod:`~smm_pin.atlas.bench` (``smm bench`` cases).
 """
 

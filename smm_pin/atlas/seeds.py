@@ -7,10 +7,7 @@
   component that makes a valid seed (a bad candidate is skipped, never fatal);
 - :func:`random_seeds`: Newton projections (damped steps) from uniform random
   starts in the joint box, kept when they converge inside the limits (clamped
-  as above) away from singularities;
-- :func:`sweep_seeds`: for robots a sweep plugin models (dh5), one point per
-  cluster of the analytic sweep (:mod:`smm_pin.sweep`, imported only when
-  present), largest cluster first.
+  as above) away from singularities.
 """
 
 from __future__ import annotations
@@ -30,7 +27,6 @@ __all__ = [
     "first_good_seed",
     "project_seed",
     "random_seeds",
-    "sweep_seeds",
 ]
 
 #: Newton settings for seeds from far away: damped steps, a larger budget.
@@ -162,34 +158,3 @@ def random_seeds(
             continue
         out.append(settled)
     return out
-
-
-def sweep_seeds(task: Task, *, n: int = 300) -> tuple[list[tuple[NDArray, float]], int | None]:
-    """One seed per component of the analytic sweep, when a plugin models the robot.
-
-    Args:
-        task: the task.
-        n: sweep resolution (points per redundant joint).
-
-    Returns:
-        The seeds (largest component first) and the sweep's component count
-        (None when no sweep is available for this robot or task).
-    """
-    try:
-        from .. import sweep as sweep_mod  # the analytic sweep, when installed
-    except ImportError:
-        return [], None
-    try:
-        if sweep_mod.find_plugin(task.robot) is None:
-            return [], None
-        result = sweep_mod.sweep(task, n=n, cluster="grid")
-    except Exception:  # a sweep that does not apply to this task just gives no seeds
-        return [], None
-    seeds = []
-    labels = result.labels
-    sizes = result.component_sizes
-    for label in [lab for _, lab in sorted(zip(sizes, labels, strict=True), reverse=True)]:
-        pts = result.component_points(label)
-        errs = task.errors(pts[: min(len(pts), 64)])
-        seeds.append((pts[int(np.argmin(errs))].copy(), float(errs.min())))
-    return seeds, result.n_components

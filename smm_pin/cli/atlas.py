@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..atlas.build import DEFAULT_CA_CELL, DEFAULT_CA_SEEDS, SEEDINGS
+from ..atlas.build import DEFAULT_CA_CELL, SEEDINGS
 from ..atlas.cuts import DEFAULT_ALPHA_MIN
 from ..exceptions import InvalidParameter
 from ..hybrid import FINDERS
@@ -165,7 +165,6 @@ def run(args: argparse.Namespace) -> int:
             seeding=args.seeding,
             finder=args.finder,
             ca_cell=args.ca_cell,
-            ca_seeds=DEFAULT_CA_SEEDS,
             max_starts=args.max_starts,
             unseen_bound=args.unseen_bound,
             use_sweep=not args.no_sweep,
