@@ -13,6 +13,8 @@
   pose of :data:`PANDA_READY`, every component, σ = 0.3, default seeding: the
   CA (h = 0.2 rad, 1024 seeds per round) finds the components, the atlas covers
   them, every CA point checked (until issue 10: 200 random starts, no finder).
+- ``atlas-panda-axis-random``: the same from random starts only (the old
+  seeding, with the step floor of issue 10).
 
 Each reports charts, charts per second and the time split (projection,
 tangent spaces, neighbour search, clipping).
@@ -126,6 +128,14 @@ def _dh5_all():
 )
 def _dh5_random():
     return _case(_dh5_task, True, seeding="random")
+
+
+@benchmark(
+    "atlas-panda-axis-random",
+    description="panda axis task, every component from random starts (Good–Turing stop)",
+)
+def _panda_random():
+    return _case(panda_axis_task, True, seeding="random")
 
 
 @benchmark(

@@ -48,14 +48,14 @@ CANDIDATES = 64
 TRIES_PER_ROUND = 8
 #: Nearest chart centres tried for each finder point.
 NEIGHBOURS = 4
-#: Uncovered points re-checked through their nearest chart per round (the rest by distance).
+#: Uncovered points re-checked through their nearest chart, in the final check.
 MAX_REPROJECTION_CHECKS = 2000
 #: A finder point is singular when σ_min / σ_max of J is below this. Looser than the
 #: atlas's own test (1e-6): a finder point within its residual tolerance of a
 #: singular set lies up to ~√tol from it, where the conditioning is ~√tol.
 SINGULAR_POINT_RTOL = 1e-4
 #: Uncovered points tested for singularity at most (the rest stay uncovered).
-MAX_SINGULAR_CHECKS = 2000
+MAX_SINGULAR_CHECKS = 50_000
 
 
 @dataclass
@@ -153,9 +153,12 @@ def cover_components(
     tried = np.zeros(found.points, dtype=bool)
     dist = np.full(found.points, np.inf)
     by = np.full(found.points, -1, dtype=np.int64)  # the chart that covers each point
+    at_singular = np.zeros(found.points, dtype=bool)  # uncovered, and J singular there
+    tested = np.zeros(found.points, dtype=bool)
     reseeds = rounds = 0
     for rounds in range(1, max_rounds + 1):  # noqa: B007 - the count is reported
-        todo = _uncovered(builder, found.q, todo, periodic, sigma, dist, by)
+        todo = _uncovered(builder, found.q, todo, periodic, sigma, dist, by, reproject=False)
+        todo = _drop_singular(task, found.q, todo, tested, at_singular)
         if todo.size == 0 or builder.truncated:
             break
         grown = 0
@@ -165,10 +168,6 @@ def cover_components(
                 continue
             pool = pool[np.argsort(-dist[pool], kind="stable")][:TRIES_PER_ROUND]
             tried[pool] = True
-            cond = np.array([tangent_space(task, found.q[i]).conditioning for i in pool])
-            pool = pool[cond >= SINGULAR_POINT_RTOL]  # no chart can be centred there
-            if pool.size == 0:
-                continue
             seed, failed = first_good_seed(task, found.q[pool], tol=tol, tries=len(pool))
             failures += len(failed)
             if seed is not None and not builder.covers(seed[0]):
@@ -177,14 +176,10 @@ def cover_components(
         reseeds += grown
         if grown == 0 and not (~tried[todo]).any():
             break
-    todo = _uncovered(builder, found.q, todo, periodic, sigma, dist, by)
-    # uncovered points where J itself is singular: no chart can be centred there
-    # (only the first MAX_SINGULAR_CHECKS are tested: the rest count as uncovered)
-    look = todo[:MAX_SINGULAR_CHECKS]
-    cond = np.array([tangent_space(task, found.q[i]).conditioning for i in look])
-    at_singular = look[cond < SINGULAR_POINT_RTOL]
-    todo = np.setdiff1d(todo, at_singular)
-    checked -= int(at_singular.size)
+    todo = _uncovered(builder, found.q, todo, periodic, sigma, dist, by, reproject=True)
+    todo = _drop_singular(task, found.q, todo, tested, at_singular)
+    n_singular = int(np.count_nonzero(at_singular))
+    checked -= n_singular
     info = {
         "finder_points_checked": checked,
         "finder_points_covered": checked - int(todo.size),
@@ -196,7 +191,7 @@ def cover_components(
         "seeds_from_uncovered": reseeds,
         "seed_failures": failures,
         "reseed_rounds": rounds,
-        "finder_points_singular": int(at_singular.size),
+        "finder_points_singular": n_singular,
     }
     sing = np.flatnonzero(~mask & (found.component >= 0))
     cov = Coverage(
@@ -209,15 +204,31 @@ def cover_components(
     return cov
 
 
-def _uncovered(builder, q_all, todo, periodic, sigma, dist, by) -> NDArray[np.intp]:
+def _drop_singular(task, q_all, todo, tested, at_singular) -> NDArray[np.intp]:
+    """``todo`` without the points where J is singular (each point tested once).
+
+    At most :data:`MAX_SINGULAR_CHECKS` points are tested in all; untested ones stay.
+    """
+    fresh = todo[~tested[todo]][: max(MAX_SINGULAR_CHECKS - int(tested.sum()), 0)]
+    if fresh.size:
+        cond = np.array([tangent_space(task, q_all[i]).conditioning for i in fresh])
+        tested[fresh] = True
+        at_singular[fresh[cond < SINGULAR_POINT_RTOL]] = True
+    return todo[~at_singular[todo]]
+
+
+def _uncovered(
+    builder, q_all, todo, periodic, sigma, dist, by, *, reproject: bool
+) -> NDArray[np.intp]:
     """The points of ``todo`` not covered by the builder's charts.
 
     A point is covered by a chart when it lies within σ of the centre and within
     ε of the chart's tangent plane (on the same sheet: a nearby *other*
     component does not cover it); the :data:`NEIGHBOURS` nearest centres are
-    tried. Points within 1.5 σ that fail are re-projected through their nearest
-    chart (the builders' ``covering``). Fills ``dist`` (distance to the nearest
-    centre) and ``by`` (the covering chart, else the nearest) at ``todo``.
+    tried. With ``reproject``, points within 1.5 σ that fail are re-projected
+    through their nearest chart (the builders' ``covering``). Fills ``dist``
+    (distance to the nearest centre) and ``by`` (the covering chart, else the
+    nearest) at ``todo``.
     """
     centres = builder.index.points
     if todo.size == 0 or len(centres) == 0:
@@ -241,6 +252,8 @@ def _uncovered(builder, q_all, todo, periodic, sigma, dist, by) -> NDArray[np.in
         ok = normal2 <= builder.epsilon**2
         far[sel[ok]] = False
         by[todo[sel[ok]]] = c[ok]
+    if not reproject:
+        return todo[far]
     # within 1.5σ: covered when the point re-projects through its nearest chart
     near = np.flatnonzero(far & (d[:, 0] <= 1.5 * sigma))[:MAX_REPROJECTION_CHECKS]
     for i in near:
