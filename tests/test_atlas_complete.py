@@ -10,6 +10,7 @@ checked against its task (‖f‖ ≤ 1e-9) and the joint limits.
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -250,3 +251,15 @@ def test_singular_message_states_rank_and_threshold(dh5):
     task = smm_pin.PositionTask(dh5, (1.0, 0.0, 0.0))
     with pytest.raises(SingularConfiguration, match=r"rank 2 < 3 \(singular values"):
         build_atlas(task, np.zeros(5))
+
+
+def test_atlas_cli_prints_seeding_figures(capsys):
+    code = main(["atlas", "dh5", "--all-components", "--seeding", "random", "--starts", "50"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert re.search(r"seeding: \d+ random starts, hits per component \[\d+, \d+\]", out)
+    assert "complete: False" in out
+    code = main(["atlas", "dh5", "--all-components", "--sigma", "0.45"])
+    out = capsys.readouterr().out
+    assert code == 0 and "seeding: sweep found 2 components (complete: True)" in out
+    assert "complete: True" in out

@@ -55,7 +55,7 @@ MAX_REPROJECTION_CHECKS = 2000
 #: singular set lies up to ~√tol from it, where the conditioning is ~√tol.
 SINGULAR_POINT_RTOL = 1e-4
 #: Uncovered points tested for singularity at most (the rest stay uncovered).
-MAX_SINGULAR_CHECKS = 50_000
+MAX_SINGULAR_CHECKS = 10_000
 
 
 @dataclass
