@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from numpy.typing import NDArray
 
-__all__ = ["CUT_CAUSES", "DEFAULT_ALPHA_MIN", "MAX_REPORTED_CUTS", "CutLog"]
+__all__ = ["CUT_CAUSES", "CutLog", "DEFAULT_ALPHA_MIN", "MAX_REPORTED_CUTS"]
 
 #: Default floor of the step fraction α (a step is never shorter than α_min σ).
 DEFAULT_ALPHA_MIN = 0.01
