@@ -127,6 +127,7 @@ def test_all_components_from_random_starts_only(paper_task, every):
     assert sum(info["component_hits"]) == info["samples"] <= info["starts_tried"]
     assert info["starts_tried"] % 60 == 0
     assert info["unseen_mass"] <= info["unseen_bound"] and info["unseen_bound_met"]
+    assert info["samples"] >= info["min_hits"] == 300
     assert info["complete"] is False
 
 

@@ -112,8 +112,8 @@ def test_random_seeding_reports_hits_and_never_claims_completeness(panda):
     assert sum(info["component_hits"]) == info["samples"]
     assert info["starts_tried"] in (100, 200, 300, 400)
     # the stopping rule: stopped early only when the estimate met the bound
-    met = info["unseen_mass"] <= info["unseen_bound"]
-    assert info["unseen_bound_met"] == met
+    met = info["unseen_mass"] <= info["unseen_bound"] and info["samples"] >= info["min_hits"]
+    assert info["min_hits"] == 300 and info["unseen_bound_met"] == met
     assert met or info["starts_tried"] == 400
     check_points(r, task)
 

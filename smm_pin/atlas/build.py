@@ -141,9 +141,12 @@ def _random_seeding(builder, task, rng, *, starts, max_starts, bound, tol) -> di
 
     A converged start hits the component of the chart that covers it, or grows
     a new atlas (its first chart). Hits are counted per final component label.
+    As in the CA, the bound counts as met only with at least ⌈3 / bound⌉ hits
+    (U resolves only 1 / hits).
     """
     from ..unseen import completeness_summary, good_turing_unseen
 
+    min_hits = math.ceil(3.0 / bound)
     hit_charts: list[int] = []
     tried = batches = 0
     while tried < max_starts:
@@ -160,11 +163,13 @@ def _random_seeding(builder, task, rng, *, starts, max_starts, bound, tol) -> di
                 hit_charts.append(c)
         labels = builder.chart_labels()
         hits = np.bincount(labels[hit_charts], minlength=int(labels.max(initial=-1)) + 1)
-        if hit_charts and good_turing_unseen(hits) <= bound:
+        if len(hit_charts) >= min_hits and good_turing_unseen(hits) <= bound:
             break
     labels = builder.chart_labels()
     hits = np.bincount(labels[hit_charts], minlength=int(labels.max(initial=-1)) + 1)
     out = completeness_summary(hits, bound=bound)
+    out["complete"] = bool(out["complete"] and len(hit_charts) >= min_hits)
+    out["min_hits"] = min_hits
     out["starts_tried"] = tried
     out["start_batches"] = batches
     return out
@@ -208,7 +213,8 @@ def all_components(
       atlas agree (``info["disagreements"]`` empty), within the chart budget.
     - ``"random"``: Newton projections of random starts, in batches of ``starts``,
       until the Good–Turing unseen mass (:mod:`smm_pin.unseen`) is at most
-      ``unseen_bound`` or ``max_starts`` are spent; ``info`` has the
+      ``unseen_bound`` with at least ⌈3 / ``unseen_bound``⌉ hits, or
+      ``max_starts`` are spent; ``info`` has the
       per-component hit counts, the estimate and ``unseen_bound_met``.
       ``complete`` is always false: the estimate is about the random starts'
       Newton basins, and a small component may have a tiny basin.
