@@ -42,7 +42,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="grid",
         help="grid-graph connectivity (default, linear), DBSCAN with wrap-around, or none",
     )
-    p.add_argument("--refine", action="store_true", help="add points along the folds")
+    ref = p.add_mutually_exclusive_group()
+    ref.add_argument(
+        "--refine",
+        action="store_true",
+        default=None,
+        help="add points along the folds (default with --cluster dbscan)",
+    )
+    ref.add_argument(
+        "--no-refine",
+        dest="refine",
+        action="store_false",
+        help="no fold points, even with --cluster dbscan (its count is then unreliable)",
+    )
     p.add_argument("--eps", type=positive_float, default=None, help="DBSCAN radius [rad]")
     p.add_argument(
         "--check",

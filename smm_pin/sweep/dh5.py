@@ -25,6 +25,18 @@ three atan2 for all four branches.
 
 Degenerate targets: on the base axis (x = y = 0) q1 is free and (q4, q5) do
 not parametrise the manifold: :class:`~smm_pin.exceptions.InvalidTarget`.
+
+Near the axis (ρ = √(x² + y²) small) a cell (q4, q5) has a solution only where
+|b'| ≤ 4ρ (A = ±√(16ρ² − b'²) must be real): a strip around the curve b' = 0
+whose full width across the curve is at least 8ρ/|∇b'| ≥ 8ρ/√5 (|∇b'|² =
+(cos q4 + cos(q4+q5))² + cos²(q4+q5) ≤ 5), while q1 turns through a half-turn
+across it. The grid clustering joins a strip's cells only when it is at least
+two grid steps h = 2π/(N − 1) wide, so the sweep refuses (``check_resolution``)
+targets with ρ < ρ_min(N) = (√5/4)·h (0.0118 m at N = 300, 0.0035 m at
+N = 1000) and names ``ca`` / ``hybrid --finder ca`` and the N that would
+resolve it. Measured at [ρ, 0, 0.3] (truth 2 components): N = 300 is right for
+ρ/h ≥ 0.48 and wrong for ρ/h ≤ 0.24 (3, 4, 94 components at ρ = 5, 2, 1 mm);
+N = 1000 right for ρ/h ≥ 0.79, wrong at 0.32 and 0.16.
 Beyond the reach of 1 m the manifold is empty (a stated reason, no error).
 Cells with a' = 0 exactly (q3 undefined) are invalid. A target with
 1 ≤ 16‖p‖² ≤ 4 and 16z² ≤ 1 has a manifold that passes through a' = 0 at up to
@@ -43,12 +55,14 @@ from numpy.typing import NDArray
 from ..exceptions import InvalidTarget
 from .plugin import GridSolutions, Solutions, SweepPlugin
 
-__all__ = ["AXIS_TOL", "BLOCK_CELLS", "Dh5Plugin", "REACH"]
+__all__ = ["AXIS_TOL", "BLOCK_CELLS", "Dh5Plugin", "NEAR_AXIS_FACTOR", "REACH"]
 
 #: Reach of the arm: four links of 0.25 m [m].
 REACH = 1.0
 #: A target closer than this to the base axis counts as on it [m].
 AXIS_TOL = 1e-9
+#: The sweep resolves ρ ≥ NEAR_AXIS_FACTOR · grid step (√5/4: the strip ≥ two cells).
+NEAR_AXIS_FACTOR = math.sqrt(5.0) / 4.0
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
@@ -104,6 +118,23 @@ class Dh5Plugin(SweepPlugin):
                 f"reach of {REACH:g} m"
             )
         return None
+
+    def check_resolution(self, target: NDArray[np.float64], n: int) -> None:
+        """Refuse ρ = √(x² + y²) < (√5/4)·2π/(N − 1): the valid strip is under two cells wide."""
+        x, y, z = (float(v) for v in target)
+        rho = math.hypot(x, y)
+        h = _TWO_PI / (n - 1)
+        rho_min = NEAR_AXIS_FACTOR * h
+        if rho < rho_min:
+            n_needed = math.ceil(1 + NEAR_AXIS_FACTOR * _TWO_PI / rho)
+            more = f", or --n {n_needed} or more" if n_needed <= 100_000 else ""
+            raise InvalidTarget(
+                [x, y, z],
+                f"a target farther from the base axis for the N = {n} dh5 sweep: it is "
+                f"{rho:.3g} m from the axis and the grid resolves only ρ ≥ (√5/4)·2π/(N − 1) "
+                f"= {rho_min:.3g} m (the solution strip |b'| ≤ 4ρ is under two cells wide); "
+                f"use smm ca dh5 (or smm hybrid dh5 --finder ca){more}",
+            )
 
     def junctions(self, target):
         """The points (q4, q5) where a' = 0 and a circle of q3 lies on the manifold.

@@ -242,7 +242,7 @@ def sweep(
     *,
     n: int = 300,
     cluster: str = "grid",
-    refine: bool = False,
+    refine: bool | None = None,
     progress: bool = False,
     noise_fraction: float = NOISE_FRACTION,
     eps: float | None = None,
@@ -260,13 +260,16 @@ def sweep(
         cluster: ``grid`` (grid-graph connectivity, linear), ``dbscan``
             (:class:`~smm_pin.cluster.TorusDBSCAN`, at most
             :data:`DBSCAN_MAX_POINTS` points) or ``none`` (every point label 0).
-        refine: add points along the folds, where the uniform grid leaves gaps.
+        refine: add points along the folds, where the uniform grid leaves gaps. None
+            (default): True for ``dbscan`` (its count is unreliable at tangencies without
+            it: 3 instead of 2 at the paper's target, N = 300), False otherwise.
         progress: show a progress bar on stderr.
         noise_fraction: noise rule: components with fewer than
             ``max(1, ceil(noise_fraction × P))`` points are labelled −1 (P: grid points).
         eps: DBSCAN radius [rad]; default 7 × the grid step (0.147 rad at N = 300),
-            reported as ``info["dbscan_eps"]``. Use it with ``refine=True``: without
-            refinement the gaps at folds (≈ √step) exceed any small radius.
+            reported as ``info["dbscan_eps"]``. With ``refine=False`` the gaps at folds
+            (≈ √step) exceed any small radius and ``info["warnings"]`` says the count is
+            unreliable.
         min_samples: DBSCAN core-point threshold.
         check: ``sample`` (closed-form residual of about 2,000 evenly spaced
             points) or ``all``; about 8 points are always checked with Pinocchio.
@@ -280,7 +283,8 @@ def sweep(
     Raises:
         NoPluginForRobot: no registered plugin models the robot.
         InvalidParameter: a bad option, or a task kind the plugin does not solve.
-        InvalidTarget: a target the swept joints do not parametrise (dh5: the base axis).
+        InvalidTarget: a target the swept joints do not parametrise (dh5: the base axis),
+            or one the N-point grid cannot resolve (dh5: ρ < (√5/4)·2π/(N − 1)).
     """
     t_start = time.perf_counter()
     if not isinstance(task, Task):
@@ -288,6 +292,8 @@ def sweep(
     n = _check_int("n", n, 2, 100_000)
     if cluster not in CLUSTERINGS:
         raise InvalidParameter("cluster", cluster, f"one of {', '.join(CLUSTERINGS)}")
+    if refine is None:
+        refine = cluster == "dbscan"
     for name, flag in (("refine", refine), ("progress", progress)):
         if not isinstance(flag, (bool, np.bool_)):
             raise InvalidParameter(name, flag, "True or False")
@@ -308,6 +314,8 @@ def sweep(
         raise InvalidParameter("task kind", task.kind, f"one of {kinds} (sweep plugin {plug.name})")
     target = np.asarray(task.target_numbers(), dtype=float)
     empty_reason = plug.check_target(target)
+    if empty_reason is None:
+        plug.check_resolution(target, n)
     params = {"n": n, "cluster": cluster, "refine": bool(refine), "plugin": plug.name}
     info: dict = {
         "swept_joints": [robot.joint_names[j] for j in plug.swept],
@@ -381,6 +389,12 @@ def sweep(
             eps=eps_used, min_samples=min_samples, periodic=robot.periodic, min_points=min_points
         ).fit(pts)
         labels = db.labels_
+        if not refine:
+            warnings.append(
+                "dbscan without refinement: the grid leaves gaps at the folds (≈ √step) "
+                "that can split a manifold; the count is unreliable (use refine=True / drop "
+                "--no-refine)"
+            )
         info.update(
             dbscan_eps=eps_used, dbscan_min_samples=min_samples, dbscan_algorithm=db.algorithm_
         )

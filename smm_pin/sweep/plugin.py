@@ -165,6 +165,19 @@ class SweepPlugin(ABC):
         """
         return None
 
+    def check_resolution(self, target: NDArray[np.float64], n: int) -> None:
+        """Reject a target the N-point grid cannot resolve (default: every target is fine).
+
+        Args:
+            target: the task target.
+            n: grid points per swept joint.
+
+        Raises:
+            InvalidTarget: the swept joints stop parametrising the manifold well near
+                this target at this resolution; the message names what works.
+        """
+        return None
+
     def junctions(
         self, target: NDArray[np.float64]
     ) -> list[tuple[NDArray[np.float64], tuple[tuple[int, ...], ...]]]:
