@@ -29,6 +29,7 @@ from .matching import ComponentMatch, match_components
 from .tasks import Task
 
 __all__ = [
+    "COMPLETENESS_FIELDS",
     "Comparison",
     "PAPER_TABLE2",
     "PAPER_TARGET",
@@ -48,6 +49,16 @@ PAPER_TABLE2: dict[str, tuple[float, float | None]] = {
 
 #: The paper's target (Table 2) [m].
 PAPER_TARGET = (0.2, 0.0, 0.3)
+#: The completeness fields (DESIGN.md) copied from each result's ``info`` into its row.
+COMPLETENESS_FIELDS = (
+    "complete",
+    "component_hits",
+    "unseen_mass",
+    "unseen_bound",
+    "samples",
+    "component_singular",
+    "empty_reason",
+)
 
 Runner = Callable[[Task], ManifoldSet]
 
@@ -134,6 +145,7 @@ class Comparison:
                 "max_residual": r.max_residual,
                 "coverage_of_ref": None,
                 "coverage_by_ref": None,
+                **{k: r.info.get(k) for k in COMPLETENESS_FIELDS},
             }
             if name != self.reference:
                 ms = self.matches.get(name, [])
@@ -158,18 +170,32 @@ class Comparison:
         head = (
             "| method | median s (runs) | paper s | points | paper points | components "
             f"| covers {self.reference} [rad] | covered by {self.reference} [rad] "
-            "| max residual |"
+            "| max residual | complete (unseen mass ≤ bound; hits per component) |"
         )
-        lines = [head, "|" + "---|" * 9]
+        lines = [head, "|" + "---|" * 10]
         for row in self.rows():
             lines.append(
                 f"| {row['method']} | {row['median_s']:.4g} ({row['runs']}) "
                 f"| {_num(row['paper_s'])} | {row['points']:,} | {_num(row['paper_points'])} "
                 f"| {row['components']} {row['component_sizes']} "
                 f"| {_num(row['coverage_of_ref'])} | {_num(row['coverage_by_ref'])} "
-                f"| {row['max_residual']:.1e} |"
+                f"| {row['max_residual']:.1e} | {_completeness(row)} |"
             )
         return "\n".join(lines)
+
+
+def _completeness(row: dict) -> str:
+    """``yes``/``no`` with the unseen mass, its bound and the hits, or ``–`` when not reported."""
+    if row.get("complete") is None:
+        return "–"
+    text = "yes" if row["complete"] else "no"
+    if row.get("unseen_mass") is not None:
+        text += f" (U = {row['unseen_mass']:.3g}, bound {row['unseen_bound']:g};"
+        text += f" hits {row['component_hits']})"
+    singular = row.get("component_singular") or []
+    if any(singular):
+        text += f"; singular {[k for k, v in enumerate(singular) if v]}"
+    return text
 
 
 def _num(v: float | None) -> str:

@@ -315,7 +315,8 @@ def cellular_automata(
         # component with basin mass ≥ bound is missed with probability ≤ e^-3
         summary["complete"] = bool(summary["complete"]) and summary["samples"] >= min_hits
         capped = head < cells.size
-        if summary["complete"] or capped or rounds >= max_rounds:
+        nothing = not seed_keys.size  # no sample converged: more rounds would not help
+        if summary["complete"] or capped or nothing or rounds >= max_rounds:
             break
     if bar is not None:
         bar.close()
