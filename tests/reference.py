@@ -169,7 +169,10 @@ def panda_pose_reference(
 
     Why the count is trustworthy: every node satisfies the pose (checked by the tests
     by Pinocchio FK); two distinct components would only be merged by (b) if they
-    came within ``join`` = 0.05 rad at the same q7, or by the glue within 1e-3 rad.
+    came within ``join`` = 0.05 rad at the same q7, or by the glue within 1e-3 rad. Every
+    arc end must be explained — at a joint limit (within 1e-6 rad) or glued at a fold —
+    else frankik lost the branch there (it does at the shoulder singularity q2 = 0,
+    where it substitutes a fixed q1) and the reference says ``valid=False``.
     frankik misses the elbow branch q4 ∈ (c, upper] (see :func:`_panda_geometry`);
     when some q7 admits an elbow distance in that range the reference says
     ``valid=False`` and tests must pick another target.
@@ -240,22 +243,28 @@ def panda_pose_reference(
                 ends.append(len(nodes) - 1)
                 edges.append((index[i if valid[i, j] else i + 1, j], len(nodes) - 1))
     pts = np.asarray(nodes).reshape(-1, robot.nq)
+    glued = np.zeros(len(ends), dtype=bool)
     if ends:
         e = np.asarray(ends)
         tree = WrappedKDTree(pts[e], np.zeros(robot.nq, dtype=bool))
         for a, b in tree.query_pairs(glue):
             edges.append((e[a], e[b]))
+            glued[[a, b]] = True
+    # every arc end must be explained: a joint limit, or a fold (glued); else frankik lost
+    # the branch there (e.g. at the shoulder singularity q2 = 0) and the count is not vouched
+    at_limit = [bool(np.any(np.minimum(pts[i] - lo, hi - pts[i]) < 1e-6)) for i in ends]
+    stray = [i for i, g, lim in zip(ends, glued, at_limit, strict=True) if not (g or lim)]
     k, labels = _components(pts.shape[0], np.asarray(edges))
-    note = (
-        f"frankik closed form, {n_q7} q7 samples, join {join} rad, glue {glue} rad"
-        if not unsafe
-        else "the q7 sweep reaches the elbow branch frankik does not return (q4 > c)"
-    )
+    note = f"frankik closed form, {n_q7} q7 samples, join {join} rad, glue {glue} rad"
+    if unsafe:
+        note = "the q7 sweep reaches the elbow branch frankik does not return (q4 > c)"
+    elif stray:
+        note = f"{len(stray)} arc ends neither at a joint limit nor at a fold, e.g. {pts[stray[0]]}"
     return Reference(
         count=k,
         points=pts,
         labels=labels,
-        valid=not unsafe,
+        valid=not unsafe and not stray,
         note=note,
         sizes=np.bincount(labels, minlength=k).tolist(),
     )
