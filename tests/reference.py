@@ -22,6 +22,7 @@ in-limit configuration).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -366,6 +367,7 @@ def brute_force_reference(
     )
 
 
+@functools.lru_cache(maxsize=4)
 def dh5_axis_reference(z: float = 0.5, *, samples: int = 20_000, radius: float = 0.25) -> Reference:
     """dh5 on the base axis [0, 0, z]: brute force for the regular part plus the singular circle.
 
@@ -375,6 +377,8 @@ def dh5_axis_reference(z: float = 0.5, *, samples: int = 20_000, radius: float =
     added analytically (64 points on the circle), and it is a separate component when
     no brute-force point comes within ``radius`` of it (checked here: else the
     reference says ``valid=False``).
+
+    Cached (tests share it): treat the result as read-only.
 
     Args:
         z: height [m] (the circle is added only for z = 0.5).

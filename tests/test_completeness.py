@@ -163,6 +163,7 @@ def test_sweep_cli_near_axis_one_line(capsys):
     assert "\n" not in err and "smm ca dh5" in err and "0.0117" in err
 
 
+@pytest.mark.slow
 def test_sweep_dbscan_refines_first_and_is_right(paper_task):
     result = sweep(paper_task, n=300, cluster="dbscan")
     assert result.params["refine"] is True and result.n_components == 2
