@@ -153,7 +153,7 @@ def test_sweep_is_right_just_above_the_near_axis_bound(dh5, n, rho):
     ref = brute_force_reference(task, samples=3000, radius=0.3)
     assert ref.valid and ref.count == 2
     result = sweep(task, n=n)
-    assert result.n_components == 2
+    assert result.n_components == 2 and result.info["complete"] is True
     assert _one_to_one(result, ref, dh5.periodic)
 
 
@@ -167,8 +167,10 @@ def test_sweep_cli_near_axis_one_line(capsys):
 def test_sweep_dbscan_refines_first_and_is_right(paper_task):
     result = sweep(paper_task, n=300, cluster="dbscan")
     assert result.params["refine"] is True and result.n_components == 2
+    assert result.info["complete"] is True
     raw = sweep(paper_task, n=60, cluster="dbscan", refine=False)
     assert any("unreliable" in w for w in raw.info["warnings"])
+    assert raw.info["complete"] is False
 
 
 # -- the fields in compare ---------------------------------------------------------------------

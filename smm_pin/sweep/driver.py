@@ -416,6 +416,20 @@ def sweep(
         )
     if warnings:
         info["warnings"] = warnings
+    # the sweep's bound: every manifold whose swept-joint projection is at least two grid
+    # cells wide has grid points (check_resolution passed); nothing dropped as noise;
+    # DBSCAN only on the refined set
+    n_noise = int(np.count_nonzero(labels < 0))
+    info["complete"] = bool(
+        (empty_reason is not None)
+        or (cluster != "none" and n_noise == 0 and (cluster == "grid" or refine))
+    )
+    info["complete_bound"] = (
+        "closed form: out of reach"
+        if empty_reason is not None
+        else "every manifold at least two grid cells wide in the swept joints, no noise points"
+        + ("" if cluster != "dbscan" or refine else "; dbscan without refinement: unreliable")
+    )
     info.update({k: round(v, 6) for k, v in timings.items()})
     return ManifoldSet(
         q=q,
