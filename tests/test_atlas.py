@@ -191,10 +191,14 @@ def test_singular_seed_detected(dh5):
 def test_unreachable_target(dh5):
     task = smm_pin.PositionTask(dh5, (2.0, 0.0, 0.0))
     for r in (build_atlas(task, starts=5), all_components(task)):
-        assert r.points == 0 and r.n_components == 0 and not r.info["complete"]
+        assert r.points == 0 and r.n_components == 0
         assert "unreachable" in r.info["empty_reason"]
+    assert not build_atlas(task, starts=5).info["complete"]
+    # the sweep proves the set empty (beyond reach): complete as the finder says
+    every = all_components(task)
+    assert every.info["complete"] == every.info["finder_complete"]
     r = all_components(task, seeding="random", starts=5, max_starts=10)
-    assert r.points == 0 and r.info["starts_tried"] == 10
+    assert r.points == 0 and r.info["starts_tried"] == 10 and not r.info["complete"]
     assert "no random start converged" in r.info["empty_reason"]
 
 
