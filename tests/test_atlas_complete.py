@@ -119,7 +119,7 @@ def test_random_seeding_reports_hits_and_never_claims_completeness(panda):
 
 
 def test_dh5_base_axis_keeps_the_singular_circle(dh5):
-    ref = dh5_axis_reference()
+    ref = dh5_axis_reference(samples=4000)  # shared (cached) with test_completeness
     assert ref.valid, ref.note
     task = smm_pin.PositionTask(dh5, [0.0, 0.0, 0.5])
     for r in (
