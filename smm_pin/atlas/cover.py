@@ -233,35 +233,50 @@ def _uncovered(
     centres = builder.index.points
     if todo.size == 0 or len(centres) == 0:
         return todo
-    k = min(NEIGHBOURS, len(centres))
-    d, idx = WrappedKDTree(centres, periodic).query(q_all[todo], k=k)
-    d, idx = np.asarray(d, dtype=float).reshape(todo.size, k), np.asarray(idx).reshape(todo.size, k)
-    dist[todo], by[todo] = d[:, 0], idx[:, 0]
-    bases = builder.chart_bases()
+    tree = WrappedKDTree(centres, periodic)
+    d0, i0 = tree.query(q_all[todo])
+    dist[todo], by[todo] = d0, i0
     far = np.ones(todo.size, dtype=bool)
-    for j in range(k):
-        sel = np.flatnonzero(far & (d[:, j] <= sigma))
-        if sel.size == 0:
-            continue
-        c = idx[sel, j]
-        delta = wrapped_delta(q_all[todo[sel]], centres[c], periodic)
-        tangential = np.einsum("knr,kn->kr", bases[c], delta)
-        normal2 = np.einsum("kn,kn->k", delta, delta) - np.einsum(
-            "kr,kr->k", tangential, tangential
-        )
-        ok = normal2 <= builder.epsilon**2
-        far[sel[ok]] = False
-        by[todo[sel[ok]]] = c[ok]
+    _same_sheet(builder, q_all, todo, np.asarray(i0)[:, None], np.asarray(d0)[:, None], far, by)
+    # the nearest centre failed the sheet test: try the next few
+    k = min(NEIGHBOURS, len(centres))
+    again = np.flatnonzero(far & (d0 <= sigma))
+    if k > 1 and again.size:
+        dk, ik = tree.query(q_all[todo[again]], k=k)
+        sub = far[again]
+        _same_sheet(builder, q_all, todo[again], ik[:, 1:], dk[:, 1:], sub, by)
+        far[again] = sub
     if not reproject:
         return todo[far]
     # within 1.5σ: covered when the point re-projects through its nearest chart
-    near = np.flatnonzero(far & (d[:, 0] <= 1.5 * sigma))[:MAX_REPROJECTION_CHECKS]
+    near = np.flatnonzero(far & (d0 <= 1.5 * sigma))[:MAX_REPROJECTION_CHECKS]
     for i in near:
         c = builder.covering(q_all[todo[i]])
         if c >= 0:
             far[i] = False
             by[todo[i]] = c
     return todo[far]
+
+
+def _same_sheet(builder, q_all, rows, idx, d, far, by) -> None:
+    """Clear ``far`` where a candidate chart covers the point, and record it in ``by``.
+
+    Candidates are the columns of ``idx`` (distances ``d``): a chart covers a point
+    within σ of its centre and within ε of its tangent plane.
+    """
+    centres, bases, periodic = builder.index.points, builder.chart_bases(), builder.periodic
+    for j in range(idx.shape[1]):
+        sel = np.flatnonzero(far & (d[:, j] <= builder.sigma))
+        if sel.size == 0:
+            continue
+        c = idx[sel, j]
+        delta = wrapped_delta(q_all[rows[sel]], centres[c], periodic)
+        tangential = np.einsum("knr,kn->kr", bases[c], delta)
+        normal2 = np.einsum("kn,kn->k", delta, delta)
+        normal2 -= np.einsum("kr,kr->k", tangential, tangential)
+        ok = normal2 <= builder.epsilon**2
+        far[sel[ok]] = False
+        by[rows[sel[ok]]] = c[ok]
 
 
 def _disagreements(builder, found, mask, todo, dist, by) -> list[str]:
