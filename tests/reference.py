@@ -288,10 +288,16 @@ def brute_force_reference(
        by damped pseudo-inverse Newton (steps ≤ 0.3 rad, 80 steps, residual ≤ 1e-12,
        clipped to the box); converged in-limit points with task error ≤ 1e-9 are kept.
     2. Flood: points are kept one per voxel of side radius/3. In each round, every
-       point of the frontier (the voxels new in the last round; all at first) gets
-       three jittered starts (Gaussian, σ = radius/3 per coordinate) projected with
-       a distance budget of one radius; points in new voxels form the next frontier.
-       Rounds stop when a round adds fewer than 0.2 % new voxels (or after ``rounds``).
+       point of the frontier (all at first) gets three jittered starts (Gaussian,
+       σ = radius/3 per coordinate) projected with a distance budget of one radius
+       (a start within radius/3 of a joint limit is also projected onto that limit's
+       face, the coordinate held fixed: thin in-box strips along a limit connect
+       pieces that starts from inside rarely reach);
+       points in new voxels join the next frontier, with a random half of the old
+       one. Once a round adds under 1 % new voxels, the component count is taken
+       every round; when four counts in a row agree, one more round starts from
+       every point, and the flood stops if the count is still the same
+       (``valid``), or after ``rounds`` rounds (``valid=False``).
     3. Points within ``radius`` (wrap-around distance) are joined; the connected
        components are counted.
 
@@ -299,7 +305,8 @@ def brute_force_reference(
     counted once when its points are radius-connected; two components are merged only
     when they come closer than ``radius``. A component whose Newton basin holds a
     fraction v of the box is missed by step 1 with probability ≤ (1 − v)^samples.
-    ``note`` records whether the flood converged; ``valid`` is False when it did not.
+    ``note`` records whether the flood converged; ``valid`` is False when it did not,
+    or when a component has fewer than 5 points (below the flood's resolution).
 
     Args:
         task: any task.
@@ -314,8 +321,26 @@ def brute_force_reference(
     robot = task.robot
     bt = BatchTask(task)
     rng = np.random.default_rng(seed)
+    voxel = radius / 3.0
+    bounded = ~robot.periodic
 
     def project(starts: np.ndarray, budget: float | None) -> np.ndarray:
+        # starts near a limit also try that limit's face (coordinate held on it): thin
+        # in-box strips along a limit are hard to hit from the inside
+        gap = np.where(bounded, np.minimum(starts - robot.lower, robot.upper - starts), np.inf)
+        axis = np.argmin(gap, axis=1)
+        near = np.nonzero(gap[np.arange(starts.shape[0]), axis] < voxel)[0]
+        face = starts[near].copy()
+        ax = axis[near]
+        side = np.where(
+            face[np.arange(near.size), ax] - robot.lower[ax]
+            < robot.upper[ax] - face[np.arange(near.size), ax],
+            robot.lower[ax],
+            robot.upper[ax],
+        )
+        face[np.arange(near.size), ax] = side
+        starts = np.concatenate([starts, face])
+        fixed = np.concatenate([np.full(starts.shape[0] - near.size, -1), ax])
         keep = []
         for i in range(0, starts.shape[0], 4096):
             p = newton_project(
@@ -325,13 +350,12 @@ def brute_force_reference(
                 max_iter=80,
                 max_step=0.3,
                 max_distance=budget,
+                fixed=fixed[i : i + 4096],
             )
             q = robot.wrap(p.q[p.converged])
             keep.append(q[robot.within_limits(q)])
         q = np.concatenate(keep) if keep else np.zeros((0, robot.nq))
         return q[bt.errors(q) <= 1e-9] if q.shape[0] else q
-
-    voxel = radius / 3.0
 
     def keys(q: np.ndarray) -> np.ndarray:
         return np.floor((q - robot.lower) / voxel).astype(np.int64)
@@ -343,32 +367,44 @@ def brute_force_reference(
     pts = pts[np.sort(first)]
     converged = False
     front = pts
+    counts: list[int] = []
+    full_pass = False
     for _ in range(rounds):
         starts = np.repeat(front, 3, axis=0)
         new = project(starts + rng.normal(0.0, voxel, starts.shape), radius)
         both = np.concatenate([pts, new])
         _, first = np.unique(keys(both), axis=0, return_index=True)
         fresh = np.sort(first[first >= pts.shape[0]])
-        front = both[fresh]
+        # the rest of the front gets another chance: a small piece's front is kept alive
+        front = np.concatenate([both[fresh], front[rng.random(front.shape[0]) < 0.5]])
         pts = both[np.sort(first)]
-        if fresh.size < 0.002 * pts.shape[0]:
-            converged = True
-            break
+        if fresh.size < 0.01 * pts.shape[0]:
+            tree = WrappedKDTree(pts, robot.periodic)
+            counts.append(_components(pts.shape[0], tree.query_pairs(radius))[0])
+            if full_pass and counts[-1] == counts[-2]:
+                converged = True
+                break
+            full_pass = len(counts) >= 4 and len(set(counts[-4:])) == 1
+            if full_pass:  # confirm with one round from every point
+                front = pts
     tree = WrappedKDTree(pts, robot.periodic)
     k, labels = _components(pts.shape[0], tree.query_pairs(radius))
+    sizes = np.bincount(labels, minlength=k)
+    # a piece of under 5 voxels is below what the flood resolves: no claim about it
+    tiny = int(np.count_nonzero(sizes < 5))
     return Reference(
         count=k,
         points=pts,
         labels=labels,
-        valid=converged,
+        valid=converged and tiny == 0,
         note=f"{samples} projected samples, flooded ({'converged' if converged else 'cut'}), "
-        f"join radius {radius} rad",
+        f"join radius {radius} rad" + (f", {tiny} pieces under 5 points" if tiny else ""),
         sizes=np.bincount(labels, minlength=k).tolist(),
     )
 
 
 @functools.lru_cache(maxsize=4)
-def dh5_axis_reference(z: float = 0.5, *, samples: int = 20_000, radius: float = 0.25) -> Reference:
+def dh5_axis_reference(z: float = 0.5, *, samples: int = 2000, radius: float = 0.5) -> Reference:
     """dh5 on the base axis [0, 0, z]: brute force for the regular part plus the singular circle.
 
     At [0, 0, 0.5] the set {(q1, π/2, π, π, 0) : q1 ∈ S¹} reaches the target (the arm

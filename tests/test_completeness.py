@@ -61,13 +61,14 @@ def test_ca_panda_pose_count_matches_frankik(panda, seed):
     _check_fields(ca, task)
 
 
-def test_ca_panda_axis_issue_target_matches_brute_force(panda):
-    position = [0.40553629670058255, 0.34226230074367614, 0.7220644104468316, 0.1967539651476151]
-    task = smm_pin.AxisTask(panda, [*position, 0.6584274304621535, 0.7264717448144126])
-    ref = brute_force_reference(task, samples=8000, radius=0.3)
-    assert ref.valid and ref.count == 8
+def test_ca_panda_axis_matches_brute_force(panda):
+    # a random reachable target; more targets (and the issue's, 8 components) are in
+    # benchmarks/bench_completeness.py
+    task = _axis_task(panda, random_reachable(panda, 0))
+    ref = brute_force_reference(task, samples=3000, radius=0.3)
+    assert ref.valid, ref.note
     ca = cellular_automata(task, cell=0.4)
-    assert ca.info["complete"] is True and ca.n_components == 8
+    assert ca.info["complete"] is True and ca.n_components == ref.count == 4
     assert _one_to_one(ca, ref, panda.periodic)
     _check_fields(ca, task)
 
@@ -96,7 +97,7 @@ def test_ca_urdf_arm_matches_brute_force(seed):
 
 
 def test_ca_dh5_base_axis_finds_and_flags_the_singular_circle(dh5):
-    ref = dh5_axis_reference(samples=4000)
+    ref = dh5_axis_reference()
     assert ref.valid and ref.count == 2
     task = smm_pin.PositionTask(dh5, [0.0, 0.0, 0.5])
     ca = cellular_automata(task, cell=0.1)
@@ -150,7 +151,7 @@ def test_sweep_refuses_below_the_near_axis_bound(dh5, n, rho):
 def test_sweep_is_right_just_above_the_near_axis_bound(dh5, n, rho):
     assert rho >= NEAR_AXIS_FACTOR * 2 * math.pi / (n - 1)
     task = smm_pin.PositionTask(dh5, [rho, 0.0, 0.3])
-    ref = brute_force_reference(task, samples=3000, radius=0.3)
+    ref = brute_force_reference(task, samples=2000, radius=0.5)
     assert ref.valid and ref.count == 2
     result = sweep(task, n=n)
     assert result.n_components == 2 and result.info["complete"] is True

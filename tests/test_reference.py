@@ -56,7 +56,7 @@ def test_brute_force_agrees_with_frankik_on_a_pose(panda):
 
 
 def test_dh5_axis_reference_has_the_singular_circle():
-    ref = dh5_axis_reference(samples=4000)
+    ref = dh5_axis_reference()
     assert ref.valid, ref.note
     assert ref.count == 2
     robot = smm_pin.load_robot("dh5")
