@@ -7,7 +7,8 @@ Usage:
 For each family, random reachable targets (FK of seeded random in-limit
 configurations, ``tests/reference.py``): the reference count (frankik's closed
 form for the Panda pose task, flooded brute-force projection otherwise), whether
-the reference vouches for itself, the CA count, its ``complete`` claim, and the
+the reference vouches for itself (brute force: two floods with different seeds
+agree), the CA count, its ``complete`` claim, and the
 seconds. Prints the number of targets where the CA is wrong, and wrong while
 claiming ``complete: true``. Needs the test extra (frankik).
 """
@@ -50,13 +51,15 @@ def case(family: str, robot: smm_pin.Robot, seed: int):
     q = random_reachable(robot, seed)
     if family == "arm4":
         task = smm_pin.PositionTask(robot, robot.frame_position(q))
-        return task, brute_force_reference(task, samples=4000, radius=0.3)
+        return task, brute_force_reference(task, samples=4000, radius=0.3, confirm=True)
     placement = robot.frame_placement(q)
     if family == "panda-pose":
         return smm_pin.PoseTask(robot, placement), panda_pose_reference(robot, placement)
     axis = np.concatenate([placement.translation, placement.rotation[:, 2]])
     task = smm_pin.AxisTask(robot, axis)
-    return task, brute_force_reference(task, samples=4000, radius=0.3)
+    # the UR5's eight axis-task curves come within 0.11 rad of each other at some targets
+    radius = 0.08 if family == "ur5-axis" else 0.3
+    return task, brute_force_reference(task, samples=4000, radius=radius, confirm=True)
 
 
 def main() -> None:

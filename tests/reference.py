@@ -281,6 +281,7 @@ def brute_force_reference(
     radius: float = 0.3,
     seed: int = 0,
     rounds: int = 80,
+    confirm: bool = False,
 ) -> Reference:
     """Components of M from a dense projected sample, flooded, joined at ``radius``.
 
@@ -314,10 +315,23 @@ def brute_force_reference(
         radius: join radius [rad].
         seed: random seed.
         rounds: flood rounds at most.
+        confirm: run a second flood with seed + 1; the reference is valid only when both
+            give the same count (small radii can leave a curve split in two).
 
     Returns:
         The :class:`Reference`.
     """
+    if confirm:
+        first = brute_force_reference(
+            task, samples=samples, radius=radius, seed=seed, rounds=rounds
+        )
+        second = brute_force_reference(
+            task, samples=samples, radius=radius, seed=seed + 1, rounds=rounds
+        )
+        if first.count != second.count:
+            first.valid = False
+            first.note += f"; a second flood (seed {seed + 1}) gives {second.count}"
+        return first
     robot = task.robot
     bt = BatchTask(task)
     rng = np.random.default_rng(seed)

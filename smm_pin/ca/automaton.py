@@ -355,8 +355,8 @@ def cellular_automata(
         "rank_threshold": f"sigma_i > {RANK_RTOL:g} sigma_1",
     }
     singular_msgs = [
-        f"component {k}: task Jacobian numerical rank {v} < {task.dim} at every point "
-        f"(rank = #singular values > {RANK_RTOL:g}·σ_1)"
+        f"component {k}: task Jacobian numerical rank {v} < {task.dim} at all of its "
+        f"sampled points (up to 64; rank = #singular values > {RANK_RTOL:g}·σ_1)"
         for k, v in enumerate(ranks)
         if v < task.dim
     ]

@@ -3,7 +3,10 @@
 The grid search of Wu, Zhao & Xie (2023): every self-motion manifold inside the
 joint box, on any URDF robot, one representative per occupied cell. The
 summary (DESIGN.md) adds ``cells``, ``cells_visited``, ``cells_occupied``,
-``cells_per_second``, the grid and the seeding figures.
+``cells_per_second``, the grid and the seeding figures, and the completeness
+fields: ``complete``, ``component_hits``, ``samples``, ``unseen_mass``,
+``unseen_bound``, ``seed_rounds``, ``component_singular``, ``component_rank``,
+``empty_reason``.
 """
 
 from __future__ import annotations
@@ -54,6 +57,25 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=0.5,
         help="face enlargement for the linear candidate bound, in cell sides (default 0.5)",
     )
+    p.add_argument(
+        "--unseen-bound",
+        type=float,
+        default=0.01,
+        help="complete only when the Good–Turing unseen mass of the seed hits is at most "
+        "this (default 0.01)",
+    )
+    p.add_argument(
+        "--max-rounds",
+        type=positive_int,
+        default=8,
+        help="seeding rounds at most, the sample budget (default 8)",
+    )
+    p.add_argument(
+        "--limit-share",
+        type=float,
+        default=0.25,
+        help="joint-limit face samples per round, as a fraction of --seeds (default 0.25)",
+    )
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", action="store_true", help="progress bar on stderr")
     bar.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -73,6 +95,9 @@ def run(args: argparse.Namespace) -> int:
         seed=args.rng_seed,
         max_cells=args.max_cells,
         margin=args.margin,
+        unseen_bound=args.unseen_bound,
+        max_rounds=args.max_rounds,
+        limit_share=args.limit_share,
         progress=progress,
     )
     return finish(result, args)
