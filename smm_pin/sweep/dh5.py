@@ -32,7 +32,7 @@ whose full width across the curve is at least 8ρ/|∇b'| ≥ 8ρ/√5 (|∇b'|�
 (cos q4 + cos(q4+q5))² + cos²(q4+q5) ≤ 5), while q1 turns through a half-turn
 across it. The grid clustering joins a strip's cells only when it is at least
 two grid steps h = 2π/(N − 1) wide, so the sweep refuses (``check_resolution``)
-targets with ρ < ρ_min(N) = (√5/4)·h (0.0118 m at N = 300, 0.0035 m at
+targets with ρ < ρ_min(N) = (√5/4)·h (0.0117 m at N = 300, 0.0035 m at
 N = 1000) and names ``ca`` / ``hybrid --finder ca`` and the N that would
 resolve it. Measured at [ρ, 0, 0.3] (truth 2 components): N = 300 is right for
 ρ/h ≥ 0.48 and wrong for ρ/h ≤ 0.24 (3, 4, 94 components at ρ = 5, 2, 1 mm);
