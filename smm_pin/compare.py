@@ -91,7 +91,7 @@ def default_methods(
             methods["sweep-6000"] = lambda t: sweep(t, n=6000, progress=False)
             methods["sweep-refined"] = lambda t: sweep(t, n=300, refine=True)
     methods["ca"] = lambda t: cellular_automata(t, cell=ca_cell)
-    methods["atlas"] = lambda t: all_components(t, use_sweep=False, rng=rng)
+    methods["atlas"] = lambda t: all_components(t, finder="ca", rng=rng)
     methods["hybrid"] = lambda t: hybrid(t, ca_cell=max(ca_cell, 0.1))
     return methods
 
