@@ -213,7 +213,7 @@ def test_unreachable_atlas_target_is_zero_points(capsys):
     )
     assert code == 0, err
     d = json.loads(out)
-    assert d["points"] == 0 and d["complete"] is False and "no seed" in d["empty_reason"]
+    assert d["points"] == 0 and d["complete"] is False and "unreachable" in d["empty_reason"]
 
 
 def test_plot_of_an_empty_result_is_quiet(capsys, here, small_sweep):

@@ -193,6 +193,13 @@ def test_cli_constants_match_the_library():
     assert path.DEFAULT_STEP == DEFAULT_STEP
     assert plot.DEFAULT_MAX_POINTS == DEFAULT_MAX_POINTS
     assert animate.DEFAULT_HOST == DEFAULT_HOST
+    from smm_pin.atlas import build, cuts
+    from smm_pin.cli import atlas
+    from smm_pin.unseen import DEFAULT_UNSEEN_BOUND
+
+    assert atlas.SEEDINGS == build.SEEDINGS and atlas.DEFAULT_CA_CELL == build.DEFAULT_CA_CELL
+    assert atlas.DEFAULT_ALPHA_MIN == cuts.DEFAULT_ALPHA_MIN and atlas.FINDERS == FINDERS
+    assert atlas.DEFAULT_UNSEEN_BOUND == DEFAULT_UNSEEN_BOUND
 
 
 def test_parse_bytes_and_budget(monkeypatch):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from .atlas import add_chart_args, chart_options
+from .atlas import FINDERS, add_chart_args, chart_options
 from .common import (
     add_output_args,
     add_robot_args,
@@ -20,10 +20,6 @@ from .common import (
     positive_float,
     positive_int,
 )
-
-#: ``--finder`` choices (= :data:`smm_pin.hybrid.FINDERS`, kept here so that building the
-#: parser does not import the methods; a test checks both agree).
-FINDERS = ("auto", "sweep", "ca")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
