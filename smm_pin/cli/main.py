@@ -27,6 +27,7 @@ COMMANDS: tuple[str, ...] = (
     "ca",
     "hybrid",
     "compare",
+    "map",
     "path",
     "animate",
     "plot",

@@ -225,14 +225,14 @@ def compute_map(
     if use:
         group, reps = half_plane(points)
         members = [np.flatnonzero(group == k) for k in range(reps.shape[0])]
-        say(
+        note = (
             f"symmetry: joint 1 turns the arm about the base z axis; computing {len(reps)} "
             f"(radius, z) targets on the half-plane for {len(targets)} targets"
         )
     else:
         reps = points
         members = [np.array([i]) for i in range(len(targets))]
-        say(f"symmetry: not used ({reason if reason else 'symmetry=off'})")
+        note = f"symmetry: not used ({reason if reason else 'symmetry=off'})"
     meta = {
         "version": __version__,
         "spec": spec,
@@ -241,7 +241,8 @@ def compute_map(
         "measure": MEASURES[method],
         "columns": COLUMNS,
     }
-    store = MapStore(out, meta)
+    store = MapStore(out, meta)  # refuses a different map before anything is said
+    say(note)
     try:
         done = set(store.done_ids().tolist())
         pending = [
