@@ -250,3 +250,22 @@ def test_bad_arguments_raise_smm_errors(tmp_path):
                    {"task": "pose"}, {"params": {"nn": 3}, "method": "sweep"}):  # fmt: skip
         with pytest.raises(SmmError):
             compute_map("dh5", TARGETS[:1], tmp_path / "x", scheduler="serial", **kwargs)
+
+
+# -- pictures -------------------------------------------------------------------------
+def test_plot_map_dir_png_and_html(sweep_map, tmp_path, capsys):
+    from PIL import Image
+
+    out, df = sweep_map
+    png = tmp_path / "map.png"
+    assert main(["plot", str(out), "--out", str(png), "--slices", "4", "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["targets_drawn"] == len(TARGETS) and s["max_components"] == 2
+    img = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    orange = np.all(np.abs(img - [255, 127, 14]) <= 3, axis=2)  # tab10 orange: 2 manifolds
+    blue = np.all(np.abs(img - [31, 119, 180]) <= 3, axis=2)  # tab10 blue: 1
+    assert orange.sum() > 100 and blue.sum() > 100
+    page = tmp_path / "map.html"
+    assert main(["plot", str(out), "--out", str(page)]) == 0
+    text = page.read_text()
+    assert "smm_pin map: dh5" in text and '"drawn": 5' in text  # 4 reachable, 1 error

@@ -161,3 +161,25 @@ def run(args: argparse.Namespace) -> int:
     ]
     emit(summary, args.json, lines)
     return 0
+
+
+def plot_map_dir(args: argparse.Namespace) -> int:
+    """``smm plot MAP_DIR --out FIG.png|PAGE.html``: heat-map slices or a Meshcat page."""
+    from pathlib import Path
+
+    from ..workspace import read_map
+
+    df = read_map(args.results[0])
+    if Path(args.out).suffix.lower() in (".html", ".htm"):
+        from ..workspace.html import write_map_html
+
+        write_map_html(df, args.out)
+        summary = {"out": str(args.out), "targets": len(df)}
+        emit(summary, args.json, [f"wrote {args.out}: {len(df)} targets around the robot"])
+        return 0
+    from ..workspace.plot import plot_map
+
+    summary = plot_map(df, args.out, axis=args.slice_axis, slices=args.slices, dpi=args.dpi)
+    levels = ", ".join(f"{v:.3g}" for v in summary["slices"])
+    emit(summary, args.json, [f"wrote {args.out}: {args.slice_axis} = {levels} m"])
+    return 0

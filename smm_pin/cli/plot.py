@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..manifold import ManifoldSet
 from ..viz.plot import DEFAULT_MAX_POINTS, plot_manifolds
@@ -17,8 +18,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "plot", help="3-D projections of results coloured by component (side by side)"
     )
-    p.add_argument("results", nargs="+", metavar="F.npz", help="result files, one panel each")
-    p.add_argument("--out", required=True, metavar="FIG.png", help="image file to write")
+    p.add_argument(
+        "results", nargs="+", metavar="F.npz", help="result files, one panel each; or a MAP_DIR"
+    )
+    p.add_argument(
+        "--out", required=True, metavar="FIG.png", help="image file (MAP_DIR: .png or .html)"
+    )
+    p.add_argument("--slice-axis", choices=("x", "y", "z"), default="z", help="MAP_DIR slices")
+    p.add_argument("--slices", type=positive_int, default=4, help="MAP_DIR: slices drawn (4)")
     p.add_argument(
         "--axes", nargs=3, default=None, metavar="AXIS", help="three joints: q4 q5 q1 or names"
     )
@@ -41,6 +48,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Load the files and draw them."""
+    if len(args.results) == 1 and Path(args.results[0]).is_dir():
+        from .map import plot_map_dir
+
+        return plot_map_dir(args)
     results = [ManifoldSet.load(f) for f in args.results]
     panels = [results] if args.overlay else [[r] for r in results]
     summary = plot_manifolds(

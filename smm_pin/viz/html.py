@@ -121,6 +121,7 @@ def animation_commands(
     ghosts: int = 0,
     closed: bool = True,
     scene: RobotScene | None = None,
+    frame_points: ArrayLike | None = None,
 ) -> list[dict]:
     """Meshcat commands that draw the robot and animate it along ``frames``.
 
@@ -133,6 +134,7 @@ def animation_commands(
             visuals plus a stick figure through the joint origins).
         closed: True repeats the motion (a loop), False plays it back and forth.
         scene: a prebuilt :class:`RobotScene` (built from ``robot`` when None).
+        frame_points: more points (K, 3) [m] the camera must frame (a workspace map).
 
     Returns:
         The commands, in order.
@@ -157,6 +159,8 @@ def animation_commands(
     if target is not None:
         target = np.asarray(target, dtype=float).reshape(3)
         pts = np.vstack([pts, target])
+    if frame_points is not None:
+        pts = np.vstack([pts, np.asarray(frame_points, dtype=float).reshape(-1, 3)])
     extent = float(max(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)), 0.1))
 
     if target is not None:
