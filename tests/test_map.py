@@ -256,7 +256,7 @@ def test_bad_arguments_raise_smm_errors(tmp_path):
 def test_plot_map_dir_png_and_html(sweep_map, tmp_path, capsys):
     from PIL import Image
 
-    out, df = sweep_map
+    out, _ = sweep_map
     png = tmp_path / "map.png"
     assert main(["plot", str(out), "--out", str(png), "--slices", "4", "--json"]) == 0
     s = json.loads(capsys.readouterr().out)

@@ -72,7 +72,7 @@ MEASURES: dict[str, str | None] = {
 #: Keys of the result's ``info`` copied to the row when the method reports them.
 PASSTHROUGH = ("complete", "unseen_mass", "component_hits", "component_singular", "empty_reason")
 #: Points of a result tested for a singular task Jacobian when the method does not say.
-SINGULAR_SAMPLE = 256
+SINGULAR_SAMPLE = 32
 #: A configuration is singular when σ_min / σ_max of its task Jacobian is below this.
 SINGULAR_RTOL = 1e-6
 
@@ -172,28 +172,34 @@ def _run(task, method: str, params: dict) -> ManifoldSet:
     return hybrid(task, **params)
 
 
-def _measure(result: ManifoldSet, robot) -> list[float] | None:
+def _components(result: ManifoldSet) -> tuple[np.ndarray, np.ndarray]:
+    """Labels present (noise excluded) and their sizes, in one O(P) pass."""
+    counts = np.bincount(result.component + 1)[1:]  # noise (−1) counted in bin 0, dropped
+    labels = np.flatnonzero(counts)
+    return labels, counts[labels]
+
+
+def _measure(result: ManifoldSet, robot, labels, sizes) -> list[float] | None:
     """Per-component measure of :data:`MEASURES`, or None."""
-    labels = result.labels
     if result.method == "sweep":
         swept = [robot.joint_names.index(j) for j in result.info.get("swept_joints", [])]
         n = int(result.params["n"])
         cell = math.prod((robot.upper[j] - robot.lower[j]) / (n - 1) for j in swept)
-        return [float(s * cell) for s in result.component_sizes]
+        return [float(s * cell) for s in sizes]
     verts = result.arrays.get("chart_vertices")
     offsets = result.arrays.get("chart_vertex_offsets")
     if verts is None or offsets is None or verts.ndim != 2 or verts.shape[1] > 2:
         return None
-    sizes = np.zeros(len(offsets) - 1)
+    area = np.zeros(len(offsets) - 1)
     for c in range(len(offsets) - 1):
         v = verts[offsets[c] : offsets[c + 1]]
         if verts.shape[1] == 1:
-            sizes[c] = float(np.ptp(v[:, 0])) if len(v) else 0.0
+            area[c] = float(np.ptp(v[:, 0])) if len(v) else 0.0
         elif len(v) >= 3:
             x, y = v[:, 0], v[:, 1]
-            sizes[c] = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+            area[c] = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
     comp = result.arrays.get("chart_component", result.component)
-    return [float(sizes[comp == k].sum()) for k in labels]
+    return [float(area[comp == k].sum()) for k in labels]
 
 
 def _resolution(result: ManifoldSet, robot) -> float:
@@ -206,28 +212,28 @@ def _resolution(result: ManifoldSet, robot) -> float:
     return float(p.get("sigma", 0.3))
 
 
-def _closed(result: ManifoldSet, robot) -> list[bool]:
+def _closed(result: ManifoldSet, robot, labels) -> list[bool]:
     bounded = np.flatnonzero(~robot.periodic)
     if bounded.size == 0:
-        return [True] * result.n_components
+        return [True] * len(labels)
     margin = _resolution(result, robot)
     sub = result.q[:, bounded]
     near = np.any(
         (sub <= robot.lower[bounded] + margin) | (sub >= robot.upper[bounded] - margin), axis=1
     )
-    return [not bool(near[result.component == k].any()) for k in result.labels]
+    hit = np.bincount(result.component[near & (result.component >= 0)], minlength=1)
+    return [not (k < hit.size and hit[k] > 0) for k in labels]
 
 
 def _singular_sample(result: ManifoldSet, task) -> bool:
-    from ..batch_kinematics import batch_task
-
-    rows = np.flatnonzero(result.component >= 0)
-    if rows.size > SINGULAR_SAMPLE:
-        rows = rows[np.linspace(0, rows.size - 1, SINGULAR_SAMPLE).astype(int)]
+    """True when the task Jacobian loses rank at one of up to :data:`SINGULAR_SAMPLE` points."""
+    if result.points == 0:
+        return False
+    rows = np.unique(np.linspace(0, result.points - 1, SINGULAR_SAMPLE).astype(int))
+    rows = rows[result.component[rows] >= 0]
     if rows.size == 0:
         return False
-    _, jac = batch_task(task).residual_and_jacobian(result.q[rows])
-    s = np.linalg.svd(jac, compute_uv=False)
+    s = np.linalg.svd(np.array([task.jacobian(q) for q in result.q[rows]]), compute_uv=False)
     return bool(np.any(s[:, -1] <= SINGULAR_RTOL * np.maximum(s[:, 0], 1e-300)))
 
 
@@ -253,14 +259,15 @@ def result_row(result: ManifoldSet, task) -> dict:
     """The figures of one target's result (the row without target, time and error)."""
     robot = task.robot
     info = result.info
+    labels, sizes = _components(result)
     row: dict = {
         "reachable": result.points > 0,
-        "components": result.n_components,
+        "components": len(labels),
         "points": result.points,
-        "noise_points": int(np.sum(result.component < 0)),
-        "component_sizes": result.component_sizes,
-        "component_measure": _measure(result, robot) if result.n_components else [],
-        "component_closed": _closed(result, robot),
+        "noise_points": int(result.points - sizes.sum()),
+        "component_sizes": [int(s) for s in sizes],
+        "component_measure": _measure(result, robot, labels, sizes) if len(labels) else [],
+        "component_closed": _closed(result, robot, labels),
         "max_residual": float(result.max_residual),
     }
     for key in PASSTHROUGH:

@@ -38,7 +38,13 @@ from .store import COLUMNS, MapStore, read_map
 from .symmetry import half_plane, symmetry_reason
 from .targets import Targets
 
-__all__ = ["BATCH_SIZES", "SYMMETRY_MODES", "WorkerSetupError", "compute_map"]
+__all__ = [
+    "BATCH_SIZES",
+    "SYMMETRY_MODES",
+    "WorkerSetupError",
+    "compute_map",
+    "worker_environ",
+]
 
 #: Default targets per Dask task, per method (fewer when there are few targets per worker).
 BATCH_SIZES = {"sweep": 16, "ca": 1, "hybrid": 2}
@@ -78,6 +84,23 @@ def _batches(items: list, size: int) -> list[list]:
     return [items[i : i + size] for i in range(0, len(items), size)]
 
 
+def worker_environ() -> dict:
+    """Environment of local worker processes: Dask's, without ``MALLOC_TRIM_THRESHOLD_``.
+
+    Dask's nanny sets ``MALLOC_TRIM_THRESHOLD_=65536`` to hand freed memory back
+    to the system; setting it also freezes glibc's mmap threshold, so every
+    large NumPy temporary is a fresh mmap and page-faults. Measured here: a dh5
+    sweep target costs 15 ms of CPU with it, 10 ms without. BLAS stays single-threaded.
+    """
+    import dask
+
+    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
+    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    for key in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        environ.setdefault(key, 1)
+    return environ
+
+
 def _open_client(scheduler, workers: int | None, log: Callable[[str], None]):
     """(client, cluster or None, own) for ``scheduler``."""
     import logging
@@ -98,18 +121,20 @@ def _open_client(scheduler, workers: int | None, log: Callable[[str], None]):
         return client, None, True
     import importlib.util
 
+    import dask
+
     has_bokeh = importlib.util.find_spec("bokeh") is not None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        scheduler_port=0,
-        dashboard_address="127.0.0.1:0" if has_bokeh else None,
-        silence_logs=logging.ERROR,
-        env={"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"},
-    )
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            scheduler_port=0,
+            dashboard_address="127.0.0.1:0" if has_bokeh else None,
+            silence_logs=logging.ERROR,
+        )
     client = Client(cluster)
     board = (
         f"dashboard {client.dashboard_link}"

@@ -1,0 +1,154 @@
+"""Workspace maps of dh5 on this machine's local Dask cluster: time per target, speed-up.
+
+Usage:
+    python benchmarks/bench_map.py [--repeat 3] [--step 0.1] [--ca-step 0.25]
+                                   [--ca-cell 0.2] [--ca-repeat 1] [--json OUT.json]
+
+The sweep map: the box [-0.95, 0.95]³ m at step 0.1 (20 × 20 × 20 = 8,000
+targets), position task, sweep N = 300 with grid clustering, half-plane
+symmetry (each distinct (radius, z) computed once). In every repeat, in this
+order and in the same session:
+
+- ``baseline``: ``smm_pin.sweep.sweep`` on each computed target, in this process,
+  one after the other — what ``smm sweep`` does per target, without the map;
+- ``serial``: the map engine without Dask (``scheduler="serial"``): the
+  baseline plus the row figures (measure, limit and singularity checks) and the store;
+- ``dask-1``, ``dask-2``: a local cluster of 1 and 2 single-threaded worker
+  processes (started and warmed up before the clock starts; the start-up is
+  reported apart).
+
+Engine overhead = dask-1 / baseline − 1; speed-up = dask-1 / dask-2. The CA
+map is the same box at ``--ca-step`` (coarser), cell ``--ca-cell`` [rad],
+timed the same way (``--ca-repeat`` times). Medians over repeats.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import smm_pin
+from smm_pin.bench import machine
+from smm_pin.workspace import compute_map, grid_targets, half_plane
+
+
+def _baseline(method: str, params: dict, reps: np.ndarray) -> float:
+    from smm_pin.ca import cellular_automata
+    from smm_pin.sweep import sweep
+
+    robot = smm_pin.load_robot("dh5")
+    run = sweep if method == "sweep" else cellular_automata
+    t0 = time.perf_counter()
+    for p in reps:
+        try:
+            run(smm_pin.PositionTask(robot, p), **params)
+        except smm_pin.SmmError:
+            pass  # the base-axis target: the map records the same error
+    return time.perf_counter() - t0
+
+
+def _map(targets, method: str, params: dict, scheduler, tmp: Path) -> float:
+    out = Path(tempfile.mkdtemp(dir=tmp))
+    t0 = time.perf_counter()
+    compute_map("dh5", targets, out, method=method, params=params, scheduler=scheduler,
+                log=lambda _: None)  # fmt: skip
+    seconds = time.perf_counter() - t0
+    shutil.rmtree(out)
+    return seconds
+
+
+def _cluster(n: int, tmp: Path):
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    t0 = time.perf_counter()
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=None, silence_logs=logging.ERROR)  # fmt: skip
+    client = Client(cluster)
+    _map(np.array([[0.2, 0.0, 0.3]] * 1), "sweep", {"n": 50}, client, tmp)  # warm-up
+    client.run(lambda: __import__("smm_pin.ca"))
+    return client, cluster, time.perf_counter() - t0
+
+
+def bench(step: float, method: str, params: dict, repeat: int, tmp: Path) -> dict:
+    targets = grid_targets([-0.95, 0.95] * 3 if step == 0.1 else _box(step), step)
+    _, reps = half_plane(targets.points)
+    rows: dict[str, list[float]] = {"baseline": [], "serial": [], "dask-1": [], "dask-2": []}
+    startup = {}
+    for _ in range(repeat):
+        rows["baseline"].append(_baseline(method, params, reps))
+        rows["serial"].append(_map(targets, method, params, "serial", tmp))
+        for n in (1, 2):
+            client, cluster, t_start = _cluster(n, tmp)
+            startup[n] = t_start
+            try:
+                rows[f"dask-{n}"].append(_map(targets, method, params, client, tmp))
+            finally:
+                client.close()
+                cluster.close()
+    med = {k: statistics.median(v) for k, v in rows.items()}
+    k = reps.shape[0]
+    return {
+        "method": method,
+        "params": params,
+        "box_step_m": step,
+        "targets": len(targets),
+        "computed_targets": int(k),
+        "repeat": repeat,
+        "median_s": med,
+        "runs_s": rows,
+        "ms_per_computed_target": {name: 1e3 * v / k for name, v in med.items()},
+        "engine_overhead_dask1_vs_baseline": med["dask-1"] / med["baseline"] - 1.0,
+        "engine_overhead_serial_vs_baseline": med["serial"] / med["baseline"] - 1.0,
+        "speedup_1_to_2_workers": med["dask-1"] / med["dask-2"],
+        "cluster_startup_s": startup,
+    }
+
+
+def _box(step: float) -> list[float]:
+    half = step * (int(0.95 / step + 1e-9) + 0.5) if step != 0.1 else 0.95
+    return [-half, half] * 3
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--step", type=float, default=0.1)
+    parser.add_argument("--ca-step", type=float, default=0.25)
+    parser.add_argument("--ca-cell", type=float, default=0.2)
+    parser.add_argument("--ca-repeat", type=int, default=1)
+    parser.add_argument("--skip-ca", action="store_true")
+    parser.add_argument("--json", default=None)
+    args = parser.parse_args()
+    out = {"machine": machine(), "results": []}
+    with tempfile.TemporaryDirectory(prefix="smm-bench-map-") as tmp:
+        runs = [(args.step, "sweep", {"n": 300, "cluster": "grid"}, args.repeat)]
+        if not args.skip_ca:
+            ca = {"cell": args.ca_cell, "seeds": 512, "seed": 0, "max_cells": 500_000}
+            runs.append((args.ca_step, "ca", ca, args.ca_repeat))
+        for step, method, params, repeat in runs:
+            r = bench(step, method, params, repeat, Path(tmp))
+            out["results"].append(r)
+            print(f"{method} {params}: {r['targets']} targets, {r['computed_targets']} computed "
+                  f"(half-plane), repeat {repeat}")  # fmt: skip
+            for name, ms in r["ms_per_computed_target"].items():
+                print(f"  {name:<9} {r['median_s'][name]:8.2f} s  {ms:8.2f} ms / computed target")
+            print(f"  engine overhead (dask-1 vs baseline): "
+                  f"{100 * r['engine_overhead_dask1_vs_baseline']:+.1f} %; serial engine "
+                  f"{100 * r['engine_overhead_serial_vs_baseline']:+.1f} %; speed-up 1 -> 2 "
+                  f"workers {r['speedup_1_to_2_workers']:.2f}x; cluster start-up "
+                  f"{r['cluster_startup_s']}")  # fmt: skip
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
