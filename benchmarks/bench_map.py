@@ -13,11 +13,14 @@ order and in the same session:
   one after the other — what ``smm sweep`` does per target, without the map;
 - ``serial``: the map engine without Dask (``scheduler="serial"``): the
   baseline plus the row figures (measure, limit and singularity checks) and the store;
-- ``dask-1``, ``dask-2``: a local cluster of 1 and 2 single-threaded worker
-  processes (started and warmed up before the clock starts; the start-up is
-  reported apart).
+- ``dask-1``, ``dask-2``: the engine's local cluster of 1 and 2 single-threaded
+  worker processes (started and warmed up before the clock starts; the start-up
+  is reported apart).
 
-Engine overhead = dask-1 / baseline − 1; speed-up = dask-1 / dask-2. The CA
+Engine overhead = dask-1 / baseline − 1 in wall time, and in CPU time (this
+process — driver and the local cluster's scheduler — plus the workers' CPU,
+which other load on the machine does not inflate); speed-up = dask-1 / dask-2
+(wall). The CA
 map is the same box at ``--ca-step`` (coarser), cell ``--ca-cell`` [rad],
 timed the same way (``--ca-repeat`` times). Medians over repeats.
 """
@@ -37,6 +40,7 @@ import numpy as np
 import smm_pin
 from smm_pin.bench import machine
 from smm_pin.workspace import compute_map, grid_targets, half_plane
+from smm_pin.workspace.engine import open_client
 
 
 def _baseline(method: str, params: dict, reps: np.ndarray) -> float:
@@ -45,34 +49,45 @@ def _baseline(method: str, params: dict, reps: np.ndarray) -> float:
 
     robot = smm_pin.load_robot("dh5")
     run = sweep if method == "sweep" else cellular_automata
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for p in reps:
         try:
             run(smm_pin.PositionTask(robot, p), **params)
         except smm_pin.SmmError:
             pass  # the base-axis target: the map records the same error
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
-def _map(targets, method: str, params: dict, scheduler, tmp: Path) -> float:
+def _worker_cpu(client) -> float:
+    """CPU seconds (user + system) used so far by the client's worker processes."""
+    if client is None:
+        return 0.0
+
+    def cpu() -> float:
+        import psutil
+
+        t = psutil.Process().cpu_times()
+        return t.user + t.system
+
+    return float(sum(client.run(cpu).values()))
+
+
+def _map(targets, method: str, params: dict, scheduler, tmp: Path) -> tuple[float, float]:
+    """(wall [s], CPU [s] of this process — driver and in-process scheduler — plus workers)."""
     out = Path(tempfile.mkdtemp(dir=tmp))
-    t0 = time.perf_counter()
+    client = None if scheduler == "serial" else scheduler
+    w0, t0, c0 = _worker_cpu(client), time.perf_counter(), time.process_time()
     compute_map("dh5", targets, out, method=method, params=params, scheduler=scheduler,
                 log=lambda _: None)  # fmt: skip
-    seconds = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    cpu += _worker_cpu(client) - w0
     shutil.rmtree(out)
-    return seconds
+    return wall, cpu
 
 
 def _cluster(n: int, tmp: Path):
-    import logging
-
-    from distributed import Client, LocalCluster
-
     t0 = time.perf_counter()
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None, silence_logs=logging.ERROR)  # fmt: skip
-    client = Client(cluster)
+    client, cluster, _ = open_client(None, n, lambda _: None)  # the engine's local cluster
     _map(np.array([[0.2, 0.0, 0.3]] * 1), "sweep", {"n": 50}, client, tmp)  # warm-up
     client.run(lambda: __import__("smm_pin.ca"))
     return client, cluster, time.perf_counter() - t0
@@ -82,19 +97,26 @@ def bench(step: float, method: str, params: dict, repeat: int, tmp: Path) -> dic
     targets = grid_targets([-0.95, 0.95] * 3 if step == 0.1 else _box(step), step)
     _, reps = half_plane(targets.points)
     rows: dict[str, list[float]] = {"baseline": [], "serial": [], "dask-1": [], "dask-2": []}
+    cpus: dict[str, list[float]] = {k: [] for k in rows}
     startup = {}
+
+    def record(name: str, wall_cpu: tuple[float, float]) -> None:
+        rows[name].append(wall_cpu[0])
+        cpus[name].append(wall_cpu[1])
+
     for _ in range(repeat):
-        rows["baseline"].append(_baseline(method, params, reps))
-        rows["serial"].append(_map(targets, method, params, "serial", tmp))
+        record("baseline", _baseline(method, params, reps))
+        record("serial", _map(targets, method, params, "serial", tmp))
         for n in (1, 2):
             client, cluster, t_start = _cluster(n, tmp)
             startup[n] = t_start
             try:
-                rows[f"dask-{n}"].append(_map(targets, method, params, client, tmp))
+                record(f"dask-{n}", _map(targets, method, params, client, tmp))
             finally:
                 client.close()
                 cluster.close()
     med = {k: statistics.median(v) for k, v in rows.items()}
+    cpu = {k: statistics.median(v) for k, v in cpus.items()}
     k = reps.shape[0]
     return {
         "method": method,
@@ -106,6 +128,11 @@ def bench(step: float, method: str, params: dict, repeat: int, tmp: Path) -> dic
         "median_s": med,
         "runs_s": rows,
         "ms_per_computed_target": {name: 1e3 * v / k for name, v in med.items()},
+        "median_cpu_s": cpu,
+        "cpu_runs_s": cpus,
+        "cpu_ms_per_computed_target": {name: 1e3 * v / k for name, v in cpu.items()},
+        "cpu_overhead_dask1_vs_baseline": cpu["dask-1"] / cpu["baseline"] - 1.0,
+        "cpu_overhead_dask2_vs_baseline": cpu["dask-2"] / cpu["baseline"] - 1.0,
         "engine_overhead_dask1_vs_baseline": med["dask-1"] / med["baseline"] - 1.0,
         "engine_overhead_serial_vs_baseline": med["serial"] / med["baseline"] - 1.0,
         "speedup_1_to_2_workers": med["dask-1"] / med["dask-2"],
@@ -140,7 +167,12 @@ def main() -> None:
             print(f"{method} {params}: {r['targets']} targets, {r['computed_targets']} computed "
                   f"(half-plane), repeat {repeat}")  # fmt: skip
             for name, ms in r["ms_per_computed_target"].items():
-                print(f"  {name:<9} {r['median_s'][name]:8.2f} s  {ms:8.2f} ms / computed target")
+                cms = r["cpu_ms_per_computed_target"][name]
+                print(f"  {name:<9} {r['median_s'][name]:8.2f} s wall, {ms:8.2f} ms / computed "
+                      f"target; CPU {cms:8.2f} ms / computed target")  # fmt: skip
+            print(f"  CPU overhead vs baseline: dask-1 "
+                  f"{100 * r['cpu_overhead_dask1_vs_baseline']:+.1f} %, dask-2 "
+                  f"{100 * r['cpu_overhead_dask2_vs_baseline']:+.1f} %")  # fmt: skip
             print(f"  engine overhead (dask-1 vs baseline): "
                   f"{100 * r['engine_overhead_dask1_vs_baseline']:+.1f} %; serial engine "
                   f"{100 * r['engine_overhead_serial_vs_baseline']:+.1f} %; speed-up 1 -> 2 "

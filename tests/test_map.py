@@ -73,8 +73,9 @@ def test_load_targets_text_with_header_and_npy(tmp_path):
 
 
 # -- symmetry -------------------------------------------------------------------------
-def test_symmetry_applies_to_dh5_position_only(dh5, panda):
+def test_symmetry_applies_to_dh5_position_only(dh5, panda, ur5):
     assert symmetry_reason(dh5, "position") is None
+    assert symmetry_reason(ur5, "position") is None  # joint 1 at z = 0.089 m, on the z axis
     assert "pose" in symmetry_reason(dh5, "pose")
     assert "limits" in symmetry_reason(panda, "position")  # panda's joint 1 is limited
 

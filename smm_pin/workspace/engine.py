@@ -43,6 +43,7 @@ __all__ = [
     "SYMMETRY_MODES",
     "WorkerSetupError",
     "compute_map",
+    "open_client",
     "worker_environ",
 ]
 
@@ -101,8 +102,18 @@ def worker_environ() -> dict:
     return environ
 
 
-def _open_client(scheduler, workers: int | None, log: Callable[[str], None]):
-    """(client, cluster or None, own) for ``scheduler``."""
+def open_client(scheduler, workers: int | None, log: Callable[[str], None]):
+    """A Dask client for ``scheduler`` (see :func:`compute_map`), and one line in ``log``.
+
+    Args:
+        scheduler: None (a new local cluster), an address, or a ``distributed.Client``.
+        workers: worker processes of a new local cluster (default: the CPU count).
+        log: receives the line naming the scheduler, workers and dashboard.
+
+    Returns:
+        ``(client, cluster, own)``: ``cluster`` is the new local cluster or None;
+        ``own`` is True when the caller must close the client (and the cluster).
+    """
     import logging
 
     from distributed import Client, LocalCluster
@@ -327,6 +338,10 @@ def _run(
     from tqdm import tqdm
 
     method = spec["method"]
+    client = cluster = None
+    own = False
+    if scheduler != "serial":
+        client, cluster, own = open_client(scheduler, workers, say)
     bar = tqdm(
         total=total,
         initial=n_done,
@@ -343,21 +358,23 @@ def _run(
         bar.update(len(rows))
 
     try:
-        if scheduler == "serial":
-            size = batch_size or BATCH_SIZES[method]
-            for batch in _batches(pending, size):
+        if client is None:
+            for batch in _batches(pending, batch_size or BATCH_SIZES[method]):
                 write(compute_batch(spec, batch))
-            return
-        _run_dask(spec, pending, scheduler, workers, batch_size, write, say)
+        else:
+            _run_dask(client, spec, pending, batch_size, write)
     finally:
         bar.close()
+        if own:
+            client.close()
+        if cluster is not None:
+            cluster.close()
 
 
-def _run_dask(spec, pending, scheduler, workers, batch_size, write, say) -> None:
+def _run_dask(client, spec, pending, batch_size, write) -> None:
     from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
-    client, cluster, own = _open_client(scheduler, workers, say)
     futures: list = []
     try:
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
@@ -389,7 +406,3 @@ def _run_dask(spec, pending, scheduler, workers, batch_size, write, say) -> None
     finally:
         if futures:
             client.cancel(futures)
-        if own:
-            client.close()
-        if cluster is not None:
-            cluster.close()
