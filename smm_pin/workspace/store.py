@@ -171,6 +171,7 @@ class MapStore:
             atomic_write(meta_path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
         for tmp in self.path.glob(".part-*.tmp"):  # left by a killed run (we hold the lock)
             tmp.unlink(missing_ok=True)
+        self._schema = _schema(self.meta)
         self._next = 1 + max((int(f.stem.split("-")[1]) for f in _chunks(self.path)), default=-1)
 
     def _check(self, old: dict) -> None:
@@ -237,7 +238,7 @@ class MapStore:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.Table.from_pylist(rows, schema=_schema(self.meta))
+        table = pa.Table.from_pylist(rows, schema=self._schema)
         out = self.path / f"part-{self._next:06d}.parquet"
         self._next += 1
         return atomic_write(out, lambda tmp: pq.write_table(table, tmp))
