@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import statistics
 import tempfile
@@ -155,7 +156,7 @@ def main() -> None:
     parser.add_argument("--skip-ca", action="store_true")
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
-    out = {"machine": machine(), "results": []}
+    out = {"machine": machine(), "load_average_start": os.getloadavg(), "results": []}
     with tempfile.TemporaryDirectory(prefix="smm-bench-map-") as tmp:
         runs = [(args.step, "sweep", {"n": 300, "cluster": "grid"}, args.repeat)]
         if not args.skip_ca:
@@ -178,6 +179,9 @@ def main() -> None:
                   f"{100 * r['engine_overhead_serial_vs_baseline']:+.1f} %; speed-up 1 -> 2 "
                   f"workers {r['speedup_1_to_2_workers']:.2f}x; cluster start-up "
                   f"{r['cluster_startup_s']}")  # fmt: skip
+    out["load_average_end"] = os.getloadavg()
+    print(f"load average (1, 5, 15 min) at start {out['load_average_start']}, "
+          f"at end {out['load_average_end']}")  # fmt: skip
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1))
 

@@ -270,3 +270,27 @@ def test_plot_map_dir_png_and_html(sweep_map, tmp_path, capsys):
     assert main(["plot", str(out), "--out", str(page)]) == 0
     text = page.read_text()
     assert "smm_pin map: dh5" in text and '"drawn": 5' in text  # 4 reachable, 1 error
+
+
+def test_closed_flag_marks_components_that_reach_a_joint_limit(panda):
+    from smm_pin.manifold import ManifoldSet
+    from smm_pin.workspace.compute import result_row
+
+    mid = 0.5 * (panda.lower + panda.upper)
+    at_limit = mid.copy()
+    at_limit[3] = panda.lower[3] + 0.01  # within one CA cell (0.1 rad) of joint 4's limit
+    task = smm_pin.PositionTask(panda, panda.frame_position(mid))
+    res = ManifoldSet(q=[mid, mid + 0.01, at_limit, at_limit + np.eye(7)[3] * 0.01],
+                      component=[0, 0, 1, 1], method="ca", robot="panda", task=task.to_dict(),
+                      joint_names=panda.joint_names, params={"cell": 0.1},
+                      info={"cell_side": [0.1] * 7})  # fmt: skip
+    row = result_row(res, task)
+    assert row["component_closed"] == [True, False] and row["component_sizes"] == [2, 2]
+    assert row["component_measure"] is None  # CA: not measured
+
+
+def test_hybrid_map_measures_chart_areas(dh5, tmp_path):
+    df = compute_map("dh5", TARGETS[:1], tmp_path / "h", method="hybrid", scheduler="serial")
+    row = df.iloc[0]
+    assert row["components"] == sweep(smm_pin.PositionTask(dh5, TARGETS[0])).n_components == 2
+    assert all(m > 0 for m in row["component_measure"]) and row["max_residual"] <= 1e-9

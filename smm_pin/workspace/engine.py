@@ -272,7 +272,8 @@ def compute_map(
     meta = {
         "version": __version__,
         "spec": spec,
-        "targets": {**targets.spec, "count": len(targets), "sha256": targets.digest()},
+        "targets": {"count": len(targets), "sha256": targets.digest()},
+        "targets_source": targets.spec,
         "symmetry": {"used": use, "reason": reason},
         "measure": MEASURES[method],
         "columns": COLUMNS,
