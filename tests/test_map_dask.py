@@ -27,7 +27,10 @@ pytest.importorskip("distributed")
 psutil = pytest.importorskip("psutil")
 
 DASK = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
-pytestmark = pytest.mark.skipif(DASK is None, reason="the dask command is not installed")
+pytestmark = [
+    pytest.mark.skipif(DASK is None, reason="the dask command is not installed"),
+    pytest.mark.slow,
+]
 
 #: 54 position targets; 40 ms or so each at n = 400, symmetry off: each is computed.
 BOX = ["0.1", "1.1", "0", "0.4", "0", "0.4"]
