@@ -251,6 +251,10 @@ def test_bad_arguments_raise_smm_errors(tmp_path):
                    {"task": "pose"}, {"params": {"nn": 3}, "method": "sweep"}):  # fmt: skip
         with pytest.raises(SmmError):
             compute_map("dh5", TARGETS[:1], tmp_path / "x", scheduler="serial", **kwargs)
+    for bad in ([[np.nan, 0, 0]], [[0.1, 0.2]], np.zeros((0, 3))):
+        with pytest.raises(InvalidParameter, match="targets"):
+            compute_map("dh5", bad, tmp_path / "y", scheduler="serial")
+    assert not (tmp_path / "y").exists()
 
 
 # -- pictures -------------------------------------------------------------------------

@@ -216,10 +216,8 @@ def compute_map(
 
     say = log or (lambda line: print(line, file=sys.stderr))
     if not isinstance(targets, Targets):
-        targets = Targets(np.asarray(targets, dtype=float).reshape(-1, 3), {"points": "given"})
+        targets = Targets(targets, {"points": "given"})
     points = targets.points
-    if len(targets) == 0:
-        raise InvalidParameter("targets", 0, "at least one target")
     if symmetry not in SYMMETRY_MODES:
         raise InvalidParameter("symmetry", symmetry, f"one of {', '.join(SYMMETRY_MODES)}")
     for name, value in (("workers", workers), ("batch_size", batch_size)):
@@ -260,7 +258,8 @@ def compute_map(
     use = symmetry != "off" and reason is None
     if use:
         group, reps = half_plane(points)
-        members = [np.flatnonzero(group == k) for k in range(reps.shape[0])]
+        order = np.argsort(group, kind="stable")  # ids ascending within each circle
+        members = np.split(order, np.cumsum(np.bincount(group, minlength=len(reps)))[:-1])
         note = (
             f"symmetry: joint 1 turns the arm about the base z axis; computing {len(reps)} "
             f"(radius, z) targets on the half-plane for {len(targets)} targets"

@@ -36,6 +36,9 @@ class Targets:
     points: NDArray[np.float64]
     spec: dict = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "points", _check_points(self.points, "targets"))
+
     def __len__(self) -> int:
         return int(self.points.shape[0])
 
@@ -138,4 +141,7 @@ def load_targets(path: str | Path) -> Targets:
             bad = next(r for r in rows if len(r) != 3)
             raise InvalidParameter("--targets", f"{p}: row {bad}", "three numbers per row (x y z)")
         data = np.array(rows, dtype=float).reshape(-1, 3)
-    return Targets(_check_points(data, "--targets"), {"file": str(p.resolve())})
+    try:
+        return Targets(data, {"file": str(p.resolve())})
+    except InvalidParameter as err:
+        raise InvalidParameter("--targets", f"{p}: {err.value}", err.valid) from err
