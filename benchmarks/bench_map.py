@@ -6,8 +6,8 @@ Usage:
 
 The sweep map: the box [-0.95, 0.95]³ m at step 0.1 (20 × 20 × 20 = 8,000
 targets), position task, sweep N = 300 with grid clustering, half-plane
-symmetry (each distinct (radius, z) computed once). In every repeat, in this
-order and in the same session:
+symmetry (each distinct (radius, z) computed once). In every repeat, in the
+same session, in an order that turns by one each repeat:
 
 - ``baseline``: ``smm_pin.sweep.sweep`` on each computed target, in this process,
   one after the other — what ``smm sweep`` does per target, without the map;
@@ -105,17 +105,24 @@ def bench(step: float, method: str, params: dict, repeat: int, tmp: Path) -> dic
         rows[name].append(wall_cpu[0])
         cpus[name].append(wall_cpu[1])
 
-    for _ in range(repeat):
-        record("baseline", _baseline(method, params, reps))
-        record("serial", _map(targets, method, params, "serial", tmp))
-        for n in (1, 2):
-            client, cluster, t_start = _cluster(n, tmp)
-            startup[n] = t_start
-            try:
-                record(f"dask-{n}", _map(targets, method, params, client, tmp))
-            finally:
-                client.close()
-                cluster.close()
+    def dask(n: int) -> tuple[float, float]:
+        client, cluster, startup[n] = _cluster(n, tmp)  # started and warmed up, not timed
+        try:
+            return _map(targets, method, params, client, tmp)
+        finally:
+            client.close()
+            cluster.close()
+
+    variants = {
+        "baseline": lambda: _baseline(method, params, reps),
+        "serial": lambda: _map(targets, method, params, "serial", tmp),
+        "dask-1": lambda: dask(1),
+        "dask-2": lambda: dask(2),
+    }
+    names = list(variants)
+    for r in range(repeat):  # the order turns each repeat: a load change hits every variant
+        for name in names[r % 4 :] + names[: r % 4]:
+            record(name, variants[name]())
     med = {k: statistics.median(v) for k, v in rows.items()}
     cpu = {k: statistics.median(v) for k, v in cpus.items()}
     k = reps.shape[0]
