@@ -48,7 +48,7 @@ __all__ = [
 ]
 
 #: Default targets per Dask task, per method (fewer when there are few targets per worker).
-BATCH_SIZES = {"sweep": 16, "ca": 1, "hybrid": 2}
+BATCH_SIZES = {"sweep": 32, "ca": 1, "hybrid": 2}
 #: ``symmetry`` choices: use the half-plane when it applies, always (error if not), never.
 SYMMETRY_MODES = ("auto", "off", "on")
 
