@@ -90,6 +90,8 @@ def test_symmetry_refused_when_joint1_is_off_the_base_axis():
     assert xml != urdf
     shifted = smm_pin.Robot.from_urdf_string(xml, frame="ee")
     assert "not a rotation about the base z axis" in symmetry_reason(shifted, "position")
+    with pytest.raises(InvalidParameter, match="workers can load"):  # no file to reload
+        compute_map(shifted, [[0.2, 0, 0.3]], Path("unused"), scheduler="serial")
 
 
 def test_half_plane_groups_by_radius_and_height():

@@ -49,6 +49,8 @@ __all__ = [
 
 #: Default targets per Dask task, per method (fewer when there are few targets per worker).
 BATCH_SIZES = {"sweep": 32, "ca": 1, "hybrid": 2}
+#: How long a map waits for the first worker of a cluster [s].
+WORKER_WAIT_S = 60.0
 #: ``symmetry`` choices: use the half-plane when it applies, always (error if not), never.
 SYMMETRY_MODES = ("auto", "off", "on")
 
@@ -228,7 +230,12 @@ def compute_map(
     if not isinstance(progress, bool):
         raise InvalidParameter("progress", progress, "True or False")
     if isinstance(robot, Robot):
+        if robot.source == "<string>":
+            raise InvalidParameter(
+                "robot", robot.name, "a robot workers can load again: a name or a URDF path"
+            )
         locked_joints = list(robot.locked_joints) if locked_joints is None else locked_joints
+        frame = robot.default_frame if frame is None else frame
         robot_obj, source = robot, robot.source
     else:
         source = str(robot)
@@ -377,6 +384,14 @@ def _run_dask(client, spec, pending, batch_size, write) -> None:
 
     futures: list = []
     try:
+        try:
+            client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+        except TimeoutError as err:
+            raise InvalidParameter(
+                "--scheduler",
+                client.scheduler.address,
+                f"a scheduler with workers (none joined within {WORKER_WAIT_S:g} s)",
+            ) from err
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         size = batch_size or max(
             1, min(BATCH_SIZES[spec["method"]], math.ceil(len(pending) / (2 * n_workers)))
