@@ -210,7 +210,7 @@ def test_a_cluster_without_workers_is_refused(tmp_path, monkeypatch):
     from smm_pin.workspace import engine
 
     monkeypatch.setattr(engine, "WORKER_WAIT_S", 0.5)
-    with LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=None) as lc:
+    with LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address="127.0.0.1:0") as lc:
         with Client(lc) as client, pytest.raises(InvalidParameter, match="none joined"):
             compute_map("dh5", [[0.2, 0, 0.3]], tmp_path / "m", scheduler=client)
     assert read_map(tmp_path / "m").empty  # the map is there, resumable, with no rows

@@ -145,7 +145,7 @@ def open_client(scheduler, workers: int | None, log: Callable[[str], None]):
             processes=True,
             host="127.0.0.1",
             scheduler_port=0,
-            dashboard_address="127.0.0.1:0" if has_bokeh else None,
+            dashboard_address="127.0.0.1:0",  # a free port (the dashboard itself needs bokeh)
             silence_logs=logging.ERROR,
         )
     client = Client(cluster)
