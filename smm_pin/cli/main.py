@@ -34,6 +34,7 @@ COMMANDS: tuple[str, ...] = (
     "ca",
     "hybrid",
     "compare",
+    "map",
     "path",
     "animate",
     "plot",
