@@ -273,7 +273,8 @@ class AxisTask(Task):
         e1 = np.cross(self.direction, helper)
         e1 /= np.linalg.norm(e1)
         self._perp = np.vstack([e1, np.cross(self.direction, e1)])
-        self._perp_rows = self._perp.tolist()  # plain floats for the hot-path cross products
+        # u × e = Σ_i u_i (e_i × e): the rows u × e1, u × e2 as one product (6, 3) @ u
+        self._cross_rows = np.vstack([np.cross(np.eye(3), e).T for e in self._perp])
         self._axis_index = _AXES[tool_axis]
         super().__init__(robot, frame)
 
@@ -286,15 +287,14 @@ class AxisTask(Task):
         """Residual (5,) and Jacobian (5, n)."""
         placement, jac = self.robot.frame_jacobian(q, self.frame)
         u = placement.rotation[:, self._axis_index]
-        # du/dt = ω × u, so d(e·u)/dt = (u × e) · ω. The rows u × e_k in plain floats
-        # (the same products and differences as np.cross, without its overhead).
-        u0, u1, u2 = u.tolist()
-        cross = np.array(
-            [[u1 * z - u2 * y, u2 * x - u0 * z, u0 * y - u1 * x] for x, y, z in self._perp_rows]
-        )
-        j_dir = cross @ jac[3:]
-        f = np.concatenate([placement.translation - self.position, self._perp @ u])
-        return f, np.vstack([jac[:3], j_dir])
+        # du/dt = ω × u, so d(e·u)/dt = (u × e) · ω; filled in place (hot path)
+        out = np.empty((5, jac.shape[1]))
+        out[:3] = jac[:3]
+        np.matmul((self._cross_rows @ u).reshape(2, 3), jac[3:], out=out[3:])
+        f = np.empty(5)
+        np.subtract(placement.translation, self.position, out=f[:3])
+        np.matmul(self._perp, u, out=f[3:])
+        return f, out
 
     def error(self, q: ArrayLike) -> float:
         """‖[p(q) − p*, u(q) − d]‖: zero only with the axis pointing along d, not against."""

@@ -55,6 +55,10 @@ from .polytope import ChartDomain, Polygon, make_domain
 
 __all__ = ["AtlasBuilder", "check_parameters", "limit_fraction"]
 
+#: Step floor of a direction that has met a joint limit (the floor before issue 10):
+#: the chart is cut at the limit's linear estimate instead of stepping ever closer to
+#: it (the part of the ball between the centre and the limit is < 0.1 σ deep).
+LIMIT_ALPHA_MIN = 0.1
 #: Newton step budget of φ_c (as :func:`~smm_pin.atlas.chart.chart_point`).
 _CHART_MAX_ITER = 20
 
@@ -178,6 +182,7 @@ class AtlasBuilder:
         self._all_periodic = bool(self.periodic.all())
         self._any_bounded = bool(self.bounded.any())
         self.cos_theta = math.cos(self.theta)
+        self._limit_floor = max(self.alpha_min, LIMIT_ALPHA_MIN)
         n = self.robot.nq
         self.charts: list[Chart] = []
         self.residuals: list[float] = []
@@ -273,7 +278,8 @@ class AtlasBuilder:
         sigma, tol, beta, epsilon = self.sigma, self.tol, self.beta, self.epsilon
         perf = time.perf_counter
         last, bound, singular = alpha, None, False
-        while alpha >= self.alpha_min:
+        floor = self.alpha_min  # raised to the limit floor once a step has met a limit
+        while alpha >= floor:
             last = alpha
             coords = (alpha * sigma) * u
             t0 = perf()
@@ -298,6 +304,7 @@ class AtlasBuilder:
                 )
                 bound = frac * alpha if bound is None else min(bound, frac * alpha)
                 alpha *= min(beta, 0.95 * frac) if frac > 0 else 0.0
+                floor = self._limit_floor
                 continue
             # the Jacobian of project()'s last kinematics pass, when it was at p.q
             new_basis = tangent_from_jacobian(task.jacobian(p.q)).basis

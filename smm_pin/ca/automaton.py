@@ -76,7 +76,13 @@ from .grid import CellGrid
 from .keyset import KeyMap
 from .seeding import limit_face_sample, project_seeds, stratified_sample
 
-__all__ = ["RANK_RTOL", "SEED_BYTES_PER_COORDINATE", "cellular_automata"]
+__all__ = [
+    "MIN_TOP_UP",
+    "RANK_RTOL",
+    "SEED_BYTES_PER_COORDINATE",
+    "cellular_automata",
+    "top_up_size",
+]
 
 #: Relative threshold of the numerical rank: singular values σ_i > RANK_RTOL · σ_1 count.
 #: Regular dh5 points have σ_min/σ_1 ≥ 5e-3 at [0, 0, 0.5]; the singular circle's
@@ -86,6 +92,8 @@ RANK_RTOL = 1e-4
 #: 1.5 S samples, index grids, copies and projections, ≈ 15 float64 arrays of S × n
 #: (measured: S = 10⁶ on dh5 peaks ≈ 0.5 GB above the start).
 SEED_BYTES_PER_COORDINATE = 120
+#: Fewest box samples of a top-up round (see :func:`top_up_size`).
+MIN_TOP_UP = 64
 
 
 class _Cells:
@@ -128,6 +136,31 @@ def _component_ranks(
     return ranks
 
 
+def top_up_size(summary: dict, min_hits: int, hits: int, samples: int, seeds: int) -> int:
+    """Box samples of the next seeding round.
+
+    A full round (``seeds``) unless the Good–Turing bound already holds and only
+    hits are short of ``min_hits``: then twice the samples those missing hits
+    need at the hit rate so far (at least :data:`MIN_TOP_UP`, at most ``seeds``).
+    The stopping rule is unchanged (the next round's hits are counted and U
+    recomputed; a new singleton makes the round after it full again).
+
+    Args:
+        summary: :func:`~smm_pin.unseen.completeness_summary` of the hits so far.
+        min_hits: hits the bound needs, ⌈3 / bound⌉.
+        hits: converged samples so far.
+        samples: samples drawn so far (box and limit faces).
+        seeds: box samples of a full round.
+
+    Returns:
+        The number of box samples to draw (the limit faces get their share of it).
+    """
+    if hits == 0 or summary["unseen_mass"] > summary["unseen_bound"] or hits >= min_hits:
+        return seeds
+    need = 2.0 * (min_hits - hits) * samples / hits
+    return int(min(seeds, max(MIN_TOP_UP, math.ceil(need))))
+
+
 def cellular_automata(
     task: Task,
     *,
@@ -160,7 +193,8 @@ def cellular_automata(
         task: the task (position, pose or axis) on any URDF robot.
         cell: cell side h [rad], or one per joint (n,) (each side is shrunk so the
             joint's range is an integer number of cells; prismatic joints in m).
-        seeds: stratified box samples per round (see :mod:`smm_pin.ca.seeding`).
+        seeds: stratified box samples per round (see :mod:`smm_pin.ca.seeding`); a
+            round that only tops up the hits is smaller (:func:`top_up_size`).
         seed: random seed of the sample.
         max_cells: stop after this many occupied cells (``info["complete"]`` False).
         margin: enlargement of a face, in cell sides, for the linear candidate bound.
@@ -234,6 +268,7 @@ def cellular_automata(
     n_samples = n_box = n_face = 0
     best_error = np.inf
     rounds = 0
+    round_seeds = int(seeds)  # box samples of the next round
     summary: dict = {}
     labels = np.zeros(0, dtype=np.int64)
     bar = None
@@ -243,11 +278,13 @@ def cellular_automata(
         bar = tqdm(total=None, unit="cell", file=sys.stderr, desc="ca", dynamic_ncols=True)
     while True:
         rounds += 1
-        box = stratified_sample(robot, int(seeds), rng)
-        face, face_axis = limit_face_sample(robot, round(limit_share * seeds), rng)
+        box = stratified_sample(robot, round_seeds, rng)
+        face, face_axis = limit_face_sample(robot, round(limit_share * round_seeds), rng)
         starts = np.concatenate([box, face])
         fixed = np.concatenate([np.full(box.shape[0], -1, dtype=np.int64), face_axis])
-        sp = project_seeds(btask, starts, tol=tol, batch=max(batch, 256), fixed=fixed)
+        # one block for a round of the default size: a short last block would pay the
+        # per-iteration overhead of up to 60 steps for a few rows
+        sp = project_seeds(btask, starts, tol=tol, batch=max(batch, 2048), fixed=fixed)
         n_samples += starts.shape[0]
         n_box += box.shape[0]
         n_face += face.shape[0]
@@ -326,6 +363,7 @@ def cellular_automata(
         nothing = not seed_keys.size  # no sample converged: more rounds would not help
         if summary["complete"] or capped or nothing or rounds >= max_rounds:
             break
+        round_seeds = top_up_size(summary, min_hits, seed_keys.size, n_samples, int(seeds))
     if bar is not None:
         bar.close()
     complete = bool(summary["complete"]) and bool(head >= cells.size)
