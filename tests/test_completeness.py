@@ -127,6 +127,37 @@ def test_ca_tiny_seed_budget_is_not_complete(panda):
     assert ca.n_components < ref.count  # and it is indeed incomplete
 
 
+def test_ca_top_up_round_size():
+    """A short round only when the bound holds and just hits are short (the rule by hand)."""
+    from smm_pin.ca.automaton import MIN_TOP_UP, top_up_size
+
+    met = {"unseen_mass": 0.0, "unseen_bound": 0.01}
+    # 18 hits missing at 282 hits per 1088 samples: 2 · 18 · 1088 / 282 = 138.9
+    assert top_up_size(met, 300, 282, 1088, 1024) == 139
+    assert top_up_size(met, 300, 299, 1088, 1024) == MIN_TOP_UP
+    assert top_up_size(met, 300, 10, 1088, 1024) == 1024  # never above a full round
+    assert top_up_size(met, 300, 0, 1088, 1024) == 1024  # no hit rate yet
+    not_met = {"unseen_mass": 0.02, "unseen_bound": 0.01}
+    assert top_up_size(not_met, 300, 282, 1088, 1024) == 1024
+
+
+def test_ca_top_up_round_still_meets_the_rule():
+    """Panda axis task (the atlas bench): the second round tops up, the rule still holds."""
+    from smm_pin.atlas.bench import panda_axis_task
+    from smm_pin.ca.seeding import limit_face_sample, stratified_sample
+
+    ca = cellular_automata(panda_axis_task(), cell=0.2, seeds=1024)
+    info = ca.info
+    assert info["seed_rounds"] == 2 and info["complete"] is True
+    assert info["samples"] >= info["min_hits"] == 300
+    assert info["unseen_mass"] <= info["unseen_bound"]
+    # a full second round would have doubled the first round's samples
+    robot, rng = panda_axis_task().robot, np.random.default_rng(0)
+    first = stratified_sample(robot, 1024, rng).shape[0]
+    first += limit_face_sample(robot, 256, rng)[0].shape[0]
+    assert first < info["seed_samples"] < 1.5 * first
+
+
 def test_ca_max_cells_cap_is_not_complete(paper_task):
     ca = cellular_automata(paper_task, cell=0.1, max_cells=500)
     assert ca.info["max_cells_hit"] is True and ca.info["complete"] is False

@@ -5,9 +5,10 @@
   onto the limit (and its task error re-checked against :data:`CLAMPED_TOL`);
 - :func:`first_good_seed`: the first of several candidate points of one
   component that makes a valid seed (a bad candidate is skipped, never fatal);
-- :func:`random_seeds`: Newton projections (damped steps) from uniform random
-  starts in the joint box, kept when they converge inside the limits (clamped
-  as above) away from singularities.
+- :func:`random_seeds`: Newton projections (damped steps; batched,
+  :func:`smm_pin.batch_kinematics.newton_project`, for position, pose and axis
+  tasks) from uniform random starts in the joint box, kept when they converge
+  inside the limits (clamped as above) away from singularities.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidParameter, SingularConfiguration, SmmError
 from ..newton import project
-from ..tasks import Task
+from ..tasks import AxisTask, PoseTask, PositionTask, Task
 from .chart import tangent_space
 
 __all__ = [
@@ -61,15 +62,19 @@ def clamp_to_limits(robot, q: NDArray[np.float64]) -> NDArray[np.float64] | None
 
 def _settle(task: Task, q0: NDArray[np.float64], tol: float):
     """Project q0; clamp a result a hair past a limit. Returns (q, error) or a reason."""
-    robot = task.robot
     p = project(task, q0, tol=tol, max_iter=SEED_MAX_ITER, max_step=SEED_MAX_STEP)
     if not p.converged:
         return f"Newton did not converge (error {p.error:.3g})"
-    q = clamp_to_limits(robot, p.q)
+    return _settled(task, p.q, p.error, tol)
+
+
+def _settled(task: Task, q_on: NDArray[np.float64], error: float, tol: float):
+    """A converged projection q_on, clamped when a hair past a limit: (q, error) or a reason."""
+    q = clamp_to_limits(task.robot, q_on)
     if q is None:
         return "outside the joint limits"
-    if q is p.q:
-        return p.q, p.error
+    if q is q_on:
+        return q_on, error
     err = task.error(q)
     if err > max(CLAMPED_TOL, 10.0 * tol):
         return f"outside the joint limits (clamped onto them, error {err:.3g} > {CLAMPED_TOL:g})"
@@ -150,10 +155,26 @@ def random_seeds(
     Returns:
         ``(q, error)`` pairs, on the manifold, inside limits, not singular.
     """
+    from ..batch_kinematics import BatchTask, newton_project
+
     robot = task.robot
+    starts = robot.random_configurations(int(count), rng)
+    if type(task) in (PositionTask, PoseTask, AxisTask):  # batched: one block per call
+        pr = newton_project(
+            BatchTask(task),
+            starts,
+            tol=tol,
+            max_iter=SEED_MAX_ITER,
+            max_step=SEED_MAX_STEP,
+            clip=False,
+        )
+        settled_all = [
+            _settled(task, pr.q[i], float(pr.error[i]), tol) for i in np.flatnonzero(pr.converged)
+        ]
+    else:
+        settled_all = [_settle(task, q0, tol) for q0 in starts]
     out = []
-    for q0 in robot.random_configurations(int(count), rng):
-        settled = _settle(task, q0, tol)
+    for settled in settled_all:
         if isinstance(settled, str) or tangent_space(task, settled[0]).singular:
             continue
         out.append(settled)
