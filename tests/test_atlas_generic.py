@@ -155,3 +155,21 @@ def test_r3_atlas_with_general_polytopes(ur5):
     assert task.errors(res.q).max() <= 1e-10
     off = res.arrays["chart_vertex_offsets"]
     assert np.all(np.diff(off) >= 4)  # 3-D polytopes
+
+
+def test_limit_floor_still_covers_the_limit_faces():
+    """Charts toward a limit stop at the limit floor: the limits stay within σ of a chart."""
+    from smm_pin.ca import cellular_automata
+
+    task = panda_axis_task()
+    robot = task.robot
+    res = all_components(task)
+    assert res.info["complete"] and res.info["cuts_at_limit"] > 0
+    # an independent finder's points on the joint-limit faces (another cell, another seed)
+    ca = cellular_automata(task, cell=0.15, seeds=1024, seed=1)
+    bounded = ~robot.periodic
+    gap = np.minimum(ca.q - robot.lower, robot.upper - ca.q)[:, bounded].min(axis=1)
+    on_limit = ca.q[gap <= 1e-9]
+    assert on_limit.shape[0] > 10
+    d = smm_pin.neighbors.coverage_distance(on_limit, res.q, robot.periodic)
+    assert d.max() <= 0.3  # σ

@@ -12,7 +12,8 @@ the ball, a candidate r = α σ v/‖v‖ is mapped to q_i = φ_c(r) and accepte
 - q_i is not singular (rank J = m) and Newton converged;
 
 otherwise α ← β α (for a limit violation, at once to the fraction of the
-step that stays inside) until α < α_min (the step floor, default 0.01), where
+step that stays inside, and then only down to the limit floor
+:data:`LIMIT_ALPHA_MIN` = 0.1) until α < α_min (the step floor, default 0.01), where
 the chart's domain is cut by the half-space v̂·x ≤ α σ: the chart meets a
 boundary and stops there. Each cut is logged by cause (joint limit,
 singularity, or the floor: a warning with its configuration;
@@ -53,7 +54,7 @@ from .chart import (
 from .cuts import DEFAULT_ALPHA_MIN, CutLog
 from .polytope import ChartDomain, Polygon, make_domain
 
-__all__ = ["AtlasBuilder", "check_parameters", "limit_fraction"]
+__all__ = ["AtlasBuilder", "LIMIT_ALPHA_MIN", "check_parameters", "limit_fraction"]
 
 #: Step floor of a direction that has met a joint limit (the floor before issue 10):
 #: the chart is cut at the limit's linear estimate instead of stepping ever closer to

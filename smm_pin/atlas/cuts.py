@@ -6,7 +6,10 @@ down to the floor α_min (default :data:`DEFAULT_ALPHA_MIN`), before they cut
 a chart. A cut has one of three causes:
 
 - ``limit``: a step left the joint box (condition C3): the step shrinks at
-  once to the fraction that stays inside, and on down to α_min;
+  once to the fraction that stays inside, and on down to the limit floor
+  (:data:`smm_pin.atlas.atlas.LIMIT_ALPHA_MIN` = 0.1, the old α_min; the
+  :class:`~smm_pin.atlas.atlas.AtlasBuilder` only), then the chart is cut at
+  the limit's linear estimate;
 - ``singular``: a step landed where the task Jacobian lost rank;
 - ``floor``: every step down to α_min σ failed Newton, C1 or C2 without
   meeting a limit or a singularity. The manifold may go on there (a bend too
