@@ -40,6 +40,7 @@ from .targets import Targets
 
 __all__ = [
     "BATCH_SIZES",
+    "LOCAL_CLUSTER_CONFIG",
     "SYMMETRY_MODES",
     "WorkerSetupError",
     "compute_map",
@@ -47,8 +48,18 @@ __all__ = [
     "worker_environ",
 ]
 
-#: Default targets per Dask task, per method (fewer when there are few targets per worker).
-BATCH_SIZES = {"sweep": 32, "ca": 1, "hybrid": 2}
+#: Default targets per Dask task, per method (fewer when there are few targets per worker):
+#: about a second of work per task and per chunk (sweep ≈ 5–10 ms, CA 0.2–2 s per target).
+BATCH_SIZES = {"sweep": 128, "ca": 1, "hybrid": 2}
+#: Dask settings of the local cluster: no statistical profiler in the workers (it
+#: samples the task thread every 10 ms) and slower housekeeping timers (event-loop
+#: tick, system and memory monitors); together ≈ 10 % of a sweep map's CPU here.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 #: How long a map waits for the first worker of a cluster [s].
 WORKER_WAIT_S = 60.0
 #: ``symmetry`` choices: use the half-plane when it applies, always (error if not), never.
@@ -138,7 +149,8 @@ def open_client(scheduler, workers: int | None, log: Callable[[str], None]):
 
     has_bokeh = importlib.util.find_spec("bokeh") is not None
     n = workers or os.cpu_count() or 1
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
+    config = {**LOCAL_CLUSTER_CONFIG, "distributed.nanny.pre-spawn-environ": worker_environ()}
+    with dask.config.set(config):  # the nannies pass it on to their worker processes
         cluster = LocalCluster(
             n_workers=n,
             threads_per_worker=1,
