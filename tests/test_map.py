@@ -300,3 +300,36 @@ def test_hybrid_map_measures_chart_areas(dh5, tmp_path):
     row = df.iloc[0]
     assert row["components"] == sweep(smm_pin.PositionTask(dh5, TARGETS[0])).n_components == 2
     assert all(m > 0 for m in row["component_measure"]) and row["max_residual"] <= 1e-9
+
+
+def _fd_singular(robot, q, h=1e-5) -> bool:
+    """σ_min/σ_max ≤ 1e-6 of a central-difference position Jacobian (not the engine's code)."""
+    cols = [(robot.frame_position(q + h * e) - robot.frame_position(q - h * e)) / (2 * h)
+            for e in np.eye(robot.nq)]  # fmt: skip
+    s = np.linalg.svd(np.array(cols).T, compute_uv=False)
+    return bool(s[-1] <= 1e-6 * s[0])
+
+
+def test_row_sizes_and_singular_flag_against_finite_differences(dh5):
+    from smm_pin.manifold import ManifoldSet
+    from smm_pin.workspace.compute import result_row
+
+    rng = np.random.default_rng(13)
+    regular = rng.uniform(dh5.lower, dh5.upper, size=(4, dh5.nq))
+    assert not any(_fd_singular(dh5, q) for q in regular)
+    stretched = np.zeros(dh5.nq)  # dh5 at q = 0: the position Jacobian has rank 2
+    assert _fd_singular(dh5, stretched)
+    task = smm_pin.PositionTask(dh5, dh5.frame_position(regular[0]))
+    kw = {"method": "ca", "robot": "dh5", "task": task.to_dict(), "joint_names": dh5.joint_names,
+          "params": {"cell": 0.1}}  # fmt: skip
+    for q, singular in ((regular, False), (np.vstack([regular, stretched]), True)):
+        comp = [0, 0, 2, -1, 2][: len(q)]  # label 1 absent, one noise point
+        row = result_row(ManifoldSet(q=q, component=comp, **kw), task)
+        assert row["singular"] is singular and row["singular_source"] == "sample"
+        assert row["components"] == 2 and row["component_sizes"] == [2, len(q) - 3]
+        assert row["noise_points"] == 1
+    many = rng.integers(-1, 40, size=500)  # many labels: the bincount path
+    row = result_row(ManifoldSet(q=rng.uniform(-1, 1, (500, dh5.nq)), component=many, **kw), task)
+    present = sorted(set(many.tolist()) - {-1})
+    assert row["components"] == len(present)
+    assert row["component_sizes"] == [int(np.sum(many == k)) for k in present]
