@@ -149,10 +149,11 @@ class SingularConfiguration(SmmError, ArithmeticError):
 class NoPluginForRobot(SmmError, LookupError):
     """The sweep was asked for a robot that no closed-form plugin models."""
 
-    def __init__(self, robot: str, plugins: Sequence[str]) -> None:
+    def __init__(self, robot: str, plugins: Sequence[str], hint: str | None = None) -> None:
         super().__init__(
             f"no sweep plugin models robot {robot!r}; plugins: {_listing(list(plugins))}; "
-            "use the atlas or ca method, or register a plugin"
+            + (f"{hint}; " if hint else "")
+            + "use the atlas or ca method, or register a plugin"
         )
         self.robot = robot
         self.plugins = list(plugins)

@@ -5,8 +5,12 @@
   :func:`plugins` — the plugin API for another arm's closed form.
 - :class:`Dh5Plugin` — the paper's 5-DOF arm (q4, q5 swept, four branches),
   registered on import.
+- :class:`SsikPlugin` — 7-DOF arms solved by the optional library ssik (Panda,
+  FR3, iiwa, …; pose and axis tasks), registered on import, active when ssik
+  is installed (``pip install 'smm_pin[analytic]'``).
 """
 
+from .analytic import SsikPlugin
 from .dh5 import Dh5Plugin
 from .driver import sweep
 from .plugin import (
@@ -20,11 +24,13 @@ from .plugin import (
 )
 
 register_plugin(Dh5Plugin())
+register_plugin(SsikPlugin())
 
 __all__ = [
     "Dh5Plugin",
     "GridSolutions",
     "Solutions",
+    "SsikPlugin",
     "SweepPlugin",
     "find_plugin",
     "plugins",

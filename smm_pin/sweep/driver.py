@@ -143,8 +143,7 @@ def run_grid(
     Returns:
         The raw sweep.
     """
-    axes = [np.linspace(robot.lower[j], robot.upper[j], n) for j in plugin.swept]
-    closed = [bool(robot.periodic[j]) for j in plugin.swept]
+    axes, closed = plugin.grid_axes(robot, n)
     shape = tuple(a.size for a in axes)
     nb, nj, nk = plugin.n_branches, robot.nq, len(plugin.folds)
     row_cells = math.prod(shape[1:])
@@ -302,28 +301,31 @@ def sweep(
     robot = task.robot
     plug = plugin if plugin is not None else find_plugin(robot, task.frame)
     if plug is None:
-        raise NoPluginForRobot(robot.source, plugins())
+        from .analytic import missing_extra_hint
+
+        raise NoPluginForRobot(robot.source, plugins(), hint=missing_extra_hint(robot))
     if task.kind not in plug.task_kinds:
         kinds = ", ".join(plug.task_kinds)
         raise InvalidParameter("task kind", task.kind, f"one of {kinds} (sweep plugin {plug.name})")
+    plug = plug.bind(task)
     target = np.asarray(task.target_numbers(), dtype=float)
     empty_reason = plug.check_target(target)
     params = {"n": n, "cluster": cluster, "refine": bool(refine), "plugin": plug.name}
     info: dict = {
-        "swept_joints": [robot.joint_names[j] for j in plug.swept],
-        "grid": [n] * len(plug.swept),
-        "cells": n ** len(plug.swept),
+        "swept_joints": plug.coordinate_names(robot),
+        "grid": [n] * len(plug.coordinate_names(robot)),
+        "cells": n ** len(plug.coordinate_names(robot)),
         "branches": plug.n_branches,
     }
-    warnings = list(plug.warnings(target))
-    junctions = list(plug.junctions(target))
-    if junctions:
-        info["junctions"] = len(junctions)
 
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     grid = run_grid(plug, robot, target, n, chunk_cells=chunk_cells, progress=progress)
     timings["sweep_s"] = time.perf_counter() - t0
+    warnings = list(plug.warnings(target))  # after the grid: a plugin may find junctions there
+    junctions = list(plug.junctions(target))
+    if junctions:
+        info["junctions"] = len(junctions)
     q = grid.q
     p_grid = q.shape[0]
     info["valid_cells"] = grid.solved_cells

@@ -218,6 +218,22 @@ class SweepPlugin(ABC):
         cells = np.flatnonzero(sol.valid.any(axis=1))
         return GridSolutions(shape, (sol.margins >= 0.0).T, cells, sol.q[cells], sol.valid[cells])
 
+    def bind(self, task) -> SweepPlugin:
+        """The plugin that sweeps ``task`` (default: this one; ssik's builds one per task)."""
+        return self
+
+    def grid_axes(self, robot: Robot, n: int) -> tuple[list[NDArray[np.float64]], list[bool]]:
+        """Values of each grid axis and whether it is a closed full turn.
+
+        The default: N values over each swept joint's range, both ends included.
+        """
+        axes = [np.linspace(robot.lower[j], robot.upper[j], n) for j in self.swept]
+        return axes, [bool(robot.periodic[j]) for j in self.swept]
+
+    def coordinate_names(self, robot: Robot) -> list[str]:
+        """Names of the grid axes (default: the swept joints' names)."""
+        return [robot.joint_names[j] for j in self.swept]
+
     def matches(self, robot: Robot, frame: str | None = None) -> bool:
         """Whether ``robot``'s ``frame`` follows this plugin's closed form.
 

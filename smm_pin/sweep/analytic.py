@@ -1,0 +1,444 @@
+"""Analytic sweeps of real 7-DOF arms, backed by the closed-form IK library ssik.
+
+A 7R arm holding a pose has a one-parameter self-motion. ssik (an optional
+extra: ``pip install 'smm_pin[analytic]'``) gives every closed-form branch of
+it as a *chart* ``q(t)`` over a redundancy coordinate ``t``: the last joint
+for the Franka Panda and FR3 (``seven_r.spherical_shoulder``), the elbow
+swivel angle for exactly-concurrent SRS arms (KUKA iiwa, …, ``seven_r.srs``).
+That is the paper's sweep, generalised:
+
+- **pose task** (r = 1): the grid is N values of ``t``; every branch slot at
+  every value is one point. Branch slots are the chart labels' sign bits
+  (elbow, shoulder, wrist: 8 slots); charts of one slot on disjoint ``t``
+  intervals share it.
+- **axis task** (r = 2): the grid is (spin about the tool axis) × ``t``; each
+  spin value gives a pose, solved as above.
+
+Folds: where a chart's domain ends inside the range of ``t`` two branch slots
+meet (a double root of a subproblem). Each fold is found exactly from the
+chart domains of the pose (per spin row for the axis task), and handed to the
+driver as a *junction* (:meth:`SweepPlugin.junctions`) with the pair of slots
+that meet there, so the grid clustering glues them; ``refine=True`` adds a rib
+of points on both slots, spaced as ``t_fold ± D u²``. Joint limits split
+components as for every sweep (the driver's filter); a fold whose
+configuration is outside the limits glues nothing.
+
+Accuracy: ssik closes FK to ~1e-13 away from folds and to ~1e-7 at a fold
+(a double root). Every point is checked with the batched twin of Pinocchio's
+FK (:class:`~smm_pin.batch_kinematics.BatchTask`); points above
+:data:`POLISH_ABOVE` are polished by Newton projection and dropped unless they
+reach :data:`ACCEPT_ERROR`. So every configuration returned satisfies the task
+to ≤ 1e-10 (m / rad).
+
+Recognition is by kinematics: :meth:`SsikPlugin.matches` compares the robot's
+Pinocchio FK at its task frame with the FK of each chart-capable 7-DOF arm
+ssik ships (and of ``ssik.Manipulator.from_urdf`` on the robot's own URDF file),
+allowing one fixed tool transform between ssik's flange and the task frame.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ..angles import wrap_to_pi
+from ..exceptions import InvalidParameter
+from .driver import _limit_fixer
+from .plugin import MATCH_TOL, GridSolutions, Solutions, SweepPlugin
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..robot import Robot
+    from ..tasks import Task
+
+__all__ = [
+    "ACCEPT_ERROR",
+    "AnalyticArm",
+    "FOLD_TOL",
+    "INSTALL_HINT",
+    "POLISH_ABOVE",
+    "SsikPlugin",
+    "analytic_arm",
+    "missing_extra_hint",
+    "ssik_available",
+]
+
+#: How to get the optional library.
+INSTALL_HINT = "pip install 'smm_pin[analytic]'"
+#: Points whose task error exceeds this are polished by Newton projection [m / rad].
+POLISH_ABOVE = 1e-11
+#: Points whose task error still exceeds this after polishing are dropped [m / rad].
+ACCEPT_ERROR = 1e-10
+#: Two branch slots meet at a fold when their configurations there are this close [rad].
+FOLD_TOL = 1e-3
+#: ssik solvers whose branches are closed-form charts.
+CHART_SOLVERS = ("seven_r.spherical_shoulder", "seven_r.srs")
+#: Rib points per fold side at most (``refine=True``).
+MAX_RIB = 64
+#: Branch slots: 3 sign bits of a chart label.
+N_SLOTS = 8
+
+
+def ssik_available() -> bool:
+    """True when the optional closed-form IK library ssik imports."""
+    try:
+        import ssik  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@dataclass
+class AnalyticArm:
+    """An ssik arm recognised as a robot's kinematics.
+
+    Attributes:
+        name: ssik's arm name (``franka_panda_ik``, ``iiwa14_ik``, ``urdf``).
+        manipulator: the ``ssik.Manipulator``.
+        tool: 4×4 transform from ssik's flange to the task frame.
+        parameter: ssik's redundancy coordinate, ``q6`` (the last joint) or ``swivel``.
+    """
+
+    name: str
+    manipulator: Any
+    tool: NDArray[np.float64]
+
+    @property
+    def parameter(self) -> str:
+        """``q6`` for spherical-shoulder arms, ``swivel`` for SRS arms."""
+        return "q6" if self.manipulator.solver_name == "seven_r.spherical_shoulder" else "swivel"
+
+    def charts(self, pose: NDArray[np.float64]) -> Any:
+        """The self-motion manifold (ssik's charts) at a task-frame pose (4×4)."""
+        return self.manipulator.self_motion(pose @ np.linalg.inv(self.tool))
+
+
+_ARMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _candidates(robot: Robot):
+    """The ssik manipulators to try: the 7-DOF prebuilt chart arms, then the robot's URDF."""
+    import ssik
+
+    for arm in ssik.list_arms():
+        if arm.dof == 7:
+            try:
+                m = ssik.Manipulator.from_prebuilt(arm.name)
+            except (ValueError, ImportError):  # pragma: no cover - a broken artifact
+                continue
+            if m.solver_name in CHART_SOLVERS:
+                yield arm.name, m
+    src = str(robot.source)
+    if src.lower().endswith((".urdf", ".xml")):
+        try:
+            m = ssik.Manipulator.from_urdf(src)
+        except Exception:  # any failure means "not an arm ssik solves"
+            return
+        if m.solver_name in CHART_SOLVERS and not robot.locked_joints:
+            yield "urdf", m
+
+
+def analytic_arm(robot: Robot, frame: str | None = None) -> AnalyticArm | None:
+    """The ssik arm whose kinematics are the robot's at ``frame``, or None (cached).
+
+    A match: at six fixed configurations (one the zero configuration) the
+    robot's Pinocchio placement of ``frame`` equals ssik's flange placement
+    times one fixed tool transform, to :data:`~smm_pin.sweep.plugin.MATCH_TOL`.
+    """
+    if robot.nq != 7 or any(k != "revolute" for k in robot.joint_kinds) or not ssik_available():
+        return None
+    frame = frame or robot.default_frame
+    known = _ARMS.setdefault(robot, {})
+    if frame in known:
+        return known[frame]
+    qs = np.random.default_rng(20250101).uniform(-math.pi, math.pi, size=(6, 7))
+    qs[0] = 0.0
+    want = [robot.frame_placement(q, frame).homogeneous for q in qs]
+    found = None
+    for name, m in _candidates(robot):
+        tool = np.linalg.inv(m.fk(qs[0])) @ want[0]
+        err = max(np.max(np.abs(m.fk(q) @ tool - w)) for q, w in zip(qs, want, strict=True))
+        if err < MATCH_TOL:
+            found = AnalyticArm(name, m, tool)
+            break
+    known[frame] = found
+    return found
+
+
+def missing_extra_hint(robot: Robot) -> str | None:
+    """When ssik is missing and the robot is a 7R arm: how to get the analytic sweep."""
+    if ssik_available() or robot.nq != 7 or any(k != "revolute" for k in robot.joint_kinds):
+        return None
+    return f"the analytic sweep of 7-DOF arms needs the optional library ssik: {INSTALL_HINT}"
+
+
+def _axis_rotation(direction: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
+    """A rotation whose column ``axis`` is ``direction`` (unit)."""
+    helper = np.eye(3)[int(np.argmin(np.abs(direction)))]
+    e1 = np.cross(direction, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(direction, e1)
+    cols = [e1, e2, direction]  # right-handed (e1, e2, d)
+    order = {2: (0, 1, 2), 0: (2, 0, 1), 1: (1, 2, 0)}[axis]  # cyclic: keeps det = +1
+    return np.stack([cols[order.index(i)] for i in range(3)], axis=1)
+
+
+class SsikPlugin(SweepPlugin):
+    """The registered entry for ssik's arms; :meth:`bind` gives the plugin for one task."""
+
+    name = "ssik"
+    description = "7-DOF arms solved in closed form by ssik (Panda, FR3, iiwa, …); pose, axis"
+    task_kinds = ("pose", "axis")
+    n_joints = 7
+    swept = (6,)
+    n_branches = N_SLOTS
+
+    def matches(self, robot: Robot, frame: str | None = None) -> bool:
+        """True when ssik is installed and one of its chart arms is the robot's kinematics."""
+        return analytic_arm(robot, frame) is not None
+
+    def forward(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Not available before :meth:`bind` (the task frame is not known)."""
+        raise InvalidParameter("ssik plugin", "unbound", "a plugin bound to a task (bind(task))")
+
+    def solve(self, target: NDArray[np.float64], params: NDArray[np.float64]) -> Solutions:
+        """Not available before :meth:`bind`."""
+        raise InvalidParameter("ssik plugin", "unbound", "a plugin bound to a task (bind(task))")
+
+    def bind(self, task: Task) -> SweepPlugin:
+        """The plugin for ``task``: a pose or axis sweep of the task's robot."""
+        arm = analytic_arm(task.robot, task.frame)
+        if arm is None:
+            raise InvalidParameter("robot", task.robot.source, "an arm ssik solves in closed form")
+        return _BoundSweep(arm, task)
+
+
+class _BoundSweep(SweepPlugin):
+    """The ssik sweep of one task (pose: t; axis: spin × t)."""
+
+    name = "ssik"
+    task_kinds = ("pose", "axis")
+    n_joints = 7
+    n_branches = N_SLOTS
+
+    def __init__(self, arm: AnalyticArm, task: Task) -> None:
+        from ..batch_kinematics import BatchKinematics, batch_task
+
+        self.arm = arm
+        self.task = task
+        self.robot = task.robot
+        self.description = f"ssik {arm.name} ({arm.manipulator.solver_name}), {task.kind} task"
+        self.joint = 6 if arm.parameter == "q6" else None
+        self.swept = (6,) if self.joint is not None else ()
+        self.btask = batch_task(task)
+        self.kin = BatchKinematics(task.robot, task.frame)
+        self.within = _limit_fixer(task.robot)
+        if task.kind == "pose":
+            self.base_pose = task.placement.homogeneous
+        else:
+            rot = _axis_rotation(task.direction, task._axis_index)
+            self.base_pose = pin.SE3(rot, task.position).homogeneous
+        self._junctions: list = []
+        self.polished = 0
+        self.dropped = 0
+
+    # -- the grid -------------------------------------------------------------------
+    def t_axis(self, n: int) -> tuple[NDArray[np.float64], bool]:
+        """Values of the redundancy coordinate (joint range, or the swivel circle)."""
+        if self.joint is not None:
+            j = self.joint
+            return np.linspace(self.robot.lower[j], self.robot.upper[j], n), bool(
+                self.robot.periodic[j]
+            )
+        return np.linspace(-math.pi, math.pi, n), True
+
+    def grid_axes(self, robot: Robot, n: int):
+        """Pose: (t,); axis: (spin, t), spin over [−π, π] both ends included."""
+        t, closed = self.t_axis(n)
+        if self.task.kind == "pose":
+            return [t], [closed]
+        return [np.linspace(-math.pi, math.pi, n), t], [True, closed]
+
+    def coordinate_names(self, robot: Robot) -> list[str]:
+        """Names of the grid axes."""
+        t = robot.joint_names[self.joint] if self.joint is not None else "swivel"
+        return [t] if self.task.kind == "pose" else ["spin", t]
+
+    def pose(self, spin: float = 0.0) -> NDArray[np.float64]:
+        """The task-frame pose at a spin about the tool axis (4×4)."""
+        if self.task.kind == "pose":
+            return self.base_pose
+        axis = np.zeros(3)
+        axis[self.task._axis_index] = spin
+        out = self.base_pose.copy()
+        out[:3, :3] = out[:3, :3] @ pin.exp3(axis)
+        return out
+
+    # -- evaluation -----------------------------------------------------------------
+    @staticmethod
+    def _slot(label: tuple[int, ...]) -> int:
+        """Slot of a chart label: its three sign bits (0/1 or ±1; ``1`` sets a bit)."""
+        e, s, w = (int(v) == 1 for v in label[:3])
+        return 4 * e + 2 * s + w
+
+    def _evaluate(self, manifold, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """All slots at values ``t`` (M,): shape (M, 8, 7), NaN where a slot has no point."""
+        q = np.full((t.size, N_SLOTS, 7), np.nan)
+        for label in manifold.labels():
+            chart = manifold.by_label(label)
+            v = np.asarray(chart.q(t), dtype=float).reshape(t.size, 7)
+            b = self._slot(label)
+            fill = np.isnan(q[:, b, 0]) & ~np.isnan(v).any(axis=1)
+            q[fill, b] = v[fill]
+        return q
+
+    def _accept(self, q: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Wrap, shift into limits, check by FK, polish; True where a point is kept (in place)."""
+        flat = q.reshape(-1, 7)
+        ok = ~np.isnan(flat).any(axis=1)
+        flat[ok] = wrap_to_pi(flat[ok])
+        if self.within is not None:
+            sub = flat[ok]
+            inside = self.within(sub)
+            flat[ok] = sub
+            ok[np.flatnonzero(ok)[~inside]] = False
+        idx = np.flatnonzero(ok)
+        if idx.size:
+            err = self.btask.errors(flat[idx])
+            bad = idx[err > POLISH_ABOVE]
+            if bad.size:
+                ok[bad] = self._polish(flat, bad)
+        return ok.reshape(q.shape[:-1])
+
+    def _polish(self, flat: NDArray[np.float64], rows: NDArray[np.intp]) -> NDArray[np.bool_]:
+        from ..batch_kinematics import newton_project
+
+        proj = newton_project(self.btask, flat[rows], tol=1e-13, max_step=1e-3, max_distance=1e-3)
+        good = proj.converged & (self.btask.errors(proj.q) <= ACCEPT_ERROR)
+        good &= self.robot.within_limits(proj.q)
+        flat[rows[good]] = proj.q[good]
+        self.polished += int(good.sum())
+        self.dropped += int((~good).sum())
+        return good
+
+    def forward(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Task-frame positions [m], shape (P, 3) (the orientation is checked by FK in solve)."""
+        return self.kin.placements(np.asarray(q, dtype=float).reshape(-1, 7))[1]
+
+    def solve(self, target: NDArray[np.float64], params: NDArray[np.float64]) -> Solutions:
+        """Every slot at M grid values: (t,) for a pose task, (spin, t) for an axis task."""
+        params = np.asarray(params, dtype=float).reshape(-1, 1 if self.task.kind == "pose" else 2)
+        q = np.full((params.shape[0], N_SLOTS, 7), np.nan)
+        spins = np.zeros(params.shape[0]) if self.task.kind == "pose" else params[:, 0]
+        for s in np.unique(spins):
+            rows = np.flatnonzero(spins == s)
+            q[rows] = self._evaluate(self.arm.charts(self.pose(float(s))), params[rows, -1])
+        valid = self._accept(q)
+        return Solutions(q, valid, np.zeros((params.shape[0], 0)))
+
+    def solve_grid(self, target, axes, out=None) -> GridSolutions:
+        """Rows of the grid, one pose (and its fold junctions) per row."""
+        t = np.asarray(axes[-1], dtype=float)
+        spins = [0.0] if self.task.kind == "pose" else [float(s) for s in axes[0]]
+        blocks = []
+        for s in spins:
+            manifold = self.arm.charts(self.pose(s))
+            blocks.append(self._evaluate(manifold, t))
+            if self.task.kind == "axis":
+                self._junctions += self._folds(manifold, (s,))
+            elif not self._junctions:
+                self._junctions = self._folds(manifold, ())
+        q = np.concatenate(blocks)
+        valid = self._accept(q)
+        cells = np.flatnonzero(valid.any(axis=1))
+        shape = tuple(len(a) for a in axes)
+        return GridSolutions(shape, np.zeros((0, q.shape[0]), bool), cells, q[cells], valid[cells])
+
+    # -- folds ----------------------------------------------------------------------
+    def _folds(self, manifold, row: tuple[float, ...]) -> list:
+        """Fold points of one pose: ``(params, ((b, c),))`` where slots b and c meet.
+
+        Args:
+            manifold: ssik's charts at the pose.
+            row: the spin value of the pose (axis task), or ``()``.
+        """
+        t = self.t_axis(2)[0]
+        lo, hi = float(t[0]), float(t[-1])
+        ends: dict[float, dict[int, NDArray[np.float64]]] = {}
+        for label in manifold.labels():
+            chart = manifold.by_label(label)
+            for a, b in chart.domain:
+                for e, inward in ((a, 1.0), (b, -1.0)):
+                    inside = lo + 1e-9 < e < hi - 1e-9
+                    if inside and not (self.joint is None and abs(abs(e) - math.pi) < 1e-9):
+                        for delta in (0.0, 1e-12, 1e-10):  # the end itself may evaluate NaN
+                            q = np.asarray(chart.q(e + inward * delta), dtype=float)
+                            if not np.isnan(q).any():
+                                key = round(float(e), 8)
+                                ends.setdefault(key, {})[self._slot(label)] = q.reshape(7)
+                                break
+        out = []
+        for e, found in sorted(ends.items()):
+            if len(found) < 2:
+                continue
+            qe = np.full((N_SLOTS, 7), np.nan)
+            for slot, q in found.items():
+                qe[slot] = q
+            have = ~np.isnan(qe).any(axis=1)
+            qe[have] = wrap_to_pi(qe[have])
+            inside = have.copy()
+            if self.within is not None:
+                sub = qe[have]
+                inside[have] = self.within(sub)
+                qe[have] = sub
+            slots = sorted(s for s in found if inside[s])
+            groups = tuple(
+                (b, c)
+                for i, b in enumerate(slots)
+                for c in slots[i + 1 :]
+                if np.abs(wrap_to_pi(qe[b] - qe[c])).max() < FOLD_TOL
+            )
+            if groups:
+                out.append((np.array([*row, e]), groups))
+        return out
+
+    def junctions(self, target):
+        """The fold points found while solving the grid, with the slot pairs that meet."""
+        return list(self._junctions)
+
+    def junction_points(self, target, params, count):
+        """A rib on both slots of each pair at a fold: ``t_fold ± D u²`` (D = 4 spacings).
+
+        Returns:
+            Shape (G, count, 7), one set per slot pair of the junction; points
+            that fail the FK check are NaN (the refinement drops them).
+        """
+        params = np.asarray(params, dtype=float)
+        groups = next(gs for p, gs in self._junctions if np.array_equal(p, params))
+        e = float(params[-1])
+        manifold = self.arm.charts(self.pose(float(params[0]) if params.size == 2 else 0.0))
+        k = max(1, min(MAX_RIB, count // 2))
+        depth = 4.0 * 2.0 * math.pi / max(count, 8)
+        u = np.linspace(0.0, 1.0, k) ** 2
+        out = np.full((len(groups), count, 7), np.nan)
+        for g, pair in enumerate(groups):
+            for i, slot in enumerate(pair):
+                for sign in (1.0, -1.0):
+                    q = self._evaluate(manifold, e + sign * depth * u)[:, slot]
+                    if np.isfinite(q[1:]).all() or sign < 0:
+                        out[g, i * k : (i + 1) * k] = q
+                        break
+        ok = self._accept(out.reshape(-1, 1, 7)).reshape(len(groups), count)
+        out[~ok] = np.nan
+        return out
+
+    def warnings(self, target: NDArray[np.float64]) -> list[str]:
+        """Points polished or dropped near folds."""
+        if not self.dropped:
+            return []
+        return [f"{self.dropped} closed-form points near folds failed FK polishing, dropped"]
