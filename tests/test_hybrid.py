@@ -1,4 +1,4 @@
-"""The hybrid method and the comparison command on a robot without a sweep plugin."""
+"""The hybrid method and the comparison command (CA finder, and on a robot without a plugin)."""
 
 import json
 
@@ -18,15 +18,18 @@ def panda_axis(panda):
     return smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
 
 
-def test_finder_choice(paper_task, panda_axis):
+def test_finder_choice(paper_task, panda_axis, monkeypatch):
     assert sweep_applies(paper_task)
-    assert not sweep_applies(panda_axis)
+    assert sweep_applies(panda_axis)  # the ssik plugin (the analytic extra is a test dependency)
+    assert not sweep_applies(smm_pin.PositionTask(panda_axis.robot, [0.3, 0.0, 0.5]))
+    monkeypatch.setattr("smm_pin.sweep.analytic.ssik_available", lambda: False)
+    assert not sweep_applies(smm_pin.AxisTask(smm_pin.load_robot("panda"), [0.3, 0, 0.5, 0, 0, -1]))
     with pytest.raises(smm_pin.InvalidParameter, match="finder"):
         find_components(paper_task, "dbscan")
 
 
 def test_hybrid_on_panda_uses_ca_and_agrees(panda_axis):
-    r = hybrid(panda_axis, ca_cell=0.4, sigma=0.5)
+    r = hybrid(panda_axis, finder="ca", ca_cell=0.4, sigma=0.5)
     assert r.method == "hybrid" and r.params["finder"] == "ca"
     assert r.n_components == r.info["finder_components"] == 3
     assert r.info["disagreements"] == []
@@ -43,7 +46,8 @@ def test_hybrid_cli_json(capsys, tmp_path):
     assert smm_pin.ManifoldSet.load(out).n_components == 2
 
 
-def test_compare_cli_without_plugin_runs_atlas_and_ca(capsys, tmp_path):
+def test_compare_cli_without_plugin_runs_atlas_and_ca(capsys, tmp_path, monkeypatch):
+    monkeypatch.setattr("smm_pin.sweep.analytic.ssik_available", lambda: False)
     target = ["0.307", "0", "0.487", "0", "0", "-1"]
     report = tmp_path / "r.md"
     code = main(

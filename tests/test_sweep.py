@@ -140,10 +140,11 @@ def test_a_prime_zero_cells_are_invalid_not_nan():
     assert not sol.valid.any() or np.all(np.isfinite(sol.q[sol.valid]))
 
 
-def test_no_plugin_for_robot(panda):
+def test_no_plugin_for_robot():
+    ur5 = smm_pin.load_robot("ur5")
     with pytest.raises(NoPluginForRobot, match="plugins: dh5"):
-        sweep(smm_pin.PositionTask(panda, (0.4, 0.0, 0.4)))
-    assert find_plugin(panda) is None and "dh5" in plugins()
+        sweep(smm_pin.PositionTask(ur5, (0.4, 0.0, 0.4)))
+    assert find_plugin(ur5) is None and "dh5" in plugins()
 
 
 def test_plugin_recognises_dh5_by_kinematics(tmp_path, dh5):
@@ -287,7 +288,8 @@ def test_cli_json_default_target(capsys, tmp_path):
     ("argv", "needle"),
     [
         (["sweep", "--target", "0", "0", "0.3"], "base axis"),
-        (["sweep", "--robot", "panda", "--target", "0.4", "0", "0.4"], "no sweep plugin"),
+        (["sweep", "--robot", "ur5", "--target", "0.4", "0", "0.4"], "no sweep plugin"),
+        (["sweep", "--robot", "panda", "--target", "0.4", "0", "0.4"], "task kind"),
         (["sweep", "--n", "0"], "must be"),
     ],
 )

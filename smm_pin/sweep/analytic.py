@@ -291,10 +291,16 @@ class _BoundSweep(SweepPlugin):
         q = np.full((t.size, N_SLOTS, 7), np.nan)
         for label in manifold.labels():
             chart = manifold.by_label(label)
-            v = np.asarray(chart.q(t), dtype=float).reshape(t.size, 7)
-            b = self._slot(label)
-            fill = np.isnan(q[:, b, 0]) & ~np.isnan(v).any(axis=1)
-            q[fill, b] = v[fill]
+            inside = np.zeros(t.size, dtype=bool)
+            for a, b in chart.domain:  # evaluate only where the branch exists
+                inside |= (t >= a) & (t <= b)
+            if not inside.any():
+                continue
+            rows = np.flatnonzero(inside)
+            v = np.asarray(chart.q(t[rows]), dtype=float).reshape(rows.size, 7)
+            slot = self._slot(label)
+            fill = np.isnan(q[rows, slot, 0]) & ~np.isnan(v).any(axis=1)
+            q[rows[fill], slot] = v[fill]
         return q
 
     def _accept(self, q: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -372,16 +378,25 @@ class _BoundSweep(SweepPlugin):
         ends: dict[float, dict[int, NDArray[np.float64]]] = {}
         for label in manifold.labels():
             chart = manifold.by_label(label)
-            for a, b in chart.domain:
-                for e, inward in ((a, 1.0), (b, -1.0)):
-                    inside = lo + 1e-9 < e < hi - 1e-9
-                    if inside and not (self.joint is None and abs(abs(e) - math.pi) < 1e-9):
-                        for delta in (0.0, 1e-12, 1e-10):  # the end itself may evaluate NaN
-                            q = np.asarray(chart.q(e + inward * delta), dtype=float)
-                            if not np.isnan(q).any():
-                                key = round(float(e), 8)
-                                ends.setdefault(key, {})[self._slot(label)] = q.reshape(7)
-                                break
+            e = np.array([v for ab in chart.domain for v in ab], dtype=float)
+            inward = np.tile([1.0, -1.0], e.size // 2)
+            keep = (e > lo + 1e-9) & (e < hi - 1e-9)
+            if self.joint is None:  # the swivel circle: ±π is no end
+                keep &= np.abs(np.abs(e) - math.pi) > 1e-9
+            e, inward = e[keep], inward[keep]
+            if e.size == 0:
+                continue
+            q = np.full((e.size, 7), np.nan)
+            for delta in (0.0, 1e-12, 1e-10):  # the end itself may evaluate NaN
+                todo = np.flatnonzero(np.isnan(q[:, 0]))
+                if todo.size == 0:
+                    break
+                v = np.asarray(chart.q(e[todo] + inward[todo] * delta), dtype=float)
+                q[todo] = v.reshape(todo.size, 7)
+            slot = self._slot(label)
+            for ei, qi in zip(e, q, strict=True):
+                if not np.isnan(qi).any():
+                    ends.setdefault(round(float(ei), 8), {})[slot] = qi
         out = []
         for e, found in sorted(ends.items()):
             if len(found) < 2:
