@@ -1,6 +1,11 @@
-"""``smm path F.npz [--component K] [--from Q --to Q] [--step S] --out P.npz``.
+"""``smm path F.npz [--compare G.npz] [--component K] [--from Q --to Q] [--step S] --out P.npz``.
 
 A continuous self-motion on one component of a result (see :mod:`smm_pin.path`).
+With ``--compare G.npz`` (a result of the same task, e.g. an atlas beside a
+sweep) the same path is taken on both and compared (:mod:`smm_pin.path_compare`):
+per path its length, largest step, largest task error and time, and the
+discrete Fréchet and Hausdorff distances between them; ``--out`` then writes
+both paths in one file for ``smm animate --html``.
 """
 
 from __future__ import annotations
@@ -72,6 +77,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="a continuous self-motion on one component (loop, or between two configurations)",
     )
     p.add_argument("result", metavar="F.npz", help="a result file (sweep, atlas, ca, …)")
+    p.add_argument(
+        "--compare",
+        metavar="G.npz",
+        default=None,
+        help="a second result of the same task: take the same path on it and compare",
+    )
     add_path_args(p)
     add_output_args(p)
     p.set_defaults(func=run)
@@ -80,6 +91,35 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Compute the path, save it with ``--out``, print its summary."""
     result = ManifoldSet.load(args.result)
+    if args.compare:
+        return _compare(args, result)
     path = compute_path(args, result)
     path.params["source"] = str(args.result)
     return finish(path, args)
+
+
+def _compare(args: argparse.Namespace, result: ManifoldSet) -> int:
+    """``--compare``: the same path on both results, the table (or JSON), ``--out`` both."""
+    from pathlib import Path
+
+    from ..path_compare import compare_paths
+    from .common import emit
+
+    other = ManifoldSet.load(args.compare)
+    cmp = compare_paths(
+        result,
+        other,
+        start=args.start,
+        goal=args.goal,
+        component=args.component,
+        step=args.step,
+        neighbors=args.neighbors,
+        names=(Path(args.result).name, Path(args.compare).name),
+    )
+    summary = cmp.to_dict()
+    if args.out:
+        cmp.to_manifold_set().save(args.out)
+        summary["out"] = str(args.out)
+    lines = [cmp.table()] + ([f"out: {args.out}"] if args.out else [])
+    emit(summary, args.json, lines)
+    return 0
