@@ -1,9 +1,10 @@
 """``smm animate F.npz [--component K] (--html OUT.html | --serve)``: watch a self-motion.
 
 F.npz is a path file (``smm path``) or any result, from which a path is computed
-first (same options as ``smm path``). ``--html`` writes a standalone page that
-plays in any browser with no server; ``--serve`` serves it on 127.0.0.1 only
-until Ctrl-C.
+first (same options as ``smm path``), or a path comparison (``smm path A --compare
+B --out F.npz``), whose two paths play side by side (:mod:`smm_pin.viz.compare_html`).
+``--html`` writes a standalone page that plays in any browser with no server;
+``--serve`` serves it on 127.0.0.1 only until Ctrl-C.
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Take or compute the path, then write the page or serve it."""
     result = ManifoldSet.load(args.result)
+    if result.method == "path-compare":
+        return _run_comparison(args, result)
     path = result if result.method == "path" else compute_path(args, result)
     options = {"fps": args.fps, "ghosts": args.ghosts}
     summary = {
@@ -63,9 +66,37 @@ def run(args: argparse.Namespace) -> int:
     emit(summary, args.json, None if args.json else [f"{k}: {v}" for k, v in summary.items()])
     if not args.json:
         print(f"viewer at {viewer.url} (bound to {viewer.host} only); Ctrl-C to stop", flush=True)
+    return _serve(viewer)
+
+
+def _serve(viewer: LoopbackViewer) -> int:
     sys.stdout.flush()
     try:
         viewer.serve_forever()
     except KeyboardInterrupt:
         print("viewer stopped", file=sys.stderr, flush=True)
     return 0
+
+
+def _run_comparison(args: argparse.Namespace, both: ManifoldSet) -> int:
+    """Two compared paths side by side (solid arm and green ghost)."""
+    from ..viz.compare_html import comparison_html, write_comparison_html
+
+    summary = {
+        "frames": [len(both.arrays["frames_a"]), len(both.arrays["frames_b"])],
+        "names": list(both.params.get("names", [])),
+        "lengths_rad": [p.get("length_rad") for p in both.info.get("paths", [])],
+        "max_residual": both.max_residual,
+    }
+    if args.html:
+        written = write_comparison_html(both, args.html, fps=args.fps)
+        summary["html"] = str(written)
+        summary["bytes"] = written.stat().st_size
+        emit(summary, args.json)
+        return 0
+    viewer = LoopbackViewer(comparison_html(both, fps=args.fps), host=args.host, port=args.port)
+    summary["url"] = viewer.url
+    emit(summary, args.json, None if args.json else [f"{k}: {v}" for k, v in summary.items()])
+    if not args.json:
+        print(f"viewer at {viewer.url} (bound to {viewer.host} only); Ctrl-C to stop", flush=True)
+    return _serve(viewer)
