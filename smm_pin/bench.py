@@ -29,7 +29,12 @@ __all__ = [
 ]
 
 #: Modules that register benchmark cases when imported.
-CASE_MODULES: tuple[str, ...] = ("smm_pin.sweep.bench", "smm_pin.atlas.bench", "smm_pin.ca.bench")
+CASE_MODULES: tuple[str, ...] = (
+    "smm_pin.sweep.bench",
+    "smm_pin.sweep.analytic_bench",
+    "smm_pin.atlas.bench",
+    "smm_pin.ca.bench",
+)
 
 Setup = Callable[[], "tuple[Callable[[], object], Callable[[object], dict] | None]"]
 

@@ -1,0 +1,158 @@
+"""``smm bench`` cases of the analytic (ssik) sweep of the Panda, beside CA and hybrid.
+
+The Panda (fingers locked) at the tool pose of its "ready" configuration
+(:data:`smm_pin.atlas.bench.PANDA_READY`):
+
+- ``analytic-panda-pose``: pose task, every component, sweep of q7 at
+  N = :data:`POSE_N` with fold refinement; reports the coverage of a dense
+  reference (one-sided Hausdorff distance from the reference to the sweep [rad]).
+- ``analytic-panda-pose-ca`` / ``-hybrid``: the cellular automaton (cell 0.1)
+  and the hybrid (analytic finder + atlas) on the same task.
+- ``analytic-panda-axis``: axis task (tool z axis), spin × q7 at N = :data:`AXIS_N`,
+  with ``-ca`` and ``-hybrid`` beside it.
+
+The reference of the coverage figure is independent of the grid: every chart
+of ssik evaluated at :data:`REFERENCE_SAMPLES` random values of the redundancy
+coordinate (spin and q7 for the axis task), kept where FK holds and inside the
+limits. The cases need the optional library ssik (``pip install
+'smm_pin[analytic]'``); without it they report ``skipped``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..bench import benchmark
+
+__all__ = ["AXIS_N", "POSE_N", "REFERENCE_SAMPLES", "panda_tasks", "reference_points"]
+
+#: Sweep resolution of the pose case (q7 values).
+POSE_N = 1000
+#: Sweep resolution of the axis case (per axis: spin, q7).
+AXIS_N = 200
+#: Random redundancy values of the coverage reference.
+REFERENCE_SAMPLES = 100_000
+
+
+def panda_tasks():
+    """The Panda's pose and axis tasks at the tool pose of the ready configuration."""
+    from ..atlas.bench import PANDA_READY, panda_axis_task
+    from ..tasks import PoseTask
+
+    axis = panda_axis_task()
+    pose = PoseTask(axis.robot, axis.robot.frame_placement(np.array(PANDA_READY)))
+    return pose, axis
+
+
+def reference_points(task, samples: int = REFERENCE_SAMPLES, seed: int = 0) -> np.ndarray:
+    """Every ssik branch at random values of the redundancy coordinates (not a grid).
+
+    Returns:
+        Configurations (R, 7) satisfying the task to 1e-10, inside the limits.
+    """
+    from .analytic import SsikPlugin
+
+    plugin = SsikPlugin().bind(task)
+    rng = np.random.default_rng(seed)
+    t, _ = plugin.t_axis(2)
+    if task.kind == "pose":
+        params = rng.uniform(t[0], t[-1], size=(samples, 1))
+    else:
+        count = max(1, samples // 2000)  # poses (spin values) × values of t
+        spin = np.repeat(rng.uniform(-np.pi, np.pi, count), 2000)
+        params = np.stack([spin, rng.uniform(t[0], t[-1], spin.size)], axis=1)
+    sol = plugin.solve(np.zeros(0), params)
+    return sol.q[sol.valid]
+
+
+def _skip():
+    return (lambda: None), (lambda _r: {"skipped": "ssik is not installed"})
+
+
+def _sweep_case(kind: str, n: int, refine: bool):
+    from ..neighbors import coverage_distance
+    from . import sweep
+    from .analytic import ssik_available
+
+    if not ssik_available():
+        return _skip()
+    task = dict(zip(("pose", "axis"), panda_tasks(), strict=True))[kind]
+    sweep(task, n=n, refine=refine)  # warm-up: imports, plugin look-up
+    ref = reference_points(task)
+
+    def work():
+        return sweep(task, n=n, refine=refine)
+
+    def report(result) -> dict:
+        cov = coverage_distance(ref, result.q, task.robot.periodic)
+        return {
+            "points": result.points,
+            "components": result.n_components,
+            "component_sizes": result.component_sizes,
+            "coverage_max_rad": float(cov.max()),
+            "coverage_p99_rad": float(np.quantile(cov, 0.99)),
+            "reference_points": int(ref.shape[0]),
+            "max_task_error": float(task.errors(result.q).max()),
+        }
+
+    return work, report
+
+
+def _other_case(kind: str, method: str):
+    from .analytic import ssik_available
+
+    if not ssik_available():
+        return _skip()
+    task = dict(zip(("pose", "axis"), panda_tasks(), strict=True))[kind]
+    if method == "ca":
+        from ..ca import cellular_automata
+
+        def work():
+            return cellular_automata(task, cell=0.1)
+
+    else:
+        from ..hybrid import hybrid
+
+        hybrid(task, sweep_n=POSE_N if kind == "pose" else AXIS_N)  # warm-up
+
+        def work():
+            return hybrid(task, sweep_n=POSE_N if kind == "pose" else AXIS_N)
+
+    def report(result) -> dict:
+        return {
+            "points": result.points,
+            "components": result.n_components,
+            "component_sizes": result.component_sizes,
+        }
+
+    return work, report
+
+
+@benchmark("analytic-panda-pose", description=f"Panda pose, ssik sweep N={POSE_N} + refine")
+def _pose():
+    return _sweep_case("pose", POSE_N, True)
+
+
+@benchmark("analytic-panda-pose-ca", description="Panda pose, cellular automaton, cell 0.1")
+def _pose_ca():
+    return _other_case("pose", "ca")
+
+
+@benchmark("analytic-panda-pose-hybrid", description="Panda pose, hybrid (ssik finder + atlas)")
+def _pose_hybrid():
+    return _other_case("pose", "hybrid")
+
+
+@benchmark("analytic-panda-axis", description=f"Panda axis, ssik sweep spin × q7, N={AXIS_N}")
+def _axis():
+    return _sweep_case("axis", AXIS_N, False)
+
+
+@benchmark("analytic-panda-axis-ca", description="Panda axis, cellular automaton, cell 0.1")
+def _axis_ca():
+    return _other_case("axis", "ca")
+
+
+@benchmark("analytic-panda-axis-hybrid", description="Panda axis, hybrid (ssik finder + atlas)")
+def _axis_hybrid():
+    return _other_case("axis", "hybrid")
