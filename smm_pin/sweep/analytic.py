@@ -452,6 +452,84 @@ class _BoundSweep(SweepPlugin):
         out[~ok] = np.nan
         return out
 
+    def refine_points(self, target, grid, spacing):
+        """Pose task: close the gaps the q7 grid leaves along each branch.
+
+        Near a singularity (the Panda's q2 = 0, where q1 and q3 turn fast) one
+        grid step of q7 moves the arm far, and where a branch leaves the joint
+        box or its domain between two grid values the last grid point can be
+        far from the boundary. Per branch slot: between consecutive valid grid
+        values more than ``spacing`` apart, points evenly spaced in q7; at each
+        end of a valid run, the boundary is found by bisection (all ends at
+        once) and a rib ``t_b + (t_j − t_b) u²`` fills the gap. Points join
+        their grid neighbour's component; nothing is added between two runs.
+        """
+        empty = np.zeros((0, 7)), np.zeros(0, dtype=np.int64)
+        if self.task.kind != "pose" or grid.q.shape[0] == 0:
+            return empty
+        t = np.asarray(grid.axes[0], dtype=float)
+        valid = grid.valid.reshape(t.size, N_SLOTS)
+        per_cell = valid.sum(axis=1)
+        start = np.cumsum(per_cell) - per_cell
+        rank = np.cumsum(valid, axis=1) - valid  # valid slots before b in its cell
+        manifold = self.arm.charts(self.pose())
+        fill_slot, fill_t, fill_parent = [], [], []
+        ends = []  # (slot, t inside, t outside, parent point)
+        for slot in range(N_SLOTS):
+            cells = np.flatnonzero(valid[:, slot])
+            if cells.size == 0:
+                continue
+            index = start[cells] + rank[cells, slot]
+            gaps = self.robot.distance(grid.q[index[1:]], grid.q[index[:-1]])
+            for k in np.flatnonzero((np.diff(cells) == 1) & (gaps > spacing)):
+                m = min(4 * MAX_RIB, math.ceil(gaps[k] / spacing))
+                values = np.linspace(t[cells[k]], t[cells[k + 1]], m + 1)[1:-1]
+                fill_slot.append(np.full(values.size, slot))
+                fill_t.append(values)
+                fill_parent.append(np.full(values.size, index[k]))
+            for k, cell in enumerate(cells):
+                for other in (cell - 1, cell + 1):
+                    if 0 <= other < t.size and not valid[other, slot]:
+                        ends.append((slot, t[cell], t[other], index[k]))
+        if ends:
+            e = np.array(ends)
+            slots, t_in, parent = e[:, 0].astype(int), e[:, 1], e[:, 3].astype(np.int64)
+            edge = self._boundaries(manifold, slots, t_in, e[:, 2])
+            q_edge = self._eval_slots(manifold, slots, edge)
+            ok = self._accept(q_edge[:, None, :])[:, 0]
+            gap = np.where(ok, self.robot.distance(grid.q[parent], q_edge), 0.0)
+            count = np.clip(np.ceil(2 * gap / spacing).astype(int), 0, MAX_RIB)
+            for i in np.flatnonzero(count > 1):
+                u = np.linspace(0.0, 1.0, count[i] + 1)[:-1] ** 2
+                fill_slot.append(np.full(u.size, slots[i]))
+                fill_t.append(edge[i] + (t_in[i] - edge[i]) * u)
+                fill_parent.append(np.full(u.size, parent[i]))
+        if not fill_t:
+            return empty
+        slots = np.concatenate(fill_slot).astype(int)
+        q = self._eval_slots(manifold, slots, np.concatenate(fill_t))
+        ok = self._accept(q[:, None, :])[:, 0]
+        return q[ok], np.concatenate(fill_parent).astype(np.int64)[ok]
+
+    def _eval_slots(self, manifold, slots, t) -> NDArray[np.float64]:
+        """Slot ``slots[i]`` at ``t[i]``: shape (M, 7), NaN where it has no point."""
+        q = np.full((t.size, 7), np.nan)
+        for label in manifold.labels():
+            rows = np.flatnonzero((slots == self._slot(label)) & np.isnan(q[:, 0]))
+            if rows.size:
+                q[rows] = np.asarray(manifold.by_label(label).q(t[rows]), float).reshape(-1, 7)
+        return q
+
+    def _boundaries(self, manifold, slots, inside, outside) -> NDArray[np.float64]:
+        """Per row, the last t from ``inside`` towards ``outside`` where the slot is valid."""
+        lo, hi = inside.astype(float), outside.astype(float)
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            ok = self._accept(self._eval_slots(manifold, slots, mid)[:, None, :])[:, 0]
+            lo = np.where(ok, mid, lo)
+            hi = np.where(ok, hi, mid)
+        return lo
+
     def warnings(self, target: NDArray[np.float64]) -> list[str]:
         """Points polished or dropped near folds."""
         if not self.dropped:

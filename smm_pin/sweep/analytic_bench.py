@@ -27,7 +27,7 @@ from ..bench import benchmark
 __all__ = ["AXIS_N", "POSE_N", "REFERENCE_SAMPLES", "panda_tasks", "reference_points"]
 
 #: Sweep resolution of the pose case (q7 values).
-POSE_N = 1000
+POSE_N = 300
 #: Sweep resolution of the axis case (per axis: spin, q7).
 AXIS_N = 200
 #: Random redundancy values of the coverage reference.

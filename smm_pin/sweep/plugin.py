@@ -186,6 +186,22 @@ class SweepPlugin(ABC):
         """
         return np.zeros((0, count, self.n_joints))
 
+    def refine_points(
+        self, target: NDArray[np.float64], grid, spacing: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """Points the plugin adds on refinement, beyond the folds and junctions.
+
+        Args:
+            target: the task target.
+            grid: the raw sweep (:class:`~smm_pin.sweep.driver.SweepGrid`).
+            spacing: target joint-space spacing [rad].
+
+        Returns:
+            Configurations (R, n) and, per point, the index of the grid point
+            (in the sweep's point order) whose component it joins (R,).
+        """
+        return np.zeros((0, self.n_joints)), np.zeros(0, dtype=np.int64)
+
     def warnings(self, target: NDArray[np.float64]) -> list[str]:
         """Known limitations of the sweep at this target (reported in ``info``)."""
         return []

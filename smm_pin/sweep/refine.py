@@ -12,7 +12,8 @@ grid edge that crosses a fold, :func:`refine_folds`
    ``p_f + (p_c − p_f)·u²`` with u uniform, so that their joint-space spacing
    is even (u ∝ √distance), with as many points as it takes to bring the
    spacing down to ``spacing``;
-3. adds the q3 circles over the plugin's junctions (dh5: a' = 0).
+3. adds the q3 circles over the plugin's junctions (dh5: a' = 0);
+4. adds the plugin's own points (:meth:`SweepPlugin.refine_points`; none for dh5).
 
 Every refined point is an exact closed-form solution (same residual check as
 the grid) and inherits the component of the grid point it grew from.
@@ -191,6 +192,10 @@ def refine_folds(
             limits = robot.within_limits(q) if np.any(~periodic) else np.ones(q.shape[0], bool)
             qs.append(q[limits])
             parents.append(np.full(int(limits.sum()), parent, dtype=np.int64))
+    extra_q, extra_parent = plugin.refine_points(target, grid, spacing)
+    if len(extra_q):
+        qs.append(extra_q)
+        parents.append(extra_parent)
     q = np.concatenate(qs) if qs else np.zeros((0, robot.nq))
     parent = np.concatenate(parents).astype(np.int64) if parents else np.zeros(0, np.int64)
     return Refined(q, parent, spacing, crossings)

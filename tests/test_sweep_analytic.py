@@ -1,0 +1,133 @@
+"""The analytic (ssik) sweep of the Panda, checked against CA, frankik and Pinocchio FK.
+
+Targets are FK of seeded random in-limit configurations. Independent checks:
+the cellular automaton (numeric, complete over the box) for the component
+count and the point sets both ways; frankik (a second closed-form Panda IK,
+used only here) for the points at fixed q7; Pinocchio's FK for every point.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import smm_pin
+from smm_pin.ca import cellular_automata
+from smm_pin.cli.main import main
+from smm_pin.matching import match_components
+from smm_pin.neighbors import coverage_distance
+from smm_pin.sweep import find_plugin, sweep
+
+pytest.importorskip("ssik")
+
+CA_CELL = 0.1
+TOL = 1e-9
+
+
+def random_pose_task(panda, seed: int) -> smm_pin.PoseTask:
+    q = np.random.default_rng(seed).uniform(panda.lower, panda.upper)
+    return smm_pin.PoseTask(panda, panda.frame_placement(q))
+
+
+def check_points(task, result) -> None:
+    """Every configuration satisfies the task (Pinocchio FK) and is inside the limits."""
+    assert result.points > 0
+    assert task.errors(result.q).max() <= TOL
+    assert task.robot.within_limits(result.q, tol=1e-12).all()  # the filter allows 1e-12
+
+
+def check_against_ca(task, result, ca) -> None:
+    """Same component count, matched one to one, point sets within grid resolution."""
+    assert ca.info["complete"]
+    assert result.n_components == ca.n_components, (result.component_sizes, ca.component_sizes)
+    matches, issues = match_components(result, ca, task.robot.periodic)
+    assert issues == [] and len(matches) == ca.n_components
+    n = task.robot.nq
+    # a sweep point lies in an occupied cell, whose representative is within a diagonal
+    assert coverage_distance(result.q, ca.q, task.robot.periodic).max() <= math.sqrt(n) * CA_CELL
+    # a CA representative is on the manifold: the sweep covers it within its resolution
+    return coverage_distance(ca.q, result.q, task.robot.periodic).max()
+
+
+@pytest.mark.parametrize("seed", [1, 3, 4])
+def test_panda_pose_components_match_ca(panda, seed):
+    task = random_pose_task(panda, seed)
+    assert find_plugin(panda).name == "ssik"
+    result = sweep(task, n=1000, refine=True)
+    check_points(task, result)
+    ca = cellular_automata(task, cell=CA_CELL)
+    assert check_against_ca(task, result, ca) <= 0.05
+
+
+def test_panda_pose_points_are_frankiks(panda):
+    """At fixed q7 the sweep's in-limit points are exactly frankik's (a second closed form)."""
+    frankik = pytest.importorskip("frankik")
+    for seed in (0, 3):
+        q = np.random.default_rng(seed).uniform(panda.lower, panda.upper)
+        task = smm_pin.PoseTask(panda, panda.frame_placement(q))
+        plugin = find_plugin(panda).bind(task)
+        flange = panda.frame_placement(q, "panda_link8").homogeneous  # frankik's IK frame
+        compared = 0
+        for t in np.linspace(panda.lower[6], panda.upper[6], 25):
+            sol = plugin.solve(np.zeros(0), np.array([[t]]))
+            ours = sol.q[0][sol.valid[0]]
+            theirs = np.asarray(frankik.ik_full(flange, q7=float(t)))
+            theirs = theirs[~np.isnan(theirs).any(axis=1)]
+            theirs = np.array([b for b in theirs if task.error(b) <= TOL]).reshape(-1, 7)
+            theirs = theirs[panda.within_limits(theirs)]
+            assert len(ours) == len(theirs), t
+            for b in theirs:
+                assert np.abs(ours - b).max(axis=1).min() <= 1e-6
+            compared += len(ours)
+        assert compared > 0
+
+
+def test_panda_pose_from_a_urdf_file_is_recognised(tmp_path, panda):
+    path = tmp_path / "my_arm.urdf"
+    path.write_text(panda.urdf.replace('name="panda"', 'name="my_arm"', 1))
+    robot = smm_pin.load_robot(
+        str(path), frame="panda_hand_tcp", locked_joints=list(panda.locked_joints)
+    )
+    assert find_plugin(robot).name == "ssik"
+    task = random_pose_task(robot, 1)
+    result = sweep(task, n=300)
+    check_points(task, result)
+    assert result.params["plugin"] == "ssik" and result.info["swept_joints"] == ["panda_joint7"]
+
+
+def test_panda_axis_components_match_ca(panda):
+    """The 2-D analytic sweep (spin about the tool axis × q7) at the ready pose."""
+    ready = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    tool = panda.frame_placement(ready)
+    task = smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
+    result = sweep(task, n=150)
+    assert result.info["swept_joints"] == ["spin", "panda_joint7"]
+    check_points(task, result)
+    ca = cellular_automata(task, cell=CA_CELL)
+    cover = check_against_ca(task, result, ca)
+    assert cover <= 0.1  # N = 150: grid step 0.042 rad in both axes, stretched by the map
+
+
+def test_fold_junctions_glue_branches(panda):
+    """At a pose with folds inside the limits, the junctions join pairs of branch slots."""
+    task = random_pose_task(panda, 3)
+    result = sweep(task, n=600, refine=True)
+    assert result.info["junctions"] >= 1 and result.info["junction_joins"] >= 1
+    assert result.info["sheets"] > result.n_components  # sheets were glued
+    check_points(task, result)
+
+
+def test_without_the_extra_sweep_says_how_to_get_it(monkeypatch, capsys, panda):
+    monkeypatch.setattr("smm_pin.sweep.analytic.ssik_available", lambda: False)
+    robot = smm_pin.load_robot("panda")  # a new robot object: no cached match
+    task = random_pose_task(robot, 1)
+    with pytest.raises(smm_pin.NoPluginForRobot, match=r"smm_pin\[analytic\]"):
+        sweep(task)
+    code = main(
+        ["sweep", "--robot", "panda", "--task", "pose", "--target", "0.3", "0", "0.5", "3", "0", "0"]
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "pip install 'smm_pin[analytic]'" in err[0]
+    assert "Traceback" not in err[0]
