@@ -125,6 +125,44 @@ def test_panda_meshes_are_drawn(tmp_path):
     assert (hue_mask(a, 0, 8) | hue_mask(a, 352, 360)).sum() > 30
 
 
+def dump_dom(page: Path, fragment: str) -> str:
+    exe = chromium()
+    with tempfile.TemporaryDirectory(prefix="smm-chromium-") as profile:
+        cmd = [exe, *FLAGS, f"--user-data-dir={profile}", "--dump-dom"]
+        cmd.append(f"{page.resolve().as_uri()}#{fragment}")
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    return proc.stdout
+
+
+@pytest.mark.browser
+def test_side_by_side_page_plays_both_paths(tmp_path):
+    """``smm animate BOTH.npz --html``: the arm, the green ghost, the counter, both lengths."""
+    from smm_pin.atlas import all_components
+    from smm_pin.path_compare import compare_paths
+    from smm_pin.sweep import sweep
+    from smm_pin.viz.compare_html import write_comparison_html
+
+    sw = sweep(dh5_set().load_task(), n=200)
+    at = all_components(sw.load_task(), rng=0)
+    comp = sw.component_points(0)
+    cmp = compare_paths(sw, at, start=comp[len(comp) // 8], goal=comp[len(comp) // 2], step=0.05)
+    both = cmp.to_manifold_set()
+    page = write_comparison_html(both, tmp_path / "both.html")
+    frames = max(p.points for p in cmp.paths)
+    a = screenshot(page, "frame=0,still", tmp_path / "a.png")
+    b = screenshot(page, f"frame={frames // 2},still", tmp_path / "b.png")
+    # the solid dh5 arm's links are orange (hue 28°), the ghost green (hue ~125°); at the
+    # shared start the ghost covers the arm, mid-way they separate
+    for img in (a, b):
+        assert hue_mask(img, 95, 150, min_sat=0.3).sum() > 200
+        assert hue_mask(img, 15, 45).sum() > 50
+    moved = np.logical_xor(hue_mask(a, 95, 150, 0.3), hue_mask(b, 95, 150, 0.3)).sum()
+    assert moved > 300, moved
+    dom = dump_dom(page, "frame=7,still")
+    la, lb = (f"{f['length_rad']:.3f} rad" for f in cmp.figures)
+    assert f"frame 8 / {frames}" in dom and la in dom and lb in dom
+
+
 # -- the loopback viewer ------------------------------------------------------------------
 
 

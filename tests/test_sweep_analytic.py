@@ -125,9 +125,8 @@ def test_without_the_extra_sweep_says_how_to_get_it(monkeypatch, capsys, panda):
     task = random_pose_task(robot, 1)
     with pytest.raises(smm_pin.NoPluginForRobot, match=r"smm_pin\[analytic\]"):
         sweep(task)
-    code = main(
-        ["sweep", "--robot", "panda", "--task", "pose", "--target", "0.3", "0", "0.5", "3", "0", "0"]
-    )
+    pose = ["--task", "pose", "--target", "0.3", "0", "0.5", "3", "0", "0"]
+    code = main(["sweep", "--robot", "panda", *pose])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "pip install 'smm_pin[analytic]'" in err[0]
     assert "Traceback" not in err[0]
