@@ -14,6 +14,7 @@ CASES = {
     "03_panda_axis_task.py": "atlas: 3 components",
     "04_animate_self_motion.py": "wrote self_motion.html",
     "05_sweep_plugin.py": "plugin for this robot: planar4r",
+    "06_analytic_vs_numeric_paths.py": "wrote analytic_vs_numeric.html",
 }
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import InvalidParameter
@@ -64,15 +65,52 @@ def resample_indices(count: int, frames: int) -> NDArray[np.intp]:
     return np.round(np.linspace(0, count - 1, frames)).astype(np.intp)
 
 
-def _ghost_arm(scene: RobotScene, frames: NDArray[np.float64], fps: float) -> tuple[list, list]:
+def _ghost_geometry(robot: Robot) -> tuple[pin.GeometryModel, list[tuple[int, dict]]]:
+    """Recolourable geometry for the ghost: the visuals, else the collision shapes.
+
+    Collada meshes keep their own materials in the viewer, so a robot whose
+    visuals are Collada files (the Panda) gets its collision meshes (STL) as
+    the ghost; shapes that cannot be recoloured are left out.
+    """
+    best: tuple[pin.GeometryModel, list[tuple[int, dict]]] | None = None
+    for kind in (pin.VISUAL, pin.COLLISION):
+        try:
+            gm = pin.buildGeomFromUrdfString(
+                robot.model, robot.urdf, kind, package_dirs=list(robot.package_dirs)
+            )
+        except (RuntimeError, ValueError):
+            continue
+        objs = []
+        for i, g in enumerate(gm.geometryObjects):
+            if str(g.meshPath).lower().endswith(".dae"):
+                continue
+            obj = RobotScene._object(g, COMPARE_RGBA)
+            if obj is not None:
+                objs.append((i, obj))
+        if best is None or len(objs) > len(best[1]):
+            best = (gm, objs)
+        if objs and len(objs) == len(gm.geometryObjects):
+            break
+    if best is None:  # pragma: no cover - RobotScene already parsed the visuals
+        raise InvalidParameter("robot geometry", robot.source, "a URDF with visual geometry")
+    return best
+
+
+def _ghost_arm(robot: Robot, frames: NDArray[np.float64], fps: float) -> tuple[list, list]:
     """Commands drawing a translucent copy of the arm at frame 0, and its animation tracks."""
-    placements = scene.placements(frames)
+    gm, objs = _ghost_geometry(robot)
+    gd = pin.GeometryData(gm)
+    placements = np.empty((len(frames), len(objs), 4, 4))
+    for f, q in enumerate(frames):
+        pin.forwardKinematics(robot.model, robot.data, q)
+        pin.updateGeometryPlacements(robot.model, robot.data, gm, gd)
+        for k, (i, _) in enumerate(objs):
+            placements[f, k] = gd.oMg[i].homogeneous
     times = _f32(np.arange(len(frames), dtype=float))
     cmds, anims = [], []
-    for v in scene.copy_objects(COMPARE_RGBA):
-        k = next(i for i, w in enumerate(scene.visuals) if w.index == v.index)
-        node = f"{ROOT}/compare/{v.name}"
-        cmds.append(_set_object(node, v.object))
+    for k, (i, obj) in enumerate(objs):
+        node = f"{ROOT}/compare/{k}_{gm.geometryObjects[i].name}"
+        cmds.append(_set_object(node, obj))
         cmds.append(_set_transform(node, placements[0, k]))
         anims.append(
             {
@@ -128,7 +166,7 @@ def comparison_html(
         robot, qa, target=_target_position(both.task), fps=fps, closed=closed, scene=scene
     )
     if n > 1:
-        extra, anims = _ghost_arm(scene, qb, fps)
+        extra, anims = _ghost_arm(robot, qb, fps)
         at = next(i for i, c in enumerate(cmds) if c.get("type") == "set_animation")
         cmds[at]["animations"].extend(anims)
         cmds[at:at] = extra
