@@ -23,8 +23,9 @@ from .exceptions import (
 from .manifold import ManifoldSet
 from .newton import Projection, project
 from .path import self_motion_path
+from .path_compare import PathComparison, compare_paths
 from .robot import Robot, known_robots, load_robot
-from .sweep import Dh5Plugin, SweepPlugin, find_plugin, plugins, register_plugin
+from .sweep import Dh5Plugin, SsikPlugin, SweepPlugin, find_plugin, plugins, register_plugin
 from .tasks import AxisTask, PoseTask, PositionTask, Task, make_task, task_from_dict
 
 __version__ = "0.1.0"
@@ -42,6 +43,7 @@ __all__ = [
     "ManifoldSet",
     "NoPluginForRobot",
     "NotRedundant",
+    "PathComparison",
     "PathNotFound",
     "PoseTask",
     "PositionTask",
@@ -51,6 +53,7 @@ __all__ = [
     "RobotFileNotFound",
     "SingularConfiguration",
     "SmmError",
+    "SsikPlugin",
     "SweepPlugin",
     "Task",
     "UnknownRobot",
@@ -59,6 +62,7 @@ __all__ = [
     "all_components",
     "build_atlas",
     "cellular_automata",
+    "compare_paths",
     "dh_to_urdf",
     "dh_transform",
     "find_plugin",
