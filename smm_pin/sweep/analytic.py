@@ -59,6 +59,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "ACCEPT_ERROR",
     "AnalyticArm",
+    "BISECTIONS",
     "FOLD_TOL",
     "INSTALL_HINT",
     "POLISH_ABOVE",
@@ -80,6 +81,8 @@ FOLD_TOL = 1e-3
 CHART_SOLVERS = ("seven_r.spherical_shoulder", "seven_r.srs")
 #: Rib points per fold side at most (``refine=True``).
 MAX_RIB = 64
+#: Bisection steps to a branch's end between two grid values (the gap shrinks by 2^-24).
+BISECTIONS = 24
 #: Branch slots: 3 sign bits of a chart label.
 N_SLOTS = 8
 
@@ -523,9 +526,13 @@ class _BoundSweep(SweepPlugin):
     def _boundaries(self, manifold, slots, inside, outside) -> NDArray[np.float64]:
         """Per row, the last t from ``inside`` towards ``outside`` where the slot is valid."""
         lo, hi = inside.astype(float), outside.astype(float)
-        for _ in range(40):
+        for _ in range(BISECTIONS):  # validity here: a point exists and is inside the limits
             mid = 0.5 * (lo + hi)
-            ok = self._accept(self._eval_slots(manifold, slots, mid)[:, None, :])[:, 0]
+            q = self._eval_slots(manifold, slots, mid)
+            ok = ~np.isnan(q).any(axis=1)
+            if self.within is not None and ok.any():
+                sub = wrap_to_pi(q[ok])
+                ok[np.flatnonzero(ok)] = self.within(sub)
             lo = np.where(ok, mid, lo)
             hi = np.where(ok, hi, mid)
         return lo

@@ -29,7 +29,7 @@ __all__ = ["AXIS_N", "POSE_N", "REFERENCE_SAMPLES", "panda_tasks", "reference_po
 #: Sweep resolution of the pose case (q7 values).
 POSE_N = 300
 #: Sweep resolution of the axis case (per axis: spin, q7).
-AXIS_N = 200
+AXIS_N = 150
 #: Random redundancy values of the coverage reference.
 REFERENCE_SAMPLES = 100_000
 
