@@ -180,6 +180,15 @@ def missing_extra_hint(robot: Robot) -> str | None:
     return f"the analytic sweep of 7-DOF arms needs the optional library ssik: {INSTALL_HINT}"
 
 
+def _shoulder_dual(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The other Euler solution of a spherical shoulder: (q1 + π, −q2, q3 + π, q4, …)."""
+    out = q.copy()
+    out[:, 0] += math.pi
+    out[:, 1] = -out[:, 1]
+    out[:, 2] += math.pi
+    return out
+
+
 def _axis_rotation(direction: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
     """A rotation whose column ``axis`` is ``direction`` (unit)."""
     helper = np.eye(3)[int(np.argmin(np.abs(direction)))]
@@ -247,6 +256,7 @@ class _BoundSweep(SweepPlugin):
             rot = _axis_rotation(task.direction, task._axis_index)
             self.base_pose = pin.SE3(rot, task.position).homogeneous
         self._junctions: list = []
+        self._dual: bool | None = None
         self.polished = 0
         self.dropped = 0
 
@@ -290,9 +300,20 @@ class _BoundSweep(SweepPlugin):
         return 4 * e + 2 * s + w
 
     def _evaluate(self, manifold, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        """All slots at values ``t`` (M,): shape (M, 8, 7), NaN where a slot has no point."""
+        """All slots at values ``t`` (M,): shape (M, 8, 7), NaN where a slot has no point.
+
+        When the arm's shoulder is an exact Euler triple (checked once, see
+        :meth:`_check_dual`), the slots whose last bit is set are computed as
+        the shoulder duals of their partners instead of by ssik (half the cost).
+        """
         q = np.full((t.size, N_SLOTS, 7), np.nan)
-        for label in manifold.labels():
+        labels = manifold.labels()
+        if self._dual is None:
+            self._dual = self._check_dual(manifold, labels)
+        for label in labels:
+            slot = self._slot(label)
+            if self._dual and slot & 1:
+                continue
             chart = manifold.by_label(label)
             inside = np.zeros(t.size, dtype=bool)
             for a, b in chart.domain:  # evaluate only where the branch exists
@@ -301,10 +322,38 @@ class _BoundSweep(SweepPlugin):
                 continue
             rows = np.flatnonzero(inside)
             v = np.asarray(chart.q(t[rows]), dtype=float).reshape(rows.size, 7)
-            slot = self._slot(label)
-            fill = np.isnan(q[rows, slot, 0]) & ~np.isnan(v).any(axis=1)
-            q[rows[fill], slot] = v[fill]
+            for s, values in (
+                ((slot, v), (slot | 1, _shoulder_dual(v))) if self._dual else ((slot, v),)
+            ):
+                fill = np.isnan(q[rows, s, 0]) & ~np.isnan(values).any(axis=1)
+                q[rows[fill], s] = values[fill]
         return q
+
+    def _check_dual(self, manifold, labels) -> bool:
+        """True when each slot with its last bit set is its partner's shoulder dual.
+
+        Checked on ssik's own charts at up to three values inside each domain
+        (to 1e-9 rad); any mismatch keeps ssik for every slot.
+        """
+        compared = 0
+        for label in labels:
+            slot = self._slot(label)
+            if slot & 1:
+                continue
+            partner = next(
+                (p for p in labels if self._slot(p) == slot | 1 and p[3:] == label[3:]), None
+            )
+            if partner is None:
+                return False
+            for a, b in manifold.by_label(label).domain:
+                t = np.linspace(a, b, 5)[1:-1]
+                qa = np.asarray(manifold.by_label(label).q(t), dtype=float).reshape(-1, 7)
+                qb = np.asarray(manifold.by_label(partner).q(t), dtype=float).reshape(-1, 7)
+                ok = ~(np.isnan(qa).any(axis=1) | np.isnan(qb).any(axis=1))
+                if np.abs(wrap_to_pi(_shoulder_dual(qa[ok]) - qb[ok])).max(initial=0.0) > 1e-9:
+                    return False
+                compared += int(ok.sum())
+        return compared > 0
 
     def _accept(self, q: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Wrap, shift into limits, check by FK, polish; True where a point is kept (in place)."""
