@@ -44,8 +44,8 @@ print(
     f"max task error {task.errors(analytic.q).max():.1e}"
 )
 
-# 3. the atlas of every component (seeded by the sweep)
-numeric = all_components(task)
+# 3. the atlas of every component (seeded by the sweep's components, no random starts)
+numeric = all_components(task, starts=0)
 print(f"atlas: {numeric.n_components} components, {numeric.points} charts")
 
 # 4. the same self-motion on both, between two configurations of q_pose's component

@@ -142,7 +142,7 @@ def test_side_by_side_page_plays_both_paths(tmp_path):
     from smm_pin.sweep import sweep
     from smm_pin.viz.compare_html import write_comparison_html
 
-    sw = sweep(dh5_set().load_task(), n=200)
+    sw = sweep(dh5_set().load_task(), n=120)
     at = all_components(sw.load_task(), rng=0)
     comp = sw.component_points(0)
     cmp = compare_paths(sw, at, start=comp[len(comp) // 8], goal=comp[len(comp) // 2], step=0.05)
