@@ -110,6 +110,35 @@ def test_panda_axis_components_match_ca(panda):
     assert cover <= 0.1  # N = 150: grid step 0.042 rad in both axes, stretched by the map
 
 
+def test_panda_axis_points_are_frankiks(panda):
+    """At fixed (spin, q7) the 2-D sweep's points are frankik's solutions of the spun pose."""
+    frankik = pytest.importorskip("frankik")
+    q = np.random.default_rng(5).uniform(panda.lower, panda.upper)
+    tool = panda.frame_placement(q)
+    task = smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
+    plugin = find_plugin(panda).bind(task)
+    flange_from_tool = (
+        np.linalg.inv(panda.frame_placement(q).homogeneous)
+        @ panda.frame_placement(q, "panda_link8").homogeneous
+    )  # a fixed transform
+    rng = np.random.default_rng(0)
+    compared = 0
+    for spin, t in zip(rng.uniform(-np.pi, np.pi, 30), rng.uniform(-2.8, 2.8, 30), strict=True):
+        sol = plugin.solve(np.zeros(0), np.array([[spin, t]]))
+        ours = sol.q[0][sol.valid[0]]
+        assert (task.errors(ours) <= TOL).all() if len(ours) else True
+        flange = plugin.pose(float(spin)) @ flange_from_tool
+        theirs = np.asarray(frankik.ik_full(flange, q7=float(t)))
+        theirs = theirs[~np.isnan(theirs).any(axis=1)]
+        theirs = np.array([b for b in theirs if task.error(b) <= TOL]).reshape(-1, 7)
+        theirs = theirs[panda.within_limits(theirs)]
+        assert len(ours) == len(theirs), (spin, t)
+        for b in theirs:
+            assert np.abs(ours - b).max(axis=1).min() <= 1e-6
+        compared += len(ours)
+    assert compared > 0
+
+
 def test_fold_junctions_glue_branches(panda):
     """At a pose with folds inside the limits, the junctions join pairs of branch slots."""
     task = random_pose_task(panda, 3)

@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``sweep`` subcommand."""
     p = sub.add_parser(
         "sweep",
-        help="analytic sweep of the redundant joints with a closed-form IK plugin (dh5)",
+        help="analytic sweep with a closed-form IK plugin (dh5; 7-DOF arms with [analytic])",
         description="Grid the redundant joints (N per axis, both ends included), solve all "
         "closed-form IK branches, cluster into disjoint self-motion manifolds.",
     )

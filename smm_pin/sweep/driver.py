@@ -254,7 +254,7 @@ def sweep(
     """Self-motion manifolds by the analytic sweep (paper §3).
 
     Args:
-        task: the task (a position task for dh5).
+        task: the task (a position task for dh5; pose or axis for the ssik arms).
         n: grid points per swept joint, both ends included (≥ 2).
         cluster: ``grid`` (grid-graph connectivity, linear), ``dbscan``
             (:class:`~smm_pin.cluster.TorusDBSCAN`, at most
