@@ -234,6 +234,9 @@ class _BoundSweep(SweepPlugin):
     """The ssik sweep of one task (pose: t; axis: spin × t)."""
 
     name = "ssik"
+    #: A fold is exact: join only the cells next to it (in its row), not another
+    #: sheet of the same branch a few cells away (across a limit cut or a domain gap).
+    junction_radius = 1.0
     task_kinds = ("pose", "axis")
     n_joints = 7
     n_branches = N_SLOTS

@@ -354,6 +354,7 @@ def sweep(
             plug.folds,
             grid.closed,
             junctions=[(grid.index_of(par), groups) for par, groups in junctions],
+            junction_radius=plug.junction_radius,
             min_points=min_points,
         )
         labels = comps.labels

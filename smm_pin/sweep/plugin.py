@@ -115,6 +115,7 @@ class SweepPlugin(ABC):
         swept: indices of the swept joints, in joint order (r of them).
         n_branches: IK branches per grid cell B.
         folds: per margin k, the branch pairs that coincide where ``m_k = 0``.
+        junction_radius: grid cells around a junction whose sheets it joins.
     """
 
     name: ClassVar[str]
@@ -124,6 +125,8 @@ class SweepPlugin(ABC):
     swept: ClassVar[tuple[int, ...]]
     n_branches: ClassVar[int]
     folds: ClassVar[tuple[tuple[tuple[int, int], ...], ...]] = ()
+    #: Radius [grid cells] around a junction within which its branches' sheets are joined.
+    junction_radius: ClassVar[float] = 3.0
 
     # -- to implement ---------------------------------------------------------------
     @abstractmethod
