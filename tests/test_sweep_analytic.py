@@ -110,6 +110,23 @@ def test_panda_axis_components_match_ca(panda):
     assert cover <= 0.1  # N = 150: grid step 0.042 rad in both axes, stretched by the map
 
 
+def test_panda_axis_links_through_the_limits_are_cut(panda):
+    """Near the shoulder singularity q1 and q3 turn by > π per grid step; where that turn
+    passes through their limits, neighbouring cells are not one component (CA and the
+    atlas agree: the two parts are 4.95 rad apart at this seeded pose)."""
+    q = np.random.default_rng(102).uniform(panda.lower, panda.upper)
+    tool = panda.frame_placement(q)
+    task = smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
+    plugin = find_plugin(panda).bind(task)
+    result = sweep(task, n=300, plugin=plugin)
+    check_points(task, result)
+    assert plugin.cut_cells > 0
+    ca = cellular_automata(task, cell=CA_CELL)
+    assert result.n_components == ca.n_components == 5
+    matches, issues = match_components(result, ca, panda.periodic)
+    assert issues == [] and len(matches) == 5
+
+
 def test_panda_axis_points_are_frankiks(panda):
     """At fixed (spin, q7) the 2-D sweep's points are frankik's solutions of the spun pose."""
     frankik = pytest.importorskip("frankik")

@@ -62,6 +62,7 @@ __all__ = [
     "BISECTIONS",
     "FOLD_TOL",
     "INSTALL_HINT",
+    "LINK_SAMPLES",
     "POLISH_ABOVE",
     "SsikPlugin",
     "analytic_arm",
@@ -83,6 +84,8 @@ CHART_SOLVERS = ("seven_r.spherical_shoulder", "seven_r.srs")
 MAX_RIB = 64
 #: Bisection steps to a branch's end between two grid values (the gap shrinks by 2^-24).
 BISECTIONS = 24
+#: Samples checked along a grid link on which a bounded joint turns by more than π.
+LINK_SAMPLES = 6
 #: Branch slots: 3 sign bits of a chart label.
 N_SLOTS = 8
 
@@ -260,6 +263,7 @@ class _BoundSweep(SweepPlugin):
             self.base_pose = pin.SE3(rot, task.position).homogeneous
         self._junctions: list = []
         self._dual: bool | None = None
+        self.cut_cells = 0
         self.polished = 0
         self.dropped = 0
 
@@ -416,9 +420,60 @@ class _BoundSweep(SweepPlugin):
                 self._junctions = self._folds(manifold, ())
         q = np.concatenate(blocks)
         valid = self._accept(q)
-        cells = np.flatnonzero(valid.any(axis=1))
         shape = tuple(len(a) for a in axes)
+        self._cut_limit_crossings(
+            q.reshape(*shape, N_SLOTS, 7), valid.reshape(*shape, N_SLOTS), axes
+        )
+        cells = np.flatnonzero(valid.any(axis=1))
         return GridSolutions(shape, np.zeros((0, q.shape[0]), bool), cells, q[cells], valid[cells])
+
+    def _cut_limit_crossings(self, q: NDArray[np.float64], valid: NDArray[np.bool_], axes) -> None:
+        """Drop both cells of a grid link along which a bounded joint leaves its limits.
+
+        Two neighbouring cells can both be inside the limits while the branch
+        between them is not: near a singularity a joint can turn by more than
+        π in one grid step. Where a bounded joint (range < 2π) differs by more
+        than π between two neighbouring valid cells of a slot, the link is
+        checked at :data:`LINK_SAMPLES` values between them: when a sample is
+        missing or outside the limits, or still more than π from its
+        neighbour, the cells are not joined — both are dropped (they lie
+        within one grid step of a limit crossing). Links between chunks of
+        rows are not checked (one chunk holds ``chunk_cells`` cells).
+        """
+        bounded = ~self.robot.periodic
+        if not bounded.any():
+            return
+        cut = np.zeros_like(valid)
+        u = np.linspace(0.0, 1.0, LINK_SAMPLES + 2)[1:-1]
+        for axis in range(valid.ndim - 1):
+            n = valid.shape[axis]
+            if n < 2:
+                continue
+            a = (slice(None),) * axis + (slice(0, n - 1),)
+            b = (slice(None),) * axis + (slice(1, n),)
+            jump = np.abs(q[a][..., bounded] - q[b][..., bounded]).max(axis=-1) > math.pi
+            for idx in np.argwhere(jump & valid[a] & valid[b]):
+                *cell, slot = (int(v) for v in idx)
+                nxt = list(cell)
+                nxt[axis] += 1
+                params = np.array([[ax[c] for ax, c in zip(axes, cell, strict=True)]])
+                end = np.array([[ax[c] for ax, c in zip(axes, nxt, strict=True)]])
+                path = self._link_path(params + u[:, None] * (end - params), slot)
+                path = np.vstack([q[tuple(cell)][slot], path, q[tuple(nxt)][slot]])
+                ok = self._accept(path[:, None, :])[:, 0].all()
+                ok = ok and np.abs(np.diff(path[:, bounded], axis=0)).max() <= math.pi
+                if not ok:
+                    cut[(*cell, slot)] = cut[(*nxt, slot)] = True
+        self.cut_cells += int(cut.sum())
+        valid &= ~cut
+
+    def _link_path(self, params: NDArray[np.float64], slot: int) -> NDArray[np.float64]:
+        """Slot ``slot`` at grid parameters (M, r): (t,) or (spin, t); shape (M, 7)."""
+        out = np.empty((params.shape[0], 7))
+        for i, p in enumerate(params):
+            spin = float(p[0]) if p.size == 2 else 0.0
+            out[i] = self._evaluate(self.arm.charts(self.pose(spin)), p[-1:])[0, slot]
+        return out
 
     # -- folds ----------------------------------------------------------------------
     def _folds(self, manifold, row: tuple[float, ...]) -> list:
