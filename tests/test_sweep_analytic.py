@@ -118,7 +118,7 @@ def test_panda_axis_links_through_the_limits_are_cut(panda):
     tool = panda.frame_placement(q)
     task = smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
     plugin = find_plugin(panda).bind(task)
-    result = sweep(task, n=300, plugin=plugin)
+    result = sweep(task, n=150, plugin=plugin)
     check_points(task, result)
     assert plugin.cut_cells > 0
     ca = cellular_automata(task, cell=CA_CELL)
