@@ -22,7 +22,7 @@ def test_finder_choice(paper_task, panda_axis, monkeypatch):
     assert sweep_applies(paper_task)
     assert sweep_applies(panda_axis)  # the ssik plugin (the analytic extra is a test dependency)
     assert not sweep_applies(smm_pin.PositionTask(panda_axis.robot, [0.3, 0.0, 0.5]))
-    monkeypatch.setattr("smm_pin.sweep.analytic.ssik_available", lambda: False)
+    monkeypatch.setattr("smm_pin.sweep.analytic_arms.ssik_available", lambda: False)
     assert not sweep_applies(smm_pin.AxisTask(smm_pin.load_robot("panda"), [0.3, 0, 0.5, 0, 0, -1]))
     with pytest.raises(smm_pin.InvalidParameter, match="finder"):
         find_components(paper_task, "dbscan")
@@ -47,7 +47,7 @@ def test_hybrid_cli_json(capsys, tmp_path):
 
 
 def test_compare_cli_without_plugin_runs_atlas_and_ca(capsys, tmp_path, monkeypatch):
-    monkeypatch.setattr("smm_pin.sweep.analytic.ssik_available", lambda: False)
+    monkeypatch.setattr("smm_pin.sweep.analytic_arms.ssik_available", lambda: False)
     target = ["0.307", "0", "0.487", "0", "0", "-1"]
     report = tmp_path / "r.md"
     code = main(

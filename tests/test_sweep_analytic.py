@@ -166,7 +166,7 @@ def test_fold_junctions_glue_branches(panda):
 
 
 def test_without_the_extra_sweep_says_how_to_get_it(monkeypatch, capsys, panda):
-    monkeypatch.setattr("smm_pin.sweep.analytic.ssik_available", lambda: False)
+    monkeypatch.setattr("smm_pin.sweep.analytic_arms.ssik_available", lambda: False)
     robot = smm_pin.load_robot("panda")  # a new robot object: no cached match
     task = random_pose_task(robot, 1)
     with pytest.raises(smm_pin.NoPluginForRobot, match=r"smm_pin\[analytic\]"):

@@ -39,9 +39,7 @@ allowing one fixed tool transform between ssik's flange and the task frame.
 from __future__ import annotations
 
 import math
-import weakref
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -49,8 +47,16 @@ from numpy.typing import NDArray
 
 from ..angles import wrap_to_pi
 from ..exceptions import InvalidParameter
+from .analytic_arms import (
+    INSTALL_HINT,
+    AnalyticArm,
+    analytic_arm,
+    missing_extra_hint,
+    ssik_available,
+)
+from .analytic_gaps import MAX_RIB, N_SLOTS, cut_limit_crossings, gap_points
 from .driver import _limit_fixer
-from .plugin import MATCH_TOL, GridSolutions, Solutions, SweepPlugin
+from .plugin import GridSolutions, Solutions, SweepPlugin
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..robot import Robot
@@ -59,10 +65,8 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "ACCEPT_ERROR",
     "AnalyticArm",
-    "BISECTIONS",
     "FOLD_TOL",
     "INSTALL_HINT",
-    "LINK_SAMPLES",
     "POLISH_ABOVE",
     "SsikPlugin",
     "analytic_arm",
@@ -70,117 +74,12 @@ __all__ = [
     "ssik_available",
 ]
 
-#: How to get the optional library.
-INSTALL_HINT = "pip install 'smm_pin[analytic]'"
 #: Points whose task error exceeds this are polished by Newton projection [m / rad].
 POLISH_ABOVE = 1e-11
 #: Points whose task error still exceeds this after polishing are dropped [m / rad].
 ACCEPT_ERROR = 1e-10
 #: Two branch slots meet at a fold when their configurations there are this close [rad].
 FOLD_TOL = 1e-3
-#: ssik solvers whose branches are closed-form charts.
-CHART_SOLVERS = ("seven_r.spherical_shoulder", "seven_r.srs")
-#: Rib points per fold side at most (``refine=True``).
-MAX_RIB = 64
-#: Bisection steps to a branch's end between two grid values (the gap shrinks by 2^-24).
-BISECTIONS = 24
-#: Samples checked along a grid link on which a bounded joint turns by more than π.
-LINK_SAMPLES = 6
-#: Branch slots: 3 sign bits of a chart label.
-N_SLOTS = 8
-
-
-def ssik_available() -> bool:
-    """True when the optional closed-form IK library ssik imports."""
-    try:
-        import ssik  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-@dataclass
-class AnalyticArm:
-    """An ssik arm recognised as a robot's kinematics.
-
-    Attributes:
-        name: ssik's arm name (``franka_panda_ik``, ``iiwa14_ik``, ``urdf``).
-        manipulator: the ``ssik.Manipulator``.
-        tool: 4×4 transform from ssik's flange to the task frame.
-        parameter: ssik's redundancy coordinate, ``q6`` (the last joint) or ``swivel``.
-    """
-
-    name: str
-    manipulator: Any
-    tool: NDArray[np.float64]
-
-    @property
-    def parameter(self) -> str:
-        """``q6`` for spherical-shoulder arms, ``swivel`` for SRS arms."""
-        return "q6" if self.manipulator.solver_name == "seven_r.spherical_shoulder" else "swivel"
-
-    def charts(self, pose: NDArray[np.float64]) -> Any:
-        """The self-motion manifold (ssik's charts) at a task-frame pose (4×4)."""
-        return self.manipulator.self_motion(pose @ np.linalg.inv(self.tool))
-
-
-_ARMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def _candidates(robot: Robot):
-    """The ssik manipulators to try: the 7-DOF prebuilt chart arms, then the robot's URDF."""
-    import ssik
-
-    for arm in ssik.list_arms():
-        if arm.dof == 7:
-            try:
-                m = ssik.Manipulator.from_prebuilt(arm.name)
-            except (ValueError, ImportError):  # pragma: no cover - a broken artifact
-                continue
-            if m.solver_name in CHART_SOLVERS:
-                yield arm.name, m
-    src = str(robot.source)
-    if src.lower().endswith((".urdf", ".xml")):
-        try:
-            m = ssik.Manipulator.from_urdf(src)
-        except Exception:  # any failure means "not an arm ssik solves"
-            return
-        if m.solver_name in CHART_SOLVERS and not robot.locked_joints:
-            yield "urdf", m
-
-
-def analytic_arm(robot: Robot, frame: str | None = None) -> AnalyticArm | None:
-    """The ssik arm whose kinematics are the robot's at ``frame``, or None (cached).
-
-    A match: at six fixed configurations (one the zero configuration) the
-    robot's Pinocchio placement of ``frame`` equals ssik's flange placement
-    times one fixed tool transform, to :data:`~smm_pin.sweep.plugin.MATCH_TOL`.
-    """
-    if robot.nq != 7 or any(k != "revolute" for k in robot.joint_kinds) or not ssik_available():
-        return None
-    frame = frame or robot.default_frame
-    known = _ARMS.setdefault(robot, {})
-    if frame in known:
-        return known[frame]
-    qs = np.random.default_rng(20250101).uniform(-math.pi, math.pi, size=(6, 7))
-    qs[0] = 0.0
-    want = [robot.frame_placement(q, frame).homogeneous for q in qs]
-    found = None
-    for name, m in _candidates(robot):
-        tool = np.linalg.inv(m.fk(qs[0])) @ want[0]
-        err = max(np.max(np.abs(m.fk(q) @ tool - w)) for q, w in zip(qs, want, strict=True))
-        if err < MATCH_TOL:
-            found = AnalyticArm(name, m, tool)
-            break
-    known[frame] = found
-    return found
-
-
-def missing_extra_hint(robot: Robot) -> str | None:
-    """When ssik is missing and the robot is a 7R arm: how to get the analytic sweep."""
-    if ssik_available() or robot.nq != 7 or any(k != "revolute" for k in robot.joint_kinds):
-        return None
-    return f"the analytic sweep of 7-DOF arms needs the optional library ssik: {INSTALL_HINT}"
 
 
 def _shoulder_dual(q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -427,53 +326,9 @@ class _BoundSweep(SweepPlugin):
         cells = np.flatnonzero(valid.any(axis=1))
         return GridSolutions(shape, np.zeros((0, q.shape[0]), bool), cells, q[cells], valid[cells])
 
-    def _cut_limit_crossings(self, q: NDArray[np.float64], valid: NDArray[np.bool_], axes) -> None:
-        """Drop both cells of a grid link along which a bounded joint leaves its limits.
-
-        Two neighbouring cells can both be inside the limits while the branch
-        between them is not: near a singularity a joint can turn by more than
-        π in one grid step. Where a bounded joint (range < 2π) differs by more
-        than π between two neighbouring valid cells of a slot, the link is
-        checked at :data:`LINK_SAMPLES` values between them: when a sample is
-        missing or outside the limits, or still more than π from its
-        neighbour, the cells are not joined — both are dropped (they lie
-        within one grid step of a limit crossing). Links between chunks of
-        rows are not checked (one chunk holds ``chunk_cells`` cells).
-        """
-        bounded = ~self.robot.periodic
-        if not bounded.any():
-            return
-        cut = np.zeros_like(valid)
-        u = np.linspace(0.0, 1.0, LINK_SAMPLES + 2)[1:-1]
-        for axis in range(valid.ndim - 1):
-            n = valid.shape[axis]
-            if n < 2:
-                continue
-            a = (slice(None),) * axis + (slice(0, n - 1),)
-            b = (slice(None),) * axis + (slice(1, n),)
-            jump = np.abs(q[a][..., bounded] - q[b][..., bounded]).max(axis=-1) > math.pi
-            for idx in np.argwhere(jump & valid[a] & valid[b]):
-                *cell, slot = (int(v) for v in idx)
-                nxt = list(cell)
-                nxt[axis] += 1
-                params = np.array([[ax[c] for ax, c in zip(axes, cell, strict=True)]])
-                end = np.array([[ax[c] for ax, c in zip(axes, nxt, strict=True)]])
-                path = self._link_path(params + u[:, None] * (end - params), slot)
-                path = np.vstack([q[tuple(cell)][slot], path, q[tuple(nxt)][slot]])
-                ok = self._accept(path[:, None, :])[:, 0].all()
-                ok = ok and np.abs(np.diff(path[:, bounded], axis=0)).max() <= math.pi
-                if not ok:
-                    cut[(*cell, slot)] = cut[(*nxt, slot)] = True
-        self.cut_cells += int(cut.sum())
-        valid &= ~cut
-
-    def _link_path(self, params: NDArray[np.float64], slot: int) -> NDArray[np.float64]:
-        """Slot ``slot`` at grid parameters (M, r): (t,) or (spin, t); shape (M, 7)."""
-        out = np.empty((params.shape[0], 7))
-        for i, p in enumerate(params):
-            spin = float(p[0]) if p.size == 2 else 0.0
-            out[i] = self._evaluate(self.arm.charts(self.pose(spin)), p[-1:])[0, slot]
-        return out
+    def _cut_limit_crossings(self, q, valid, axes) -> None:
+        """Cut grid links through the joint limits (:func:`~.analytic_gaps.cut_limit_crossings`)."""
+        cut_limit_crossings(self, q, valid, axes)
 
     # -- folds ----------------------------------------------------------------------
     def _folds(self, manifold, row: tuple[float, ...]) -> list:
@@ -563,86 +418,8 @@ class _BoundSweep(SweepPlugin):
         return out
 
     def refine_points(self, target, grid, spacing):
-        """Pose task: close the gaps the q7 grid leaves along each branch.
-
-        Near a singularity (the Panda's q2 = 0, where q1 and q3 turn fast) one
-        grid step of q7 moves the arm far, and where a branch leaves the joint
-        box or its domain between two grid values the last grid point can be
-        far from the boundary. Per branch slot: between consecutive valid grid
-        values more than ``spacing`` apart, points evenly spaced in q7; at each
-        end of a valid run, the boundary is found by bisection (all ends at
-        once) and a rib ``t_b + (t_j − t_b) u²`` fills the gap. Points join
-        their grid neighbour's component; nothing is added between two runs.
-        """
-        empty = np.zeros((0, 7)), np.zeros(0, dtype=np.int64)
-        if self.task.kind != "pose" or grid.q.shape[0] == 0:
-            return empty
-        t = np.asarray(grid.axes[0], dtype=float)
-        valid = grid.valid.reshape(t.size, N_SLOTS)
-        per_cell = valid.sum(axis=1)
-        start = np.cumsum(per_cell) - per_cell
-        rank = np.cumsum(valid, axis=1) - valid  # valid slots before b in its cell
-        manifold = self.arm.charts(self.pose())
-        fill_slot, fill_t, fill_parent = [], [], []
-        ends = []  # (slot, t inside, t outside, parent point)
-        for slot in range(N_SLOTS):
-            cells = np.flatnonzero(valid[:, slot])
-            if cells.size == 0:
-                continue
-            index = start[cells] + rank[cells, slot]
-            gaps = self.robot.distance(grid.q[index[1:]], grid.q[index[:-1]])
-            for k in np.flatnonzero((np.diff(cells) == 1) & (gaps > spacing)):
-                m = min(4 * MAX_RIB, math.ceil(gaps[k] / spacing))
-                values = np.linspace(t[cells[k]], t[cells[k + 1]], m + 1)[1:-1]
-                fill_slot.append(np.full(values.size, slot))
-                fill_t.append(values)
-                fill_parent.append(np.full(values.size, index[k]))
-            for k, cell in enumerate(cells):
-                for other in (cell - 1, cell + 1):
-                    if 0 <= other < t.size and not valid[other, slot]:
-                        ends.append((slot, t[cell], t[other], index[k]))
-        if ends:
-            e = np.array(ends)
-            slots, t_in, parent = e[:, 0].astype(int), e[:, 1], e[:, 3].astype(np.int64)
-            edge = self._boundaries(manifold, slots, t_in, e[:, 2])
-            q_edge = self._eval_slots(manifold, slots, edge)
-            ok = self._accept(q_edge[:, None, :])[:, 0]
-            gap = np.where(ok, self.robot.distance(grid.q[parent], q_edge), 0.0)
-            count = np.clip(np.ceil(2 * gap / spacing).astype(int), 0, MAX_RIB)
-            for i in np.flatnonzero(count > 1):
-                u = np.linspace(0.0, 1.0, count[i] + 1)[:-1] ** 2
-                fill_slot.append(np.full(u.size, slots[i]))
-                fill_t.append(edge[i] + (t_in[i] - edge[i]) * u)
-                fill_parent.append(np.full(u.size, parent[i]))
-        if not fill_t:
-            return empty
-        slots = np.concatenate(fill_slot).astype(int)
-        q = self._eval_slots(manifold, slots, np.concatenate(fill_t))
-        ok = self._accept(q[:, None, :])[:, 0]
-        return q[ok], np.concatenate(fill_parent).astype(np.int64)[ok]
-
-    def _eval_slots(self, manifold, slots, t) -> NDArray[np.float64]:
-        """Slot ``slots[i]`` at ``t[i]``: shape (M, 7), NaN where it has no point."""
-        q = np.full((t.size, 7), np.nan)
-        for label in manifold.labels():
-            rows = np.flatnonzero((slots == self._slot(label)) & np.isnan(q[:, 0]))
-            if rows.size:
-                q[rows] = np.asarray(manifold.by_label(label).q(t[rows]), float).reshape(-1, 7)
-        return q
-
-    def _boundaries(self, manifold, slots, inside, outside) -> NDArray[np.float64]:
-        """Per row, the last t from ``inside`` towards ``outside`` where the slot is valid."""
-        lo, hi = inside.astype(float), outside.astype(float)
-        for _ in range(BISECTIONS):  # validity here: a point exists and is inside the limits
-            mid = 0.5 * (lo + hi)
-            q = self._eval_slots(manifold, slots, mid)
-            ok = ~np.isnan(q).any(axis=1)
-            if self.within is not None and ok.any():
-                sub = wrap_to_pi(q[ok])
-                ok[np.flatnonzero(ok)] = self.within(sub)
-            lo = np.where(ok, mid, lo)
-            hi = np.where(ok, hi, mid)
-        return lo
+        """Pose task: close the gaps along each branch (:func:`~.analytic_gaps.gap_points`)."""
+        return gap_points(self, grid, spacing)
 
     def warnings(self, target: NDArray[np.float64]) -> list[str]:
         """Points polished or dropped near folds."""

@@ -1,0 +1,174 @@
+"""Gaps of the analytic (ssik) sweep: branch ends between grid values, and links through limits.
+
+Helpers of :class:`smm_pin.sweep.analytic.SsikPlugin`'s per-task plugin (passed
+as ``plugin``):
+
+- :func:`gap_points` (``refine=True``, pose task): points that close the gaps
+  a q7 step leaves along a branch — near singularities, and at the ends of a
+  branch's valid runs (joint limits, domain ends), found by bisection;
+- :func:`cut_limit_crossings`: grid links along which a bounded joint turns
+  through its limits are cut (both cells dropped).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..angles import wrap_to_pi
+
+__all__ = [
+    "BISECTIONS",
+    "LINK_SAMPLES",
+    "boundaries",
+    "cut_limit_crossings",
+    "eval_slots",
+    "gap_points",
+    "link_path",
+]
+
+#: Bisection steps to a branch's end between two grid values (the gap shrinks by 2^-24).
+BISECTIONS = 24
+#: Samples checked along a grid link on which a bounded joint turns by more than π.
+LINK_SAMPLES = 6
+#: Rib points per gap end (and per fold side) at most.
+MAX_RIB = 64
+#: Branch slots (3 sign bits of a chart label).
+N_SLOTS = 8
+
+
+def cut_limit_crossings(plugin, q: NDArray[np.float64], valid: NDArray[np.bool_], axes) -> None:
+    """Drop both cells of a grid link along which a bounded joint leaves its limits.
+
+    Two neighbouring cells can both be inside the limits while the branch
+    between them is not: near a singularity a joint can turn by more than
+    π in one grid step. Where a bounded joint (range < 2π) differs by more
+    than π between two neighbouring valid cells of a slot, the link is
+    checked at :data:`LINK_SAMPLES` values between them: when a sample is
+    missing or outside the limits, or still more than π from its
+    neighbour, the cells are not joined — both are dropped (they lie
+    within one grid step of a limit crossing). Links between chunks of
+    rows are not checked (one chunk holds ``chunk_cells`` cells).
+    """
+    bounded = ~plugin.robot.periodic
+    if not bounded.any():
+        return
+    cut = np.zeros_like(valid)
+    u = np.linspace(0.0, 1.0, LINK_SAMPLES + 2)[1:-1]
+    for axis in range(valid.ndim - 1):
+        n = valid.shape[axis]
+        if n < 2:
+            continue
+        a = (slice(None),) * axis + (slice(0, n - 1),)
+        b = (slice(None),) * axis + (slice(1, n),)
+        jump = np.abs(q[a][..., bounded] - q[b][..., bounded]).max(axis=-1) > math.pi
+        for idx in np.argwhere(jump & valid[a] & valid[b]):
+            *cell, slot = (int(v) for v in idx)
+            nxt = list(cell)
+            nxt[axis] += 1
+            params = np.array([[ax[c] for ax, c in zip(axes, cell, strict=True)]])
+            end = np.array([[ax[c] for ax, c in zip(axes, nxt, strict=True)]])
+            path = link_path(plugin, params + u[:, None] * (end - params), slot)
+            path = np.vstack([q[tuple(cell)][slot], path, q[tuple(nxt)][slot]])
+            ok = plugin._accept(path[:, None, :])[:, 0].all()
+            ok = ok and np.abs(np.diff(path[:, bounded], axis=0)).max() <= math.pi
+            if not ok:
+                cut[(*cell, slot)] = cut[(*nxt, slot)] = True
+    plugin.cut_cells += int(cut.sum())
+    valid &= ~cut
+
+
+def link_path(plugin, params: NDArray[np.float64], slot: int) -> NDArray[np.float64]:
+    """Slot ``slot`` at grid parameters (M, r): (t,) or (spin, t); shape (M, 7)."""
+    out = np.empty((params.shape[0], 7))
+    for i, p in enumerate(params):
+        spin = float(p[0]) if p.size == 2 else 0.0
+        out[i] = plugin._evaluate(plugin.arm.charts(plugin.pose(spin)), p[-1:])[0, slot]
+    return out
+
+
+def gap_points(plugin, grid, spacing: float) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Pose task: close the gaps the q7 grid leaves along each branch.
+
+    Near a singularity (the Panda's q2 = 0, where q1 and q3 turn fast) one
+    grid step of q7 moves the arm far, and where a branch leaves the joint
+    box or its domain between two grid values the last grid point can be
+    far from the boundary. Per branch slot: between consecutive valid grid
+    values more than ``spacing`` apart, points evenly spaced in q7; at each
+    end of a valid run, the boundary is found by bisection (all ends at
+    once) and a rib ``t_b + (t_j − t_b) u²`` fills the gap. Points join
+    their grid neighbour's component; nothing is added between two runs.
+    """
+    empty = np.zeros((0, 7)), np.zeros(0, dtype=np.int64)
+    if plugin.task.kind != "pose" or grid.q.shape[0] == 0:
+        return empty
+    t = np.asarray(grid.axes[0], dtype=float)
+    valid = grid.valid.reshape(t.size, N_SLOTS)
+    per_cell = valid.sum(axis=1)
+    start = np.cumsum(per_cell) - per_cell
+    rank = np.cumsum(valid, axis=1) - valid  # valid slots before b in its cell
+    manifold = plugin.arm.charts(plugin.pose())
+    fill_slot, fill_t, fill_parent = [], [], []
+    ends = []  # (slot, t inside, t outside, parent point)
+    for slot in range(N_SLOTS):
+        cells = np.flatnonzero(valid[:, slot])
+        if cells.size == 0:
+            continue
+        index = start[cells] + rank[cells, slot]
+        gaps = plugin.robot.distance(grid.q[index[1:]], grid.q[index[:-1]])
+        for k in np.flatnonzero((np.diff(cells) == 1) & (gaps > spacing)):
+            m = min(4 * MAX_RIB, math.ceil(gaps[k] / spacing))
+            values = np.linspace(t[cells[k]], t[cells[k + 1]], m + 1)[1:-1]
+            fill_slot.append(np.full(values.size, slot))
+            fill_t.append(values)
+            fill_parent.append(np.full(values.size, index[k]))
+        for k, cell in enumerate(cells):
+            for other in (cell - 1, cell + 1):
+                if 0 <= other < t.size and not valid[other, slot]:
+                    ends.append((slot, t[cell], t[other], index[k]))
+    if ends:
+        e = np.array(ends)
+        slots, t_in, parent = e[:, 0].astype(int), e[:, 1], e[:, 3].astype(np.int64)
+        edge = boundaries(plugin, manifold, slots, t_in, e[:, 2])
+        q_edge = eval_slots(plugin, manifold, slots, edge)
+        ok = plugin._accept(q_edge[:, None, :])[:, 0]
+        gap = np.where(ok, plugin.robot.distance(grid.q[parent], q_edge), 0.0)
+        count = np.clip(np.ceil(2 * gap / spacing).astype(int), 0, MAX_RIB)
+        for i in np.flatnonzero(count > 1):
+            u = np.linspace(0.0, 1.0, count[i] + 1)[:-1] ** 2
+            fill_slot.append(np.full(u.size, slots[i]))
+            fill_t.append(edge[i] + (t_in[i] - edge[i]) * u)
+            fill_parent.append(np.full(u.size, parent[i]))
+    if not fill_t:
+        return empty
+    slots = np.concatenate(fill_slot).astype(int)
+    q = eval_slots(plugin, manifold, slots, np.concatenate(fill_t))
+    ok = plugin._accept(q[:, None, :])[:, 0]
+    return q[ok], np.concatenate(fill_parent).astype(np.int64)[ok]
+
+
+def eval_slots(plugin, manifold, slots, t) -> NDArray[np.float64]:
+    """Slot ``slots[i]`` at ``t[i]``: shape (M, 7), NaN where it has no point."""
+    q = np.full((t.size, 7), np.nan)
+    for label in manifold.labels():
+        rows = np.flatnonzero((slots == plugin._slot(label)) & np.isnan(q[:, 0]))
+        if rows.size:
+            q[rows] = np.asarray(manifold.by_label(label).q(t[rows]), float).reshape(-1, 7)
+    return q
+
+
+def boundaries(plugin, manifold, slots, inside, outside) -> NDArray[np.float64]:
+    """Per row, the last t from ``inside`` towards ``outside`` where the slot is valid."""
+    lo, hi = inside.astype(float), outside.astype(float)
+    for _ in range(BISECTIONS):  # validity here: a point exists and is inside the limits
+        mid = 0.5 * (lo + hi)
+        q = eval_slots(plugin, manifold, slots, mid)
+        ok = ~np.isnan(q).any(axis=1)
+        if plugin.within is not None and ok.any():
+            sub = wrap_to_pi(q[ok])
+            ok[np.flatnonzero(ok)] = plugin.within(sub)
+        lo = np.where(ok, mid, lo)
+        hi = np.where(ok, hi, mid)
+    return lo
