@@ -82,15 +82,17 @@ def default_methods(
     from .hybrid import hybrid, sweep_applies
 
     methods: dict[str, Runner] = {}
-    has_sweep = sweep_applies(task)
-    if has_sweep:
+    # the sweep is the reference only where it is a complete finder; else CA is
+    if not sweep_applies(task, complete=True):
+        methods["ca"] = lambda t: cellular_automata(t, cell=ca_cell)
+    if sweep_applies(task, complete=False):
         from .sweep import sweep
 
         methods["sweep"] = lambda t: sweep(t, n=300)
         if full:
             methods["sweep-6000"] = lambda t: sweep(t, n=6000, progress=False)
             methods["sweep-refined"] = lambda t: sweep(t, n=300, refine=True)
-    methods["ca"] = lambda t: cellular_automata(t, cell=ca_cell)
+    methods.setdefault("ca", lambda t: cellular_automata(t, cell=ca_cell))
     methods["atlas"] = lambda t: all_components(t, finder="ca", rng=rng)
     methods["hybrid"] = lambda t: hybrid(t, ca_cell=max(ca_cell, 0.1))
     return methods

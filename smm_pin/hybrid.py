@@ -34,12 +34,26 @@ __all__ = ["FINDERS", "component_seeds", "find_components", "hybrid", "sweep_app
 FINDERS = ("auto", "sweep", "ca")
 
 
-def sweep_applies(task: Task) -> bool:
-    """True when a sweep plugin models the task's robot, frame and task kind."""
+def sweep_applies(task: Task, *, complete: bool = True) -> bool:
+    """True when a sweep plugin models the task's robot, frame and task kind.
+
+    Args:
+        task: the task.
+        complete: ask also that the plugin be a *complete finder* for the task's
+            kind (:meth:`~smm_pin.sweep.SweepPlugin.is_complete_finder`), as the
+            ``auto`` finder needs; False: any kind the plugin solves.
+
+    Returns:
+        Whether the sweep applies.
+    """
     from .sweep import find_plugin
 
+    if not isinstance(complete, bool):
+        raise InvalidParameter("complete", complete, "True or False")
     plugin = find_plugin(task.robot, task.frame)
-    return plugin is not None and task.kind in plugin.task_kinds
+    if plugin is None or task.kind not in plugin.task_kinds:
+        return False
+    return plugin.is_complete_finder(task.kind) if complete else True
 
 
 def find_components(
@@ -55,7 +69,8 @@ def find_components(
 
     Args:
         task: the task.
-        finder: ``sweep``, ``ca``, or ``auto`` (the sweep when it applies, else CA;
+        finder: ``sweep``, ``ca``, or ``auto`` (the sweep when it is a complete
+            finder for the task, :func:`sweep_applies`, else CA;
             also CA when the sweep refuses the target, e.g. dh5 on its base axis,
             with the sweep's message in ``info["finder_fallback"]``).
         sweep_n: sweep grid points per swept joint.

@@ -108,6 +108,9 @@ class SsikPlugin(SweepPlugin):
     name = "ssik"
     description = "7-DOF arms solved in closed form by ssik (Panda, FR3, iiwa, …); pose, axis"
     task_kinds = ("pose", "axis")
+    #: The axis sweep is not yet proven complete against CA (see the README): the
+    #: hybrid and atlas finders use the CA for axis tasks.
+    complete_task_kinds = ("pose",)
     n_joints = 7
     swept = (6,)
     n_branches = N_SLOTS
@@ -140,6 +143,7 @@ class _BoundSweep(SweepPlugin):
     #: sheet of the same branch a few cells away (across a limit cut or a domain gap).
     junction_radius = 1.0
     task_kinds = ("pose", "axis")
+    complete_task_kinds = SsikPlugin.complete_task_kinds
     n_joints = 7
     n_branches = N_SLOTS
 

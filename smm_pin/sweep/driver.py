@@ -423,10 +423,17 @@ def sweep(
     # cells wide has grid points (check_resolution passed); nothing dropped as noise;
     # DBSCAN only on the refined set
     n_noise = int(np.count_nonzero(labels < 0))
-    info["complete"] = bool(
+    complete_kind = plug.is_complete_finder(task.kind)
+    info["complete"] = complete_kind and bool(
         (empty_reason is not None)
         or (cluster != "none" and n_noise == 0 and (cluster == "grid" or refine))
     )
+    if not complete_kind:
+        proven = [k for k in plug.task_kinds if plug.is_complete_finder(k)]
+        info["incomplete_reason"] = (
+            f"sweep plugin {plug.name} is not proven a complete finder for {task.kind} "
+            f"tasks (only for: {', '.join(proven) or 'none'}); use smm ca or hybrid"
+        )
     info["complete_bound"] = (
         "closed form: out of reach"
         if empty_reason is not None

@@ -111,6 +111,11 @@ class SweepPlugin(ABC):
         name: plugin name (``smm sweep`` reports it).
         description: one line.
         task_kinds: task kinds the closed form solves (``position``, …).
+        complete_task_kinds: the task kinds for which the sweep is a *complete
+            finder* (finds every component within its stated bound); None means
+            all of ``task_kinds``. For the others the sweep still runs, reports
+            ``complete: false`` and a reason, and the hybrid and atlas finders
+            use the CA instead (:meth:`is_complete_finder`).
         n_joints: number of joints n of the arm.
         swept: indices of the swept joints, in joint order (r of them).
         n_branches: IK branches per grid cell B.
@@ -121,6 +126,7 @@ class SweepPlugin(ABC):
     name: ClassVar[str]
     description: ClassVar[str] = ""
     task_kinds: ClassVar[tuple[str, ...]] = ("position",)
+    complete_task_kinds: ClassVar[tuple[str, ...] | None] = None
     n_joints: ClassVar[int]
     swept: ClassVar[tuple[int, ...]]
     n_branches: ClassVar[int]
@@ -167,6 +173,19 @@ class SweepPlugin(ABC):
             InvalidTarget: a target the swept joints do not parametrise.
         """
         return None
+
+    def is_complete_finder(self, kind: str) -> bool:
+        """True when the sweep finds every component of a task of this kind.
+
+        Args:
+            kind: a task kind (``position``, ``pose``, ``axis``, …).
+
+        Returns:
+            ``kind`` is in :attr:`complete_task_kinds` (all of :attr:`task_kinds`
+            when that is None).
+        """
+        kinds = self.task_kinds if self.complete_task_kinds is None else self.complete_task_kinds
+        return kind in kinds
 
     def check_resolution(self, target: NDArray[np.float64], n: int) -> None:
         """Reject a target the N-point grid cannot resolve (default: every target is fine).
