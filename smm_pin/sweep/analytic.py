@@ -66,6 +66,8 @@ __all__ = [
     "ACCEPT_ERROR",
     "AnalyticArm",
     "FOLD_TOL",
+    "FRAGMENT_POINTS",
+    "FRAGMENT_RADIUS",
     "INSTALL_HINT",
     "POLISH_ABOVE",
     "SsikPlugin",
@@ -78,6 +80,10 @@ __all__ = [
 POLISH_ABOVE = 1e-11
 #: Points whose task error still exceeds this after polishing are dropped [m / rad].
 ACCEPT_ERROR = 1e-10
+#: Axis task: components with fewer grid points are fragments (:mod:`.fragments`).
+FRAGMENT_POINTS = 8
+#: Axis task: largest distance from a fragment to the component it joins [rad].
+FRAGMENT_RADIUS = 0.15
 #: Two branch slots meet at a fold when their configurations there are this close [rad].
 FOLD_TOL = 1e-3
 
@@ -144,6 +150,8 @@ class _BoundSweep(SweepPlugin):
     junction_radius = 1.0
     task_kinds = ("pose", "axis")
     complete_task_kinds = SsikPlugin.complete_task_kinds
+    #: Nothing is noise: every point is a checked configuration.
+    noise_points = 1
     n_joints = 7
     n_branches = N_SLOTS
 
@@ -164,6 +172,9 @@ class _BoundSweep(SweepPlugin):
         else:
             rot = _axis_rotation(task.direction, task._axis_index)
             self.base_pose = pin.SE3(rot, task.position).homogeneous
+        if task.kind == "axis":  # slivers along the limits sampled at isolated cells
+            self.fragment_points = FRAGMENT_POINTS
+            self.fragment_radius = FRAGMENT_RADIUS
         self._junctions: list = []
         self._dual: bool | None = None
         self.cut_cells = 0

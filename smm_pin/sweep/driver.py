@@ -243,7 +243,7 @@ def sweep(
     cluster: str = "grid",
     refine: bool | None = None,
     progress: bool = False,
-    noise_fraction: float = NOISE_FRACTION,
+    noise_fraction: float | None = None,
     eps: float | None = None,
     min_samples: int = 4,
     check: str = "sample",
@@ -265,6 +265,8 @@ def sweep(
         progress: show a progress bar on stderr.
         noise_fraction: noise rule: components with fewer than
             ``max(1, ceil(noise_fraction × P))`` points are labelled −1 (P: grid points).
+            None: the plugin's absolute rule (:attr:`SweepPlugin.noise_points`)
+            when it has one, else :data:`NOISE_FRACTION`.
         eps: DBSCAN radius [rad]; default 7 × the grid step (0.147 rad at N = 300),
             reported as ``info["dbscan_eps"]``. With ``refine=False`` the gaps at folds
             (≈ √step) exceed any small radius and ``info["warnings"]`` says the count is
@@ -296,8 +298,10 @@ def sweep(
     for name, flag in (("refine", refine), ("progress", progress)):
         if not isinstance(flag, (bool, np.bool_)):
             raise InvalidParameter(name, flag, "True or False")
-    if not (isinstance(noise_fraction, (int, float)) and 0.0 <= noise_fraction < 1.0):
-        raise InvalidParameter("noise_fraction", noise_fraction, "a number in [0, 1)")
+    if noise_fraction is not None and not (
+        isinstance(noise_fraction, (int, float)) and 0.0 <= noise_fraction < 1.0
+    ):
+        raise InvalidParameter("noise_fraction", noise_fraction, "a number in [0, 1) or None")
     if eps is not None and not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0):
         raise InvalidParameter("eps", eps, "a finite number > 0 [rad] or None")
     min_samples = _check_int("min_samples", min_samples, 1)
@@ -349,11 +353,16 @@ def sweep(
         info["refined_points"] = int(refined.q.shape[0])
         info["refine_spacing"] = refined.spacing
 
-    min_points = max(1, math.ceil(noise_fraction * p_grid))
-    info["noise_rule"] = (
-        f"components with fewer than {min_points} points "
-        f"(noise_fraction {noise_fraction:g} of {p_grid} grid points) are noise (-1)"
-    )
+    if noise_fraction is None and plug.noise_points is not None:
+        min_points = max(1, int(plug.noise_points))
+        info["noise_rule"] = f"components with fewer than {min_points} points are noise (-1)"
+    else:
+        fraction = NOISE_FRACTION if noise_fraction is None else noise_fraction
+        min_points = max(1, math.ceil(fraction * p_grid))
+        info["noise_rule"] = (
+            f"components with fewer than {min_points} points "
+            f"(noise_fraction {fraction:g} of {p_grid} grid points) are noise (-1)"
+        )
     t0 = time.perf_counter()
     if cluster == "grid":
         comps = grid_components(
@@ -366,6 +375,21 @@ def sweep(
             min_points=min_points,
         )
         labels = comps.labels
+        if plug.fragment_points > 0:
+            from .fragments import absorb_fragments
+
+            labels, joined = absorb_fragments(
+                q,
+                labels,
+                robot.periodic,
+                max_points=plug.fragment_points,
+                radius=plug.fragment_radius,
+            )
+            info["fragment_joins"] = joined
+            info["fragment_rule"] = (
+                f"components with fewer than {plug.fragment_points} grid points join the "
+                f"nearest larger one within {plug.fragment_radius:g} rad"
+            )
         info.update(
             sheets=comps.sheets,
             seam_joins=comps.seam_joins,

@@ -133,6 +133,14 @@ class SweepPlugin(ABC):
     folds: ClassVar[tuple[tuple[tuple[int, int], ...], ...]] = ()
     #: Radius [grid cells] around a junction within which its branches' sheets are joined.
     junction_radius: ClassVar[float] = 3.0
+    #: Absolute noise rule: components with fewer grid points are noise; None: the
+    #: sweep's ``noise_fraction`` rule (a fraction of all grid points).
+    noise_points: ClassVar[int | None] = None
+    #: Components with fewer grid points are fragments, joined to a larger component
+    #: within :attr:`fragment_radius` (:mod:`smm_pin.sweep.fragments`); 0: none.
+    fragment_points: ClassVar[int] = 0
+    #: Largest joint-space distance from a fragment to the component it joins [rad].
+    fragment_radius: ClassVar[float] = 0.0
 
     # -- to implement ---------------------------------------------------------------
     @abstractmethod
