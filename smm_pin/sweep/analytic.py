@@ -114,9 +114,10 @@ class SsikPlugin(SweepPlugin):
     name = "ssik"
     description = "7-DOF arms solved in closed form by ssik (Panda, FR3, iiwa, …); pose, axis"
     task_kinds = ("pose", "axis")
-    #: The axis sweep is not yet proven complete against CA (see the README): the
-    #: hybrid and atlas finders use the CA for axis tasks.
-    complete_task_kinds = ("pose",)
+    #: Not proven a complete finder for any kind yet (see the README): at N = 300
+    #: the pose sweep misses in-limit pieces narrower than a q7 step, the axis sweep
+    #: splits pieces near the shoulder singularity; hybrid and atlas use the CA.
+    complete_task_kinds = ()
     n_joints = 7
     swept = (6,)
     n_branches = N_SLOTS
