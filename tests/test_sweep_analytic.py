@@ -176,3 +176,32 @@ def test_without_the_extra_sweep_says_how_to_get_it(monkeypatch, capsys, panda):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "pip install 'smm_pin[analytic]'" in err[0]
     assert "Traceback" not in err[0]
+
+
+def test_fragments_join_the_nearest_component_within_the_radius():
+    """Synthetic labels: a 1-point fragment 0.1 rad from a component joins it; one 1 rad
+    from everything stays a component (never noise)."""
+    from smm_pin.sweep.fragments import absorb_fragments
+
+    line = np.stack([np.linspace(0, 1, 20), np.zeros(20)], axis=1)
+    q = np.vstack([line, line + np.array([0.0, 2.0]), [[0.5, 0.1]], [[0.5, 1.0]]])
+    labels = np.array([0] * 20 + [1] * 20 + [2, 3])
+    out, joined = absorb_fragments(q, labels, np.zeros(2, bool), max_points=8, radius=0.15)
+    assert joined == 1 and out[40] == out[0] and out[41] not in (out[0], out[20])
+    assert len(set(out.tolist())) == 3 and (out >= 0).all()
+
+
+def test_panda_axis_fragment_joins_its_component(panda):
+    """Seed 8: a grid cell on a sliver along a limit was a component of its own
+    (4 against CA's 3); it joins its neighbour 0.08 rad away, and nothing is noise."""
+    q = np.random.default_rng(8).uniform(panda.lower, panda.upper)
+    tool = panda.frame_placement(q)
+    task = smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
+    result = sweep(task, n=300)
+    check_points(task, result)
+    assert result.info["fragment_joins"] >= 1 and (result.component >= 0).all()
+    assert result.info["complete"] is False  # the ssik plugin is not a proven axis finder
+    ca = cellular_automata(task, cell=CA_CELL)
+    assert result.n_components == ca.n_components == 3
+    matches, issues = match_components(result, ca, panda.periodic)
+    assert issues == [] and len(matches) == 3
