@@ -78,7 +78,10 @@ def check_path(task, figures, path, step) -> None:
 def test_dh5_sweep_and_atlas_paths_agree(dh5_results):
     task, sw, at = dh5_results
     comp = sw.component_points(0)
-    start, goal = comp[100], comp[len(comp) // 2]
+    # a goal ≈ 2 rad away: the short way round the loop is unambiguous (a goal near the
+    # antipode lets the two methods go opposite ways round, equally short)
+    start = comp[100]
+    goal = comp[int(np.argmin(np.abs(task.robot.distance(comp, start) - 2.0)))]
     cmp = compare_paths(sw, at, start=start, goal=goal, step=0.05)
     assert cmp.kind == "between" and cmp.names == ("sweep", "atlas")
     for f, p in zip(cmp.figures, cmp.paths, strict=True):
@@ -110,7 +113,7 @@ def test_panda_pose_sweep_and_hybrid_paths_agree(panda):
     q = np.random.default_rng(3).uniform(panda.lower, panda.upper)
     task = smm_pin.PoseTask(panda, panda.frame_placement(q))
     sw = sweep(task, n=300, refine=True)
-    hy = hybrid(task, sweep_n=300)
+    hy = hybrid(task, finder="sweep", sweep_n=300)  # auto: CA (ssik is no proven finder)
     assert hy.params["finder"] == "sweep" and hy.n_components == sw.n_components
     label = sw.labels[0]
     pts = sw.component_points(label)
