@@ -27,6 +27,7 @@ _LAZY: dict[str, str] = {
     "ManifoldSet": "manifold",
     "NoPluginForRobot": "exceptions",
     "NotRedundant": "exceptions",
+    "PathComparison": "path_compare",
     "PathNotFound": "exceptions",
     "PoseTask": "tasks",
     "PositionTask": "tasks",
@@ -36,6 +37,7 @@ _LAZY: dict[str, str] = {
     "RobotFileNotFound": "exceptions",
     "SingularConfiguration": "exceptions",
     "SmmError": "exceptions",
+    "SsikPlugin": "sweep",
     "SweepPlugin": "sweep",
     "Task": "tasks",
     "UnknownRobot": "exceptions",
@@ -43,6 +45,7 @@ _LAZY: dict[str, str] = {
     "all_components": "atlas",
     "build_atlas": "atlas",
     "cellular_automata": "ca",
+    "compare_paths": "path_compare",
     "dh_to_urdf": "dh",
     "dh_transform": "dh",
     "find_plugin": "sweep",
@@ -74,6 +77,7 @@ __all__ = [
     "ManifoldSet",
     "NoPluginForRobot",
     "NotRedundant",
+    "PathComparison",
     "PathNotFound",
     "PoseTask",
     "PositionTask",
@@ -83,6 +87,7 @@ __all__ = [
     "RobotFileNotFound",
     "SingularConfiguration",
     "SmmError",
+    "SsikPlugin",
     "SweepPlugin",
     "Task",
     "UnknownRobot",
@@ -91,6 +96,7 @@ __all__ = [
     "all_components",
     "build_atlas",
     "cellular_automata",
+    "compare_paths",
     "dh_to_urdf",
     "dh_transform",
     "find_plugin",
@@ -148,6 +154,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .manifold import ManifoldSet
     from .newton import Projection, project
     from .path import self_motion_path
+    from .path_compare import PathComparison, compare_paths
     from .robot import Robot, known_robots, load_robot
-    from .sweep import Dh5Plugin, SweepPlugin, find_plugin, plugins, register_plugin
+    from .sweep import Dh5Plugin, SsikPlugin, SweepPlugin, find_plugin, plugins, register_plugin
     from .tasks import AxisTask, PoseTask, PositionTask, Task, make_task, task_from_dict

@@ -1,4 +1,4 @@
-"""The hybrid method and the comparison command on a robot without a sweep plugin."""
+"""The hybrid method and the comparison command (CA finder, and on a robot without a plugin)."""
 
 import json
 
@@ -18,15 +18,43 @@ def panda_axis(panda):
     return smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
 
 
-def test_finder_choice(paper_task, panda_axis):
+def test_finder_choice(paper_task, panda_axis, monkeypatch):
     assert sweep_applies(paper_task)
-    assert not sweep_applies(panda_axis)
+    # the ssik plugin solves pose and axis tasks (the analytic extra is a test dependency)
+    # but is not a proven complete finder for them: auto uses CA there
+    assert sweep_applies(panda_axis, complete=False) and not sweep_applies(panda_axis)
+    pose = smm_pin.PoseTask(panda_axis.robot, panda_axis.robot.frame_placement(Q_READY))
+    assert sweep_applies(pose, complete=False) and not sweep_applies(pose)
+    assert not sweep_applies(smm_pin.PositionTask(panda_axis.robot, [0.3, 0.0, 0.5]))
+    monkeypatch.setattr("smm_pin.sweep.analytic_arms.ssik_available", lambda: False)
+    assert not sweep_applies(smm_pin.AxisTask(smm_pin.load_robot("panda"), [0.3, 0, 0.5, 0, 0, -1]))
     with pytest.raises(smm_pin.InvalidParameter, match="finder"):
         find_components(paper_task, "dbscan")
+    with pytest.raises(smm_pin.InvalidParameter, match="complete"):
+        sweep_applies(paper_task, complete=1)
+
+
+def test_complete_task_kinds(paper_task, panda_axis):
+    """A plugin is a complete finder only for its stated kinds (default: all it solves)."""
+    from smm_pin.sweep import find_plugin, sweep
+
+    dh5 = find_plugin(paper_task.robot)
+    assert dh5.complete_task_kinds is None and dh5.is_complete_finder("position")
+    ssik = find_plugin(panda_axis.robot)
+    assert not ssik.is_complete_finder("pose") and not ssik.is_complete_finder("axis")
+    r = sweep(panda_axis, n=40)  # the sweep still runs, and says it is not complete
+    assert r.points > 0 and r.info["complete"] is False
+    assert "not proven a complete finder for axis" in r.info["incomplete_reason"]
+    found = find_components(panda_axis, "auto", ca_cell=0.4)
+    assert found.method == "ca"
+    found = find_components(paper_task, "auto")  # dh5: complete for position tasks
+    assert (
+        found.method == "sweep" and found.info["complete"] and "incomplete_reason" not in found.info
+    )
 
 
 def test_hybrid_on_panda_uses_ca_and_agrees(panda_axis):
-    r = hybrid(panda_axis, ca_cell=0.4, sigma=0.5)
+    r = hybrid(panda_axis, finder="ca", ca_cell=0.4, sigma=0.5)
     assert r.method == "hybrid" and r.params["finder"] == "ca"
     assert r.n_components == r.info["finder_components"] == 3
     assert r.info["disagreements"] == []
@@ -43,7 +71,8 @@ def test_hybrid_cli_json(capsys, tmp_path):
     assert smm_pin.ManifoldSet.load(out).n_components == 2
 
 
-def test_compare_cli_without_plugin_runs_atlas_and_ca(capsys, tmp_path):
+def test_compare_cli_without_plugin_runs_atlas_and_ca(capsys, tmp_path, monkeypatch):
+    monkeypatch.setattr("smm_pin.sweep.analytic_arms.ssik_available", lambda: False)
     target = ["0.307", "0", "0.487", "0", "0", "-1"]
     report = tmp_path / "r.md"
     code = main(

@@ -145,8 +145,7 @@ def run_grid(
     Returns:
         The raw sweep.
     """
-    axes = [np.linspace(robot.lower[j], robot.upper[j], n) for j in plugin.swept]
-    closed = [bool(robot.periodic[j]) for j in plugin.swept]
+    axes, closed = plugin.grid_axes(robot, n)
     shape = tuple(a.size for a in axes)
     nb, nj, nk = plugin.n_branches, robot.nq, len(plugin.folds)
     row_cells = math.prod(shape[1:])
@@ -265,7 +264,7 @@ def sweep(
     cluster: str = "grid",
     refine: bool | None = None,
     progress: bool = False,
-    noise_fraction: float = NOISE_FRACTION,
+    noise_fraction: float | None = None,
     eps: float | None = None,
     min_samples: int = 4,
     check: str = "sample",
@@ -276,7 +275,7 @@ def sweep(
     """Self-motion manifolds by the analytic sweep (paper §3).
 
     Args:
-        task: the task (a position task for dh5).
+        task: the task (a position task for dh5; pose or axis for the ssik arms).
         n: grid points per swept joint, both ends included (≥ 2).
         cluster: ``grid`` (grid-graph connectivity, linear), ``dbscan``
             (:class:`~smm_pin.cluster.TorusDBSCAN`, at most
@@ -287,6 +286,8 @@ def sweep(
         progress: show a progress bar on stderr.
         noise_fraction: noise rule: components with fewer than
             ``max(1, ceil(noise_fraction × P))`` points are labelled −1 (P: grid points).
+            None: the plugin's absolute rule (:attr:`SweepPlugin.noise_points`)
+            when it has one, else :data:`NOISE_FRACTION`.
         eps: DBSCAN radius [rad]; default 7 × the grid step (0.147 rad at N = 300),
             reported as ``info["dbscan_eps"]``. With ``refine=False`` the gaps at folds
             (≈ √step) exceed any small radius and ``info["warnings"]`` says the count is
@@ -318,8 +319,10 @@ def sweep(
     for name, flag in (("refine", refine), ("progress", progress)):
         if not isinstance(flag, (bool, np.bool_)):
             raise InvalidParameter(name, flag, "True or False")
-    if not (isinstance(noise_fraction, (int, float)) and 0.0 <= noise_fraction < 1.0):
-        raise InvalidParameter("noise_fraction", noise_fraction, "a number in [0, 1)")
+    if noise_fraction is not None and not (
+        isinstance(noise_fraction, (int, float)) and 0.0 <= noise_fraction < 1.0
+    ):
+        raise InvalidParameter("noise_fraction", noise_fraction, "a number in [0, 1) or None")
     if eps is not None and not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0):
         raise InvalidParameter("eps", eps, "a finite number > 0 [rad] or None")
     min_samples = _check_int("min_samples", min_samples, 1)
@@ -334,25 +337,24 @@ def sweep(
         if frames:
             valid = f"a frame a sweep plugin solves for: {', '.join(frames)}"
             raise InvalidParameter("frame", task.frame, valid)
-        raise NoPluginForRobot(robot.source, plugins())
+        from .analytic import missing_extra_hint
+
+        raise NoPluginForRobot(robot.source, plugins(), hint=missing_extra_hint(robot))
     if task.kind not in plug.task_kinds:
         kinds = ", ".join(plug.task_kinds)
         raise InvalidParameter("task kind", task.kind, f"one of {kinds} (sweep plugin {plug.name})")
+    plug = plug.bind(task)
     target = np.asarray(task.target_numbers(), dtype=float)
     empty_reason = plug.check_target(target)
     if empty_reason is None:
         plug.check_resolution(target, n)
     params = {"n": n, "cluster": cluster, "refine": bool(refine), "plugin": plug.name}
     info: dict = {
-        "swept_joints": [robot.joint_names[j] for j in plug.swept],
-        "grid": [n] * len(plug.swept),
-        "cells": n ** len(plug.swept),
+        "swept_joints": plug.coordinate_names(robot),
+        "grid": [n] * len(plug.coordinate_names(robot)),
+        "cells": n ** len(plug.coordinate_names(robot)),
         "branches": plug.n_branches,
     }
-    warnings = list(plug.warnings(target))
-    junctions = list(plug.junctions(target))
-    if junctions:
-        info["junctions"] = len(junctions)
 
     check_memory(
         f"a sweep at N = {n}", sweep_bytes(plug, robot, target, n), "use a smaller N (--n)"
@@ -361,6 +363,10 @@ def sweep(
     t0 = time.perf_counter()
     grid = run_grid(plug, robot, target, n, chunk_cells=chunk_cells, progress=progress)
     timings["sweep_s"] = time.perf_counter() - t0
+    warnings = list(plug.warnings(target))  # after the grid: a plugin may find junctions there
+    junctions = list(plug.junctions(target))
+    if junctions:
+        info["junctions"] = len(junctions)
     q = grid.q
     p_grid = q.shape[0]
     info["valid_cells"] = grid.solved_cells
@@ -376,11 +382,16 @@ def sweep(
         info["refined_points"] = int(refined.q.shape[0])
         info["refine_spacing"] = refined.spacing
 
-    min_points = max(1, math.ceil(noise_fraction * p_grid))
-    info["noise_rule"] = (
-        f"components with fewer than {min_points} points "
-        f"(noise_fraction {noise_fraction:g} of {p_grid} grid points) are noise (-1)"
-    )
+    if noise_fraction is None and plug.noise_points is not None:
+        min_points = max(1, int(plug.noise_points))
+        info["noise_rule"] = f"components with fewer than {min_points} points are noise (-1)"
+    else:
+        fraction = NOISE_FRACTION if noise_fraction is None else noise_fraction
+        min_points = max(1, math.ceil(fraction * p_grid))
+        info["noise_rule"] = (
+            f"components with fewer than {min_points} points "
+            f"(noise_fraction {fraction:g} of {p_grid} grid points) are noise (-1)"
+        )
     t0 = time.perf_counter()
     if cluster == "grid":
         comps = grid_components(
@@ -389,9 +400,25 @@ def sweep(
             plug.folds,
             grid.closed,
             junctions=[(grid.index_of(par), groups) for par, groups in junctions],
+            junction_radius=plug.junction_radius,
             min_points=min_points,
         )
         labels = comps.labels
+        if plug.fragment_points > 0:
+            from .fragments import absorb_fragments
+
+            labels, joined = absorb_fragments(
+                q,
+                labels,
+                robot.periodic,
+                max_points=plug.fragment_points,
+                radius=plug.fragment_radius,
+            )
+            info["fragment_joins"] = joined
+            info["fragment_rule"] = (
+                f"components with fewer than {plug.fragment_points} grid points join the "
+                f"nearest larger one within {plug.fragment_radius:g} rad"
+            )
         info.update(
             sheets=comps.sheets,
             seam_joins=comps.seam_joins,
@@ -449,10 +476,17 @@ def sweep(
     # cells wide has grid points (check_resolution passed); nothing dropped as noise;
     # DBSCAN only on the refined set
     n_noise = int(np.count_nonzero(labels < 0))
-    info["complete"] = bool(
+    complete_kind = plug.is_complete_finder(task.kind)
+    info["complete"] = complete_kind and bool(
         (empty_reason is not None)
         or (cluster != "none" and n_noise == 0 and (cluster == "grid" or refine))
     )
+    if not complete_kind:
+        proven = [k for k in plug.task_kinds if plug.is_complete_finder(k)]
+        info["incomplete_reason"] = (
+            f"sweep plugin {plug.name} is not proven a complete finder for {task.kind} "
+            f"tasks (only for: {', '.join(proven) or 'none'}); use smm ca or hybrid"
+        )
     info["complete_bound"] = (
         "closed form: out of reach"
         if empty_reason is not None

@@ -111,19 +111,36 @@ class SweepPlugin(ABC):
         name: plugin name (``smm sweep`` reports it).
         description: one line.
         task_kinds: task kinds the closed form solves (``position``, …).
+        complete_task_kinds: the task kinds for which the sweep is a *complete
+            finder* (finds every component within its stated bound); None means
+            all of ``task_kinds``. For the others the sweep still runs, reports
+            ``complete: false`` and a reason, and the hybrid and atlas finders
+            use the CA instead (:meth:`is_complete_finder`).
         n_joints: number of joints n of the arm.
         swept: indices of the swept joints, in joint order (r of them).
         n_branches: IK branches per grid cell B.
         folds: per margin k, the branch pairs that coincide where ``m_k = 0``.
+        junction_radius: grid cells around a junction whose sheets it joins.
     """
 
     name: ClassVar[str]
     description: ClassVar[str] = ""
     task_kinds: ClassVar[tuple[str, ...]] = ("position",)
+    complete_task_kinds: ClassVar[tuple[str, ...] | None] = None
     n_joints: ClassVar[int]
     swept: ClassVar[tuple[int, ...]]
     n_branches: ClassVar[int]
     folds: ClassVar[tuple[tuple[tuple[int, int], ...], ...]] = ()
+    #: Radius [grid cells] around a junction within which its branches' sheets are joined.
+    junction_radius: ClassVar[float] = 3.0
+    #: Absolute noise rule: components with fewer grid points are noise; None: the
+    #: sweep's ``noise_fraction`` rule (a fraction of all grid points).
+    noise_points: ClassVar[int | None] = None
+    #: Components with fewer grid points are fragments, joined to a larger component
+    #: within :attr:`fragment_radius` (:mod:`smm_pin.sweep.fragments`); 0: none.
+    fragment_points: ClassVar[int] = 0
+    #: Largest joint-space distance from a fragment to the component it joins [rad].
+    fragment_radius: ClassVar[float] = 0.0
 
     # -- to implement ---------------------------------------------------------------
     @abstractmethod
@@ -165,6 +182,19 @@ class SweepPlugin(ABC):
         """
         return None
 
+    def is_complete_finder(self, kind: str) -> bool:
+        """True when the sweep finds every component of a task of this kind.
+
+        Args:
+            kind: a task kind (``position``, ``pose``, ``axis``, …).
+
+        Returns:
+            ``kind`` is in :attr:`complete_task_kinds` (all of :attr:`task_kinds`
+            when that is None).
+        """
+        kinds = self.task_kinds if self.complete_task_kinds is None else self.complete_task_kinds
+        return kind in kinds
+
     def check_resolution(self, target: NDArray[np.float64], n: int) -> None:
         """Reject a target the N-point grid cannot resolve (default: every target is fine).
 
@@ -199,6 +229,22 @@ class SweepPlugin(ABC):
         """
         return np.zeros((0, count, self.n_joints))
 
+    def refine_points(
+        self, target: NDArray[np.float64], grid, spacing: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """Points the plugin adds on refinement, beyond the folds and junctions.
+
+        Args:
+            target: the task target.
+            grid: the raw sweep (:class:`~smm_pin.sweep.driver.SweepGrid`).
+            spacing: target joint-space spacing [rad].
+
+        Returns:
+            Configurations (R, n) and, per point, the index of the grid point
+            (in the sweep's point order) whose component it joins (R,).
+        """
+        return np.zeros((0, self.n_joints)), np.zeros(0, dtype=np.int64)
+
     def warnings(self, target: NDArray[np.float64]) -> list[str]:
         """Known limitations of the sweep at this target (reported in ``info``)."""
         return []
@@ -230,6 +276,22 @@ class SweepPlugin(ABC):
         sol = self.solve(target, params)
         cells = np.flatnonzero(sol.valid.any(axis=1))
         return GridSolutions(shape, (sol.margins >= 0.0).T, cells, sol.q[cells], sol.valid[cells])
+
+    def bind(self, task) -> SweepPlugin:
+        """The plugin that sweeps ``task`` (default: this one; ssik's builds one per task)."""
+        return self
+
+    def grid_axes(self, robot: Robot, n: int) -> tuple[list[NDArray[np.float64]], list[bool]]:
+        """Values of each grid axis and whether it is a closed full turn.
+
+        The default: N values over each swept joint's range, both ends included.
+        """
+        axes = [np.linspace(robot.lower[j], robot.upper[j], n) for j in self.swept]
+        return axes, [bool(robot.periodic[j]) for j in self.swept]
+
+    def coordinate_names(self, robot: Robot) -> list[str]:
+        """Names of the grid axes (default: the swept joints' names)."""
+        return [robot.joint_names[j] for j in self.swept]
 
     def matches(self, robot: Robot, frame: str | None = None) -> bool:
         """Whether ``robot``'s ``frame`` follows this plugin's closed form.

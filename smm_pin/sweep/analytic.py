@@ -1,0 +1,444 @@
+"""Analytic sweeps of real 7-DOF arms, backed by the closed-form IK library ssik.
+
+A 7R arm holding a pose has a one-parameter self-motion. ssik (an optional
+extra: ``pip install 'smm_pin[analytic]'``) gives every closed-form branch of
+it as a *chart* ``q(t)`` over a redundancy coordinate ``t``: the last joint
+for the Franka Panda and FR3 (``seven_r.spherical_shoulder``), the elbow
+swivel angle for exactly-concurrent SRS arms (KUKA iiwa, …, ``seven_r.srs``).
+That is the paper's sweep, generalised:
+
+- **pose task** (r = 1): the grid is N values of ``t``; every branch slot at
+  every value is one point. Branch slots are the chart labels' sign bits
+  (elbow, shoulder, wrist: 8 slots); charts of one slot on disjoint ``t``
+  intervals share it.
+- **axis task** (r = 2): the grid is (spin about the tool axis) × ``t``; each
+  spin value gives a pose, solved as above.
+
+Folds: where a chart's domain ends inside the range of ``t`` two branch slots
+meet (a double root of a subproblem). Each fold is found exactly from the
+chart domains of the pose (per spin row for the axis task), and handed to the
+driver as a *junction* (:meth:`SweepPlugin.junctions`) with the pair of slots
+that meet there, so the grid clustering glues them; ``refine=True`` adds a rib
+of points on both slots, spaced as ``t_fold ± D u²``. Joint limits split
+components as for every sweep (the driver's filter); a fold whose
+configuration is outside the limits glues nothing.
+
+Accuracy: ssik closes FK to ~1e-13 away from folds and to ~1e-7 at a fold
+(a double root). Every point is checked with the batched twin of Pinocchio's
+FK (:class:`~smm_pin.batch_kinematics.BatchTask`); points above
+:data:`POLISH_ABOVE` are polished by Newton projection and dropped unless they
+reach :data:`ACCEPT_ERROR`. So every configuration returned satisfies the task
+to ≤ 1e-10 (m / rad).
+
+Recognition is by kinematics: :meth:`SsikPlugin.matches` compares the robot's
+Pinocchio FK at its task frame with the FK of each chart-capable 7-DOF arm
+ssik ships (and of ``ssik.Manipulator.from_urdf`` on the robot's own URDF file),
+allowing one fixed tool transform between ssik's flange and the task frame.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ..angles import wrap_to_pi
+from ..exceptions import InvalidParameter
+from .analytic_arms import (
+    INSTALL_HINT,
+    AnalyticArm,
+    analytic_arm,
+    missing_extra_hint,
+    ssik_available,
+)
+from .analytic_gaps import MAX_RIB, N_SLOTS, cut_limit_crossings, gap_points
+from .driver import _limit_fixer
+from .plugin import GridSolutions, Solutions, SweepPlugin
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..robot import Robot
+    from ..tasks import Task
+
+__all__ = [
+    "ACCEPT_ERROR",
+    "AnalyticArm",
+    "FOLD_TOL",
+    "FRAGMENT_POINTS",
+    "FRAGMENT_RADIUS",
+    "INSTALL_HINT",
+    "POLISH_ABOVE",
+    "SsikPlugin",
+    "analytic_arm",
+    "missing_extra_hint",
+    "ssik_available",
+]
+
+#: Points whose task error exceeds this are polished by Newton projection [m / rad].
+POLISH_ABOVE = 1e-11
+#: Points whose task error still exceeds this after polishing are dropped [m / rad].
+ACCEPT_ERROR = 1e-10
+#: Axis task: components with fewer grid points are fragments (:mod:`.fragments`).
+FRAGMENT_POINTS = 8
+#: Axis task: largest distance from a fragment to the component it joins [rad].
+FRAGMENT_RADIUS = 0.15
+#: Two branch slots meet at a fold when their configurations there are this close [rad].
+FOLD_TOL = 1e-3
+
+
+def _shoulder_dual(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The other Euler solution of a spherical shoulder: (q1 + π, −q2, q3 + π, q4, …)."""
+    out = q.copy()
+    out[:, 0] += math.pi
+    out[:, 1] = -out[:, 1]
+    out[:, 2] += math.pi
+    return out
+
+
+def _axis_rotation(direction: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
+    """A rotation whose column ``axis`` is ``direction`` (unit)."""
+    helper = np.eye(3)[int(np.argmin(np.abs(direction)))]
+    e1 = np.cross(direction, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(direction, e1)
+    cols = [e1, e2, direction]  # right-handed (e1, e2, d)
+    order = {2: (0, 1, 2), 0: (2, 0, 1), 1: (1, 2, 0)}[axis]  # cyclic: keeps det = +1
+    return np.stack([cols[order.index(i)] for i in range(3)], axis=1)
+
+
+class SsikPlugin(SweepPlugin):
+    """The registered entry for ssik's arms; :meth:`bind` gives the plugin for one task."""
+
+    name = "ssik"
+    description = "7-DOF arms solved in closed form by ssik (Panda, FR3, iiwa, …); pose, axis"
+    task_kinds = ("pose", "axis")
+    #: Not proven a complete finder for any kind yet (see the README): at N = 300
+    #: the pose sweep misses in-limit pieces narrower than a q7 step, the axis sweep
+    #: splits pieces near the shoulder singularity; hybrid and atlas use the CA.
+    complete_task_kinds = ()
+    n_joints = 7
+    swept = (6,)
+    n_branches = N_SLOTS
+
+    def matches(self, robot: Robot, frame: str | None = None) -> bool:
+        """True when ssik is installed and one of its chart arms is the robot's kinematics."""
+        return analytic_arm(robot, frame) is not None
+
+    def forward(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Not available before :meth:`bind` (the task frame is not known)."""
+        raise InvalidParameter("ssik plugin", "unbound", "a plugin bound to a task (bind(task))")
+
+    def solve(self, target: NDArray[np.float64], params: NDArray[np.float64]) -> Solutions:
+        """Not available before :meth:`bind`."""
+        raise InvalidParameter("ssik plugin", "unbound", "a plugin bound to a task (bind(task))")
+
+    def bind(self, task: Task) -> SweepPlugin:
+        """The plugin for ``task``: a pose or axis sweep of the task's robot."""
+        arm = analytic_arm(task.robot, task.frame)
+        if arm is None:
+            raise InvalidParameter("robot", task.robot.source, "an arm ssik solves in closed form")
+        return _BoundSweep(arm, task)
+
+
+class _BoundSweep(SweepPlugin):
+    """The ssik sweep of one task (pose: t; axis: spin × t)."""
+
+    name = "ssik"
+    #: A fold is exact: join only the cells next to it (in its row), not another
+    #: sheet of the same branch a few cells away (across a limit cut or a domain gap).
+    junction_radius = 1.0
+    task_kinds = ("pose", "axis")
+    complete_task_kinds = SsikPlugin.complete_task_kinds
+    #: Nothing is noise: every point is a checked configuration.
+    noise_points = 1
+    n_joints = 7
+    n_branches = N_SLOTS
+
+    def __init__(self, arm: AnalyticArm, task: Task) -> None:
+        from ..batch_kinematics import BatchKinematics, batch_task
+
+        self.arm = arm
+        self.task = task
+        self.robot = task.robot
+        self.description = f"ssik {arm.name} ({arm.manipulator.solver_name}), {task.kind} task"
+        self.joint = 6 if arm.parameter == "q6" else None
+        self.swept = (6,) if self.joint is not None else ()
+        self.btask = batch_task(task)
+        self.kin = BatchKinematics(task.robot, task.frame)
+        self.within = _limit_fixer(task.robot)
+        if task.kind == "pose":
+            self.base_pose = task.placement.homogeneous
+        else:
+            rot = _axis_rotation(task.direction, task._axis_index)
+            self.base_pose = pin.SE3(rot, task.position).homogeneous
+        if task.kind == "axis":  # slivers along the limits sampled at isolated cells
+            self.fragment_points = FRAGMENT_POINTS
+            self.fragment_radius = FRAGMENT_RADIUS
+        self._junctions: list = []
+        self._dual: bool | None = None
+        self.cut_cells = 0
+        self.polished = 0
+        self.dropped = 0
+
+    # -- the grid -------------------------------------------------------------------
+    def t_axis(self, n: int) -> tuple[NDArray[np.float64], bool]:
+        """Values of the redundancy coordinate (joint range, or the swivel circle)."""
+        if self.joint is not None:
+            j = self.joint
+            return np.linspace(self.robot.lower[j], self.robot.upper[j], n), bool(
+                self.robot.periodic[j]
+            )
+        return np.linspace(-math.pi, math.pi, n), True
+
+    def grid_axes(self, robot: Robot, n: int):
+        """Pose: (t,); axis: (spin, t), spin over [−π, π] both ends included."""
+        t, closed = self.t_axis(n)
+        if self.task.kind == "pose":
+            return [t], [closed]
+        return [np.linspace(-math.pi, math.pi, n), t], [True, closed]
+
+    def coordinate_names(self, robot: Robot) -> list[str]:
+        """Names of the grid axes."""
+        t = robot.joint_names[self.joint] if self.joint is not None else "swivel"
+        return [t] if self.task.kind == "pose" else ["spin", t]
+
+    def pose(self, spin: float = 0.0) -> NDArray[np.float64]:
+        """The task-frame pose at a spin about the tool axis (4×4)."""
+        if self.task.kind == "pose":
+            return self.base_pose
+        axis = np.zeros(3)
+        axis[self.task._axis_index] = spin
+        out = self.base_pose.copy()
+        out[:3, :3] = out[:3, :3] @ pin.exp3(axis)
+        return out
+
+    # -- evaluation -----------------------------------------------------------------
+    @staticmethod
+    def _slot(label: tuple[int, ...]) -> int:
+        """Slot of a chart label: its three sign bits (0/1 or ±1; ``1`` sets a bit)."""
+        e, s, w = (int(v) == 1 for v in label[:3])
+        return 4 * e + 2 * s + w
+
+    def _evaluate(self, manifold, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """All slots at values ``t`` (M,): shape (M, 8, 7), NaN where a slot has no point.
+
+        When the arm's shoulder is an exact Euler triple (checked once, see
+        :meth:`_check_dual`), the slots whose last bit is set are computed as
+        the shoulder duals of their partners instead of by ssik (half the cost).
+        """
+        q = np.full((t.size, N_SLOTS, 7), np.nan)
+        labels = manifold.labels()
+        if self._dual is None:
+            self._dual = self._check_dual(manifold, labels)
+        for label in labels:
+            slot = self._slot(label)
+            if self._dual and slot & 1:
+                continue
+            chart = manifold.by_label(label)
+            inside = np.zeros(t.size, dtype=bool)
+            for a, b in chart.domain:  # evaluate only where the branch exists
+                inside |= (t >= a) & (t <= b)
+            if not inside.any():
+                continue
+            rows = np.flatnonzero(inside)
+            v = np.asarray(chart.q(t[rows]), dtype=float).reshape(rows.size, 7)
+            for s, values in (
+                ((slot, v), (slot | 1, _shoulder_dual(v))) if self._dual else ((slot, v),)
+            ):
+                fill = np.isnan(q[rows, s, 0]) & ~np.isnan(values).any(axis=1)
+                q[rows[fill], s] = values[fill]
+        return q
+
+    def _check_dual(self, manifold, labels) -> bool:
+        """True when each slot with its last bit set is its partner's shoulder dual.
+
+        Checked on ssik's own charts at up to three values inside each domain
+        (to 1e-9 rad); any mismatch keeps ssik for every slot.
+        """
+        compared = 0
+        for label in labels:
+            slot = self._slot(label)
+            if slot & 1:
+                continue
+            partner = next(
+                (p for p in labels if self._slot(p) == slot | 1 and p[3:] == label[3:]), None
+            )
+            if partner is None:
+                return False
+            for a, b in manifold.by_label(label).domain:
+                t = np.linspace(a, b, 5)[1:-1]
+                qa = np.asarray(manifold.by_label(label).q(t), dtype=float).reshape(-1, 7)
+                qb = np.asarray(manifold.by_label(partner).q(t), dtype=float).reshape(-1, 7)
+                ok = ~(np.isnan(qa).any(axis=1) | np.isnan(qb).any(axis=1))
+                if np.abs(wrap_to_pi(_shoulder_dual(qa[ok]) - qb[ok])).max(initial=0.0) > 1e-9:
+                    return False
+                compared += int(ok.sum())
+        return compared > 0
+
+    def _accept(self, q: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Wrap, shift into limits, check by FK, polish; True where a point is kept (in place)."""
+        flat = q.reshape(-1, 7)
+        ok = ~np.isnan(flat).any(axis=1)
+        flat[ok] = wrap_to_pi(flat[ok])
+        if self.within is not None:
+            sub = flat[ok]
+            inside = self.within(sub)
+            flat[ok] = sub
+            ok[np.flatnonzero(ok)[~inside]] = False
+        idx = np.flatnonzero(ok)
+        if idx.size:
+            err = self.btask.errors(flat[idx])
+            bad = idx[err > POLISH_ABOVE]
+            if bad.size:
+                ok[bad] = self._polish(flat, bad)
+        return ok.reshape(q.shape[:-1])
+
+    def _polish(self, flat: NDArray[np.float64], rows: NDArray[np.intp]) -> NDArray[np.bool_]:
+        from ..batch_kinematics import newton_project
+
+        proj = newton_project(self.btask, flat[rows], tol=1e-13, max_step=1e-3, max_distance=1e-3)
+        good = proj.converged & (self.btask.errors(proj.q) <= ACCEPT_ERROR)
+        good &= self.robot.within_limits(proj.q)
+        flat[rows[good]] = proj.q[good]
+        self.polished += int(good.sum())
+        self.dropped += int((~good).sum())
+        return good
+
+    def forward(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Task-frame positions [m], shape (P, 3) (the orientation is checked by FK in solve)."""
+        return self.kin.placements(np.asarray(q, dtype=float).reshape(-1, 7))[1]
+
+    def solve(self, target: NDArray[np.float64], params: NDArray[np.float64]) -> Solutions:
+        """Every slot at M grid values: (t,) for a pose task, (spin, t) for an axis task."""
+        params = np.asarray(params, dtype=float).reshape(-1, 1 if self.task.kind == "pose" else 2)
+        q = np.full((params.shape[0], N_SLOTS, 7), np.nan)
+        spins = np.zeros(params.shape[0]) if self.task.kind == "pose" else params[:, 0]
+        for s in np.unique(spins):
+            rows = np.flatnonzero(spins == s)
+            q[rows] = self._evaluate(self.arm.charts(self.pose(float(s))), params[rows, -1])
+        valid = self._accept(q)
+        return Solutions(q, valid, np.zeros((params.shape[0], 0)))
+
+    def solve_grid(self, target, axes, out=None) -> GridSolutions:
+        """Rows of the grid, one pose (and its fold junctions) per row."""
+        t = np.asarray(axes[-1], dtype=float)
+        spins = [0.0] if self.task.kind == "pose" else [float(s) for s in axes[0]]
+        blocks = []
+        for s in spins:
+            manifold = self.arm.charts(self.pose(s))
+            blocks.append(self._evaluate(manifold, t))
+            if self.task.kind == "axis":
+                self._junctions += self._folds(manifold, (s,))
+            elif not self._junctions:
+                self._junctions = self._folds(manifold, ())
+        q = np.concatenate(blocks)
+        valid = self._accept(q)
+        shape = tuple(len(a) for a in axes)
+        self._cut_limit_crossings(
+            q.reshape(*shape, N_SLOTS, 7), valid.reshape(*shape, N_SLOTS), axes
+        )
+        cells = np.flatnonzero(valid.any(axis=1))
+        return GridSolutions(shape, np.zeros((0, q.shape[0]), bool), cells, q[cells], valid[cells])
+
+    def _cut_limit_crossings(self, q, valid, axes) -> None:
+        """Cut grid links through the joint limits (:func:`~.analytic_gaps.cut_limit_crossings`)."""
+        cut_limit_crossings(self, q, valid, axes)
+
+    # -- folds ----------------------------------------------------------------------
+    def _folds(self, manifold, row: tuple[float, ...]) -> list:
+        """Fold points of one pose: ``(params, ((b, c),))`` where slots b and c meet.
+
+        Args:
+            manifold: ssik's charts at the pose.
+            row: the spin value of the pose (axis task), or ``()``.
+        """
+        t = self.t_axis(2)[0]
+        lo, hi = float(t[0]), float(t[-1])
+        ends: dict[float, dict[int, NDArray[np.float64]]] = {}
+        for label in manifold.labels():
+            chart = manifold.by_label(label)
+            e = np.array([v for ab in chart.domain for v in ab], dtype=float)
+            inward = np.tile([1.0, -1.0], e.size // 2)
+            keep = (e > lo + 1e-9) & (e < hi - 1e-9)
+            if self.joint is None:  # the swivel circle: ±π is no end
+                keep &= np.abs(np.abs(e) - math.pi) > 1e-9
+            e, inward = e[keep], inward[keep]
+            if e.size == 0:
+                continue
+            q = np.full((e.size, 7), np.nan)
+            for delta in (0.0, 1e-12, 1e-10):  # the end itself may evaluate NaN
+                todo = np.flatnonzero(np.isnan(q[:, 0]))
+                if todo.size == 0:
+                    break
+                v = np.asarray(chart.q(e[todo] + inward[todo] * delta), dtype=float)
+                q[todo] = v.reshape(todo.size, 7)
+            slot = self._slot(label)
+            for ei, qi in zip(e, q, strict=True):
+                if not np.isnan(qi).any():
+                    ends.setdefault(round(float(ei), 8), {})[slot] = qi
+        out = []
+        for e, found in sorted(ends.items()):
+            if len(found) < 2:
+                continue
+            qe = np.full((N_SLOTS, 7), np.nan)
+            for slot, q in found.items():
+                qe[slot] = q
+            have = ~np.isnan(qe).any(axis=1)
+            qe[have] = wrap_to_pi(qe[have])
+            inside = have.copy()
+            if self.within is not None:
+                sub = qe[have]
+                inside[have] = self.within(sub)
+                qe[have] = sub
+            slots = sorted(s for s in found if inside[s])
+            groups = tuple(
+                (b, c)
+                for i, b in enumerate(slots)
+                for c in slots[i + 1 :]
+                if np.abs(wrap_to_pi(qe[b] - qe[c])).max() < FOLD_TOL
+            )
+            if groups:
+                out.append((np.array([*row, e]), groups))
+        return out
+
+    def junctions(self, target):
+        """The fold points found while solving the grid, with the slot pairs that meet."""
+        return list(self._junctions)
+
+    def junction_points(self, target, params, count):
+        """A rib on both slots of each pair at a fold: ``t_fold ± D u²`` (D = 4 spacings).
+
+        Returns:
+            Shape (G, count, 7), one set per slot pair of the junction; points
+            that fail the FK check are NaN (the refinement drops them).
+        """
+        params = np.asarray(params, dtype=float)
+        groups = next(gs for p, gs in self._junctions if np.array_equal(p, params))
+        e = float(params[-1])
+        manifold = self.arm.charts(self.pose(float(params[0]) if params.size == 2 else 0.0))
+        k = max(1, min(MAX_RIB, count // 2))
+        depth = 4.0 * 2.0 * math.pi / max(count, 8)
+        u = np.linspace(0.0, 1.0, k) ** 2
+        out = np.full((len(groups), count, 7), np.nan)
+        for g, pair in enumerate(groups):
+            for i, slot in enumerate(pair):
+                for sign in (1.0, -1.0):
+                    q = self._evaluate(manifold, e + sign * depth * u)[:, slot]
+                    if np.isfinite(q[1:]).all() or sign < 0:
+                        out[g, i * k : (i + 1) * k] = q
+                        break
+        ok = self._accept(out.reshape(-1, 1, 7)).reshape(len(groups), count)
+        out[~ok] = np.nan
+        return out
+
+    def refine_points(self, target, grid, spacing):
+        """Pose task: close the gaps along each branch (:func:`~.analytic_gaps.gap_points`)."""
+        return gap_points(self, grid, spacing)
+
+    def warnings(self, target: NDArray[np.float64]) -> list[str]:
+        """Points polished or dropped near folds."""
+        if not self.dropped:
+            return []
+        return [f"{self.dropped} closed-form points near folds failed FK polishing, dropped"]
