@@ -112,6 +112,7 @@ def _compare(args: argparse.Namespace, result: ManifoldSet) -> int:
     """``--compare``: the same path on both results, the table (or JSON), ``--out`` both."""
     from pathlib import Path
 
+    from ..manifold import ManifoldSet
     from ..path_compare import compare_paths
     from .common import emit
 
