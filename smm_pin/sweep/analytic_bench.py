@@ -113,10 +113,13 @@ def _other_case(kind: str, method: str):
     else:
         from ..hybrid import hybrid
 
-        hybrid(task, sweep_n=POSE_N if kind == "pose" else AXIS_N)  # warm-up
+        # the ssik sweep is not a complete finder yet (``auto`` would pick the CA):
+        # these cases measure the analytic finder + atlas, as their names say
+        n = POSE_N if kind == "pose" else AXIS_N
+        hybrid(task, finder="sweep", sweep_n=n)  # warm-up
 
         def work():
-            return hybrid(task, sweep_n=POSE_N if kind == "pose" else AXIS_N)
+            return hybrid(task, finder="sweep", sweep_n=n)
 
     def report(result) -> dict:
         return {
