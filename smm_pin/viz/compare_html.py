@@ -25,7 +25,7 @@ from ..robot import Robot
 from .html import (
     ROOT,
     _f32,
-    _quaternions,
+    _pose_clip,
     _set_object,
     _set_transform,
     _target_position,
@@ -112,29 +112,7 @@ def _ghost_arm(robot: Robot, frames: NDArray[np.float64], fps: float) -> tuple[l
         node = f"{ROOT}/compare/{k}_{gm.geometryObjects[i].name}"
         cmds.append(_set_object(node, obj))
         cmds.append(_set_transform(node, placements[0, k]))
-        anims.append(
-            {
-                "path": node,
-                "clip": {
-                    "fps": float(fps),
-                    "name": "default",
-                    "tracks": [
-                        {
-                            "name": ".position",
-                            "type": "vector3",
-                            "times": times,
-                            "values": _f32(placements[:, k, :3, 3].reshape(-1)),
-                        },
-                        {
-                            "name": ".quaternion",
-                            "type": "quaternion",
-                            "times": times,
-                            "values": _f32(_quaternions(placements[:, k, :3, :3]).reshape(-1)),
-                        },
-                    ],
-                },
-            }
-        )
+        anims.append(_pose_clip(node, placements[:, k], times, fps))
     return cmds, anims
 
 

@@ -107,6 +107,38 @@ def _quaternions(rotations: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
+def _pose_clip(path: str, placements: NDArray[np.float64], times: umsgpack.Ext, fps: float) -> dict:
+    """One node's animation clip: position and quaternion tracks.
+
+    Args:
+        path: the Meshcat node.
+        placements: its placement at each frame, shape (F, 4, 4).
+        times: the frame times, packed by :func:`_f32`.
+        fps: frames per second.
+    """
+    return {
+        "path": path,
+        "clip": {
+            "fps": float(fps),
+            "name": "default",
+            "tracks": [
+                {
+                    "name": ".position",
+                    "type": "vector3",
+                    "times": times,
+                    "values": _f32(placements[:, :3, 3].reshape(-1)),
+                },
+                {
+                    "name": ".quaternion",
+                    "type": "quaternion",
+                    "times": times,
+                    "values": _f32(_quaternions(placements[:, :3, :3]).reshape(-1)),
+                },
+            ],
+        },
+    }
+
+
 def _target_position(task: dict) -> NDArray[np.float64] | None:
     target = task.get("target") or []
     return np.asarray(target[:3], dtype=float) if len(target) >= 3 else None
@@ -207,31 +239,7 @@ def animation_commands(
         times = _f32(np.arange(len(frames), dtype=float))
         anims = []
         for k, v in enumerate(scene.visuals):
-            pos = placements[:, k, :3, 3]
-            quat = _quaternions(placements[:, k, :3, :3])
-            anims.append(
-                {
-                    "path": f"{ROOT}/robot/{v.name}",
-                    "clip": {
-                        "fps": float(fps),
-                        "name": "default",
-                        "tracks": [
-                            {
-                                "name": ".position",
-                                "type": "vector3",
-                                "times": times,
-                                "values": _f32(pos.reshape(-1)),
-                            },
-                            {
-                                "name": ".quaternion",
-                                "type": "quaternion",
-                                "times": times,
-                                "values": _f32(quat.reshape(-1)),
-                            },
-                        ],
-                    },
-                }
-            )
+            anims.append(_pose_clip(f"{ROOT}/robot/{v.name}", placements[:, k], times, fps))
         cmds.append(
             {
                 "type": "set_animation",
