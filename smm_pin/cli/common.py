@@ -53,26 +53,25 @@ def positive_float(text: str) -> float:
     return v
 
 
-def positive_int(text: str) -> int:
-    """Argparse type: an integer ≥ 1."""
+def _int_at_least(text: str, low: int) -> int:
+    """Parse an integer ≥ ``low`` for argparse, with a one-line message otherwise."""
     try:
         v = int(text)
     except ValueError as err:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from err
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be ≥ 1")
+    if v < low:
+        raise argparse.ArgumentTypeError(f"{text!r} must be an integer ≥ {low}")
     return v
+
+
+def positive_int(text: str) -> int:
+    """Argparse type: an integer ≥ 1."""
+    return _int_at_least(text, 1)
 
 
 def nonnegative_int(text: str) -> int:
     """Argparse type: an integer ≥ 0 (random seeds)."""
-    try:
-        v = int(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from err
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be an integer ≥ 0")
-    return v
+    return _int_at_least(text, 0)
 
 
 def add_robot_args(parser: argparse.ArgumentParser, *, optional: bool = False) -> None:
