@@ -55,6 +55,7 @@ from .analytic_arms import (
     ssik_available,
 )
 from .analytic_gaps import MAX_RIB, N_SLOTS, cut_limit_crossings, gap_points
+from .analytic_limits import pose_axis
 from .driver import _limit_fixer
 from .plugin import GridSolutions, Solutions, SweepPlugin
 
@@ -69,6 +70,7 @@ __all__ = [
     "FRAGMENT_POINTS",
     "FRAGMENT_RADIUS",
     "INSTALL_HINT",
+    "MIN_JOINT_STEP",
     "POLISH_ABOVE",
     "SsikPlugin",
     "analytic_arm",
@@ -84,6 +86,8 @@ ACCEPT_ERROR = 1e-10
 FRAGMENT_POINTS = 8
 #: Axis task: largest distance from a fragment to the component it joins [rad].
 FRAGMENT_RADIUS = 0.15
+#: Pose task: the refinement's joint step is the q7 grid step, but at least this [rad].
+MIN_JOINT_STEP = 1e-3
 #: Two branch slots meet at a fold when their configurations there are this close [rad].
 FOLD_TOL = 1e-3
 
@@ -196,8 +200,22 @@ class _BoundSweep(SweepPlugin):
         """Pose: (t,); axis: (spin, t), spin over [−π, π] both ends included."""
         t, closed = self.t_axis(n)
         if self.task.kind == "pose":
-            return [t], [closed]
+            return [self._pose_axis(t)], [closed]
         return [np.linspace(-math.pi, math.pi, n), t], [True, closed]
+
+    def _pose_axis(self, grid: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Pose task: the uniform grid plus every fold, limit crossing and refinement value.
+
+        See :func:`~.analytic_limits.pose_axis`: between consecutive values every
+        joint of every slot moves by at most the grid step; the slots on the axis
+        are kept for :meth:`solve_grid`.
+        """
+        step = float(grid[-1] - grid[0]) / max(grid.size - 1, 1)
+        manifold = self.arm.charts(self.pose())
+        t, q = pose_axis(self, manifold, grid, max_step=max(step, MIN_JOINT_STEP))
+        self._pose_samples = (t, q)
+        self.axis_values = int(t.size)
+        return t
 
     def coordinate_names(self, robot: Robot) -> list[str]:
         """Names of the grid axes."""
@@ -229,7 +247,7 @@ class _BoundSweep(SweepPlugin):
         the shoulder duals of their partners instead of by ssik (half the cost).
         """
         q = np.full((t.size, N_SLOTS, 7), np.nan)
-        labels = manifold.labels()
+        labels = self._labels(manifold)
         if self._dual is None:
             self._dual = self._check_dual(manifold, labels)
         for label in labels:
@@ -250,6 +268,12 @@ class _BoundSweep(SweepPlugin):
                 fill = np.isnan(q[rows, s, 0]) & ~np.isnan(values).any(axis=1)
                 q[rows[fill], s] = values[fill]
         return q
+
+    def _labels(self, manifold) -> list:
+        """``manifold.labels()``, cached for the last manifold (ssik recomputes them)."""
+        if getattr(self, "_labels_of", (None,))[0] is not manifold:
+            self._labels_of = (manifold, manifold.labels())
+        return self._labels_of[1]
 
     def _check_dual(self, manifold, labels) -> bool:
         """True when each slot with its last bit set is its partner's shoulder dual.
@@ -328,7 +352,9 @@ class _BoundSweep(SweepPlugin):
         blocks = []
         for s in spins:
             manifold = self.arm.charts(self.pose(s))
-            blocks.append(self._evaluate(manifold, t))
+            blocks.append(self._on_axis(t) if self.task.kind == "pose" else None)
+            if blocks[-1] is None:
+                blocks[-1] = self._evaluate(manifold, t)
             if self.task.kind == "axis":
                 self._junctions += self._folds(manifold, (s,))
             elif not self._junctions:
@@ -336,11 +362,23 @@ class _BoundSweep(SweepPlugin):
         q = np.concatenate(blocks)
         valid = self._accept(q)
         shape = tuple(len(a) for a in axes)
-        self._cut_limit_crossings(
-            q.reshape(*shape, N_SLOTS, 7), valid.reshape(*shape, N_SLOTS), axes
-        )
+        if self.task.kind == "axis":  # the pose axis has its limit crossings (pose_axis)
+            self._cut_limit_crossings(
+                q.reshape(*shape, N_SLOTS, 7), valid.reshape(*shape, N_SLOTS), axes
+            )
         cells = np.flatnonzero(valid.any(axis=1))
         return GridSolutions(shape, np.zeros((0, q.shape[0]), bool), cells, q[cells], valid[cells])
+
+    def _on_axis(self, t: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The slots :meth:`_pose_axis` computed at values ``t`` (a copy), or None."""
+        samples = getattr(self, "_pose_samples", None)
+        if samples is None:
+            return None
+        axis, q = samples
+        rows = np.clip(np.searchsorted(axis, t), 0, axis.size - 1)
+        if not np.array_equal(axis[rows], t):
+            return None
+        return q[rows].copy()
 
     def _cut_limit_crossings(self, q, valid, axes) -> None:
         """Cut grid links through the joint limits (:func:`~.analytic_gaps.cut_limit_crossings`)."""
@@ -357,6 +395,7 @@ class _BoundSweep(SweepPlugin):
         t = self.t_axis(2)[0]
         lo, hi = float(t[0]), float(t[-1])
         ends: dict[float, dict[int, NDArray[np.float64]]] = {}
+        exact: dict[float, float] = {}
         for label in manifold.labels():
             chart = manifold.by_label(label)
             e = np.array([v for ab in chart.domain for v in ab], dtype=float)
@@ -378,6 +417,7 @@ class _BoundSweep(SweepPlugin):
             for ei, qi in zip(e, q, strict=True):
                 if not np.isnan(qi).any():
                     ends.setdefault(round(float(ei), 8), {})[slot] = qi
+                    exact.setdefault(round(float(ei), 8), float(ei))  # on the pose axis
         out = []
         for e, found in sorted(ends.items()):
             if len(found) < 2:
@@ -400,7 +440,7 @@ class _BoundSweep(SweepPlugin):
                 if np.abs(wrap_to_pi(qe[b] - qe[c])).max() < FOLD_TOL
             )
             if groups:
-                out.append((np.array([*row, e]), groups))
+                out.append((np.array([*row, exact[e]]), groups))
         return out
 
     def junctions(self, target):

@@ -80,13 +80,13 @@ class SweepGrid:
         self.solved_cells = 0
 
     def index_of(self, params) -> NDArray[np.float64]:
-        """Fractional grid indices of swept joint values, shape (r,)."""
+        """Fractional grid indices of swept joint values, shape (r,) (axes may be non-uniform)."""
         out = []
         for v, a, c in zip(np.asarray(params, dtype=float), self.axes, self.closed, strict=True):
             lo, step = a[0], (a[-1] - a[0]) / max(a.size - 1, 1)
             if c:
                 v = lo + np.mod(v - lo, a[-1] - a[0])
-            out.append((v - lo) / step if step > 0 else 0.0)
+            out.append(float(np.interp(v, a, np.arange(a.size))) if step > 0 else 0.0)
         return np.array(out)
 
 
@@ -224,16 +224,20 @@ def sweep_bytes(plugin: SweepPlugin, robot, target: NDArray[np.float64], n: int)
 
     The points P are estimated from a coarse sweep (N = 33: the fraction of
     cell-branches with a solution, times the cells and branches at N = n, plus
-    10 %). The peak holds the points and their labels, P (8 n_joints + 8) bytes,
+    10 %; skipped when the bound with every branch valid is under 64 MB). The
+    peak holds the points and their labels, P (8 n_joints + 8) bytes,
     and per cell the validity, fold and label arrays, (1 + K + 5 B) bytes for B
     branches and K folds (measured at N = 6000: 3.1 GB; this gives 3.6 GB).
     """
-    r, nb, nk = len(plugin.swept), plugin.n_branches, len(plugin.folds)
+    r, nb, nk = len(plugin.coordinate_names(robot)), plugin.n_branches, len(plugin.folds)
     coarse = 33
     if n <= coarse:
         return 0.0
-    fill = run_grid(plugin, robot, target, coarse).q.shape[0] / (coarse**r * nb)
     cells = float(n) ** r
+    upper = cells * nb * (8 * robot.nq + 8) + cells * (1 + nk + 5 * nb)  # every branch valid
+    if upper < 2**26:  # 64 MB: no need to estimate (an r = 1 sweep)
+        return upper
+    fill = run_grid(plugin, robot, target, coarse).q.shape[0] / (coarse**r * nb)
     points = min(1.0, 1.1 * fill) * cells * nb
     return points * (8 * robot.nq + 8) + cells * (1 + nk + 5 * nb)
 
