@@ -21,10 +21,10 @@ def panda_axis(panda):
 def test_finder_choice(paper_task, panda_axis, monkeypatch):
     assert sweep_applies(paper_task)
     # the ssik plugin solves pose and axis tasks (the analytic extra is a test dependency)
-    # but is not a proven complete finder for them: auto uses CA there
+    # and is a proven complete finder for pose tasks only: auto uses CA for the axis task
     assert sweep_applies(panda_axis, complete=False) and not sweep_applies(panda_axis)
     pose = smm_pin.PoseTask(panda_axis.robot, panda_axis.robot.frame_placement(Q_READY))
-    assert sweep_applies(pose, complete=False) and not sweep_applies(pose)
+    assert sweep_applies(pose, complete=False) and sweep_applies(pose)
     assert not sweep_applies(smm_pin.PositionTask(panda_axis.robot, [0.3, 0.0, 0.5]))
     monkeypatch.setattr("smm_pin.sweep.analytic_arms.ssik_available", lambda: False)
     assert not sweep_applies(smm_pin.AxisTask(smm_pin.load_robot("panda"), [0.3, 0, 0.5, 0, 0, -1]))
@@ -41,7 +41,7 @@ def test_complete_task_kinds(paper_task, panda_axis):
     dh5 = find_plugin(paper_task.robot)
     assert dh5.complete_task_kinds is None and dh5.is_complete_finder("position")
     ssik = find_plugin(panda_axis.robot)
-    assert not ssik.is_complete_finder("pose") and not ssik.is_complete_finder("axis")
+    assert ssik.is_complete_finder("pose") and not ssik.is_complete_finder("axis")
     r = sweep(panda_axis, n=40)  # the sweep still runs, and says it is not complete
     assert r.points > 0 and r.info["complete"] is False
     assert "not proven a complete finder for axis" in r.info["incomplete_reason"]

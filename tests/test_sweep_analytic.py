@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from reference import panda_pose_reference, random_reachable
 
 import smm_pin
 from smm_pin.ca import cellular_automata
@@ -24,6 +25,15 @@ pytest.importorskip("ssik")
 
 CA_CELL = 0.1
 TOL = 1e-9
+#: The Panda pose of issue 10: slot 2 has an in-limit piece 1.4e-3 rad of q7 wide.
+ISSUE_POSE = [
+    0.405536296700583,
+    0.342262300743676,
+    0.722064410446832,
+    0.284746480479640,
+    -0.712160215199845,
+    -2.282294046807012,
+]
 
 
 def random_pose_task(panda, seed: int) -> smm_pin.PoseTask:
@@ -55,10 +65,46 @@ def check_against_ca(task, result, ca) -> None:
 def test_panda_pose_components_match_ca(panda, seed):
     task = random_pose_task(panda, seed)
     assert find_plugin(panda).name == "ssik"
-    result = sweep(task, n=1000, refine=True)
+    result = sweep(task, n=300)
     check_points(task, result)
+    assert result.info["complete"]
     ca = cellular_automata(task, cell=CA_CELL)
     assert check_against_ca(task, result, ca) <= 0.05
+
+
+def test_pose_sweep_finds_a_piece_narrower_than_a_grid_step(panda):
+    """At the issue pose one in-limit piece is 1.4e-3 rad of q7 wide (an N = 300 step is
+    0.019): the sweep has it; 10 components, as frankik's closed form and the CA."""
+    task = smm_pin.PoseTask(panda, ISSUE_POSE)
+    result = sweep(task, n=300)
+    check_points(task, result)
+    ref = panda_pose_reference(panda, task.placement)
+    assert ref.valid, ref.note
+    ca = cellular_automata(task, cell=CA_CELL)
+    assert result.n_components == ref.count == ca.n_components == 10
+    assert check_against_ca(task, result, ca) <= 0.05
+    assert coverage_distance(ref.points, result.q, panda.periodic).max() <= 0.05
+    assert min(result.component_sizes) < 300 / 8  # the narrow piece, between grid values
+
+
+@pytest.mark.parametrize("seed", [None, 7])
+def test_pose_axis_runs_are_ssiks_in_limit_arcs(panda, seed):
+    """Per slot, the maximal runs of in-limit values of the pose axis are the in-limit
+    arcs ssik computes by its own bracketing (``Chart.in_limits``), ends within 1e-6."""
+    pose = ISSUE_POSE if seed is None else panda.frame_placement(random_reachable(panda, seed))
+    plugin = find_plugin(panda).bind(smm_pin.PoseTask(panda, pose))
+    t = plugin.grid_axes(panda, 300)[0][0]
+    valid = plugin._accept(plugin._pose_samples[1].copy())
+    manifold = plugin.arm.charts(plugin.pose())
+    limits = np.stack([panda.lower, panda.upper], axis=1)
+    arcs = 0
+    for label in manifold.labels():
+        edge = np.diff(np.concatenate([[0], valid[:, plugin._slot(label)], [0]]).astype(int))
+        runs = np.stack([t[edge[:-1] == 1], t[np.flatnonzero(edge == -1) - 1]], axis=1)
+        theirs = np.array(manifold.by_label(label).in_limits(limits)).reshape(-1, 2)
+        assert runs.shape == theirs.shape and np.abs(runs - theirs).max(initial=0) <= 1e-6
+        arcs += len(theirs)
+    assert arcs > 0
 
 
 def test_panda_pose_points_are_frankiks(panda):

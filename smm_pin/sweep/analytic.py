@@ -118,10 +118,10 @@ class SsikPlugin(SweepPlugin):
     name = "ssik"
     description = "7-DOF arms solved in closed form by ssik (Panda, FR3, iiwa, …); pose, axis"
     task_kinds = ("pose", "axis")
-    #: Not proven a complete finder for any kind yet (see the README): at N = 300
-    #: the pose sweep misses in-limit pieces narrower than a q7 step, the axis sweep
-    #: splits pieces near the shoulder singularity; hybrid and atlas use the CA.
-    complete_task_kinds = ()
+    #: A complete finder for the pose task (its q7 axis holds every fold and limit
+    #: crossing, :mod:`.analytic_limits`; checked against CA and frankik on seeded
+    #: targets). Not yet for the axis task (see the README): hybrid and atlas use the CA.
+    complete_task_kinds = ("pose",)
     n_joints = 7
     swept = (6,)
     n_branches = N_SLOTS
