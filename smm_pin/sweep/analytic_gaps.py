@@ -26,7 +26,7 @@ __all__ = [
     "cut_limit_crossings",
     "eval_slots",
     "gap_points",
-    "link_path",
+    "link_paths",
 ]
 
 #: Bisection steps to a branch's end between two grid values (the gap shrinks by 2^-24).
@@ -46,17 +46,17 @@ def cut_limit_crossings(plugin, q: NDArray[np.float64], valid: NDArray[np.bool_]
     between them is not: near a singularity a joint can turn by more than
     π in one grid step. Where a bounded joint (range < 2π) differs by more
     than π between two neighbouring valid cells of a slot, the link is
-    checked at :data:`LINK_SAMPLES` values between them: when a sample is
-    missing or outside the limits, or still more than π from its
-    neighbour, the cells are not joined — both are dropped (they lie
-    within one grid step of a limit crossing). Links between chunks of
-    rows are not checked (one chunk holds ``chunk_cells`` cells).
+    checked at :data:`LINK_SAMPLES` values between them (all links at once,
+    one ssik call per spin value): when a sample is missing or outside the
+    limits, or still more than π from its neighbour, the cells are not
+    joined — both are dropped (they lie within one grid step of a limit
+    crossing). Links between chunks of rows are not checked (one chunk
+    holds ``chunk_cells`` cells).
     """
     bounded = ~plugin.robot.periodic
     if not bounded.any():
         return
-    cut = np.zeros_like(valid)
-    u = np.linspace(0.0, 1.0, LINK_SAMPLES + 2)[1:-1]
+    links = []  # (cell index (r,), next cell index (r,), slot)
     for axis in range(valid.ndim - 1):
         n = valid.shape[axis]
         if n < 2:
@@ -64,28 +64,51 @@ def cut_limit_crossings(plugin, q: NDArray[np.float64], valid: NDArray[np.bool_]
         a = (slice(None),) * axis + (slice(0, n - 1),)
         b = (slice(None),) * axis + (slice(1, n),)
         jump = np.abs(q[a][..., bounded] - q[b][..., bounded]).max(axis=-1) > math.pi
-        for idx in np.argwhere(jump & valid[a] & valid[b]):
-            *cell, slot = (int(v) for v in idx)
-            nxt = list(cell)
-            nxt[axis] += 1
-            params = np.array([[ax[c] for ax, c in zip(axes, cell, strict=True)]])
-            end = np.array([[ax[c] for ax, c in zip(axes, nxt, strict=True)]])
-            path = link_path(plugin, params + u[:, None] * (end - params), slot)
-            path = np.vstack([q[tuple(cell)][slot], path, q[tuple(nxt)][slot]])
-            ok = plugin._accept(path[:, None, :])[:, 0].all()
-            ok = ok and np.abs(np.diff(path[:, bounded], axis=0)).max() <= math.pi
-            if not ok:
-                cut[(*cell, slot)] = cut[(*nxt, slot)] = True
+        idx = np.argwhere(jump & valid[a] & valid[b])
+        if idx.size:
+            nxt = idx[:, :-1].copy()
+            nxt[:, axis] += 1
+            links.append(np.concatenate([idx[:, :-1], nxt, idx[:, -1:]], axis=1))
+    if not links:
+        return
+    e = np.concatenate(links)
+    r = valid.ndim - 1
+    cell, nxt, slot = e[:, :r], e[:, r : 2 * r], e[:, -1]
+    start = np.stack([np.asarray(ax)[cell[:, k]] for k, ax in enumerate(axes)], axis=1)
+    end = np.stack([np.asarray(ax)[nxt[:, k]] for k, ax in enumerate(axes)], axis=1)
+    u = np.linspace(0.0, 1.0, LINK_SAMPLES + 2)[1:-1]
+    params = start[:, None, :] + u[None, :, None] * (end - start)[:, None, :]
+    path = link_paths(plugin, params.reshape(-1, r), np.repeat(slot, u.size))
+    path = np.concatenate(
+        [
+            q[(*cell.T, slot)][:, None, :],
+            path.reshape(slot.size, u.size, -1),
+            q[(*nxt.T, slot)][:, None, :],
+        ],
+        axis=1,
+    )
+    ok = plugin._accept(path.reshape(-1, 1, path.shape[-1]))[:, 0].reshape(slot.size, -1)
+    ok = ok.all(axis=1) & (np.abs(np.diff(path[..., bounded], axis=1)).max(axis=(1, 2)) <= math.pi)
+    bad = ~ok
+    cut = np.zeros_like(valid)
+    cut[(*cell[bad].T, slot[bad])] = True
+    cut[(*nxt[bad].T, slot[bad])] = True
     plugin.cut_cells += int(cut.sum())
     valid &= ~cut
 
 
-def link_path(plugin, params: NDArray[np.float64], slot: int) -> NDArray[np.float64]:
-    """Slot ``slot`` at grid parameters (M, r): (t,) or (spin, t); shape (M, 7)."""
-    out = np.empty((params.shape[0], 7))
-    for i, p in enumerate(params):
-        spin = float(p[0]) if p.size == 2 else 0.0
-        out[i] = plugin._evaluate(plugin.arm.charts(plugin.pose(spin)), p[-1:])[0, slot]
+def link_paths(plugin, params: NDArray[np.float64], slots: NDArray[np.intp]) -> NDArray[np.float64]:
+    """Slot ``slots[i]`` at grid parameters ``params[i]`` ((t,) or (spin, t)): shape (M, 7).
+
+    One ssik call per distinct spin value (the pose changes with it).
+    """
+    out = np.full((params.shape[0], 7), np.nan)
+    spins = params[:, 0] if params.shape[1] == 2 else np.zeros(params.shape[0])
+    for spin in np.unique(spins):
+        rows = np.flatnonzero(spins == spin)
+        manifold = plugin.arm.charts(plugin.pose(float(spin)))
+        q = plugin._evaluate(manifold, params[rows, -1])
+        out[rows] = q[np.arange(rows.size), slots[rows]]
     return out
 
 
