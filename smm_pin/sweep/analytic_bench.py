@@ -4,7 +4,8 @@ The Panda (fingers locked) at the tool pose of its "ready" configuration
 (:data:`smm_pin.atlas.bench.PANDA_READY`):
 
 - ``analytic-panda-pose``: pose task, every component, sweep of q7 at
-  N = :data:`POSE_N` with fold refinement; reports the coverage of a dense
+  N = :data:`POSE_N` (its axis holds every fold and limit crossing, refined
+  until each joint moves at most a grid step); reports the coverage of a dense
   reference (one-sided Hausdorff distance from the reference to the sweep [rad]).
 - ``analytic-panda-pose-ca`` / ``-hybrid``: the cellular automaton (cell 0.1)
   and the hybrid (analytic finder + atlas) on the same task.
@@ -26,8 +27,8 @@ from ..bench import benchmark
 
 __all__ = ["AXIS_N", "POSE_N", "REFERENCE_SAMPLES", "panda_tasks", "reference_points"]
 
-#: Sweep resolution of the pose case (q7 values).
-POSE_N = 300
+#: Sweep resolution of the pose case (uniform q7 values before refinement).
+POSE_N = 150
 #: Sweep resolution of the axis case (per axis: spin, q7).
 AXIS_N = 150
 #: Random redundancy values of the coverage reference.
@@ -113,8 +114,8 @@ def _other_case(kind: str, method: str):
     else:
         from ..hybrid import hybrid
 
-        # the ssik sweep is not a complete finder yet (``auto`` would pick the CA):
-        # these cases measure the analytic finder + atlas, as their names say
+        # the ssik sweep is a complete finder for the pose task only (``auto`` would
+        # pick the CA for the axis task): both cases ask for the analytic finder
         n = POSE_N if kind == "pose" else AXIS_N
         hybrid(task, finder="sweep", sweep_n=n)  # warm-up
 
@@ -131,9 +132,9 @@ def _other_case(kind: str, method: str):
     return work, report
 
 
-@benchmark("analytic-panda-pose", description=f"Panda pose, ssik sweep N={POSE_N} + refine")
+@benchmark("analytic-panda-pose", description=f"Panda pose, ssik sweep N={POSE_N}")
 def _pose():
-    return _sweep_case("pose", POSE_N, True)
+    return _sweep_case("pose", POSE_N, False)
 
 
 @benchmark("analytic-panda-pose-ca", description="Panda pose, cellular automaton, cell 0.1")
