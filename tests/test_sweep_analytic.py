@@ -237,6 +237,24 @@ def test_fragments_join_the_nearest_component_within_the_radius():
     assert len(set(out.tolist())) == 3 and (out >= 0).all()
 
 
+def test_fragments_join_transitively_and_all_components_mode():
+    """Pieces of one strip 0.08 apart chain into one component (single linkage); with
+    ALL_COMPONENTS two large components 0.08 apart join, and one 0.5 away does not."""
+    from smm_pin.sweep.fragments import ALL_COMPONENTS, absorb_fragments
+
+    pieces = [np.stack([np.full(3, 0.08 * k), np.arange(3) * 0.01], axis=1) for k in range(5)]
+    q = np.vstack([*pieces, np.stack([np.linspace(3, 4, 30), np.zeros(30)], axis=1)])
+    labels = np.repeat(np.arange(6), [3, 3, 3, 3, 3, 30])
+    out, joined = absorb_fragments(q, labels, np.zeros(2, bool), max_points=8, radius=0.1)
+    assert joined == 4 and len(set(out[:15].tolist())) == 1 and out[15] != out[0]
+    big = np.vstack([q[:15] + np.array([0.0, dy]) for dy in (0.0, 0.1, 0.6)])
+    labels = np.repeat([0, 1, 2], 15)
+    out, joined = absorb_fragments(
+        big, labels, np.zeros(2, bool), max_points=ALL_COMPONENTS, radius=0.1
+    )
+    assert joined == 1 and out[0] == out[15] != out[30]
+
+
 def test_panda_axis_fragment_joins_its_component(panda):
     """Seed 8: a grid cell on a sliver along a limit was a component of its own
     (4 against CA's 3); it joins its neighbour 0.08 rad away, and nothing is noise."""

@@ -7,10 +7,15 @@ for the Franka Panda and FR3 (``seven_r.spherical_shoulder``), the elbow
 swivel angle for exactly-concurrent SRS arms (KUKA iiwa, …, ``seven_r.srs``).
 That is the paper's sweep, generalised:
 
-- **pose task** (r = 1): the grid is N values of ``t``; every branch slot at
-  every value is one point. Branch slots are the chart labels' sign bits
-  (elbow, shoulder, wrist: 8 slots); charts of one slot on disjoint ``t``
-  intervals share it.
+- **pose task** (r = 1): the axis is N uniform values of ``t`` plus every
+  chart-domain end (folds), every limit crossing of every slot (both sides,
+  by bisection) and the values a refinement adds until every joint moves at
+  most a grid step between neighbours (:func:`~.analytic_limits.pose_axis`);
+  every branch slot at every value is one point. So every in-limit piece is
+  sampled at both ends however narrow, and neighbours of a slot are joined
+  inside the limits: the sweep is a complete finder for pose tasks. Branch
+  slots are the chart labels' sign bits (elbow, shoulder, wrist: 8 slots);
+  charts of one slot on disjoint ``t`` intervals share it.
 - **axis task** (r = 2): the grid is (spin about the tool axis) × ``t``; each
   spin value gives a pose, solved as above.
 
@@ -57,6 +62,7 @@ from .analytic_arms import (
 from .analytic_gaps import MAX_RIB, N_SLOTS, cut_limit_crossings, gap_points
 from .analytic_limits import pose_axis
 from .driver import _limit_fixer
+from .fragments import ALL_COMPONENTS
 from .plugin import GridSolutions, Solutions, SweepPlugin
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -82,10 +88,11 @@ __all__ = [
 POLISH_ABOVE = 1e-11
 #: Points whose task error still exceeds this after polishing are dropped [m / rad].
 ACCEPT_ERROR = 1e-10
-#: Axis task: components with fewer grid points are fragments (:mod:`.fragments`).
-FRAGMENT_POINTS = 8
-#: Axis task: largest distance from a fragment to the component it joins [rad].
-FRAGMENT_RADIUS = 0.15
+#: Axis task: every component is a fragment (:mod:`.fragments`): components closer
+#: than :data:`FRAGMENT_RADIUS` are one (strips narrower than a cell come in pieces).
+FRAGMENT_POINTS = ALL_COMPONENTS
+#: Axis task: components closer than this are one [rad] (CA: √(n+3)·h, 0.32 at h = 0.1).
+FRAGMENT_RADIUS = 0.1
 #: Pose task: the refinement's joint step is the q7 grid step, but at least this [rad].
 MIN_JOINT_STEP = 1e-3
 #: Two branch slots meet at a fold when their configurations there are this close [rad].
@@ -177,7 +184,7 @@ class _BoundSweep(SweepPlugin):
         else:
             rot = _axis_rotation(task.direction, task._axis_index)
             self.base_pose = pin.SE3(rot, task.position).homogeneous
-        if task.kind == "axis":  # slivers along the limits sampled at isolated cells
+        if task.kind == "axis":  # strips narrower than a cell, sampled in pieces
             self.fragment_points = FRAGMENT_POINTS
             self.fragment_radius = FRAGMENT_RADIUS
         self._junctions: list = []
@@ -363,9 +370,10 @@ class _BoundSweep(SweepPlugin):
         valid = self._accept(q)
         shape = tuple(len(a) for a in axes)
         if self.task.kind == "axis":  # the pose axis has its limit crossings (pose_axis)
-            self._cut_limit_crossings(
+            cut = self._cut_limit_crossings(
                 q.reshape(*shape, N_SLOTS, 7), valid.reshape(*shape, N_SLOTS), axes
             )
+            valid &= ~cut.reshape(-1, N_SLOTS)  # both cells dropped (see the README)
         cells = np.flatnonzero(valid.any(axis=1))
         return GridSolutions(shape, np.zeros((0, q.shape[0]), bool), cells, q[cells], valid[cells])
 
@@ -380,9 +388,9 @@ class _BoundSweep(SweepPlugin):
             return None
         return q[rows].copy()
 
-    def _cut_limit_crossings(self, q, valid, axes) -> None:
-        """Cut grid links through the joint limits (:func:`~.analytic_gaps.cut_limit_crossings`)."""
-        cut_limit_crossings(self, q, valid, axes)
+    def _cut_limit_crossings(self, q, valid, axes) -> NDArray[np.bool_]:
+        """Grid links through the joint limits (:func:`~.analytic_gaps.cut_limit_crossings`)."""
+        return cut_limit_crossings(self, q, valid, axes)
 
     # -- folds ----------------------------------------------------------------------
     def _folds(self, manifold, row: tuple[float, ...]) -> list:

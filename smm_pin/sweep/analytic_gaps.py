@@ -7,7 +7,7 @@ as ``plugin``):
   a q7 step leaves along a branch — near singularities, and at the ends of a
   branch's valid runs (joint limits, domain ends), found by bisection;
 - :func:`cut_limit_crossings`: grid links along which a bounded joint turns
-  through its limits are cut (both cells dropped).
+  through its limits are cut (the caller drops both cells).
 """
 
 from __future__ import annotations
@@ -39,8 +39,10 @@ MAX_RIB = 64
 N_SLOTS = 8
 
 
-def cut_limit_crossings(plugin, q: NDArray[np.float64], valid: NDArray[np.bool_], axes) -> None:
-    """Drop both cells of a grid link along which a bounded joint leaves its limits.
+def cut_limit_crossings(
+    plugin, q: NDArray[np.float64], valid: NDArray[np.bool_], axes
+) -> NDArray[np.bool_]:
+    """The cells of the grid links along which a bounded joint leaves its limits.
 
     Two neighbouring cells can both be inside the limits while the branch
     between them is not: near a singularity a joint can turn by more than
@@ -48,14 +50,17 @@ def cut_limit_crossings(plugin, q: NDArray[np.float64], valid: NDArray[np.bool_]
     than π between two neighbouring valid cells of a slot, the link is
     checked at :data:`LINK_SAMPLES` values between them (all links at once,
     one ssik call per spin value): when a sample is missing or outside the
-    limits, or still more than π from its neighbour, the cells are not
-    joined — both are dropped (they lie within one grid step of a limit
-    crossing). Links between chunks of rows are not checked (one chunk
-    holds ``chunk_cells`` cells).
+    limits, or still more than π from its neighbour, the cells must not be
+    joined (they lie within one grid step of a limit crossing). Links between
+    chunks of rows are not checked (one chunk holds ``chunk_cells`` cells).
+
+    Returns:
+        Shape of ``valid``: True at both cells (and the slot) of every cut link.
     """
     bounded = ~plugin.robot.periodic
+    cut = np.zeros_like(valid)
     if not bounded.any():
-        return
+        return cut
     links = []  # (cell index (r,), next cell index (r,), slot)
     for axis in range(valid.ndim - 1):
         n = valid.shape[axis]
@@ -70,7 +75,7 @@ def cut_limit_crossings(plugin, q: NDArray[np.float64], valid: NDArray[np.bool_]
             nxt[:, axis] += 1
             links.append(np.concatenate([idx[:, :-1], nxt, idx[:, -1:]], axis=1))
     if not links:
-        return
+        return cut
     e = np.concatenate(links)
     r = valid.ndim - 1
     cell, nxt, slot = e[:, :r], e[:, r : 2 * r], e[:, -1]
@@ -90,11 +95,10 @@ def cut_limit_crossings(plugin, q: NDArray[np.float64], valid: NDArray[np.bool_]
     ok = plugin._accept(path.reshape(-1, 1, path.shape[-1]))[:, 0].reshape(slot.size, -1)
     ok = ok.all(axis=1) & (np.abs(np.diff(path[..., bounded], axis=1)).max(axis=(1, 2)) <= math.pi)
     bad = ~ok
-    cut = np.zeros_like(valid)
     cut[(*cell[bad].T, slot[bad])] = True
     cut[(*nxt[bad].T, slot[bad])] = True
     plugin.cut_cells += int(cut.sum())
-    valid &= ~cut
+    return cut
 
 
 def link_paths(plugin, params: NDArray[np.float64], slots: NDArray[np.intp]) -> NDArray[np.float64]:

@@ -409,7 +409,7 @@ def sweep(
         )
         labels = comps.labels
         if plug.fragment_points > 0:
-            from .fragments import absorb_fragments
+            from .fragments import ALL_COMPONENTS, absorb_fragments
 
             labels, joined = absorb_fragments(
                 q,
@@ -420,8 +420,10 @@ def sweep(
             )
             info["fragment_joins"] = joined
             info["fragment_rule"] = (
-                f"components with fewer than {plug.fragment_points} grid points join the "
-                f"nearest larger one within {plug.fragment_radius:g} rad"
+                f"components with fewer than {plug.fragment_points} grid points join every "
+                f"component within {plug.fragment_radius:g} rad"
+                if plug.fragment_points < ALL_COMPONENTS
+                else f"components closer than {plug.fragment_radius:g} rad are one"
             )
         info.update(
             sheets=comps.sheets,
