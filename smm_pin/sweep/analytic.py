@@ -168,7 +168,7 @@ class _BoundSweep(SweepPlugin):
     n_branches = N_SLOTS
 
     def __init__(self, arm: AnalyticArm, task: Task) -> None:
-        from ..batch_kinematics import BatchKinematics, batch_task
+        from ..batch_kinematics import batch_task
 
         self.arm = arm
         self.task = task
@@ -177,7 +177,7 @@ class _BoundSweep(SweepPlugin):
         self.joint = 6 if arm.parameter == "q6" else None
         self.swept = (6,) if self.joint is not None else ()
         self.btask = batch_task(task)
-        self.kin = BatchKinematics(task.robot, task.frame)
+        self.kin = self.btask.kinematics  # the same frame: one set-up, not two
         self.within = _limit_fixer(task.robot)
         if task.kind == "pose":
             self.base_pose = task.placement.homogeneous

@@ -19,7 +19,7 @@ resolution):
    of it become values of the axis.
 
 So every maximal run of in-limit values of a slot is one in-limit piece of
-its branch, with its two ends within ~1e-13 of the exact limit crossings
+its branch, with its two ends within ``max_step`` × 2^-18 of the exact limit crossings
 (or at a fold / the q7 limits); two consecutive in-limit values of a slot
 are joined on the manifold inside the limits; a piece is missed only when a
 joint dips into its limits between two values by less than the chord
@@ -39,8 +39,8 @@ from .analytic_gaps import eval_slots
 __all__ = ["LIMIT_BISECTIONS", "MAX_HALVINGS", "in_joint_limits", "pose_axis"]
 
 #: Halvings of a bracket around a limit crossing: a step (joints move ≤ ``max_step``
-#: across it) shrinks 2^24-fold, so an end lies ~1e-9 rad from the exact crossing.
-LIMIT_BISECTIONS = 24
+#: across it) shrinks 2^18-fold, so an end lies ≤ 1e-7 rad (N = 150) from the crossing.
+LIMIT_BISECTIONS = 18
 #: Refinement stops halving a step after this many levels (steps of 2^-40 of the grid).
 MAX_HALVINGS = 40
 #: Domain ends are sampled at the end and this far inside it [rad].
