@@ -59,7 +59,14 @@ from .analytic_arms import (
     missing_extra_hint,
     ssik_available,
 )
-from .analytic_gaps import MAX_RIB, N_SLOTS, cut_limit_crossings, gap_points
+from .analytic_gaps import (
+    FOLD_TOL,
+    MAX_RIB,
+    N_SLOTS,
+    cut_limit_crossings,
+    fold_points,
+    gap_points,
+)
 from .analytic_limits import pose_axis
 from .driver import _limit_fixer
 from .fragments import ALL_COMPONENTS
@@ -95,8 +102,6 @@ FRAGMENT_POINTS = ALL_COMPONENTS
 FRAGMENT_RADIUS = 0.1
 #: Pose task: the refinement's joint step is the q7 grid step, but at least this [rad].
 MIN_JOINT_STEP = 1e-3
-#: Two branch slots meet at a fold when their configurations there are this close [rad].
-FOLD_TOL = 1e-3
 
 
 def _shoulder_dual(q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -394,62 +399,8 @@ class _BoundSweep(SweepPlugin):
 
     # -- folds ----------------------------------------------------------------------
     def _folds(self, manifold, row: tuple[float, ...]) -> list:
-        """Fold points of one pose: ``(params, ((b, c),))`` where slots b and c meet.
-
-        Args:
-            manifold: ssik's charts at the pose.
-            row: the spin value of the pose (axis task), or ``()``.
-        """
-        t = self.t_axis(2)[0]
-        lo, hi = float(t[0]), float(t[-1])
-        ends: dict[float, dict[int, NDArray[np.float64]]] = {}
-        exact: dict[float, float] = {}
-        for label in manifold.labels():
-            chart = manifold.by_label(label)
-            e = np.array([v for ab in chart.domain for v in ab], dtype=float)
-            inward = np.tile([1.0, -1.0], e.size // 2)
-            keep = (e > lo + 1e-9) & (e < hi - 1e-9)
-            if self.joint is None:  # the swivel circle: ±π is no end
-                keep &= np.abs(np.abs(e) - math.pi) > 1e-9
-            e, inward = e[keep], inward[keep]
-            if e.size == 0:
-                continue
-            q = np.full((e.size, 7), np.nan)
-            for delta in (0.0, 1e-12, 1e-10):  # the end itself may evaluate NaN
-                todo = np.flatnonzero(np.isnan(q[:, 0]))
-                if todo.size == 0:
-                    break
-                v = np.asarray(chart.q(e[todo] + inward[todo] * delta), dtype=float)
-                q[todo] = v.reshape(todo.size, 7)
-            slot = self._slot(label)
-            for ei, qi in zip(e, q, strict=True):
-                if not np.isnan(qi).any():
-                    ends.setdefault(round(float(ei), 8), {})[slot] = qi
-                    exact.setdefault(round(float(ei), 8), float(ei))  # on the pose axis
-        out = []
-        for e, found in sorted(ends.items()):
-            if len(found) < 2:
-                continue
-            qe = np.full((N_SLOTS, 7), np.nan)
-            for slot, q in found.items():
-                qe[slot] = q
-            have = ~np.isnan(qe).any(axis=1)
-            qe[have] = wrap_to_pi(qe[have])
-            inside = have.copy()
-            if self.within is not None:
-                sub = qe[have]
-                inside[have] = self.within(sub)
-                qe[have] = sub
-            slots = sorted(s for s in found if inside[s])
-            groups = tuple(
-                (b, c)
-                for i, b in enumerate(slots)
-                for c in slots[i + 1 :]
-                if np.abs(wrap_to_pi(qe[b] - qe[c])).max() < FOLD_TOL
-            )
-            if groups:
-                out.append((np.array([*row, exact[e]]), groups))
-        return out
+        """Fold points of one pose (:func:`~.analytic_gaps.fold_points`)."""
+        return fold_points(self, manifold, row)
 
     def junctions(self, target):
         """The fold points found while solving the grid, with the slot pairs that meet."""

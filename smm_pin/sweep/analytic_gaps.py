@@ -6,6 +6,7 @@ as ``plugin``):
 - :func:`gap_points` (``refine=True``, pose task): points that close the gaps
   a q7 step leaves along a branch — near singularities, and at the ends of a
   branch's valid runs (joint limits, domain ends), found by bisection;
+- :func:`fold_points`: the folds of a pose, where two branch slots meet;
 - :func:`cut_limit_crossings`: grid links along which a bounded joint turns
   through its limits are cut (the caller drops both cells).
 """
@@ -21,10 +22,12 @@ from ..angles import wrap_to_pi
 
 __all__ = [
     "BISECTIONS",
+    "FOLD_TOL",
     "LINK_SAMPLES",
     "boundaries",
     "cut_limit_crossings",
     "eval_slots",
+    "fold_points",
     "gap_points",
     "link_paths",
 ]
@@ -37,6 +40,8 @@ LINK_SAMPLES = 6
 MAX_RIB = 64
 #: Branch slots (3 sign bits of a chart label).
 N_SLOTS = 8
+#: Two branch slots meet at a fold when their configurations there are this close [rad].
+FOLD_TOL = 1e-3
 
 
 def cut_limit_crossings(
@@ -199,3 +204,63 @@ def boundaries(plugin, manifold, slots, inside, outside) -> NDArray[np.float64]:
         lo = np.where(ok, mid, lo)
         hi = np.where(ok, hi, mid)
     return lo
+
+
+def fold_points(plugin, manifold, row: tuple[float, ...]) -> list:
+    """Fold points of one pose: ``(params, ((b, c),))`` where slots b and c meet.
+
+    Args:
+        plugin: the bound ssik plugin.
+        manifold: ssik's charts at the pose.
+        row: the spin value of the pose (axis task), or ``()``.
+    """
+    t = plugin.t_axis(2)[0]
+    lo, hi = float(t[0]), float(t[-1])
+    ends: dict[float, dict[int, NDArray[np.float64]]] = {}
+    exact: dict[float, float] = {}
+    for label in manifold.labels():
+        chart = manifold.by_label(label)
+        e = np.array([v for ab in chart.domain for v in ab], dtype=float)
+        inward = np.tile([1.0, -1.0], e.size // 2)
+        keep = (e > lo + 1e-9) & (e < hi - 1e-9)
+        if plugin.joint is None:  # the swivel circle: ±π is no end
+            keep &= np.abs(np.abs(e) - math.pi) > 1e-9
+        e, inward = e[keep], inward[keep]
+        if e.size == 0:
+            continue
+        q = np.full((e.size, 7), np.nan)
+        for delta in (0.0, 1e-12, 1e-10):  # the end itself may evaluate NaN
+            todo = np.flatnonzero(np.isnan(q[:, 0]))
+            if todo.size == 0:
+                break
+            v = np.asarray(chart.q(e[todo] + inward[todo] * delta), dtype=float)
+            q[todo] = v.reshape(todo.size, 7)
+        slot = plugin._slot(label)
+        for ei, qi in zip(e, q, strict=True):
+            if not np.isnan(qi).any():
+                ends.setdefault(round(float(ei), 8), {})[slot] = qi
+                exact.setdefault(round(float(ei), 8), float(ei))  # on the pose axis
+    out = []
+    for e, found in sorted(ends.items()):
+        if len(found) < 2:
+            continue
+        qe = np.full((N_SLOTS, 7), np.nan)
+        for slot, q in found.items():
+            qe[slot] = q
+        have = ~np.isnan(qe).any(axis=1)
+        qe[have] = wrap_to_pi(qe[have])
+        inside = have.copy()
+        if plugin.within is not None:
+            sub = qe[have]
+            inside[have] = plugin.within(sub)
+            qe[have] = sub
+        slots = sorted(s for s in found if inside[s])
+        groups = tuple(
+            (b, c)
+            for i, b in enumerate(slots)
+            for c in slots[i + 1 :]
+            if np.abs(wrap_to_pi(qe[b] - qe[c])).max() < FOLD_TOL
+        )
+        if groups:
+            out.append((np.array([*row, exact[e]]), groups))
+    return out
