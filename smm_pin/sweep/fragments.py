@@ -20,11 +20,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-
-from ..labels import relabel
-from ..neighbors import WrappedKDTree
 
 __all__ = ["ALL_COMPONENTS", "BALL_NEIGHBOURS", "absorb_fragments"]
 
@@ -56,6 +51,12 @@ def absorb_fragments(
         New labels (sizes descending, as :func:`smm_pin.labels.relabel`) and the
         number of joins (components before less components after).
     """
+    from scipy.sparse import coo_matrix  # SciPy loads only here (the paper sweep needs none)
+    from scipy.sparse.csgraph import connected_components
+
+    from ..labels import relabel
+    from ..neighbors import WrappedKDTree
+
     q = np.asarray(q, dtype=float)
     labels = np.asarray(labels, dtype=np.int64).copy()
     ids, counts = np.unique(labels[labels >= 0], return_counts=True)
