@@ -5,7 +5,8 @@ matches every result's components against a reference
 (:func:`smm_pin.matching.match_components`: the sweep when it applies, else
 the cellular automaton), and collects points, components, coverage of each
 method by the reference and of the reference by it, and the largest residual.
-Disagreements — a component one method has and another lacks — are listed.
+Disagreements — a component one method has and another lacks, and, with a
+collision model on the robot, points of any method that collide — are listed.
 
 The default line-up (:func:`default_methods`) for a robot a sweep plugin
 models: sweep N = 300 (with ``full``: N = 6000 and N = 300 refined), the atlas
@@ -33,6 +34,7 @@ __all__ = [
     "Comparison",
     "PAPER_TABLE2",
     "PAPER_TARGET",
+    "colliding_points",
     "compare_methods",
     "compare_results",
     "default_methods",
@@ -145,6 +147,7 @@ class Comparison:
                 "components": r.n_components,
                 "component_sizes": r.component_sizes,
                 "max_residual": r.max_residual,
+                "min_clearance": r.info.get("min_clearance"),
                 "coverage_of_ref": None,
                 "coverage_by_ref": None,
                 **{k: r.info.get(k) for k in COMPLETENESS_FIELDS},
@@ -286,9 +289,32 @@ def compare_methods(
             times.append(time.perf_counter() - t0)
         seconds[name] = times
     comparison = compare_results(results, task.robot.periodic, seconds=seconds)
+    comparison.disagreements += colliding_points(results, task.robot)
     if is_paper_case(task):
         comparison.paper = dict(PAPER_TABLE2)
     return comparison
+
+
+def colliding_points(results: Mapping[str, ManifoldSet], robot) -> list[str]:
+    """With a collision model on ``robot``: one sentence per result that has colliding points.
+
+    Args:
+        results: results of one task by method name.
+        robot: the robot they were computed on (``robot.collisions`` None: no check).
+
+    Returns:
+        Sentences such as ``"atlas: 12 of 2,227 points collide"`` (empty when all are free).
+    """
+    model = getattr(robot, "collisions", None)
+    if model is None:
+        return []
+    out = []
+    for name, r in results.items():
+        if r.points:
+            bad = int(np.count_nonzero(~np.asarray(model.is_free(r.q), dtype=bool)))
+            if bad:
+                out.append(f"{name}: {bad:,} of {r.points:,} points collide")
+    return out
 
 
 def is_paper_case(task: Task) -> bool:

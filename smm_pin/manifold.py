@@ -212,11 +212,33 @@ class ManifoldSet:
 
     # -- rebuilding -----------------------------------------------------------------
     def load_robot(self):  # -> Robot (import kept local: robot loading pulls in Pinocchio)
-        """Load the robot this result was computed for."""
+        """Load the robot this result was computed for, with its collision model if it had one.
+
+        ``info["collisions"]`` (written by :func:`smm_pin.collision.record.record_collisions`:
+        scene and SRDF paths, ``self_collision``, ``clearance`` [m]) loads the same
+        collision model again; without it the robot has none.
+
+        Raises:
+            InvalidParameter: ``info["collisions"]`` is not an object.
+        """
         from .robot import load_robot
 
+        options = {}
+        saved = self.info.get("collisions")
+        if saved is not None:
+            if not isinstance(saved, dict):
+                raise InvalidParameter(
+                    "info['collisions']", saved, "an object (CollisionModel.to_dict())"
+                )
+            options = {
+                "collisions": True,
+                "scene": saved.get("scene"),
+                "srdf": saved.get("srdf"),
+                "self_collision": bool(saved.get("self_collision", True)),
+                "clearance": float(saved.get("clearance", 0.0)),
+            }
         return load_robot(
-            self.robot, frame=self.task.get("frame"), locked_joints=self.locked_joints
+            self.robot, frame=self.task.get("frame"), locked_joints=self.locked_joints, **options
         )
 
     def load_task(self, robot=None):  # -> Task

@@ -48,6 +48,15 @@ face-adjacent cells are at most √(n + 3)·h apart, so two manifolds closer tha
 that (0.14 rad for n = 5, h = 0.05) may be reported as one: the cell side must
 be below the gap between components divided by √(n + 3).
 
+Collisions (a collision model on the robot, ``robot.collisions``): a converged
+seed or face point that collides (:meth:`CollisionModel.is_free` false) occupies
+no cell, so a cell is occupied only with a collision-free representative and
+the automaton never propagates from a colliding one; a cell it reaches only
+through collisions stays empty (it may still be occupied from another face
+with a free point). Seed hits count collision-free seeds only, so ``complete``
+and the unseen mass speak of the components of the collision-free part of the
+manifold, resolved to about a cell (:data:`COLLISION_BOUND`).
+
 Seeds come from :mod:`smm_pin.ca.seeding` (stratified box sample and joint-limit
 faces, projected), in rounds until the Good–Turing unseen mass of the seed
 hits is below a bound (:mod:`smm_pin.unseen`). Singular components — sets on
@@ -68,6 +77,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..batch_kinematics import BatchTask
 from ..exceptions import InvalidParameter
 from ..manifold import ManifoldSet
+from ..sweep.collisions import collision_filter
 from ..tasks import Task
 from ..unseen import DEFAULT_UNSEEN_BOUND, completeness_summary
 from ..validation import check_memory
@@ -77,6 +87,7 @@ from .keyset import KeyMap
 from .seeding import limit_face_sample, project_seeds, stratified_sample
 
 __all__ = [
+    "COLLISION_BOUND",
     "MIN_TOP_UP",
     "RANK_RTOL",
     "SEED_BYTES_PER_COORDINATE",
@@ -94,6 +105,12 @@ RANK_RTOL = 1e-4
 SEED_BYTES_PER_COORDINATE = 120
 #: Fewest box samples of a top-up round (see :func:`top_up_size`).
 MIN_TOP_UP = 64
+#: What ``complete`` means with a collision model (``info["complete_bound"]``).
+COLLISION_BOUND = (
+    "components of the collision-free set, at cell resolution: seeds and face points that "
+    "collide occupy no cell, so the automaton does not propagate through colliding cells; "
+    "two free parts separated by a colliding band thinner than about one cell may be one"
+)
 
 
 class _Cells:
@@ -214,7 +231,11 @@ def cellular_automata(
         (``complete``, ``component_hits``, ``samples``, ``unseen_mass``,
         ``unseen_bound``, ``seed_rounds``, ``component_singular``,
         ``component_rank``, ``empty_reason`` when empty), and ``arrays["cells"]``
-        (P, n) int64 cell indices (row i is the cell of ``q[i]``).
+        (P, n) int64 cell indices (row i is the cell of ``q[i]``). With a collision
+        model on the robot: ``info["seeds_colliding"]``, ``info["face_points_colliding"]``,
+        ``info["complete_bound"]`` and the fields of
+        :func:`~smm_pin.collision.record.record_collisions` (``arrays["clearance"]``,
+        ``arrays["closest_pair"]``, ``info["collision_pairs"]``, ``info["collisions"]``).
     """
 
     def integer(v: object) -> bool:
@@ -271,6 +292,8 @@ def cellular_automata(
     round_seeds = int(seeds)  # box samples of the next round
     summary: dict = {}
     labels = np.zeros(0, dtype=np.int64)
+    free = collision_filter(robot)
+    n_seed_colliding = n_rep_colliding = 0
     bar = None
     if progress:
         from tqdm import tqdm
@@ -289,6 +312,10 @@ def cellular_automata(
         if sp.error.size:
             best_error = min(best_error, float(np.nanmin(sp.error)))
         good = sp.converged & robot.within_limits(sp.q)
+        if free is not None and good.any():  # a colliding seed is not a hit
+            before = int(good.sum())
+            good[good] = free(sp.q[good])
+            n_seed_colliding += before - int(good.sum())
         # a hair past a limit (within within_limits' 1e-9) is clamped onto it
         q_seed = np.where(robot.periodic, sp.q[good], np.clip(sp.q[good], robot.lower, robot.upper))
         seed_idx = grid.index(q_seed)
@@ -340,6 +367,10 @@ def cellular_automata(
                 )
                 n_tests += c.size
                 n_iters += iters
+                if free is not None and reps.shape[0]:  # a colliding point occupies nothing
+                    ok = np.tile(free(reps[: reps.shape[0] // 2]), 2)
+                    n_rep_colliding += int(ok.size - ok.sum()) // 2
+                    found, reps = found[ok], reps[ok]
                 cells.add(found, reps)
                 visited.add(grid.key(found))
             if bar is not None:
@@ -406,13 +437,17 @@ def cellular_automata(
     ]
     if singular_msgs:
         info["singular_components"] = singular_msgs
+    if free is not None:
+        info["seeds_colliding"] = n_seed_colliding
+        info["face_points_colliding"] = n_rep_colliding
+        info["complete_bound"] = COLLISION_BOUND
     if n_comp == 0:
         info["empty_reason"] = (
             f"no point of the task's manifold in the joint box: none of {n_samples} projected "
             f"samples converged (smallest residual reached {best_error:.3g}); the target is "
             "likely out of reach"
         )
-    return ManifoldSet(
+    result = ManifoldSet(
         q=q,
         component=labels,
         method="ca",
@@ -437,3 +472,8 @@ def cellular_automata(
         info=info,
         arrays={"cells": idx},
     )
+    if free is None:
+        return result
+    from ..collision.record import record_collisions
+
+    return record_collisions(result, robot)

@@ -9,7 +9,9 @@ arm with a registered :class:`~smm_pin.sweep.plugin.SweepPlugin`:
 2. the grid is processed in chunks of rows; the plugin returns every branch of
    every cell of a chunk, written straight into one output buffer, so peak
    memory stays near the size of the output;
-3. joint limits of bounded joints filter the solutions;
+3. joint limits of bounded joints filter the solutions, then, when the robot
+   has a collision model (``robot.collisions``), colliding solutions are
+   dropped too (:mod:`smm_pin.sweep.collisions`); both plugins (dh5 and ssik) pass here;
 4. the points are clustered into disjoint manifolds, by the grid graph
    (:func:`~smm_pin.grid_graph.grid_components`) or by :class:`~smm_pin.cluster.TorusDBSCAN`;
 5. optionally, points are added along the folds (:mod:`smm_pin.sweep.refine`).
@@ -32,6 +34,7 @@ from ..grid_graph import grid_components
 from ..manifold import ManifoldSet
 from ..tasks import Task
 from ..validation import check_memory
+from .collisions import COLLISION_BOUND, collision_filter, junction_collisions
 from .plugin import SweepPlugin, find_plugin, plugins
 
 __all__ = [
@@ -69,6 +72,7 @@ class SweepGrid:
         axes: swept joint values per axis [rad].
         closed: per axis, True for a full turn with both ends included.
         solved_cells: cells where the plugin found a solution.
+        colliding: solutions dropped because they collide (0 without a collision model).
     """
 
     def __init__(self, q, valid, fold_ok, axes, closed) -> None:
@@ -78,6 +82,7 @@ class SweepGrid:
         self.axes = axes
         self.closed = closed
         self.solved_cells = 0
+        self.colliding = 0
 
     def index_of(self, params) -> NDArray[np.float64]:
         """Fractional grid indices of swept joint values, shape (r,)."""
@@ -161,6 +166,8 @@ def run_grid(
     per_branch = None  # (cells, B), only once some cell has invalid branches
     fold_ok = np.zeros((nk, cells), dtype=bool)
     within = _limit_fixer(robot)
+    free = collision_filter(robot)
+    colliding = 0
     starts = range(0, shape[0], rows_per_chunk)
     bar = None
     if progress:
@@ -176,6 +183,11 @@ def run_grid(
         q, ok = sol.q, np.asarray(sol.valid, dtype=bool)
         if within is not None and q.size:
             ok = ok & within(q)
+        if free is not None and ok.any():  # after the limits: only in-limit solutions
+            kept = np.zeros_like(ok)
+            kept[ok] = free(q[ok])
+            colliding += int(ok.sum() - kept.sum())
+            ok = kept
         k = int(ok.sum())
         dest = buf[p * nj : (p + k) * nj].reshape(k, nj)
         if ok.all():
@@ -216,6 +228,7 @@ def run_grid(
         closed,
     )
     grid.solved_cells = n_cells
+    grid.colliding = colliding
     return grid
 
 
@@ -371,6 +384,10 @@ def sweep(
     p_grid = q.shape[0]
     info["valid_cells"] = grid.solved_cells
     info["grid_points"] = p_grid
+    free = collision_filter(robot)
+    if free is not None:
+        info["colliding_points"] = grid.colliding
+        warnings += junction_collisions(plug, target, junctions, free)
 
     refined = None
     if refine and p_grid:
@@ -492,9 +509,10 @@ def sweep(
         if empty_reason is not None
         else "every manifold at least two grid cells wide in the swept joints, no noise points"
         + ("" if cluster != "dbscan" or refine else "; dbscan without refinement: unreliable")
+        + ("" if free is None else COLLISION_BOUND)
     )
     info.update({k: round(v, 6) for k, v in timings.items()})
-    return ManifoldSet(
+    result = ManifoldSet(
         q=q,
         component=labels,
         method="sweep",
@@ -507,3 +525,12 @@ def sweep(
         locked_joints=list(robot.locked_joints),
         info=info,
     )
+    if free is None:
+        return result
+    from ..collision.record import record_collisions
+
+    t0 = time.perf_counter()
+    result = record_collisions(result, robot)
+    result.info["clearance_s"] = round(time.perf_counter() - t0, 6)
+    result.seconds = time.perf_counter() - t_start
+    return result

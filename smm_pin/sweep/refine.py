@@ -18,6 +18,14 @@ grid edge that crosses a fold, :func:`refine_folds`
 Every refined point is an exact closed-form solution (same residual check as
 the grid) and inherits the component of the grid point it grew from.
 
+Collisions: with a collision model on the robot, refined points pass the same
+filter as the grid (joint limits, then ``robot.collisions.is_free``), so
+refinement never adds a colliding point. A rib keeps only its points from the
+grid cell up to the first colliding one (the part beyond a collision may belong
+to another component of the free set, so it does not inherit the cell's label).
+The sweep does not refine along joint-limit or collision boundaries: there the
+grid leaves gaps up to one grid step (the manifold is sampled on the grid only).
+
 Coverage (:func:`coverage`): the largest wrap-around joint-space distance from
 a dense reference set on the manifold to the nearest point of a sweep, i.e. the
 one-sided Hausdorff distance ``max_r min_s ‖r − s‖`` [rad] computed with
@@ -35,6 +43,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from ..neighbors import coverage_distance
+from .collisions import collision_filter
 from .plugin import SweepPlugin
 
 __all__ = ["Refined", "coverage", "reference_set", "refine_folds"]
@@ -98,6 +107,15 @@ def _crossings(grid, k: int):
             sel = src_ok & src_v & ~other_ok
             pairs.append(np.stack([src[sel], dst[sel]], axis=1))
     return np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=np.intp)
+
+
+def _feasible(robot, q: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Within the joint limits and, with a collision model, collision-free: mask (P,)."""
+    ok = robot.within_limits(q) if np.any(~robot.periodic) else np.ones(q.shape[0], bool)
+    free = collision_filter(robot)
+    if free is not None and ok.any():
+        ok[ok] = free(q[ok])
+    return ok
 
 
 def _params(grid, cells: NDArray[np.intp]) -> NDArray[np.float64]:
@@ -167,12 +185,17 @@ def refine_folds(
         params = lo[edge_of] + (p_ok[edge_of] - lo[edge_of]) * u * u
         sol = plugin.solve(target, params)
         keep = sol.valid[:, branches] & cell_valid[edge_of][:, branches]
+        ok = np.zeros_like(keep)
+        ok[keep] = _feasible(robot, sol.q[:, branches][keep])
+        # a rib ends at its last infeasible point seen from the cell (largest j)
+        last_bad = np.where(keep & ~ok, j[:, None], -1)
+        last_bad = np.maximum.reduceat(last_bad, start, axis=0)
+        keep = ok & (j[:, None] > last_bad[edge_of])
         q = sol.q[:, branches][keep]
-        limits = robot.within_limits(q) if np.any(~periodic) else np.ones(q.shape[0], bool)
         rows, cols = np.nonzero(keep)
         parent = index(edges[edge_of[rows], 0], branches[cols])
-        qs.append(q[limits])
-        parents.append(parent[limits])
+        qs.append(q)
+        parents.append(parent)
     if len(plugin.folds) >= 2 and grid.valid.ndim == 3:
         corner_q, corner_parent = _corners(plugin, robot, target, grid, index, spacing)
         qs.append(corner_q)
@@ -189,10 +212,14 @@ def refine_folds(
             if parent is None:
                 continue
             q = circles[g]
-            limits = robot.within_limits(q) if np.any(~periodic) else np.ones(q.shape[0], bool)
-            qs.append(q[limits])
-            parents.append(np.full(int(limits.sum()), parent, dtype=np.int64))
+            ok = _feasible(robot, q)
+            qs.append(q[ok])
+            parents.append(np.full(int(ok.sum()), parent, dtype=np.int64))
     extra_q, extra_parent = plugin.refine_points(target, grid, spacing)
+    free = collision_filter(robot)
+    if free is not None and len(extra_q):
+        ok = free(extra_q)
+        extra_q, extra_parent = extra_q[ok], extra_parent[ok]
     if len(extra_q):
         qs.append(extra_q)
         parents.append(extra_parent)
@@ -258,8 +285,7 @@ def _corners(plugin, robot, target, grid, index, spacing):
             if parent is None or not sel.any():
                 continue
             q = sol.q[sel, b]
-            if np.any(~robot.periodic):
-                q = q[robot.within_limits(q)]
+            q = q[_feasible(robot, q)]
             qs.append(q)
             parents.append(np.full(q.shape[0], parent, dtype=np.int64))
     if not qs:
@@ -318,9 +344,7 @@ def reference_set(
     step = max((a[-1] - a[0]) / (a.size - 1) for a in grid.axes)
     ref = refine_folds(plugin, robot, target, grid, spacing=spacing or step / 4)
     out = np.concatenate([rand, grid.q, ref.q])
-    if np.any(~robot.periodic):
-        out = out[robot.within_limits(out)]
-    return out
+    return out[_feasible(robot, out)]
 
 
 def coverage(

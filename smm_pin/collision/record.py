@@ -1,0 +1,63 @@
+"""Collision figures recorded in a result: clearance and closest pair per point.
+
+Every method's result computed with a collision model on the robot
+(``robot.collisions``) carries, through :func:`record_collisions`:
+
+- ``arrays["clearance"]``: (P,) float64, per point the smallest distance over the
+  checked pairs [m] (≤ 0 in contact; a point a method returns is farther than the
+  model's clearance margin);
+- ``arrays["closest_pair"]``: (P,) int64, the index of the closest pair in
+  ``info["collision_pairs"]`` (−1 when no pair is checked);
+- ``info["collision_pairs"]``: the checked pairs as ``[name_a, name_b]`` lists
+  (geometry names);
+- ``info["collisions"]``: the model's :meth:`CollisionModel.to_dict`, from which
+  :meth:`smm_pin.manifold.ManifoldSet.load_robot` loads the same model again;
+- ``info["min_clearance"]``: the smallest clearance over the points [m] (None
+  when there are no points or no pairs).
+
+Without a collision model nothing is added.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..manifold import ManifoldSet
+
+__all__ = ["CLEARANCE_CHUNK", "record_collisions"]
+
+#: Configurations per call of :meth:`CollisionModel.distance`.
+CLEARANCE_CHUNK = 1 << 16
+
+
+def record_collisions(result: ManifoldSet, robot) -> ManifoldSet:
+    """Add the per-point clearance and closest pair of ``robot.collisions`` to a result.
+
+    Args:
+        result: a method's result; its points ``q`` (P, n) are configurations of ``robot``.
+        robot: the robot the result was computed on (:class:`~smm_pin.robot.Robot`).
+
+    Returns:
+        ``result`` itself, with ``arrays["clearance"]`` (P,) [m],
+        ``arrays["closest_pair"]`` (P,) int64, ``info["collision_pairs"]``,
+        ``info["collisions"]`` and ``info["min_clearance"]`` set (see the module
+        docstring); unchanged when ``robot.collisions`` is None.
+    """
+    model = getattr(robot, "collisions", None)
+    if model is None:
+        return result
+    q = result.q
+    clearance = np.full(q.shape[0], np.inf)
+    closest = np.full(q.shape[0], -1, dtype=np.int64)
+    if len(model.pair_names):
+        for i in range(0, q.shape[0], CLEARANCE_CHUNK):
+            d, k = model.distance(q[i : i + CLEARANCE_CHUNK])
+            clearance[i : i + CLEARANCE_CHUNK] = d
+            closest[i : i + CLEARANCE_CHUNK] = k
+    result.arrays["clearance"] = clearance
+    result.arrays["closest_pair"] = closest
+    result.info["collision_pairs"] = [[str(a), str(b)] for a, b in model.pair_names]
+    result.info["collisions"] = model.to_dict()
+    finite = clearance[np.isfinite(clearance)]
+    result.info["min_clearance"] = float(finite.min()) if finite.size else None
+    return result
