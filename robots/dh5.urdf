@@ -41,6 +41,10 @@
       <geometry><cylinder radius="0.02" length="0.25"/></geometry>
       <material name="link"/>
     </visual>
+    <collision>
+      <origin xyz="0.125 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.02" length="0.25"/></geometry>
+    </collision>
   </link>
   <joint name="joint3" type="continuous">
     <parent link="link2"/>
@@ -59,6 +63,10 @@
       <geometry><cylinder radius="0.02" length="0.25"/></geometry>
       <material name="link"/>
     </visual>
+    <collision>
+      <origin xyz="0.125 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.02" length="0.25"/></geometry>
+    </collision>
   </link>
   <joint name="joint4" type="continuous">
     <parent link="link3"/>
@@ -77,6 +85,10 @@
       <geometry><cylinder radius="0.02" length="0.25"/></geometry>
       <material name="link"/>
     </visual>
+    <collision>
+      <origin xyz="0.125 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.02" length="0.25"/></geometry>
+    </collision>
   </link>
   <joint name="joint5" type="continuous">
     <parent link="link4"/>
@@ -95,6 +107,10 @@
       <geometry><cylinder radius="0.02" length="0.25"/></geometry>
       <material name="link"/>
     </visual>
+    <collision>
+      <origin xyz="0.125 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.02" length="0.25"/></geometry>
+    </collision>
   </link>
   <joint name="ee_joint" type="fixed">
     <parent link="link5"/>

@@ -18,6 +18,7 @@ _LAZY: dict[str, str] = {
     "AxisTask": "tasks",
     "BatchKinematics": "batch_kinematics",
     "BatchTask": "batch_kinematics",
+    "CollisionModel": "collision",
     "DHRow": "dh",
     "Dh5Plugin": "sweep",
     "FrameNotFound": "exceptions",
@@ -27,6 +28,7 @@ _LAZY: dict[str, str] = {
     "ManifoldSet": "manifold",
     "NoPluginForRobot": "exceptions",
     "NotRedundant": "exceptions",
+    "Obstacle": "collision",
     "PathComparison": "path_compare",
     "PathNotFound": "exceptions",
     "PoseTask": "tasks",
@@ -35,6 +37,8 @@ _LAZY: dict[str, str] = {
     "ResultFileError": "exceptions",
     "Robot": "robot",
     "RobotFileNotFound": "exceptions",
+    "Scene": "collision",
+    "SceneError": "exceptions",
     "SingularConfiguration": "exceptions",
     "SmmError": "exceptions",
     "SsikPlugin": "sweep",
@@ -52,6 +56,7 @@ _LAZY: dict[str, str] = {
     "known_robots": "robot",
     "load_dh_table": "dh",
     "load_robot": "robot",
+    "load_scene": "collision",
     "make_task": "tasks",
     "plugins": "sweep",
     "project": "newton",
@@ -68,6 +73,7 @@ __all__ = [
     "AxisTask",
     "BatchKinematics",
     "BatchTask",
+    "CollisionModel",
     "DHRow",
     "Dh5Plugin",
     "FrameNotFound",
@@ -77,6 +83,7 @@ __all__ = [
     "ManifoldSet",
     "NoPluginForRobot",
     "NotRedundant",
+    "Obstacle",
     "PathComparison",
     "PathNotFound",
     "PoseTask",
@@ -85,6 +92,8 @@ __all__ = [
     "ResultFileError",
     "Robot",
     "RobotFileNotFound",
+    "Scene",
+    "SceneError",
     "SingularConfiguration",
     "SmmError",
     "SsikPlugin",
@@ -103,6 +112,7 @@ __all__ = [
     "known_robots",
     "load_dh_table",
     "load_robot",
+    "load_scene",
     "make_task",
     "plugins",
     "project",
@@ -135,6 +145,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .atlas import all_components, build_atlas
     from .batch_kinematics import BatchKinematics, BatchTask
     from .ca import cellular_automata
+    from .collision import CollisionModel, Obstacle, Scene, load_scene
     from .dh import DHRow, dh_to_urdf, dh_transform, load_dh_table
     from .exceptions import (
         FrameNotFound,
@@ -146,6 +157,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
         PathNotFound,
         ResultFileError,
         RobotFileNotFound,
+        SceneError,
         SingularConfiguration,
         SmmError,
         UnknownRobot,

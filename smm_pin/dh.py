@@ -10,7 +10,8 @@ its placement equals the full DH product of eq. (1) of the paper.
 
 Each link gets primitive visuals (a cylinder along the link body, a cylinder
 along the joint axis, a sphere at the tool) so the arm can be drawn without
-meshes.
+meshes, and one collision cylinder: the link body, radius ``link_radius``
+(0.02 m for dh5), from the joint origin to the next one.
 """
 
 from __future__ import annotations
@@ -117,7 +118,8 @@ def dh_to_urdf(
         rows: the DH rows, base to tip.
         name: robot name written into the URDF.
         tool_frame: name of the tool link fixed after the last DH frame.
-        link_radius: radius of the drawn link cylinders [m].
+        link_radius: radius of the drawn link cylinders and of their collision
+            cylinders [m].
 
     Returns:
         The URDF document as a string (deterministic, ends with a newline).
@@ -177,6 +179,7 @@ def dh_to_urdf(
         )
         if np.linalg.norm(end) > 1e-12:
             out.extend(_cylinder(np.zeros(3), end, link_radius, "link"))
+            out.extend(_cylinder(np.zeros(3), end, link_radius, None))
         out.append("  </link>")
         parent = link
         prev_fixed = row
@@ -208,14 +211,16 @@ def _fixed_part(row: DHRow | None) -> tuple[list[float], list[float]]:
     return [row.a * c, row.a * s, row.d], [row.alpha, 0.0, row.theta_offset]
 
 
-def _cylinder(p0: np.ndarray, p1: np.ndarray, radius: float, material: str) -> list[str]:
+def _cylinder(p0: np.ndarray, p1: np.ndarray, radius: float, material: str | None) -> list[str]:
+    """A visual cylinder from p0 to p1, or a collision cylinder when ``material`` is None."""
     v = p1 - p0
     mid = (p0 + p1) / 2
+    tag = "visual" if material is not None else "collision"
     return [
-        "    <visual>",
+        f"    <{tag}>",
         f"      <origin {_xyz_rpy(mid, _segment_rpy(v))}/>",
         f'      <geometry><cylinder radius="{_fmt(radius)}" length="{_fmt(np.linalg.norm(v))}"/>'
         "</geometry>",
-        f'      <material name="{material}"/>',
-        "    </visual>",
+        *([f'      <material name="{material}"/>'] if material is not None else []),
+        f"    </{tag}>",
     ]

@@ -22,6 +22,7 @@ __all__ = [
     "PathNotFound",
     "ResultFileError",
     "RobotFileNotFound",
+    "SceneError",
     "SingularConfiguration",
     "SmmError",
     "UnknownRobot",
@@ -224,3 +225,13 @@ class ResultFileError(SmmError, ValueError):
         super().__init__(f"cannot read result file {path!r}: {reason}")
         self.path = path
         self.reason = reason
+
+
+class SceneError(SmmError, ValueError):
+    """A scene file (obstacles, YAML) that is missing, not YAML, or not a valid scene."""
+
+    def __init__(self, what: str, value: object, valid: str) -> None:
+        super().__init__(f"bad scene: {what} {plain(value)}: valid is {valid}")
+        self.what = what
+        self.value = value
+        self.valid = valid

@@ -19,6 +19,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -34,6 +35,9 @@ from .exceptions import (
     UnsupportedJoint,
 )
 from .urdf import captured_stderr, rewrite_urdf
+
+if TYPE_CHECKING:  # the collision package is imported when a model is asked for
+    from .collision import CollisionModel, Scene
 
 __all__ = ["ROBOTS_DIR", "Robot", "RobotSpec", "known_robots", "load_robot"]
 
@@ -53,12 +57,14 @@ class RobotSpec:
         frame: default tool frame.
         locked: joints locked at their reference value (fingers, grippers).
         builtin: True for robots shipped with smm_pin.
+        srdf: the robot's SRDF (disabled collision pairs), relative like ``urdf``, or None.
     """
 
     urdf: str
     frame: str
     locked: tuple[str, ...] = ()
     builtin: bool = False
+    srdf: str | None = None
 
 
 #: Robots known by name. example-robot-data arms with their default tool frames.
@@ -68,9 +74,12 @@ KNOWN_ROBOTS: dict[str, RobotSpec] = {
         "panda_description/urdf/panda.urdf",
         "panda_hand_tcp",
         ("panda_finger_joint1", "panda_finger_joint2"),
+        srdf="panda_description/srdf/panda.srdf",
     ),
     "ur3": RobotSpec("ur_description/urdf/ur3_robot.urdf", "tool0"),
-    "ur5": RobotSpec("ur_description/urdf/ur5_robot.urdf", "tool0"),
+    "ur5": RobotSpec(
+        "ur_description/urdf/ur5_robot.urdf", "tool0", srdf="ur_description/srdf/ur5.srdf"
+    ),
     "ur10": RobotSpec("ur_description/urdf/ur10_robot.urdf", "tool0"),
     "xarm7": RobotSpec("xarm_description/urdf/xarm7.urdf", "link_eef"),
     "kinova": RobotSpec("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
@@ -127,6 +136,9 @@ class Robot:
         source: how the robot was named (``dh5``, ``panda``, a path); with
             ``locked_joints`` it rebuilds the same robot via :func:`load_robot`.
         locked_joints: names of the locked joints.
+        srdf: the robot's own SRDF file (disabled collision pairs), or None.
+        collisions: the :class:`~smm_pin.collision.CollisionModel` that
+            :meth:`feasible` checks, or None (no collision checks, the default).
     """
 
     def __init__(
@@ -181,6 +193,8 @@ class Robot:
                 source, f"nq={self.model.nq}, nv={self.model.nv}: need nq == nv > 0"
             )
         self.data = self.model.createData()
+        self.srdf: str | None = None
+        self.collisions: CollisionModel | None = None
         self.name = name
         self.urdf = xml
         self.source = source
@@ -287,6 +301,22 @@ class Robot:
         q = np.asarray(q, dtype=float)
         ok = (q >= self.lower - tol) & (q <= self.upper + tol)
         return np.all(ok | self.periodic, axis=-1)
+
+    def feasible(self, q: ArrayLike, tol: float = 1e-9) -> NDArray[np.bool_]:
+        """True where ``q`` (shape (..., n)) is within limits and collision-free.
+
+        Collision-free means :attr:`collisions` reports it free (clearance
+        included); with no collision model only the limits are checked.
+        """
+        q = np.asarray(q, dtype=float)
+        ok = np.asarray(self.within_limits(q, tol))
+        if self.collisions is None or not np.any(ok):
+            return ok
+        flat = q.reshape(-1, self.nq)
+        free = np.zeros(len(flat), dtype=bool)
+        inside = ok.reshape(-1)
+        free[inside] = self.collisions.is_free(flat[inside])
+        return free.reshape(ok.shape)
 
     def random_configurations(self, count: int, rng: np.random.Generator) -> NDArray[np.float64]:
         """Uniform samples of the joint box, shape (count, n)."""
@@ -411,8 +441,13 @@ def load_robot(
     *,
     frame: str | None = None,
     locked_joints: Sequence[str] | None = None,
+    collisions: bool = False,
+    scene: str | Path | Scene | None = None,
+    srdf: str | Path | None = None,
+    self_collision: bool = True,
+    clearance: float = 0.0,
 ) -> Robot:
-    """Load a robot by name or URDF path.
+    """Load a robot by name or URDF path, optionally with a collision model.
 
     Args:
         robot: ``dh5``, an example-robot-data name (see :func:`known_robots`),
@@ -422,6 +457,13 @@ def load_robot(
             last frame, when None).
         locked_joints: joints to lock; None uses the robot's defaults (panda's
             fingers, grippers), an empty list locks none.
+        collisions: build :attr:`Robot.collisions` (see
+            :meth:`smm_pin.collision.CollisionModel.from_robot`); implied by ``scene``
+            or ``srdf``. For a :class:`Robot` given, a shallow copy gets the model.
+        scene: obstacles: a scene file (YAML) or a :class:`~smm_pin.collision.Scene`.
+        srdf: an SRDF file whose disabled pairs replace the robot's own.
+        self_collision: check robot–robot pairs (False: obstacles only).
+        clearance: distance [m] ≥ 0 at or below which a pair counts as in contact.
 
     Returns:
         The loaded robot.
@@ -431,21 +473,46 @@ def load_robot(
         RobotFileNotFound: a path ending in ``.urdf`` that does not exist.
         MalformedUrdf: a file that is not a usable URDF.
         FrameNotFound: an unknown tool frame.
+        SceneError: a bad scene file.
+        InvalidParameter: a bad collision option.
     """
+    if not isinstance(collisions, bool):
+        raise InvalidParameter("collisions", collisions, "True or False")
+    if not (collisions or scene is not None or srdf is not None):
+        return _load(robot, frame, locked_joints)
+    from .collision import CollisionModel
+
+    if isinstance(robot, Robot):
+        import copy
+
+        loaded = copy.copy(robot)
+    else:
+        loaded = _load(robot, frame, locked_joints)
+    loaded.collisions = CollisionModel.from_robot(
+        loaded, scene=scene, srdf=srdf, self_collision=self_collision, clearance=clearance
+    )
+    return loaded
+
+
+def _load(
+    robot: str | Path | Robot, frame: str | None, locked_joints: Sequence[str] | None
+) -> Robot:
+    """:func:`load_robot` without the collision model."""
     if isinstance(robot, Robot):
         return robot
     key = str(robot)
     spec = KNOWN_ROBOTS.get(key)
     if spec is not None:
         if spec.builtin:
-            path = ROBOTS_DIR / spec.urdf
+            folder = ROBOTS_DIR
             package_dirs: list[str] = [str(ROBOTS_DIR)]
         else:
             share = _erd_share()
-            path = share / "example-robot-data" / "robots" / spec.urdf
+            folder = share / "example-robot-data" / "robots"
             package_dirs = [str(share)]
+        path = folder / spec.urdf
         locked = spec.locked if locked_joints is None else _joint_names(locked_joints)
-        return Robot(
+        loaded = Robot(
             key,
             path.read_text(),
             source=key,
@@ -453,6 +520,9 @@ def load_robot(
             default_frame=frame or spec.frame,
             locked_joints=locked,
         )
+        if spec.srdf is not None:
+            loaded.srdf = str(folder / spec.srdf)
+        return loaded
     path = Path(key).expanduser()
     if path.suffix.lower() in (".urdf", ".xml") or path.exists():
         if not path.is_file():

@@ -1,0 +1,292 @@
+"""Scene files: obstacles in the robot's base frame, read from YAML.
+
+A scene file is a YAML mapping with one key, ``obstacles``, a list of
+obstacles. Each obstacle is a mapping::
+
+    obstacles:
+      - name: table                 # optional; default "<shape><index>"
+        shape: box                  # box | sphere | cylinder | capsule | mesh
+        size: [1.0, 0.8, 0.04]      # box: full edge lengths x, y, z [m]
+        pose: [0.4, 0, -0.02, 0, 0, 0]   # x y z roll pitch yaw [m, rad]
+      - shape: sphere
+        radius: 0.05                # sphere, cylinder, capsule [m]
+        xyz: [0.5, 0.2, 0.4]        # the same pose as two lists;
+        rpy: [0, 0, 0]              # either key may be left out (zeros)
+      - shape: cylinder             # cylinder and capsule: axis along local z,
+        radius: 0.03                # ``length`` is the length of the straight
+        length: 0.5                 # part [m] (a capsule adds two half-spheres)
+      - shape: mesh
+        file: meshes/shelf.stl      # relative to the scene file
+        scale: 1.0                  # optional: one factor or [sx, sy, sz]
+
+Roll, pitch and yaw are URDF fixed-axis angles: R = Rz(yaw) · Ry(pitch) · Rx(roll).
+A missing pose means the identity. Bad files raise
+:class:`~smm_pin.exceptions.SceneError` naming the bad value and what is valid.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..exceptions import SceneError
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+
+__all__ = ["Obstacle", "SHAPES", "Scene", "load_scene", "scene_from_dict"]
+
+#: Obstacle shapes a scene file may use.
+SHAPES = ("box", "sphere", "cylinder", "capsule", "mesh")
+
+_OBSTACLE_KEYS = {
+    "name",
+    "shape",
+    "size",
+    "radius",
+    "length",
+    "file",
+    "scale",
+    "pose",
+    "xyz",
+    "rpy",
+}
+
+
+def _rpy_matrix(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
+    """Rz(yaw) · Ry(pitch) · Rx(roll), shape (3, 3)."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Obstacle:
+    """One obstacle fixed in the robot's base (universe) frame.
+
+    Attributes:
+        name: unique name (the geometry's name in the collision model).
+        shape: one of :data:`SHAPES`.
+        dimensions: box (x, y, z) full edge lengths; sphere (radius,); cylinder and
+            capsule (radius, length); mesh (sx, sy, sz) scale factors [m].
+        xyz_rpy: the pose as (x, y, z, roll, pitch, yaw) [m, rad].
+        file: the mesh file (absolute path) for a mesh, else None.
+    """
+
+    name: str
+    shape: str
+    dimensions: tuple[float, ...]
+    xyz_rpy: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    file: str | None = None
+
+    @property
+    def pose(self) -> NDArray[np.float64]:
+        """Homogeneous transform base ← obstacle, shape (4, 4) [m]."""
+        t = np.eye(4)
+        t[:3, :3] = _rpy_matrix(*self.xyz_rpy[3:])
+        t[:3, 3] = self.xyz_rpy[:3]
+        return t
+
+    def placement(self) -> pin.SE3:
+        """The pose as a ``pinocchio.SE3``."""
+        import pinocchio as pin
+
+        t = self.pose
+        return pin.SE3(t[:3, :3], t[:3, 3])
+
+    def to_dict(self) -> dict:
+        """The obstacle as a scene-file entry (JSON / YAML ready)."""
+        d: dict = {"name": self.name, "shape": self.shape}
+        if self.shape == "box":
+            d["size"] = list(self.dimensions)
+        elif self.shape == "sphere":
+            d["radius"] = self.dimensions[0]
+        elif self.shape in ("cylinder", "capsule"):
+            d["radius"], d["length"] = self.dimensions
+        else:
+            d["file"] = self.file
+            d["scale"] = list(self.dimensions)
+        d["pose"] = list(self.xyz_rpy)
+        return d
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A set of obstacles, and the file it came from.
+
+    Attributes:
+        obstacles: the obstacles, in file order.
+        path: the scene file (absolute), or None for a scene built in code.
+    """
+
+    obstacles: tuple[Obstacle, ...] = field(default_factory=tuple)
+    path: str | None = None
+
+    def to_dict(self) -> dict:
+        """``{"obstacles": [...]}``, the scene-file content (paths absolute)."""
+        return {"obstacles": [o.to_dict() for o in self.obstacles]}
+
+
+def _number(value: object, what: str, *, positive: bool = False) -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if ok and math.isfinite(float(value)) and (not positive or float(value) > 0):
+        return float(value)
+    valid = "a finite number > 0" if positive else "a finite number"
+    raise SceneError(what, value, valid)
+
+
+def _numbers(value: object, count: int, what: str, *, positive: bool = False) -> tuple:
+    if not isinstance(value, (list, tuple)) or len(value) != count:
+        extra = " > 0" if positive else ""
+        raise SceneError(what, value, f"a list of {count} finite numbers{extra}")
+    return tuple(_number(v, what, positive=positive) for v in value)
+
+
+def _pose(entry: Mapping, where: str) -> tuple[float, ...]:
+    if "pose" in entry:
+        if "xyz" in entry or "rpy" in entry:
+            raise SceneError(f"{where} pose", entry["pose"], "either pose or xyz/rpy, not both")
+        pose = entry["pose"]
+        if isinstance(pose, (list, tuple)) and len(pose) == 3:
+            pose = [*pose, 0.0, 0.0, 0.0]
+        return _numbers(pose, 6, f"{where} pose [x, y, z, roll, pitch, yaw]")
+    xyz = _numbers(entry.get("xyz", [0.0, 0.0, 0.0]), 3, f"{where} xyz [x, y, z]")
+    rpy = _numbers(entry.get("rpy", [0.0, 0.0, 0.0]), 3, f"{where} rpy [roll, pitch, yaw]")
+    return xyz + rpy
+
+
+def _dimensions(entry: Mapping, shape: str, where: str, base: Path | None) -> tuple:
+    def need(key: str, valid: str) -> object:
+        if key not in entry:
+            raise SceneError(f"{where} ({shape})", f"no '{key}'", valid)
+        return entry[key]
+
+    if shape == "box":
+        size = need("size", "size: [x, y, z] full edge lengths > 0 [m]")
+        return _numbers(size, 3, f"{where} size", positive=True), None
+    if shape == "sphere":
+        return (_number(need("radius", "radius > 0 [m]"), f"{where} radius", positive=True),), None
+    if shape in ("cylinder", "capsule"):
+        radius = _number(need("radius", "radius > 0 [m]"), f"{where} radius", positive=True)
+        length = _number(need("length", "length > 0 [m]"), f"{where} length", positive=True)
+        return (radius, length), None
+    file = need("file", "file: the path of a mesh file (STL, OBJ, DAE)")
+    if not isinstance(file, str) or not file.strip():
+        raise SceneError(f"{where} file", file, "the path of a mesh file (STL, OBJ, DAE)")
+    path = Path(file).expanduser()
+    if not path.is_absolute() and base is not None:
+        path = base / path
+    if not path.is_file():
+        raise SceneError(f"{where} mesh file", str(path), "an existing mesh file")
+    scale = entry.get("scale", 1.0)
+    if isinstance(scale, (list, tuple)):
+        dims = _numbers(scale, 3, f"{where} scale", positive=True)
+    else:
+        dims = (_number(scale, f"{where} scale", positive=True),) * 3
+    return dims, str(path.resolve())
+
+
+def _obstacle(entry: object, index: int, base: Path | None) -> Obstacle:
+    where = f"obstacle {index}"
+    if not isinstance(entry, Mapping):
+        raise SceneError(where, entry, "a mapping with shape, its size and a pose")
+    name = entry.get("name", None)
+    if name is not None:
+        if not isinstance(name, str) or not name.strip():
+            raise SceneError(f"{where} name", name, "a non-empty string")
+        where = f"obstacle {name!r}"
+    unknown = sorted(set(map(str, entry)) - _OBSTACLE_KEYS)
+    if unknown:
+        raise SceneError(f"{where} key", unknown[0], f"one of {', '.join(sorted(_OBSTACLE_KEYS))}")
+    shape = entry.get("shape")
+    if shape not in SHAPES:
+        raise SceneError(f"{where} shape", shape, f"one of {', '.join(SHAPES)}")
+    dims, file = _dimensions(entry, shape, where, base)
+    return Obstacle(
+        name=name if name is not None else f"{shape}{index}",
+        shape=shape,
+        dimensions=dims,
+        xyz_rpy=_pose(entry, where),  # type: ignore[arg-type]
+        file=file,
+    )
+
+
+def scene_from_dict(data: object, *, path: str | None = None, base: Path | None = None) -> Scene:
+    """Build a scene from its mapping (the parsed YAML).
+
+    Args:
+        data: ``{"obstacles": [...]}`` as described in the module docstring.
+        path: the file the mapping came from, recorded in the scene.
+        base: folder that relative mesh paths are resolved against (the scene
+            file's folder; the current folder when None).
+
+    Returns:
+        The scene.
+
+    Raises:
+        SceneError: a mapping that is not a valid scene.
+    """
+    where = path or "scene"
+    if not isinstance(data, Mapping):
+        raise SceneError(f"{where} content", type(data).__name__, "a mapping with 'obstacles:'")
+    if set(map(str, data)) - {"obstacles"}:
+        extra = sorted(set(map(str, data)) - {"obstacles"})[0]
+        raise SceneError(f"{where} key", extra, "obstacles")
+    entries = data.get("obstacles", [])
+    if entries is None:
+        entries = []
+    if not isinstance(entries, Sequence) or isinstance(entries, str):
+        raise SceneError(f"{where} obstacles", entries, "a list of obstacles")
+    obstacles = tuple(_obstacle(e, i, base) for i, e in enumerate(entries))
+    names = [o.name for o in obstacles]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise SceneError(f"{where} obstacle name", dup[0], "names unique within the scene")
+    return Scene(obstacles=obstacles, path=path)
+
+
+def load_scene(path: str | Path | Scene) -> Scene:
+    """Read a scene file (YAML).
+
+    Args:
+        path: the ``.yaml`` file, or a :class:`Scene` (returned as is).
+
+    Returns:
+        The scene, with ``path`` the file's absolute path.
+
+    Raises:
+        SceneError: a missing or unreadable file, a file that is not YAML, or
+            content that is not a valid scene (unknown shape, missing size,
+            bad pose, missing mesh file, …).
+    """
+    if isinstance(path, Scene):
+        return path
+    import yaml  # PyYAML: only when a scene is read
+
+    p = Path(path).expanduser()
+    if not p.is_file():
+        raise SceneError("scene file", str(path), "an existing YAML file")
+    try:
+        text = p.read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        raise SceneError("scene file", str(path), f"a readable text file ({err})") from err
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        first = str(err).strip().splitlines()[0]
+        raise SceneError("scene file", str(path), f"YAML ({first})") from err
+    resolved = p.resolve()
+    return scene_from_dict(data, path=str(resolved), base=resolved.parent)
