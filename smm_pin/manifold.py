@@ -215,31 +215,24 @@ class ManifoldSet:
         """Load the robot this result was computed for, with its collision model if it had one.
 
         ``info["collisions"]`` (written by :func:`smm_pin.collision.record.record_collisions`:
-        scene and SRDF paths, ``self_collision``, ``clearance`` [m]) loads the same
-        collision model again; without it the robot has none.
+        the scene's obstacles and path, the SRDF, ``self_collision``, ``clearance`` [m])
+        rebuilds the same :class:`~smm_pin.collision.CollisionModel`
+        (:meth:`~smm_pin.collision.CollisionModel.from_dict`); without it the robot has none.
 
         Raises:
-            InvalidParameter: ``info["collisions"]`` is not an object.
+            InvalidParameter: ``info["collisions"]`` is not such a dictionary.
         """
         from .robot import load_robot
 
-        options = {}
+        robot = load_robot(
+            self.robot, frame=self.task.get("frame"), locked_joints=self.locked_joints
+        )
         saved = self.info.get("collisions")
         if saved is not None:
-            if not isinstance(saved, dict):
-                raise InvalidParameter(
-                    "info['collisions']", saved, "an object (CollisionModel.to_dict())"
-                )
-            options = {
-                "collisions": True,
-                "scene": saved.get("scene"),
-                "srdf": saved.get("srdf"),
-                "self_collision": bool(saved.get("self_collision", True)),
-                "clearance": float(saved.get("clearance", 0.0)),
-            }
-        return load_robot(
-            self.robot, frame=self.task.get("frame"), locked_joints=self.locked_joints, **options
-        )
+            from .collision import CollisionModel
+
+            robot.collisions = CollisionModel.from_dict(robot, saved)
+        return robot
 
     def load_task(self, robot=None):  # -> Task
         """Rebuild the task (on ``robot``, or on :meth:`load_robot`)."""
