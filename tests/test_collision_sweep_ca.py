@@ -32,6 +32,7 @@ from smm_pin.grid_graph import grid_components
 from smm_pin.manifold import ManifoldSet
 from smm_pin.neighbors import WrappedKDTree
 from smm_pin.sweep import find_plugin, sweep
+from smm_pin.sweep.collisions import junction_collisions
 from smm_pin.sweep.driver import run_grid
 
 TARGET = (0.2, 0.0, 0.3)
@@ -294,3 +295,20 @@ def test_panda_self_collision_ca(panda_case):
         assert hit.size == 1, (k, hit)
         arcs.append(int(hit[0]))
     assert sorted(arcs) == list(range(n_free))
+
+
+def test_junction_circle_warning(dh5_plain):
+    """A junction circle (dh5: a' = 0) that collides in part is reported, a free one is not."""
+    plugin = find_plugin(dh5_plain)
+    target = np.array([0.3, 0.0, 0.1])  # 1 ≤ 16‖p‖² ≤ 4, 16 z² < 1: four junctions
+    junctions = plugin.junctions(target)
+    assert len(junctions) == 4
+
+    def none_free(q):
+        return np.zeros(q.shape[:-1], dtype=bool)
+
+    def all_free(q):
+        return np.ones(q.shape[:-1], dtype=bool)
+
+    assert len(junction_collisions(plugin, target, junctions, none_free)) == 4
+    assert junction_collisions(plugin, target, junctions, all_free) == []
