@@ -312,3 +312,15 @@ def test_junction_circle_warning(dh5_plain):
 
     assert len(junction_collisions(plugin, target, junctions, none_free)) == 4
     assert junction_collisions(plugin, target, junctions, all_free) == []
+
+
+def test_everything_collides_says_so():
+    """A ball around the whole arm: no point, and the empty reason names the collisions."""
+    scene = scene_from_dict({"obstacles": [{"shape": "sphere", "radius": 2.0}]})
+    task = smm_pin.PositionTask(smm_pin.load_robot("dh5", scene=scene), TARGET)
+    res = sweep(task, n=40)
+    assert res.points == 0 and "collides" in res.info["empty_reason"]
+    assert res.info["colliding_points"] > 0 and res.info["min_clearance"] is None
+    ca = cellular_automata(task, cell=0.4, seeds=256, max_rounds=1)
+    assert ca.points == 0 and "collides" in ca.info["empty_reason"]
+    assert ca.info["seeds_colliding"] > 0

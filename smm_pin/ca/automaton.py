@@ -441,7 +441,12 @@ def cellular_automata(
         info["seeds_colliding"] = n_seed_colliding
         info["face_points_colliding"] = n_rep_colliding
         info["complete_bound"] = COLLISION_BOUND
-    if n_comp == 0:
+    if n_comp == 0 and n_seed_colliding:
+        info["empty_reason"] = (
+            f"every converged sample collides ({n_seed_colliding} of {n_samples} samples): "
+            "no collision-free point of the task's manifold was found"
+        )
+    elif n_comp == 0:
         info["empty_reason"] = (
             f"no point of the task's manifold in the joint box: none of {n_samples} projected "
             f"samples converged (smallest residual reached {best_error:.3g}); the target is "

@@ -484,7 +484,9 @@ def sweep(
     info["residual_checked"] = checked
     if q.shape[0] == 0:
         info["empty_reason"] = empty_reason or (
-            f"no grid cell has a solution at n={n}: the manifold is empty or smaller "
+            f"every solution on the grid collides ({grid.colliding} dropped at n={n})"
+            if grid.colliding
+            else f"no grid cell has a solution at n={n}: the manifold is empty or smaller "
             "than the grid step; try a larger n"
         )
     if warnings:
