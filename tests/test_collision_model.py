@@ -417,3 +417,38 @@ def test_missing_scene_file_and_bad_options(tmp_path, dh5):
         cm.is_free(np.zeros(4))
     with pytest.raises(InvalidParameter, match="finite"):
         cm.distance(np.full(5, np.nan))
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SCENES))
+@pytest.mark.parametrize("command", [["info", "dh5"], ["sweep", "dh5", "--n", "20"]])
+def test_cli_bad_scene_exit_2_one_line(tmp_path, capsys, case, command):
+    from smm_pin.cli.main import main
+
+    text, needle = BAD_SCENES[case]
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    code = main([*command, "--scene", str(path)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert needle in err and "bad scene" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_cli_info_collisions(capsys, scene_file):
+    import json
+
+    from smm_pin.cli.main import main
+
+    assert main(["info", "panda", "--collisions"]) == 0
+    out = capsys.readouterr().out
+    assert "pairs checked (44):" in out and "(srdf: Adjacent)" in out and "(fixed)" in out
+    code = main(["info", "panda", "--scene", str(scene_file), "--clearance", "0.01", "--json"])
+    d = json.loads(capsys.readouterr().out)["collisions"]
+    assert code == 0 and d["clearance"] == 0.01
+    assert {"table", "ball", "post", "bar"} <= {g["name"] for g in d["geometries"]}
+    code = main(["info", "dh5", "--scene", str(scene_file), "--no-self-collision", "--json"])
+    d = json.loads(capsys.readouterr().out)["collisions"]
+    assert code == 0 and not d["self_collision"]
+    assert all("ball" in p or "table" in p or "post" in p or "bar" in p for p in d["pairs_checked"])
+    assert main(["info", "dh5", "--no-self-collision"]) == 2
+    assert "--scene" in capsys.readouterr().err

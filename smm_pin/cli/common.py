@@ -26,6 +26,7 @@ __all__ = [
     "emit",
     "finish",
     "load_robot_from_args",
+    "nonnegative_float",
     "nonnegative_int",
     "positive_float",
     "positive_int",
@@ -50,6 +51,17 @@ def positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from err
     if not (math.isfinite(v) and v > 0):
         raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
+    return v
+
+
+def nonnegative_float(text: str) -> float:
+    """Argparse type: a finite number ≥ 0 (``--clearance``)."""
+    try:
+        v = float(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from err
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number ≥ 0")
     return v
 
 
@@ -99,6 +111,28 @@ def add_robot_args(parser: argparse.ArgumentParser, *, optional: bool = False) -
         default=None,
         metavar="JOINT",
         help="joints to lock (default: the robot's fingers/gripper; give none to lock nothing)",
+    )
+    g = parser.add_argument_group("collisions (off unless one of these is given)")
+    g.add_argument(
+        "--scene", default=None, metavar="SCENE.yaml", help="obstacles (YAML scene file)"
+    )
+    g.add_argument(
+        "--no-self-collision",
+        action="store_true",
+        help="check only robot–obstacle pairs (needs --scene)",
+    )
+    g.add_argument(
+        "--clearance",
+        type=nonnegative_float,
+        default=None,
+        metavar="M",
+        help="distance [m] at or below which a pair counts as in contact (default 0)",
+    )
+    g.add_argument(
+        "--srdf",
+        default=None,
+        metavar="FILE",
+        help="SRDF whose disabled pairs replace the robot's own (self-collision)",
     )
 
 
@@ -152,11 +186,35 @@ def robot_name(args: argparse.Namespace) -> str:
     return args.robot if args.robot is not None else DEFAULT_ROBOT
 
 
-def load_robot_from_args(args: argparse.Namespace) -> Robot:
-    """Load ROBOT with ``--frame`` and ``--lock``."""
+def load_robot_from_args(args: argparse.Namespace, *, collisions: bool = False) -> Robot:
+    """Load ROBOT with ``--frame``, ``--lock`` and the collision options.
+
+    A collision model is built when ``--scene``, ``--clearance``, ``--srdf`` or
+    ``--no-self-collision`` is given, or ``collisions`` is True (``smm info --collisions``).
+    """
     from ..robot import load_robot
 
-    return load_robot(robot_name(args), frame=args.frame, locked_joints=args.lock)
+    scene = getattr(args, "scene", None)
+    no_self = bool(getattr(args, "no_self_collision", False))
+    clearance = getattr(args, "clearance", None)
+    srdf = getattr(args, "srdf", None)
+    if no_self and scene is None:
+        raise InvalidParameter(
+            "--no-self-collision", "without --scene", "--scene SCENE.yaml (obstacles to check)"
+        )
+    wanted = collisions or no_self or any(v is not None for v in (scene, clearance, srdf))
+    if not wanted:
+        return load_robot(robot_name(args), frame=args.frame, locked_joints=args.lock)
+    return load_robot(
+        robot_name(args),
+        frame=args.frame,
+        locked_joints=args.lock,
+        collisions=True,
+        scene=scene,
+        srdf=srdf,
+        self_collision=not no_self,
+        clearance=0.0 if clearance is None else clearance,
+    )
 
 
 def build_task(robot: Robot, args: argparse.Namespace) -> Task:
