@@ -34,6 +34,7 @@ from smm_pin.neighbors import WrappedKDTree
 from smm_pin.sweep import find_plugin, sweep
 from smm_pin.sweep.collisions import junction_collisions
 from smm_pin.sweep.driver import run_grid
+from smm_pin.sweep.refine import rib_keep
 
 TARGET = (0.2, 0.0, 0.3)
 BALL_CENTRE = (0.0, 0.0, 0.2)  # [m]
@@ -189,7 +190,12 @@ def test_dh5_refinement_adds_no_colliding_point(dh5_ball, dh5_free, dh5_plain, d
     added = res.q[res.info["grid_points"] :]
     assert added.shape[0] > 0 and np.all(dh5_free(added))
     before = plain.q[plain.info["grid_points"] :]
-    assert added.shape[0] < int(np.sum(dh5_free(before)))  # ribs stop at a collision
+    assert added.shape[0] <= int(np.sum(dh5_free(before)))
+    # each added point carries the component of the nearest grid point (wrap-aware)
+    p_grid = res.info["grid_points"]
+    tree = WrappedKDTree(res.q[:p_grid], dh5_plain.periodic)
+    _, nearest = tree.query(added)
+    assert np.array_equal(res.component[p_grid:], res.component[np.ravel(nearest)])
     assert np.abs(find_plugin(dh5_plain).forward(added) - target).max() <= 1e-9
     assert res.n_components == dh5_reference["after"] and res.info["complete"] is True
     assert np.all(res.arrays["clearance"] > 0.0)
@@ -324,3 +330,17 @@ def test_everything_collides_says_so():
     ca = cellular_automata(task, cell=0.4, seeds=256, max_rounds=1)
     assert ca.points == 0 and "collides" in ca.info["empty_reason"]
     assert ca.info["seeds_colliding"] > 0
+
+
+def test_rib_stops_at_the_first_collision_from_the_cell():
+    """Two ribs (fold at j = 0, grid cell beyond the last j), two branches."""
+    j = np.array([0, 1, 2, 3, 4, 0, 1, 2])
+    start = np.array([0, 5])
+    solved = np.ones((8, 2), dtype=bool)
+    ok = np.ones((8, 2), dtype=bool)
+    ok[2, 0] = False  # rib 0, branch 0: colliding at j = 2 -> keep j = 3, 4 only
+    ok[6, 1] = False  # rib 1, branch 1: colliding at j = 1 -> keep j = 2 only
+    solved[3, 1] = ok[3, 1] = False  # no solution is not a collision: the rib goes on
+    keep = rib_keep(solved, ok, j, start)
+    assert keep[:, 0].tolist() == [False, False, False, True, True, True, True, True]
+    assert keep[:, 1].tolist() == [True, True, True, False, True, False, False, True]

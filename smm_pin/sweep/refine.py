@@ -46,7 +46,7 @@ from ..neighbors import coverage_distance
 from .collisions import collision_filter
 from .plugin import SweepPlugin
 
-__all__ = ["Refined", "coverage", "reference_set", "refine_folds"]
+__all__ = ["Refined", "coverage", "reference_set", "refine_folds", "rib_keep"]
 
 #: Bisection steps on a fold margin (the edge shrinks by 2^-40).
 BISECTIONS = 40
@@ -118,6 +118,27 @@ def _feasible(robot, q: NDArray[np.float64]) -> NDArray[np.bool_]:
     return ok
 
 
+def rib_keep(
+    solved: NDArray[np.bool_], ok: NDArray[np.bool_], j: NDArray[np.int64], start: NDArray[np.int64]
+) -> NDArray[np.bool_]:
+    """Rib points to keep: feasible, with no infeasible point between them and the grid cell.
+
+    Args:
+        solved: shape (R, B): rib point r has a solution on branch b.
+        ok: shape (R, B): that solution is feasible (limits, collisions).
+        j: position of each rib point on its rib, 0 at the fold, increasing toward
+            the grid cell, shape (R,).
+        start: index of the first point of each rib (ribs are consecutive, non-empty), (E,).
+
+    Returns:
+        Shape (R, B): ``ok`` and farther from the fold than the rib's last solved but
+        infeasible point on that branch.
+    """
+    last_bad = np.maximum.reduceat(np.where(solved & ~ok, j[:, None], -1), start, axis=0)
+    rib = np.repeat(np.arange(start.size), np.diff(np.append(start, j.size)))
+    return ok & (j[:, None] > last_bad[rib])
+
+
 def _params(grid, cells: NDArray[np.intp]) -> NDArray[np.float64]:
     idx = np.unravel_index(cells, grid.valid.shape[:-1])
     return np.stack([a[i] for a, i in zip(grid.axes, idx, strict=True)], axis=1)
@@ -187,10 +208,7 @@ def refine_folds(
         keep = sol.valid[:, branches] & cell_valid[edge_of][:, branches]
         ok = np.zeros_like(keep)
         ok[keep] = _feasible(robot, sol.q[:, branches][keep])
-        # a rib ends at its last infeasible point seen from the cell (largest j)
-        last_bad = np.where(keep & ~ok, j[:, None], -1)
-        last_bad = np.maximum.reduceat(last_bad, start, axis=0)
-        keep = ok & (j[:, None] > last_bad[edge_of])
+        keep = rib_keep(keep, ok, j, start)
         q = sol.q[:, branches][keep]
         rows, cols = np.nonzero(keep)
         parent = index(edges[edge_of[rows], 0], branches[cols])
