@@ -77,7 +77,6 @@ from numpy.typing import ArrayLike, NDArray
 from ..batch_kinematics import BatchTask
 from ..exceptions import InvalidParameter
 from ..manifold import ManifoldSet
-from ..sweep.collisions import collision_filter
 from ..tasks import Task
 from ..unseen import DEFAULT_UNSEEN_BOUND, completeness_summary
 from ..validation import check_memory
@@ -292,7 +291,7 @@ def cellular_automata(
     round_seeds = int(seeds)  # box samples of the next round
     summary: dict = {}
     labels = np.zeros(0, dtype=np.int64)
-    free = collision_filter(robot)
+    collisions = robot.collisions  # None: no collision checks
     n_seed_colliding = n_rep_colliding = 0
     bar = None
     if progress:
@@ -312,9 +311,9 @@ def cellular_automata(
         if sp.error.size:
             best_error = min(best_error, float(np.nanmin(sp.error)))
         good = sp.converged & robot.within_limits(sp.q)
-        if free is not None and good.any():  # a colliding seed is not a hit
+        if collisions is not None and good.any():  # a colliding seed is not a hit
             before = int(good.sum())
-            good[good] = free(sp.q[good])
+            good[good] = collisions.is_free(sp.q[good])
             n_seed_colliding += before - int(good.sum())
         # a hair past a limit (within within_limits' 1e-9) is clamped onto it
         q_seed = np.where(robot.periodic, sp.q[good], np.clip(sp.q[good], robot.lower, robot.upper))
@@ -367,8 +366,8 @@ def cellular_automata(
                 )
                 n_tests += c.size
                 n_iters += iters
-                if free is not None and reps.shape[0]:  # a colliding point occupies nothing
-                    ok = np.tile(free(reps[: reps.shape[0] // 2]), 2)
+                if collisions is not None and reps.shape[0]:  # a colliding point occupies nothing
+                    ok = np.tile(collisions.is_free(reps[: reps.shape[0] // 2]), 2)
                     n_rep_colliding += int(ok.size - ok.sum()) // 2
                     found, reps = found[ok], reps[ok]
                 cells.add(found, reps)
@@ -437,7 +436,7 @@ def cellular_automata(
     ]
     if singular_msgs:
         info["singular_components"] = singular_msgs
-    if free is not None:
+    if collisions is not None:
         info["seeds_colliding"] = n_seed_colliding
         info["face_points_colliding"] = n_rep_colliding
         info["complete_bound"] = COLLISION_BOUND
@@ -477,7 +476,7 @@ def cellular_automata(
         info=info,
         arrays={"cells": idx},
     )
-    if free is None:
+    if collisions is None:
         return result
     from ..collision.record import record_collisions
 
