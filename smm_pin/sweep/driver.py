@@ -136,6 +136,7 @@ def run_grid(
     *,
     chunk_cells: int = 1 << 18,
     progress: bool = False,
+    collisions: bool = True,
 ) -> SweepGrid:
     """Sweep the plugin's joints over an N-per-axis grid, chunk by chunk.
 
@@ -146,6 +147,8 @@ def run_grid(
         n: grid points per swept joint, both ends included.
         chunk_cells: cells per chunk (whole rows of the first axis).
         progress: show a tqdm bar on stderr.
+        collisions: drop colliding solutions when the robot has a collision model
+            (False: keep them, as for the memory estimate).
 
     Returns:
         The raw sweep.
@@ -166,7 +169,7 @@ def run_grid(
     per_branch = None  # (cells, B), only once some cell has invalid branches
     fold_ok = np.zeros((nk, cells), dtype=bool)
     within = _limit_fixer(robot)
-    free = collision_filter(robot)
+    free = collision_filter(robot) if collisions else None
     colliding = 0
     starts = range(0, shape[0], rows_per_chunk)
     bar = None
@@ -245,7 +248,8 @@ def sweep_bytes(plugin: SweepPlugin, robot, target: NDArray[np.float64], n: int)
     coarse = 33
     if n <= coarse:
         return 0.0
-    fill = run_grid(plugin, robot, target, coarse).q.shape[0] / (coarse**r * nb)
+    # without the collision filter: fewer points with it, so this bounds them
+    fill = run_grid(plugin, robot, target, coarse, collisions=False).q.shape[0] / (coarse**r * nb)
     cells = float(n) ** r
     points = min(1.0, 1.1 * fill) * cells * nb
     return points * (8 * robot.nq + 8) + cells * (1 + nk + 5 * nb)
