@@ -344,3 +344,16 @@ def test_rib_stops_at_the_first_collision_from_the_cell():
     keep = rib_keep(solved, ok, j, start)
     assert keep[:, 0].tolist() == [False, False, False, True, True, True, True, True]
     assert keep[:, 1].tolist() == [True, True, True, False, True, False, False, True]
+
+
+def test_panda_ssik_sweep_self_collision(panda_case):
+    """The ssik sweep plugin passes the same filter: free points, the free arcs' count."""
+    pytest.importorskip("ssik")
+    robot, colliding, pose, free, ref = panda_case
+    ok = free(ref.points)
+    n_free = radius_components(ref.points[ok], 0.05, robot.periodic)[0]
+    res = sweep(smm_pin.PoseTask(colliding, pose), n=1000)
+    assert res.params["plugin"] == "ssik"
+    assert res.info["colliding_points"] > 0
+    assert np.all(free(res.q))
+    assert res.n_components == n_free
