@@ -336,12 +336,13 @@ def test_rib_stops_at_the_first_collision_from_the_cell():
     """Two ribs (fold at j = 0, grid cell beyond the last j), two branches."""
     j = np.array([0, 1, 2, 3, 4, 0, 1, 2])
     start = np.array([0, 5])
-    solved = np.ones((8, 2), dtype=bool)
+    blocked = np.zeros((8, 2), dtype=bool)
     ok = np.ones((8, 2), dtype=bool)
-    ok[2, 0] = False  # rib 0, branch 0: colliding at j = 2 -> keep j = 3, 4 only
-    ok[6, 1] = False  # rib 1, branch 1: colliding at j = 1 -> keep j = 2 only
-    solved[3, 1] = ok[3, 1] = False  # no solution is not a collision: the rib goes on
-    keep = rib_keep(solved, ok, j, start)
+    blocked[2, 0] = True  # rib 0, branch 0: colliding at j = 2 -> keep j = 3, 4 only
+    blocked[6, 1] = True  # rib 1, branch 1: colliding at j = 1 -> keep j = 2 only
+    ok[blocked] = False
+    ok[3, 1] = False  # no solution (or out of limits) is not a collision: the rib goes on
+    keep = rib_keep(blocked, ok, j, start)
     assert keep[:, 0].tolist() == [False, False, False, True, True, True, True, True]
     assert keep[:, 1].tolist() == [True, True, True, False, True, False, False, True]
 

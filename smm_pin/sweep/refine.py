@@ -109,32 +109,36 @@ def _crossings(grid, k: int):
     return np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=np.intp)
 
 
-def _feasible(robot, q: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """Within the joint limits and, with a collision model, collision-free: mask (P,)."""
+def _feasible(robot, q: NDArray[np.float64], *, collisions: bool = True) -> NDArray[np.bool_]:
+    """Within the joint limits and (``collisions`` and a collision model) free: mask (P,)."""
     ok = robot.within_limits(q) if np.any(~robot.periodic) else np.ones(q.shape[0], bool)
-    free = collision_filter(robot)
+    free = collision_filter(robot) if collisions else None
     if free is not None and ok.any():
         ok[ok] = free(q[ok])
     return ok
 
 
 def rib_keep(
-    solved: NDArray[np.bool_], ok: NDArray[np.bool_], j: NDArray[np.int64], start: NDArray[np.int64]
+    blocked: NDArray[np.bool_],
+    ok: NDArray[np.bool_],
+    j: NDArray[np.int64],
+    start: NDArray[np.int64],
 ) -> NDArray[np.bool_]:
-    """Rib points to keep: feasible, with no infeasible point between them and the grid cell.
+    """Rib points to keep: ``ok``, with no blocked point between them and the grid cell.
 
     Args:
-        solved: shape (R, B): rib point r has a solution on branch b.
-        ok: shape (R, B): that solution is feasible (limits, collisions).
+        blocked: shape (R, B): rib point r on branch b collides (a solution, within the
+            limits, in collision); a rib ends at its blocked point nearest the cell.
+        ok: shape (R, B): rib point r on branch b is a feasible solution.
         j: position of each rib point on its rib, 0 at the fold, increasing toward
             the grid cell, shape (R,).
         start: index of the first point of each rib (ribs are consecutive, non-empty), (E,).
 
     Returns:
-        Shape (R, B): ``ok`` and farther from the fold than the rib's last solved but
-        infeasible point on that branch.
+        Shape (R, B): ``ok`` and farther from the fold than the rib's last blocked
+        point on that branch.
     """
-    last_bad = np.maximum.reduceat(np.where(solved & ~ok, j[:, None], -1), start, axis=0)
+    last_bad = np.maximum.reduceat(np.where(blocked, j[:, None], -1), start, axis=0)
     rib = np.repeat(np.arange(start.size), np.diff(np.append(start, j.size)))
     return ok & (j[:, None] > last_bad[rib])
 
@@ -206,9 +210,11 @@ def refine_folds(
         params = lo[edge_of] + (p_ok[edge_of] - lo[edge_of]) * u * u
         sol = plugin.solve(target, params)
         keep = sol.valid[:, branches] & cell_valid[edge_of][:, branches]
-        ok = np.zeros_like(keep)
-        ok[keep] = _feasible(robot, sol.q[:, branches][keep])
-        keep = rib_keep(keep, ok, j, start)
+        limits = np.zeros_like(keep)
+        limits[keep] = _feasible(robot, sol.q[:, branches][keep], collisions=False)
+        free = limits.copy()
+        free[limits] = _feasible(robot, sol.q[:, branches][limits])
+        keep = rib_keep(limits & ~free, free, j, start)  # only collisions end a rib
         q = sol.q[:, branches][keep]
         rows, cols = np.nonzero(keep)
         parent = index(edges[edge_of[rows], 0], branches[cols])
