@@ -140,17 +140,20 @@ def test_self_collision_only_matches_pinocchio(panda):
 
 
 def test_capsule_bounds_never_exceed_the_true_distance(panda, scene_file):
-    """The pruning bound (bounding capsules) is ≤ coal's distance for every pair."""
+    """Outer capsules bound coal's distance from below, inner capsules from above."""
     robot = smm_pin.load_robot("panda", scene=scene_file)
     cm = robot.collisions
     gm = cm.geometry_model
     gd = gm.createData()
     qs = robot.random_configurations(40, np.random.default_rng(11))
-    _, _, lb = cm._bounds(qs)
+    lb, ub = cm.bounds(qs)
+    assert np.any(np.isfinite(ub))  # boxes, cylinders and spheres have inner capsules
     for row, q in enumerate(qs):
         pin.computeDistances(robot.model, robot.data, gm, gd, q)
         true = np.array([r.min_distance for r in gd.distanceResults])
         assert np.all(lb[row] <= true + 1e-9)
+        sep = true > 0  # inner capsules: an upper bound of the separation
+        assert np.all(ub[row, sep] >= true[sep] - 1e-6)
 
 
 def test_mesh_capsule_contains_every_vertex(panda):
@@ -162,7 +165,7 @@ def test_mesh_capsule_contains_every_vertex(panda):
     for g in meshes:
         cap = bounding_capsule(g)
         v = np.asarray(g.vertices())
-        d = segment_distance(v, v, np.broadcast_to(cap.a, v.shape), np.broadcast_to(cap.b, v.shape))
+        d = segment_distance(v.T, v.T, cap.a[:, None], cap.b[:, None])
         assert np.all(d <= cap.radius)
 
 
@@ -173,7 +176,7 @@ def test_segment_distance_against_dense_sampling():
     q1[20:30] = p1[20:30] + 1e-3 * (q2[20:30] - p2[20:30])  # nearly parallel
     q1[30:40] = p1[30:40]
     q2[30:40] = p2[30:40]  # point–point
-    got = segment_distance(p1, q1, p2, q2)
+    got = segment_distance(p1.T, q1.T, p2.T, q2.T)
     t = np.linspace(0, 1, 201)
     a = p1[:, None] + t[None, :, None] * (q1 - p1)[:, None]
     b = p2[:, None] + t[None, :, None] * (q2 - p2)[:, None]

@@ -3,9 +3,12 @@
 The collision check needs every link's placement (not one tool frame as
 :class:`smm_pin.batch_kinematics.BatchKinematics` computes), for many
 configurations at once. ``oMi[k] = oMi[parent(k)] · M_k · exp(q_k S_k)``,
-with ``M_k`` the joint's constant placement and ``S_k`` its axis (revolute:
-Rodrigues' rotation; prismatic: translation), vectorised over the block. The
-numbers equal Pinocchio's ``forwardKinematics`` (tested to 1e-12).
+with ``M_k`` the joint's constant placement and ``S_k`` its axis, vectorised
+over the block. As in ``BatchKinematics``, each joint frame is re-oriented so
+that its axis is z (``E_k``, constant), so a revolute joint costs one small
+BLAS product and six elementwise operations; rotations are stored by columns
+with the batch axis last. The numbers equal Pinocchio's ``forwardKinematics``
+(tested to 1e-12).
 """
 
 from __future__ import annotations
@@ -18,6 +21,14 @@ from ..exceptions import UnsupportedJoint
 __all__ = ["JointPlacements"]
 
 
+def _frame_with_z(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A rotation whose third column is the unit vector u."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, u)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(u, x), u])
+
+
 class JointPlacements:
     """Batched forward kinematics of all joints of a Pinocchio model.
 
@@ -26,6 +37,8 @@ class JointPlacements:
 
     Attributes:
         njoints: number of joints including the universe (index 0).
+        basis: ``E_k`` per joint, shape (njoints, 3, 3): the re-oriented joint frame
+            is ``oMi[k].rotation · E_k`` (what :meth:`soa` returns).
     """
 
     def __init__(self, model: object) -> None:
@@ -34,29 +47,58 @@ class JointPlacements:
         data = model.createData()  # type: ignore[attr-defined]
         pin.forwardKinematics(model, data, pin.neutral(model))
         self.njoints = int(model.njoints)  # type: ignore[attr-defined]
-        self._joints: list[tuple[int, int, bool, NDArray, NDArray, NDArray]] = []
+        self.basis = np.broadcast_to(np.eye(3), (self.njoints, 3, 3)).copy()
+        steps = []
         for k in range(1, self.njoints):
             joint = model.joints[k]  # type: ignore[attr-defined]
             if joint.nq != 1 or joint.nv != 1:
                 raise UnsupportedJoint(model.names[k], joint.shortname())  # type: ignore[attr-defined]
             s = np.array(data.joints[k].S).reshape(6)
-            lin, ang = s[:3], s[3:]
-            prismatic = bool(np.linalg.norm(ang) < 1e-12)
-            axis = lin if prismatic else ang
+            prismatic = bool(np.linalg.norm(s[3:]) < 1e-12)
+            u = s[:3] if prismatic else s[3:]
+            u = u / np.linalg.norm(u)
+            parent = int(model.parents[k])  # type: ignore[attr-defined]
             placement = model.jointPlacements[k]  # type: ignore[attr-defined]
-            self._joints.append(
-                (
-                    int(model.parents[k]),  # type: ignore[attr-defined]
-                    int(joint.idx_q),
-                    prismatic,
-                    axis / np.linalg.norm(axis),
-                    np.array(placement.rotation),
-                    np.array(placement.translation),
-                )
-            )
+            e_par = self.basis[parent]
+            if not prismatic:
+                self.basis[k] = _frame_with_z(u)
+            c = e_par.T @ np.array(placement.rotation) @ self.basis[k]
+            t = e_par.T @ np.array(placement.translation)
+            w = self.basis[k].T @ u  # prismatic axis in the re-oriented frame
+            steps.append((parent, int(joint.idx_q), prismatic, c, t, w))
+        self._steps = steps
+
+    def soa(self, qt: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Re-oriented joint frames, batch axis last.
+
+        Args:
+            qt: configurations, shape (n, B).
+
+        Returns:
+            ``cols`` (njoints, 3, 3, B): ``cols[k, c]`` is column c of
+            ``oMi[k].rotation · E_k``; ``pos`` (njoints, 3, B) [m].
+        """
+        b = qt.shape[1]
+        cols = np.empty((self.njoints, 3, 3, b))
+        pos = np.empty((self.njoints, 3, b))
+        cols[0] = np.eye(3)[:, :, None]
+        pos[0] = 0.0
+        for k, (parent, iq, prismatic, c, t, w) in enumerate(self._steps, start=1):
+            g = cols[parent].reshape(3, 3 * b)  # rows: columns of the parent frame
+            x = (c.T @ g).reshape(3, 3, b)  # columns of parent · C
+            pos[k] = pos[parent] + (t @ g).reshape(3, b)
+            if prismatic:
+                cols[k] = x
+                pos[k] += qt[iq] * (w @ x.reshape(3, 3 * b)).reshape(3, b)
+                continue
+            cq, sq = np.cos(qt[iq]), np.sin(qt[iq])
+            cols[k, 0] = cq * x[0] + sq * x[1]
+            cols[k, 1] = cq * x[1] - sq * x[0]
+            cols[k, 2] = x[2]
+        return cols, pos
 
     def __call__(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Placements of every joint.
+        """Placements of every joint, batch first.
 
         Args:
             q: configurations, shape (B, n) [rad / m].
@@ -65,25 +107,6 @@ class JointPlacements:
             Rotations (B, njoints, 3, 3) and positions (B, njoints, 3) [m] in the
             world; joint 0 is the universe (identity).
         """
-        b = q.shape[0]
-        rot = np.empty((b, self.njoints, 3, 3))
-        pos = np.empty((b, self.njoints, 3))
-        rot[:, 0] = np.eye(3)
-        pos[:, 0] = 0.0
-        for k, (parent, iq, prismatic, u, r0, p0) in enumerate(self._joints, start=1):
-            rp = rot[:, parent]
-            base = rp @ r0  # (B, 3, 3)
-            pos[:, k] = pos[:, parent] + rp @ p0
-            if prismatic:
-                rot[:, k] = base
-                pos[:, k] += q[:, iq, None] * (base @ u)
-                continue
-            c, s = np.cos(q[:, iq]), np.sin(q[:, iq])
-            kx = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
-            uu = np.outer(u, u)
-            # Rodrigues: R = c I + s K + (1 - c) u uᵀ
-            local = (
-                c[:, None, None] * np.eye(3) + s[:, None, None] * kx + (1.0 - c)[:, None, None] * uu
-            )
-            rot[:, k] = base @ local
-        return rot, pos
+        cols, pos = self.soa(np.ascontiguousarray(np.asarray(q, dtype=float).T))
+        rot = np.einsum("kcrb,kdc->bkrd", cols, self.basis)  # (F E) Eᵀ
+        return rot, np.moveaxis(pos, 2, 0).copy()

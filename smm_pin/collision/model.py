@@ -26,9 +26,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidParameter, SceneError
-from .bounds import bounding_capsule, segment_distance
 from .kinematics import JointPlacements
 from .pairs import read_srdf, select_pairs
+from .prune import PairBounds
 from .scene import Obstacle, Scene, load_scene, scene_from_dict
 
 __all__ = ["CollisionModel"]
@@ -105,19 +105,15 @@ class CollisionModel:
         self._kin = JointPlacements(robot.model)  # type: ignore[attr-defined]
         self._nq = int(robot.model.nq)  # type: ignore[attr-defined]
         self._geometry = [o.geometry for o in objs]
-        self._joint = np.array([int(o.parentJoint) for o in objs], dtype=np.int64)
-        self._rot = np.array([np.array(o.placement.rotation) for o in objs]).reshape(-1, 3, 3)
-        self._pos = np.array([np.array(o.placement.translation) for o in objs]).reshape(-1, 3)
-        caps = [bounding_capsule(o.geometry) for o in objs]
-        # capsule end points in the parent joint frame: placement · local point
-        placed = list(zip(self._rot, self._pos, caps, strict=True))
-        self._cap_a = np.array([r @ c.a + t for r, t, c in placed]).reshape(-1, 3)
-        self._cap_b = np.array([r @ c.b + t for r, t, c in placed]).reshape(-1, 3)
-        radius = np.array([c.radius for c in caps], dtype=float)
-        exact = np.array([c.exact for c in caps], dtype=bool)
-        ia, ib = self._pairs[:, 0], self._pairs[:, 1]
-        self._pair_radius = radius[ia] + radius[ib]
-        self._pair_exact = exact[ia] & exact[ib]
+        self._bounds = PairBounds(objs, self._pairs, self._kin)
+        import coal
+
+        # obstacles never move: one coal transform each, made once
+        self._fixed = {
+            g: coal.Transform3s(self._bounds.rot[g], self._bounds.pos[g])
+            for g in range(len(objs))
+            if self._bounds.joint[g] == 0
+        }
 
     # -- construction -------------------------------------------------------------
     @classmethod
@@ -248,22 +244,6 @@ class CollisionModel:
             raise InvalidParameter("configuration", "non-finite values", "finite joint values")
         return arr, single
 
-    def _bounds(self, q: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
-        """Joint placements and pair lower bounds (B, P) [m] of a block."""
-        rot, pos = self._kin(q)
-        j = self._joint
-        a = np.einsum("bgij,gj->bgi", rot[:, j], self._cap_a) + pos[:, j]
-        b = np.einsum("bgij,gj->bgi", rot[:, j], self._cap_b) + pos[:, j]
-        ia, ib = self._pairs[:, 0], self._pairs[:, 1]
-        lb = segment_distance(a[:, ia], b[:, ia], a[:, ib], b[:, ib]) - self._pair_radius
-        return rot, pos, lb
-
-    def _transform(self, rot: NDArray, pos: NDArray, row: int, g: int) -> object:
-        import coal
-
-        rj = rot[row, self._joint[g]]
-        return coal.Transform3s(rj @ self._rot[g], rj @ self._pos[g] + pos[row, self._joint[g]])
-
     def is_free(self, q: ArrayLike) -> bool | NDArray[np.bool_]:
         """True where no checked pair is within ``clearance``.
 
@@ -281,31 +261,79 @@ class CollisionModel:
         return bool(out[0]) if single else out
 
     def _free_block(self, q: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Free flags of a block: spheres, then capsules and box bounds, then coal."""
+        cols, pos = self._kin.soa(np.ascontiguousarray(q.T))
+        free = np.ones(len(q), dtype=bool)
+        pts = self._bounds.points(cols, pos)
+        pk, row = self._bounds.near(pts, self.clearance + _MARGIN)
+        if not len(pk):
+            return free
+        lower, upper = self._bounds.bracket(pts, pk, row, self.clearance + _MARGIN)
+        exact = self._bounds.exact[pk]
+        contact = upper <= self.clearance
+        free[row[contact]] = False
+        todo = ~exact & ~contact & (lower <= self.clearance + _MARGIN) & free[row]
+        if np.any(todo):
+            self._coal_free(cols, pos, pk[todo], row[todo], lower[todo], free)
+        return free
+
+    def _coal_pairs(
+        self, cols: NDArray, pos: NDArray, pk: NDArray, row: NDArray
+    ) -> list[tuple[object, object, object, object]]:
+        """(geometry a, transform a, geometry b, transform b) of each entry, for coal."""
         import coal
 
-        rot, pos, lb = self._bounds(q)
-        exact = self._pair_exact
-        free = ~np.any((lb <= self.clearance) & exact, axis=1)
-        undecided = (lb <= self.clearance + _MARGIN) & ~exact
+        out = []
+        ends = []
+        for side in (0, 1):
+            g = self._pairs[pk, side]
+            moving = self._bounds.joint[g] != 0
+            rot, p = self._bounds.transforms(cols, pos, g[moving], row[moving])
+            tf: list[object] = [None] * len(g)
+            for i, r_, p_ in zip(np.flatnonzero(moving), rot, p, strict=True):
+                tf[i] = coal.Transform3s(r_, p_)
+            for i in np.flatnonzero(~moving):
+                tf[i] = self._fixed[int(g[i])]
+            ends.append((g, tf))
+        (ga, ta), (gb, tb) = ends
+        for i in range(len(pk)):
+            out.append((self._geometry[ga[i]], ta[i], self._geometry[gb[i]], tb[i]))
+        return out
+
+    def _coal_free(
+        self, cols: NDArray, pos: NDArray, pk: NDArray, row: NDArray, lower: NDArray, free: NDArray
+    ) -> None:
+        """Coal on the (pair, row) entries left undecided, closest bound first per row."""
+        import coal
+
         request = coal.CollisionRequest()
         request.security_margin = self.clearance
-        for row in np.flatnonzero(free & np.any(undecided, axis=1)):
-            ks = np.flatnonzero(undecided[row])
-            for k in ks[np.argsort(lb[row, ks])]:
-                ga, gb = self._pairs[k]
-                result = coal.CollisionResult()
-                coal.collide(
-                    self._geometry[ga],
-                    self._transform(rot, pos, row, ga),
-                    self._geometry[gb],
-                    self._transform(rot, pos, row, gb),
-                    request,
-                    result,
-                )
-                if result.isCollision():
-                    free[row] = False
-                    break
-        return free
+        order = np.lexsort((lower, row))
+        pk, row = pk[order], row[order]
+        for r, args in zip(row, self._coal_pairs(cols, pos, pk, row), strict=True):
+            if not free[r]:
+                continue
+            result = coal.CollisionResult()
+            coal.collide(*args, request, result)
+            if result.isCollision():
+                free[r] = False
+
+    def bounds(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """NumPy lower and upper bounds of every checked pair's distance (no coal).
+
+        Args:
+            q: configurations (M, n) [rad / m].
+
+        Returns:
+            ``(lower, upper)``, each (M, P) [m]; ``upper`` is inf where a geometry
+            has no inner bound (meshes).
+        """
+        arr, _ = self._block(q)
+        cols, pos = self._kin.soa(np.ascontiguousarray(arr.T))
+        p = len(self._pairs)
+        pk, row = np.repeat(np.arange(p), len(arr)), np.tile(np.arange(len(arr)), p)
+        lower, upper = self._bounds.bracket(self._bounds.points(cols, pos), pk, row)
+        return lower.reshape(p, -1).T, upper.reshape(p, -1).T
 
     def distance(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """Smallest distance over the checked pairs, and which pair.
@@ -332,30 +360,29 @@ class CollisionModel:
     def _distance_block(self, q: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
         import coal
 
-        rot, pos, lb = self._bounds(q)
-        exact = self._pair_exact
-        masked = np.where(exact, lb, np.inf)
-        pair = np.argmin(masked, axis=1)
-        best = masked[np.arange(len(q)), pair]
+        cols, pos = self._kin.soa(np.ascontiguousarray(q.T))
+        p, b = len(self._pairs), len(q)
+        pk, row = np.repeat(np.arange(p), b), np.tile(np.arange(b), p)
+        lower, upper = self._bounds.bracket(self._bounds.points(cols, pos), pk, row)
+        lower, upper = lower.reshape(p, b), upper.reshape(p, b)
+        exact = self._bounds.exact[:, None]
+        masked = np.where(exact, lower, np.inf)
+        pair = np.argmin(masked, axis=0)
+        best = masked[pair, np.arange(b)]
         pair = np.where(np.isfinite(best), pair, -1)
-        need = ~exact & (lb < best[:, None])
+        # the closest pair has lower ≤ min upper: only those can beat `best`
+        bound = np.minimum(best, upper.min(axis=0))
+        need = ~exact & (lower <= bound)
+        kk, rr = np.nonzero(need)
+        order = np.lexsort((lower[kk, rr], rr))
+        kk, rr = kk[order], rr[order]
         request = coal.DistanceRequest()
-        for row in np.flatnonzero(np.any(need, axis=1)):
-            ks = np.flatnonzero(need[row])
-            for k in ks[np.argsort(lb[row, ks])]:
-                if lb[row, k] >= best[row]:
-                    break
-                ga, gb = self._pairs[k]
-                d = coal.distance(
-                    self._geometry[ga],
-                    self._transform(rot, pos, row, ga),
-                    self._geometry[gb],
-                    self._transform(rot, pos, row, gb),
-                    request,
-                    coal.DistanceResult(),
-                )
-                if d < best[row]:
-                    best[row], pair[row] = d, k
+        for k, r, args in zip(kk, rr, self._coal_pairs(cols, pos, kk, rr), strict=True):
+            if lower[k, r] >= best[r]:
+                continue
+            d = coal.distance(*args, request, coal.DistanceResult())
+            if d < best[r]:
+                best[r], pair[r] = d, k
         return best, pair
 
     # -- records ------------------------------------------------------------------
