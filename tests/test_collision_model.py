@@ -82,20 +82,30 @@ def _reference(robot, scene: Scene | None, srdf: str | None, *, self_collision: 
 
 
 def _reference_verdicts(robot, gm, qs, clearance=0.0):
-    gd = gm.createData()
-    for req in gd.collisionRequests:
-        req.security_margin = clearance
+    """Free flags and smallest distances by Pinocchio + coal, pair by pair, unpruned.
+
+    A configuration is free when computeCollisions finds no pair within the margin
+    and computeDistances finds every pair farther than the clearance: coal's
+    collision and distance queries disagree on rare grazing cylinder pairs (a dense
+    point sample confirmed the overlap in the case met), so both must say free.
+    """
     free, dist = [], []
     for q in qs:
-        free.append(not pin.computeCollisions(robot.model, robot.data, gm, gd, q, False))
+        # fresh data per configuration: coal warm-starts GJK from the previous query
+        # stored in it, and then misses some deep overlaps of near-parallel cylinders
+        gd = gm.createData()
+        for req in gd.collisionRequests:
+            req.security_margin = clearance
+        hit = pin.computeCollisions(robot.model, robot.data, gm, gd, q, False)
         pin.computeDistances(robot.model, robot.data, gm, gd, q)
         dist.append(min(r.min_distance for r in gd.distanceResults))
+        free.append(not hit and dist[-1] > clearance)
     return np.array(free), np.array(dist)
 
 
 def _assert_distances(got, ref):
-    """Separations to 1e-6 m, penetrations to 1e-5 m: coal's GJK / EPA are iterative, and our
-    placements differ from Pinocchio's in the last bits, so the iterations end elsewhere."""
+    """Separations to 1e-6 m (coal's GJK tolerance; measured errors ~1e-15 with fresh data),
+    penetrations to 1e-5 m (EPA depths, iterative: our placements differ in the last bits)."""
     got, ref = np.asarray(got), np.asarray(ref)
     np.testing.assert_array_equal(got > 0, ref > 0)
     sep = ref > 0
@@ -455,3 +465,87 @@ def test_cli_info_collisions(capsys, scene_file):
     assert all("ball" in p or "table" in p or "post" in p or "bar" in p for p in d["pairs_checked"])
     assert main(["info", "dh5", "--no-self-collision"]) == 2
     assert "--scene" in capsys.readouterr().err
+
+
+def _random_scene(rng, count: int) -> Scene:
+    """Obstacles of every primitive shape, scattered within the dh5 arm's reach."""
+    obstacles = []
+    for i in range(count):
+        shape = ("box", "sphere", "cylinder", "capsule")[i % 4]
+        xyz = rng.uniform(-0.6, 0.6, 3)
+        rpy = rng.uniform(-np.pi, np.pi, 3)
+        dims = {
+            "box": tuple(rng.uniform(0.02, 0.4, 3)),
+            "sphere": (float(rng.uniform(0.02, 0.15)),),
+            "cylinder": (float(rng.uniform(0.01, 0.08)), float(rng.uniform(0.05, 0.5))),
+            "capsule": (float(rng.uniform(0.01, 0.08)), float(rng.uniform(0.05, 0.5))),
+        }[shape]
+        obstacles.append(Obstacle(f"{shape}{i}", shape, dims, (*xyz, *rpy)))
+    return Scene(tuple(obstacles))
+
+
+@pytest.mark.parametrize("clearance", [0.0, 0.01])
+def test_dh5_random_scenes_match_pinocchio(dh5, clearance):
+    """Every NumPy bracket (sphere, capsule, box, cylinder ends) against coal on the full model."""
+    rng = np.random.default_rng(21)
+    scene = _random_scene(rng, 8)
+    robot = smm_pin.load_robot("dh5", scene=scene, clearance=clearance)
+    gm = _reference(robot, scene, None)
+    gm_pairs = {
+        tuple(sorted((gm.geometryObjects[p.first].name, gm.geometryObjects[p.second].name)))
+        for p in gm.collisionPairs
+    }
+    # the reference has every pair on different joints; ours leaves out adjacent links
+    adjacent = {tuple(sorted((a, b))) for a, b, r in robot.collisions.disabled_pairs}
+    assert _pair_set(robot.collisions.pair_names) == gm_pairs - adjacent
+    for a, b in adjacent:
+        gm.removeCollisionPair(pin.CollisionPair(gm.getGeometryId(a), gm.getGeometryId(b)))
+    qs = robot.random_configurations(400, rng)
+    free, dist = _reference_verdicts(robot, gm, qs, clearance)
+    assert 0.1 < free.mean() < 0.9
+    np.testing.assert_array_equal(robot.collisions.is_free(qs), free)
+    _assert_distances(robot.collisions.distance(qs)[0], dist)
+
+
+def test_sphere_off_a_cylinder_end(dh5):
+    """A sphere facing link 5's flat end: its capsule bound overlaps, the cylinder does not."""
+    q = np.array([0.2, 0.4, -0.9, 0.6, 0.8])
+    data = dh5.model.createData()
+    pin.framesForwardKinematics(dh5.model, data, q)
+    a, b = data.oMi[5].translation, data.oMf[dh5.frame_id("ee")].translation
+    axis = (b - a) / np.linalg.norm(b - a)
+    side = np.cross(axis, [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)
+    centre = b + axis * (0.01 + 0.03) + side * 0.015  # 1 cm beyond the end face, inside its rim
+    scene = Scene((Obstacle("ball", "sphere", (0.03,), (*centre, 0.0, 0.0, 0.0)),))
+    cm = smm_pin.load_robot("dh5", scene=scene, self_collision=False, clearance=0.005).collisions
+    lower, _ = cm.bounds(q[None])
+    k = cm.pair_names.index(("link5_0", "ball"))
+    assert float(lower[0, k]) == pytest.approx(0.01, abs=1e-9)  # exact, not the capsule's
+    assert cm.is_free(q) is True
+    d, pair = cm.distance(q)
+    assert float(d) == pytest.approx(0.01, abs=1e-9) and int(pair) == k
+
+
+def test_segment_box_bounds_against_dense_sampling():
+    from smm_pin.collision.bounds import segment_box_distance
+    from smm_pin.collision.prune import _sampled, _separation
+
+    rng = np.random.default_rng(13)
+    n = 300
+    half = rng.uniform(0.05, 0.5, (3, n))
+    a = rng.uniform(-1.0, 1.0, (3, n))
+    b = a + rng.normal(scale=0.4, size=(3, n))
+    b[:, :20] = a[:, :20]  # points
+    b[0, 20:40] = a[0, 20:40]  # segments parallel to a face
+    exact = segment_box_distance(a, b, half)
+    t = np.linspace(0.0, 1.0, 2001)
+    p = a[:, None] + t[None, :, None] * (b - a)[:, None]
+    out = np.maximum(np.abs(p) - half[:, None], 0.0)
+    brute = np.sqrt((out**2).sum(axis=0)).min(axis=0)
+    length = np.linalg.norm(b - a, axis=0)
+    assert np.all(exact <= brute + 1e-12)
+    assert np.all(brute - exact <= length / 2000 + 1e-12)
+    assert np.all(_separation(a, b, half) <= exact + 1e-12)
+    assert np.all(_sampled(a, b, half) >= exact - 1e-12)
+    assert 0 < np.count_nonzero(exact == 0) < n  # some touch, most do not

@@ -372,7 +372,7 @@ class CollisionModel:
         pair = np.where(np.isfinite(best), pair, -1)
         # the closest pair has lower ≤ min upper: only those can beat `best`
         bound = np.minimum(best, upper.min(axis=0))
-        need = ~exact & (lower <= bound)
+        need = ~exact & (lower <= bound + _MARGIN)  # the margin covers lower ≈ upper rounding
         kk, rr = np.nonzero(need)
         order = np.lexsort((lower[kk, rr], rr))
         kk, rr = kk[order], rr[order]
