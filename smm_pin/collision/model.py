@@ -308,6 +308,7 @@ class CollisionModel:
 
         request = coal.CollisionRequest()
         request.security_margin = self.clearance
+        request.enable_contact = False  # only the verdict is needed
         order = np.lexsort((lower, row))
         pk, row = pk[order], row[order]
         for r, args in zip(row, self._coal_pairs(cols, pos, pk, row), strict=True):
