@@ -19,10 +19,12 @@ __all__ = [
     "DEFAULT_ROBOT",
     "DEFAULT_TARGETS",
     "TASK_CHOICES",
+    "add_collision_args",
     "add_output_args",
     "add_robot_args",
     "add_task_args",
     "build_task",
+    "collision_settings",
     "emit",
     "finish",
     "load_robot_from_args",
@@ -112,6 +114,11 @@ def add_robot_args(parser: argparse.ArgumentParser, *, optional: bool = False) -
         metavar="JOINT",
         help="joints to lock (default: the robot's fingers/gripper; give none to lock nothing)",
     )
+    add_collision_args(parser)
+
+
+def add_collision_args(parser: argparse.ArgumentParser) -> None:
+    """``--scene``, ``--no-self-collision``, ``--clearance`` and ``--srdf``."""
     g = parser.add_argument_group("collisions (off unless one of these is given)")
     g.add_argument(
         "--scene", default=None, metavar="SCENE.yaml", help="obstacles (YAML scene file)"
@@ -186,14 +193,8 @@ def robot_name(args: argparse.Namespace) -> str:
     return args.robot if args.robot is not None else DEFAULT_ROBOT
 
 
-def load_robot_from_args(args: argparse.Namespace, *, collisions: bool = False) -> Robot:
-    """Load ROBOT with ``--frame``, ``--lock`` and the collision options.
-
-    A collision model is built when ``--scene``, ``--clearance``, ``--srdf`` or
-    ``--no-self-collision`` is given, or ``collisions`` is True (``smm info --collisions``).
-    """
-    from ..robot import load_robot
-
+def collision_settings(args: argparse.Namespace) -> dict | None:
+    """The collision options as :meth:`CollisionModel.to_dict` settings, or None if none given."""
     scene = getattr(args, "scene", None)
     no_self = bool(getattr(args, "no_self_collision", False))
     clearance = getattr(args, "clearance", None)
@@ -202,18 +203,37 @@ def load_robot_from_args(args: argparse.Namespace, *, collisions: bool = False) 
         raise InvalidParameter(
             "--no-self-collision", "without --scene", "--scene SCENE.yaml (obstacles to check)"
         )
-    wanted = collisions or no_self or any(v is not None for v in (scene, clearance, srdf))
-    if not wanted:
+    if not (no_self or any(v is not None for v in (scene, clearance, srdf))):
+        return None
+    return {
+        "scene": scene,
+        "srdf": srdf,
+        "self_collision": not no_self,
+        "clearance": 0.0 if clearance is None else clearance,
+    }
+
+
+def load_robot_from_args(args: argparse.Namespace, *, collisions: bool = False) -> Robot:
+    """Load ROBOT with ``--frame``, ``--lock`` and the collision options.
+
+    A collision model is built when ``--scene``, ``--clearance``, ``--srdf`` or
+    ``--no-self-collision`` is given, or ``collisions`` is True (``smm info --collisions``).
+    """
+    from ..robot import load_robot
+
+    settings = collision_settings(args)
+    if settings is None and not collisions:
         return load_robot(robot_name(args), frame=args.frame, locked_joints=args.lock)
+    settings = settings or {}
     return load_robot(
         robot_name(args),
         frame=args.frame,
         locked_joints=args.lock,
         collisions=True,
-        scene=scene,
-        srdf=srdf,
-        self_collision=not no_self,
-        clearance=0.0 if clearance is None else clearance,
+        scene=settings.get("scene"),
+        srdf=settings.get("srdf"),
+        self_collision=settings.get("self_collision", True),
+        clearance=settings.get("clearance", 0.0),
     )
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import emit, positive_float, positive_int
+from .common import add_collision_args, collision_settings, emit, positive_float, positive_int
 
 #: Default ``--max-points`` (= :data:`smm_pin.viz.plot.DEFAULT_MAX_POINTS`, kept here so
 #: that building the parser does not import Matplotlib; a test checks both agree).
@@ -44,6 +44,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--size", nargs=2, type=positive_float, default=None, metavar=("W", "H"), help="[inch]"
     )
     p.add_argument("--dpi", type=positive_int, default=100, help="dots per inch (default 100)")
+    p.add_argument(
+        "--color",
+        choices=("component", "clearance", "free"),
+        default="component",
+        help="colour points by component (default), by clearance (red at contact), or "
+        "free/colliding; clearance comes from the result or the collision options",
+    )
+    add_collision_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -66,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
         max_points=args.max_points,
         size=tuple(args.size) if args.size else None,
         dpi=args.dpi,
+        color=args.color,
+        collisions=collision_settings(args),
     )
     lines = [f"wrote {summary['out']} ({summary['width']}×{summary['height']} px)"]
     for f, panel in zip(

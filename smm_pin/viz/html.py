@@ -37,6 +37,7 @@ import importlib.util
 import json
 import struct
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -46,6 +47,10 @@ from numpy.typing import ArrayLike, NDArray
 from ..exceptions import InvalidParameter
 from ..manifold import ManifoldSet, atomic_write
 from ..robot import Robot
+
+if TYPE_CHECKING:
+    from ..collision import Scene
+from .collision import clearance_colors, clearance_of, collision_model_of, obstacle_objects
 from .scene import RobotScene, line_segments, sphere
 
 __all__ = [
@@ -154,6 +159,8 @@ def animation_commands(
     closed: bool = True,
     scene: RobotScene | None = None,
     frame_points: ArrayLike | None = None,
+    obstacles: Scene | None = None,
+    clearance: ArrayLike | None = None,
 ) -> list[dict]:
     """Meshcat commands that draw the robot and animate it along ``frames``.
 
@@ -167,6 +174,9 @@ def animation_commands(
         closed: True repeats the motion (a loop), False plays it back and forth.
         scene: a prebuilt :class:`RobotScene` (built from ``robot`` when None).
         frame_points: more points (K, 3) [m] the camera must frame (a workspace map).
+        obstacles: scene obstacles to draw (translucent purple), or None.
+        clearance: per-frame clearance (F,) [m]: the arm's primitive and STL visuals
+            turn red as it nears contact (:func:`smm_pin.viz.collision.clearance_colors`).
 
     Returns:
         The commands, in order.
@@ -185,6 +195,9 @@ def animation_commands(
         cmds.append(_set_object(f"{ROOT}/robot/{v.name}", v.object))
     for k, v in enumerate(scene.visuals):
         cmds.append(_set_transform(f"{ROOT}/robot/{v.name}", placements[0, k]))
+    for name, obj, pose in obstacle_objects(obstacles) if obstacles is not None else ():
+        cmds.append(_set_object(f"{ROOT}/obstacles/{name}", obj))
+        cmds.append(_set_transform(f"{ROOT}/obstacles/{name}", pose))
 
     joints = scene.joint_positions(frames)
     pts = np.concatenate([placements[:, :, :3, 3].reshape(-1, 3), joints.reshape(-1, 3)])
@@ -240,6 +253,8 @@ def animation_commands(
         anims = []
         for k, v in enumerate(scene.visuals):
             anims.append(_pose_clip(f"{ROOT}/robot/{v.name}", placements[:, k], times, fps))
+        if clearance is not None:
+            anims += _clearance_clips(scene, clearance, times, fps)
         cmds.append(
             {
                 "type": "set_animation",
@@ -254,6 +269,24 @@ def animation_commands(
             }
         )
     return cmds
+
+
+def _clearance_clips(
+    scene: RobotScene, clearance: ArrayLike, times: umsgpack.Ext, fps: float
+) -> list[dict]:
+    """Material-colour clips of the visuals with one material (not Collada files)."""
+    clips = []
+    for v in scene.visuals:
+        materials = v.object.get("materials") or []
+        if v.object["object"].get("type") != "Mesh" or len(materials) != 1:
+            continue
+        c = materials[0]["color"]
+        rgb = np.array([(c >> 16) & 255, (c >> 8) & 255, c & 255]) / 255.0
+        track = {"name": ".material.color", "type": "color", "times": times}
+        track["values"] = _f32(clearance_colors(clearance, rgb).reshape(-1))
+        clip = {"fps": float(fps), "name": "default", "tracks": [track]}
+        clips.append({"path": f"{ROOT}/robot/{v.name}/<object>", "clip": clip})
+    return clips
 
 
 def _translation(p: ArrayLike) -> NDArray[np.float64]:
@@ -421,7 +454,17 @@ def animation_html(
     robot = robot if robot is not None else path.load_robot()
     closed = bool(path.info.get("closed", True))
     target = _target_position(path.task)
-    cmds = animation_commands(robot, path.q, target=target, fps=fps, ghosts=ghosts, closed=closed)
+    model = collision_model_of(path, robot)
+    cmds = animation_commands(
+        robot,
+        path.q,
+        target=target,
+        fps=fps,
+        ghosts=ghosts,
+        closed=closed,
+        obstacles=None if model is None else model.scene,
+        clearance=clearance_of(path, model),
+    )
     n = path.points
     step = path.params.get("step")
     label = int(path.component[0]) if n else -1

@@ -26,6 +26,7 @@ from ..exceptions import InvalidParameter, SmmError
 from ..manifold import ManifoldSet, atomic_write, check_output_path
 
 __all__ = [
+    "COLOR_CHOICES",
     "DEFAULT_MAX_POINTS",
     "MAX_PIXELS",
     "MIN_PIXELS",
@@ -33,6 +34,7 @@ __all__ = [
     "default_axes",
     "display_subsample",
     "plot_manifolds",
+    "point_clearance",
     "wrap_breaks",
 ]
 
@@ -126,8 +128,58 @@ def wrap_breaks(xyz: NDArray[np.float64], periodic: NDArray[np.bool_]) -> NDArra
     return out
 
 
+#: ``color`` choices of :func:`plot_manifolds`.
+COLOR_CHOICES = ("component", "clearance", "free")
+
+
+def point_clearance(result: ManifoldSet, collisions: dict | None = None) -> NDArray[np.float64]:
+    """Clearance [m] per point: the result's own, else computed (``collisions`` settings first).
+
+    Args:
+        result: the result.
+        collisions: :meth:`CollisionModel.to_dict` settings to use instead of the result's.
+
+    Raises:
+        InvalidParameter: no clearance recorded and no collision settings to compute it.
+    """
+    from .collision import clearance_of, collision_model_of
+
+    if collisions is None:
+        if "clearance" in result.arrays:
+            return np.asarray(result.arrays["clearance"], dtype=float)
+        model = collision_model_of(result, result.load_robot())
+    else:
+        from ..collision import CollisionModel
+
+        model = CollisionModel.from_dict(result.load_robot(), collisions)
+    if model is None:
+        raise InvalidParameter(
+            "color", "clearance", "a result computed with collisions, or a scene (--scene)"
+        )
+    return clearance_of(result, model)
+
+
+def _draw_clearance(ax, q: NDArray, clearance: NDArray, mode: str, margin: float) -> None:
+    size = 4.0 if len(q) < 5000 else 1.0
+    if mode == "free":
+        free = clearance > margin
+        for m, color, name in ((free, "tab:green", "free"), (~free, "tab:red", "colliding")):
+            if m.any():
+                ax.scatter(*q[m].T, s=size, color=color, depthshade=False, lw=0, label=name)
+        return
+    shown = np.clip(clearance, 0.0, 0.1)
+    ax.scatter(*q.T, s=size, c=shown, cmap="RdYlGn", vmin=0.0, vmax=0.1, depthshade=False, lw=0)
+
+
 def _draw(
-    ax, result: ManifoldSet, idx: list[int], periodic, max_points: int, seed: int
+    ax,
+    result: ManifoldSet,
+    idx: list[int],
+    periodic,
+    max_points: int,
+    seed: int,
+    color: str = "component",
+    collisions: dict | None = None,
 ) -> tuple[str, int]:
     q = result.q[:, idx]
     if result.method == "path":
@@ -137,6 +189,12 @@ def _draw(
         return f"path: {result.points:,} frames", result.points
     keep = display_subsample(result.component, max_points, seed)
     q, comp = q[keep], result.component[keep]
+    if color != "component":
+        clearance = point_clearance(result, collisions)[keep]
+        margin = float((collisions or result.info.get("collisions") or {}).get("clearance", 0.0))
+        _draw_clearance(ax, q, clearance, color, margin)
+        free = int(np.count_nonzero(clearance > margin))
+        return f"{result.method}: {len(keep):,} points drawn, {free:,} free", len(keep)
     size = 4.0 if len(q) < 5000 else 1.0
     for k, lab in enumerate(np.unique(comp)):
         m = comp == lab
@@ -157,6 +215,8 @@ def plot_manifolds(
     dpi: int = 100,
     titles: Sequence[str] | None = None,
     seed: int = 0,
+    color: str = "component",
+    collisions: dict | None = None,
 ) -> dict:
     """Draw 3-D projections of manifold sets side by side and save a PNG.
 
@@ -171,6 +231,11 @@ def plot_manifolds(
         dpi: resolution; the image is ``size × dpi`` pixels exactly.
         titles: panel titles (method and point counts when None).
         seed: subsampling seed.
+        color: ``component``; ``clearance`` (red at contact → green at ≥ 0.1 m);
+            ``free`` (green free, red colliding): from ``arrays["clearance"]``, else
+            computed with the result's collision settings or ``collisions``.
+        collisions: :meth:`CollisionModel.to_dict` settings (``scene``, …) used for
+            ``clearance`` / ``free`` instead of the result's.
 
     Returns:
         A summary: ``out``, ``width``, ``height`` [px], ``axes``, and per panel
@@ -183,6 +248,8 @@ def plot_manifolds(
         raise InvalidParameter("max_points", max_points, "an integer ≥ 1")
     if isinstance(dpi, bool) or not isinstance(dpi, int) or not 10 <= dpi <= 1000:
         raise InvalidParameter("dpi", dpi, "an integer in [10, 1000]")
+    if color not in COLOR_CHOICES:
+        raise InvalidParameter("color", color, f"one of {', '.join(COLOR_CHOICES)}")
     if titles is not None and len(titles) != len(panels):
         raise InvalidParameter("titles", list(titles), f"{len(panels)} titles, one per panel")
     first = panels[0][0]
@@ -218,7 +285,7 @@ def plot_manifolds(
                     raise InvalidParameter(
                         "results in one panel", res.robot, "results for the same joints"
                     )
-                line, count = _draw(ax, res, idx, periodic, max_points, seed)
+                line, count = _draw(ax, res, idx, periodic, max_points, seed, color, collisions)
                 lines.append(line)
                 drawn += count
             for setter, per in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), periodic, strict=True):
