@@ -249,3 +249,34 @@ def test_viewer_serves_the_page_in_process():
             assert resp.read() == b"<html>new</html>"
         with pytest.raises(urllib.error.HTTPError):
             urllib.request.urlopen(viewer.url + "secret", timeout=30)
+
+
+@pytest.mark.browser
+def test_obstacles_drawn_and_arm_turns_red_near_contact(tmp_path):
+    """A dh5 page with a sphere and a box: purple obstacles; the arm red when in contact."""
+    import smm_pin
+    from smm_pin.collision import Obstacle, Scene
+    from smm_pin.viz.html import animation_commands, standalone_html
+
+    scene = Scene(
+        (
+            Obstacle("ball", "sphere", (0.08,), (0.0, 0.25, 0.3, 0.0, 0.0, 0.0)),
+            Obstacle("wall", "box", (0.3, 0.05, 0.3), (0.4, -0.3, 0.2, 0.0, 0.0, 0.0)),
+        )
+    )
+    robot = smm_pin.load_robot("dh5", scene=scene, self_collision=False)
+    qs = np.linspace([0, 0.3, 0.5, 0.2, 0.1], [2 * np.pi, 0.3, 0.5, 0.2, 0.1], 60)
+    clearance = robot.collisions.distance(qs)[0]
+    hit, clear = int(np.argmin(clearance)), int(np.argmax(clearance))
+    assert clearance[hit] < 0 < 0.05 < clearance[clear]
+    cmds = animation_commands(robot, qs, obstacles=scene, clearance=clearance)
+    page = tmp_path / "obstacles.html"
+    page.write_text(standalone_html(cmds, meta={"fps": 30.0, "frames": len(qs)}))
+    a = screenshot(page, f"frame={hit},still", tmp_path / "hit.png")
+    b = screenshot(page, f"frame={clear},still", tmp_path / "clear.png")
+    for img in (a, b):  # the obstacles: purple (hue ≈ 275°), the sky is blue (≈ 210°)
+        assert hue_mask(img, 255, 300, min_sat=0.3).sum() > 300
+    red = lambda img: (hue_mask(img, 0, 8) | hue_mask(img, 352, 360)).sum()  # noqa: E731
+    assert red(a) > 150, red(a)  # in contact: the arm is red
+    assert red(b) < red(a) / 4, (red(a), red(b))  # clear: red only from the x axis line
+    assert hue_mask(b, 15, 45).sum() > 150

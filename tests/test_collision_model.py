@@ -549,3 +549,40 @@ def test_segment_box_bounds_against_dense_sampling():
     assert np.all(_separation(a, b, half) <= exact + 1e-12)
     assert np.all(_sampled(a, b, half) >= exact - 1e-12)
     assert 0 < np.count_nonzero(exact == 0) < n  # some touch, most do not
+
+
+def test_viz_obstacles_and_clearance_colours(scene_file):
+    from smm_pin.viz.collision import CLEAR_AT, clearance_colors, obstacle_objects
+
+    scene = load_scene(scene_file)
+    objs = obstacle_objects(scene)
+    names = [n for n, _, _ in objs]
+    assert names == ["table", "ball", "post", "bar/body", "bar/end0", "bar/end1"]
+    table = objs[0]
+    np.testing.assert_allclose(table[2][:3, 3], [0.3, 0.0, 0.05])
+    # capsule end spheres sit ± length/2 along the capsule's own z axis
+    bar = scene.obstacles[3]
+    axis = bar.pose[:3, 2]
+    np.testing.assert_allclose(objs[5][2][:3, 3] - objs[4][2][:3, 3], axis * bar.dimensions[1])
+    colors = clearance_colors([-0.01, 0.0, CLEAR_AT / 2, CLEAR_AT, np.inf], (0.2, 0.4, 0.6))
+    np.testing.assert_allclose(colors[0], [1, 0, 0])
+    np.testing.assert_allclose(colors[1], [1, 0, 0])
+    np.testing.assert_allclose(colors[2], [0.6, 0.2, 0.3])
+    np.testing.assert_allclose(colors[3:], [[0.2, 0.4, 0.6]] * 2)
+
+
+def test_plot_colours_by_clearance(tmp_path, scene_file):
+    from smm_pin.sweep import sweep
+    from smm_pin.viz.plot import plot_manifolds, point_clearance
+
+    dh5 = smm_pin.load_robot("dh5")
+    result = sweep(smm_pin.PositionTask(dh5, [0.2, 0.0, 0.3]), n=40)
+    settings = {"scene": str(scene_file), "self_collision": False, "clearance": 0.0}
+    clearance = point_clearance(result, settings)
+    robot = smm_pin.load_robot("dh5", scene=scene_file, self_collision=False)
+    np.testing.assert_allclose(clearance, robot.collisions.distance(result.q)[0])
+    summary = plot_manifolds([result], tmp_path / "c.png", color="free", collisions=settings)
+    free = int(np.count_nonzero(clearance > 0))
+    assert f"{free:,} free" in summary["panels"][0]["title"]
+    with pytest.raises(InvalidParameter, match="collisions"):
+        plot_manifolds([result], tmp_path / "d.png", color="clearance")
