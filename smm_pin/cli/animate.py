@@ -13,7 +13,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from .common import emit, positive_float
+from .common import add_collision_args, collision_settings, emit, positive_float
 from .path import add_path_args, compute_path
 
 #: Default ``--host`` (= :data:`smm_pin.viz.server.DEFAULT_HOST`, kept here so that
@@ -44,6 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fps", type=positive_float, default=30.0, help="frames per second (30)")
     p.add_argument("--ghosts", type=int, default=0, help="translucent poses along the path (0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_collision_args(p)
     p.set_defaults(func=run)
 
 
@@ -57,7 +58,14 @@ def run(args: argparse.Namespace) -> int:
     if result.method == "path-compare":
         return _run_comparison(args, result)
     path = result if result.method == "path" else compute_path(args, result)
-    options = {"fps": args.fps, "ghosts": args.ghosts}
+    options: dict = {"fps": args.fps, "ghosts": args.ghosts}
+    settings = collision_settings(args)
+    if settings is not None:  # draw this scene and colour by clearance in it
+        from ..collision import CollisionModel
+
+        robot = path.load_robot()
+        robot.collisions = CollisionModel.from_dict(robot, settings)
+        options["robot"] = robot
     summary = {
         "frames": path.points,
         "component": int(path.component[0]) if path.points else None,

@@ -443,7 +443,10 @@ def animation_html(
     Args:
         path: a path result (:func:`smm_pin.path.self_motion_path`) or any
             manifold set whose ``q`` rows are in motion order.
-        robot: the robot (loaded from ``path`` when None).
+        robot: the robot (loaded from ``path`` when None). Obstacles are drawn and
+            the arm coloured by clearance when it has a collision model (then its
+            clearance is computed) or the result recorded one (then its
+            ``arrays["clearance"]`` is used when present).
         fps: frames per second.
         ghosts: translucent poses drawn along the path.
         title: page title (robot and method when None).
@@ -451,10 +454,15 @@ def animation_html(
     Returns:
         The HTML document.
     """
+    explicit = robot is not None and robot.collisions is not None  # the caller's own model
     robot = robot if robot is not None else path.load_robot()
     closed = bool(path.info.get("closed", True))
     target = _target_position(path.task)
     model = collision_model_of(path, robot)
+    if explicit and path.points:
+        clearance = model.distance(path.q)[0]
+    else:
+        clearance = clearance_of(path, model)
     cmds = animation_commands(
         robot,
         path.q,
@@ -463,7 +471,7 @@ def animation_html(
         ghosts=ghosts,
         closed=closed,
         obstacles=None if model is None else model.scene,
-        clearance=clearance_of(path, model),
+        clearance=clearance,
     )
     n = path.points
     step = path.params.get("step")
