@@ -45,7 +45,17 @@ def collision_filter(robot) -> Callable[[NDArray[np.float64]], NDArray[np.bool_]
 
 
 def junction_collisions(plugin, target, junctions, free) -> list[str]:
-    """Warnings for junction circles (dh5: the q3 circle at a' = 0) that collide in part."""
+    """Warnings for junction circles (dh5: the q3 circle at a' = 0) that collide in part.
+
+    Args:
+        plugin: the sweep plugin (its :meth:`~SweepPlugin.junction_points`).
+        target: the task target.
+        junctions: the plugin's :meth:`~SweepPlugin.junctions` at ``target``.
+        free: the :func:`collision_filter` of the robot.
+
+    Returns:
+        One sentence per junction whose circle (64 points per group) has a colliding point.
+    """
     out = []
     for par, _groups in junctions:
         circles = plugin.junction_points(target, par, 64)
