@@ -212,12 +212,27 @@ class ManifoldSet:
 
     # -- rebuilding -----------------------------------------------------------------
     def load_robot(self):  # -> Robot (import kept local: robot loading pulls in Pinocchio)
-        """Load the robot this result was computed for."""
+        """Load the robot this result was computed for, with its collision model if it had one.
+
+        ``info["collisions"]`` (written by :func:`smm_pin.collision.record.record_collisions`:
+        the scene's obstacles and path, the SRDF, ``self_collision``, ``clearance`` [m])
+        rebuilds the same :class:`~smm_pin.collision.CollisionModel`
+        (:meth:`~smm_pin.collision.CollisionModel.from_dict`); without it the robot has none.
+
+        Raises:
+            InvalidParameter: ``info["collisions"]`` is not such a dictionary.
+        """
         from .robot import load_robot
 
-        return load_robot(
+        robot = load_robot(
             self.robot, frame=self.task.get("frame"), locked_joints=self.locked_joints
         )
+        saved = self.info.get("collisions")
+        if saved is not None:
+            from .collision import CollisionModel
+
+            robot.collisions = CollisionModel.from_dict(robot, saved)
+        return robot
 
     def load_task(self, robot=None):  # -> Task
         """Rebuild the task (on ``robot``, or on :meth:`load_robot`)."""

@@ -9,7 +9,9 @@ arm with a registered :class:`~smm_pin.sweep.plugin.SweepPlugin`:
 2. the grid is processed in chunks of rows; the plugin returns every branch of
    every cell of a chunk, written straight into one output buffer, so peak
    memory stays near the size of the output;
-3. joint limits of bounded joints filter the solutions;
+3. joint limits of bounded joints filter the solutions, then, when the robot
+   has a collision model (``robot.collisions``), colliding solutions are
+   dropped too (:mod:`smm_pin.sweep.collisions`); both plugins (dh5 and ssik) pass here;
 4. the points are clustered into disjoint manifolds, by the grid graph
    (:func:`~smm_pin.grid_graph.grid_components`) or by :class:`~smm_pin.cluster.TorusDBSCAN`;
 5. optionally, points are added along the folds (:mod:`smm_pin.sweep.refine`).
@@ -32,6 +34,7 @@ from ..grid_graph import grid_components
 from ..manifold import ManifoldSet
 from ..tasks import Task
 from ..validation import check_memory
+from .collisions import COLLISION_BOUND, collision_filter, junction_collisions
 from .plugin import SweepPlugin, find_plugin, plugins
 
 __all__ = [
@@ -69,6 +72,7 @@ class SweepGrid:
         axes: swept joint values per axis [rad].
         closed: per axis, True for a full turn with both ends included.
         solved_cells: cells where the plugin found a solution.
+        colliding: solutions dropped because they collide (0 without a collision model).
     """
 
     def __init__(self, q, valid, fold_ok, axes, closed) -> None:
@@ -78,6 +82,7 @@ class SweepGrid:
         self.axes = axes
         self.closed = closed
         self.solved_cells = 0
+        self.colliding = 0
 
     def index_of(self, params) -> NDArray[np.float64]:
         """Fractional grid indices of swept joint values, shape (r,) (axes may be non-uniform)."""
@@ -131,6 +136,7 @@ def run_grid(
     *,
     chunk_cells: int = 1 << 18,
     progress: bool = False,
+    collisions: bool = True,
 ) -> SweepGrid:
     """Sweep the plugin's joints over an N-per-axis grid, chunk by chunk.
 
@@ -141,6 +147,8 @@ def run_grid(
         n: grid points per swept joint, both ends included.
         chunk_cells: cells per chunk (whole rows of the first axis).
         progress: show a tqdm bar on stderr.
+        collisions: drop colliding solutions when the robot has a collision model
+            (False: keep them, as for the memory estimate).
 
     Returns:
         The raw sweep.
@@ -161,6 +169,8 @@ def run_grid(
     per_branch = None  # (cells, B), only once some cell has invalid branches
     fold_ok = np.zeros((nk, cells), dtype=bool)
     within = _limit_fixer(robot)
+    free = collision_filter(robot) if collisions else None
+    colliding = 0
     starts = range(0, shape[0], rows_per_chunk)
     bar = None
     if progress:
@@ -176,6 +186,11 @@ def run_grid(
         q, ok = sol.q, np.asarray(sol.valid, dtype=bool)
         if within is not None and q.size:
             ok = ok & within(q)
+        if free is not None and ok.any():  # after the limits: only in-limit solutions
+            kept = np.zeros_like(ok)
+            kept[ok] = free(q[ok])
+            colliding += int(ok.sum() - kept.sum())
+            ok = kept
         k = int(ok.sum())
         dest = buf[p * nj : (p + k) * nj].reshape(k, nj)
         if ok.all():
@@ -216,6 +231,7 @@ def run_grid(
         closed,
     )
     grid.solved_cells = n_cells
+    grid.colliding = colliding
     return grid
 
 
@@ -237,7 +253,8 @@ def sweep_bytes(plugin: SweepPlugin, robot, target: NDArray[np.float64], n: int)
     upper = cells * nb * (8 * robot.nq + 8) + cells * (1 + nk + 5 * nb)  # every branch valid
     if upper < 2**26:  # 64 MB: no need to estimate (an r = 1 sweep)
         return upper
-    fill = run_grid(plugin, robot, target, coarse).q.shape[0] / (coarse**r * nb)
+    # without the collision filter: fewer points with it, so this bounds them
+    fill = run_grid(plugin, robot, target, coarse, collisions=False).q.shape[0] / (coarse**r * nb)
     points = min(1.0, 1.1 * fill) * cells * nb
     return points * (8 * robot.nq + 8) + cells * (1 + nk + 5 * nb)
 
@@ -375,6 +392,10 @@ def sweep(
     p_grid = q.shape[0]
     info["valid_cells"] = grid.solved_cells
     info["grid_points"] = p_grid
+    free = collision_filter(robot)
+    if free is not None:
+        info["colliding_points"] = grid.colliding
+        warnings += junction_collisions(plug, target, junctions, free)
 
     refined = None
     if refine and p_grid:
@@ -473,7 +494,9 @@ def sweep(
     info["residual_checked"] = checked
     if q.shape[0] == 0:
         info["empty_reason"] = empty_reason or (
-            f"no grid cell has a solution at n={n}: the manifold is empty or smaller "
+            f"every solution on the grid collides ({grid.colliding} dropped at n={n})"
+            if grid.colliding
+            else f"no grid cell has a solution at n={n}: the manifold is empty or smaller "
             "than the grid step; try a larger n"
         )
     if warnings:
@@ -498,9 +521,10 @@ def sweep(
         if empty_reason is not None
         else "every manifold at least two grid cells wide in the swept joints, no noise points"
         + ("" if cluster != "dbscan" or refine else "; dbscan without refinement: unreliable")
+        + ("" if free is None else COLLISION_BOUND)
     )
     info.update({k: round(v, 6) for k, v in timings.items()})
-    return ManifoldSet(
+    result = ManifoldSet(
         q=q,
         component=labels,
         method="sweep",
@@ -513,3 +537,12 @@ def sweep(
         locked_joints=list(robot.locked_joints),
         info=info,
     )
+    if free is None:
+        return result
+    from ..collision.record import record_collisions
+
+    t0 = time.perf_counter()
+    result = record_collisions(result, robot)
+    result.info["clearance_s"] = round(time.perf_counter() - t0, 6)
+    result.seconds = time.perf_counter() - t_start
+    return result

@@ -1,0 +1,429 @@
+"""The collision model of a robot in a scene: is a configuration free, how close is it.
+
+:class:`CollisionModel` wraps a Pinocchio ``GeometryModel`` — the robot's
+collision geometry from the URDF's ``<collision>`` elements plus the scene's
+obstacles fixed to the universe (base) frame — and the pairs it checks
+(:mod:`smm_pin.collision.pairs` says which and why). Checks use coal (installed
+with ``pin``), after a NumPy pass over a block of configurations:
+
+1. every joint's placement, batched (:class:`~smm_pin.collision.kinematics.JointPlacements`);
+2. every checked pair's bounding-capsule distance
+   (:mod:`smm_pin.collision.bounds`), a lower bound of the true distance;
+3. a pair whose bound exceeds ``clearance`` (plus 1e-6 m for rounding) is free
+   without coal; sphere and capsule pairs are decided exactly in NumPy; only the
+   remaining pairs are checked by coal, closest bound first.
+
+Pruning never changes a verdict: it only skips pairs that are provably apart.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..exceptions import InvalidParameter, SceneError
+from .kinematics import JointPlacements
+from .pairs import read_srdf, select_pairs
+from .prune import PairBounds
+from .scene import Obstacle, Scene, load_scene, scene_from_dict
+
+__all__ = ["CollisionModel"]
+
+_MARGIN = 1e-6  # [m] a bound this close to the clearance goes to coal (rounding)
+_BLOCK = 4096  # configurations per NumPy block
+
+
+def _coal_geometry(ob: Obstacle) -> object:
+    import coal
+
+    if ob.shape == "box":
+        return coal.Box(*ob.dimensions)
+    if ob.shape == "sphere":
+        return coal.Sphere(ob.dimensions[0])
+    if ob.shape == "cylinder":
+        return coal.Cylinder(*ob.dimensions)
+    if ob.shape == "capsule":
+        return coal.Capsule(*ob.dimensions)
+    try:
+        mesh = coal.MeshLoader().load(ob.file, np.array(ob.dimensions, dtype=float))
+    except (RuntimeError, ValueError) as err:
+        raise SceneError(f"obstacle {ob.name!r} mesh file", ob.file, "a mesh assimp reads") from err
+    return mesh
+
+
+def _shape_name(geometry: object) -> str:
+    name = type(geometry).__name__
+    return "mesh" if name.startswith("BVHModel") else name.lower()
+
+
+class CollisionModel:
+    """Self-collision and obstacle checks of one robot.
+
+    Build it with :meth:`from_robot` (or ``load_robot(..., collisions=True)``).
+
+    Attributes:
+        robot: the robot.
+        geometry_model: the Pinocchio ``GeometryModel`` (robot geometry, then the
+            obstacles), with the checked pairs as its collision pairs.
+        scene: the scene (None when there are no obstacles).
+        srdf: the SRDF file the user gave, or None.
+        srdf_used: the SRDF that disabled pairs (the user's or the robot's own), or None.
+        self_collision: robot–robot pairs are checked.
+        clearance: distance [m] at or below which a pair counts as in contact.
+        pair_names: geometry names of the checked pairs, ``((a, b), ...)``.
+        disabled_pairs: ``((a, b, reason), ...)`` of pairs not checked.
+    """
+
+    def __init__(
+        self,
+        robot: object,
+        geometry_model: object,
+        checked: Sequence[tuple[int, int]],
+        disabled: Sequence[tuple[int, int, str]],
+        *,
+        scene: Scene | None,
+        srdf: str | None,
+        srdf_used: str | None,
+        self_collision: bool,
+        clearance: float,
+    ) -> None:
+        self.robot = robot
+        self.geometry_model = geometry_model
+        self.scene = scene
+        self.srdf = srdf
+        self.srdf_used = srdf_used
+        self.self_collision = self_collision
+        self.clearance = clearance
+        objs = geometry_model.geometryObjects  # type: ignore[attr-defined]
+        self.pair_names = tuple((objs[i].name, objs[j].name) for i, j in checked)
+        self.disabled_pairs = tuple((objs[i].name, objs[j].name, r) for i, j, r in disabled)
+        self._pairs = np.array(checked, dtype=np.int64).reshape(-1, 2)
+        self._kin = JointPlacements(robot.model)  # type: ignore[attr-defined]
+        self._nq = int(robot.model.nq)  # type: ignore[attr-defined]
+        self._geometry = [o.geometry for o in objs]
+        self._bounds = PairBounds(objs, self._pairs, self._kin)
+        import coal
+
+        # obstacles never move: one coal transform each, made once
+        self._fixed = {
+            g: coal.Transform3s(self._bounds.rot[g], self._bounds.pos[g])
+            for g in range(len(objs))
+            if self._bounds.joint[g] == 0
+        }
+
+    # -- construction -------------------------------------------------------------
+    @classmethod
+    def from_robot(
+        cls,
+        robot: object,
+        *,
+        scene: str | Path | Scene | None = None,
+        srdf: str | Path | None = None,
+        self_collision: bool = True,
+        clearance: float = 0.0,
+    ) -> CollisionModel:
+        """Build the collision model of a robot, optionally in a scene.
+
+        Self-collision pairs are all robot–robot pairs minus the SRDF's disabled
+        pairs when there is an SRDF (``srdf``, else the robot's own, e.g. the
+        Panda's); without any SRDF, adjacent links (parent and child in the
+        kinematic tree) are left out. Geometries fixed to the same joint (links
+        joined by fixed or locked joints; the base and the obstacles) are never
+        checked against each other. Robot–obstacle pairs are always checked.
+
+        Args:
+            robot: the :class:`~smm_pin.robot.Robot`.
+            scene: a scene file (YAML), a :class:`~smm_pin.collision.scene.Scene`, or None.
+            srdf: an SRDF file whose disabled pairs replace the robot's own.
+            self_collision: check robot–robot pairs (False: obstacles only).
+            clearance: margin [m] ≥ 0; a pair closer than this counts as in contact.
+
+        Returns:
+            The collision model.
+
+        Raises:
+            InvalidParameter: a bad clearance, self_collision or SRDF.
+            SceneError: a bad scene, or an obstacle named like a robot geometry.
+        """
+        import pinocchio as pin
+
+        if not isinstance(self_collision, bool):
+            raise InvalidParameter("self_collision", self_collision, "True or False")
+        if (
+            isinstance(clearance, bool)
+            or not isinstance(clearance, (int, float))
+            or not math.isfinite(clearance)
+            or clearance < 0
+        ):
+            raise InvalidParameter("clearance", clearance, "a finite distance ≥ 0 [m]")
+        scene_obj = None if scene is None else load_scene(scene)
+        gm = pin.buildGeomFromUrdfString(
+            robot.model,  # type: ignore[attr-defined]
+            robot.urdf,  # type: ignore[attr-defined]
+            pin.COLLISION,
+            package_dirs=list(robot.package_dirs),  # type: ignore[attr-defined]
+        )
+        names = {o.name for o in gm.geometryObjects}
+        is_obstacle = [False] * gm.ngeoms
+        for ob in scene_obj.obstacles if scene_obj else ():
+            if ob.name in names:
+                raise SceneError("obstacle name", ob.name, "a name no robot geometry has")
+            gm.addGeometryObject(
+                pin.GeometryObject(ob.name, 0, 0, ob.placement(), _coal_geometry(ob))
+            )
+            is_obstacle.append(True)
+        srdf_user = None if srdf is None else str(Path(srdf).expanduser().resolve())
+        srdf_used = srdf_user or getattr(robot, "srdf", None)
+        disabled_links = read_srdf(srdf_used) if srdf_used else None
+        frames = robot.model.frames  # type: ignore[attr-defined]
+        objs = gm.geometryObjects
+        links = [
+            o.name if ob else frames[o.parentFrame].name
+            for o, ob in zip(objs, is_obstacle, strict=True)
+        ]
+        checked, disabled = select_pairs(
+            [int(o.parentJoint) for o in objs],
+            links,
+            is_obstacle,
+            [int(p) for p in robot.model.parents],  # type: ignore[attr-defined]
+            self_collision=self_collision,
+            srdf=disabled_links,
+        )
+        for i, j in checked:
+            gm.addCollisionPair(pin.CollisionPair(i, j))
+        return cls(
+            robot,
+            gm,
+            checked,
+            disabled,
+            scene=scene_obj,
+            srdf=srdf_user,
+            srdf_used=srdf_used,
+            self_collision=self_collision,
+            clearance=float(clearance),
+        )
+
+    @classmethod
+    def from_dict(cls, robot: object, data: dict) -> CollisionModel:
+        """Rebuild a model from :meth:`to_dict` (a result file's ``info["collisions"]``).
+
+        Args:
+            robot: the robot (loaded without collisions).
+            data: the dictionary; inline ``obstacles`` win over the ``scene`` path.
+
+        Returns:
+            The same collision model.
+        """
+        if not isinstance(data, dict):
+            raise InvalidParameter("collisions", data, "a dictionary from CollisionModel.to_dict")
+        scene: str | Scene | None = data.get("scene")
+        if data.get("obstacles") is not None:
+            scene = scene_from_dict({"obstacles": data["obstacles"]}, path=data.get("scene"))
+        return cls.from_robot(
+            robot,
+            scene=scene,
+            srdf=data.get("srdf"),
+            self_collision=bool(data.get("self_collision", True)),
+            clearance=float(data.get("clearance", 0.0)),
+        )
+
+    # -- queries ------------------------------------------------------------------
+    def _block(self, q: ArrayLike) -> tuple[NDArray[np.float64], bool]:
+        arr = np.asarray(q, dtype=float)
+        single = arr.ndim == 1
+        arr = np.atleast_2d(arr)
+        if arr.ndim != 2 or arr.shape[1] != self._nq:
+            raise InvalidParameter(
+                "configuration shape", np.shape(q), f"({self._nq},) or (M, {self._nq})"
+            )
+        if not np.all(np.isfinite(arr)):
+            raise InvalidParameter("configuration", "non-finite values", "finite joint values")
+        return arr, single
+
+    def is_free(self, q: ArrayLike) -> bool | NDArray[np.bool_]:
+        """True where no checked pair is within ``clearance``.
+
+        Args:
+            q: a configuration (n,) or configurations (M, n) [rad / m].
+
+        Returns:
+            A bool for one configuration, else shape (M,).
+        """
+        arr, single = self._block(q)
+        out = np.ones(len(arr), dtype=bool)
+        if len(self._pairs):
+            for start in range(0, len(arr), _BLOCK):
+                out[start : start + _BLOCK] = self._free_block(arr[start : start + _BLOCK])
+        return bool(out[0]) if single else out
+
+    def _free_block(self, q: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Free flags of a block: spheres, then capsules and box bounds, then coal."""
+        cols, pos = self._kin.soa(np.ascontiguousarray(q.T))
+        free = np.ones(len(q), dtype=bool)
+        pts = self._bounds.points(cols, pos)
+        pk, row = self._bounds.near(pts, self.clearance + _MARGIN)
+        if not len(pk):
+            return free
+        lower, upper = self._bounds.bracket(pts, pk, row, self.clearance + _MARGIN)
+        exact = self._bounds.exact[pk]
+        contact = upper <= self.clearance
+        free[row[contact]] = False
+        todo = ~exact & ~contact & (lower <= self.clearance + _MARGIN) & free[row]
+        if np.any(todo):
+            self._coal_free(cols, pos, pk[todo], row[todo], lower[todo], free)
+        return free
+
+    def _coal_pairs(
+        self, cols: NDArray, pos: NDArray, pk: NDArray, row: NDArray
+    ) -> list[tuple[object, object, object, object]]:
+        """(geometry a, transform a, geometry b, transform b) of each entry, for coal."""
+        import coal
+
+        out = []
+        ends = []
+        for side in (0, 1):
+            g = self._pairs[pk, side]
+            moving = self._bounds.joint[g] != 0
+            rot, p = self._bounds.transforms(cols, pos, g[moving], row[moving])
+            tf: list[object] = [None] * len(g)
+            for i, r_, p_ in zip(np.flatnonzero(moving), rot, p, strict=True):
+                tf[i] = coal.Transform3s(r_, p_)
+            for i in np.flatnonzero(~moving):
+                tf[i] = self._fixed[int(g[i])]
+            ends.append((g, tf))
+        (ga, ta), (gb, tb) = ends
+        for i in range(len(pk)):
+            out.append((self._geometry[ga[i]], ta[i], self._geometry[gb[i]], tb[i]))
+        return out
+
+    def _coal_free(
+        self, cols: NDArray, pos: NDArray, pk: NDArray, row: NDArray, lower: NDArray, free: NDArray
+    ) -> None:
+        """Coal on the (pair, row) entries left undecided, closest bound first per row."""
+        import coal
+
+        request = coal.CollisionRequest()
+        request.security_margin = self.clearance
+        request.enable_contact = False  # only the verdict is needed
+        order = np.lexsort((lower, row))
+        pk, row = pk[order], row[order]
+        for r, args in zip(row, self._coal_pairs(cols, pos, pk, row), strict=True):
+            if not free[r]:
+                continue
+            result = coal.CollisionResult()
+            coal.collide(*args, request, result)
+            if result.isCollision():
+                free[r] = False
+
+    def bounds(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """NumPy lower and upper bounds of every checked pair's distance (no coal).
+
+        Args:
+            q: configurations (M, n) [rad / m].
+
+        Returns:
+            ``(lower, upper)``, each (M, P) [m]; ``upper`` is inf where a geometry
+            has no inner bound (meshes).
+        """
+        arr, _ = self._block(q)
+        cols, pos = self._kin.soa(np.ascontiguousarray(arr.T))
+        p = len(self._pairs)
+        pk, row = np.repeat(np.arange(p), len(arr)), np.tile(np.arange(len(arr)), p)
+        lower, upper = self._bounds.bracket(self._bounds.points(cols, pos), pk, row)
+        return lower.reshape(p, -1).T, upper.reshape(p, -1).T
+
+    def distance(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """Smallest distance over the checked pairs, and which pair.
+
+        Args:
+            q: a configuration (n,) or configurations (M, n) [rad / m].
+
+        Returns:
+            ``(distance, pair)``: distances [m] (≤ 0 in contact; coal's signed
+            distance) and indices into :attr:`pair_names`, shape (M,) or 0-d for
+            one configuration; ``inf`` and −1 when no pair is checked.
+        """
+        arr, single = self._block(q)
+        dist = np.full(len(arr), np.inf)
+        pair = np.full(len(arr), -1, dtype=np.int64)
+        if len(self._pairs):
+            for start in range(0, len(arr), _BLOCK):
+                sl = slice(start, start + _BLOCK)
+                dist[sl], pair[sl] = self._distance_block(arr[sl])
+        if single:
+            return dist[0].copy(), pair[0].copy()
+        return dist, pair
+
+    def _distance_block(self, q: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+        import coal
+
+        cols, pos = self._kin.soa(np.ascontiguousarray(q.T))
+        p, b = len(self._pairs), len(q)
+        pk, row = np.repeat(np.arange(p), b), np.tile(np.arange(b), p)
+        lower, upper = self._bounds.bracket(self._bounds.points(cols, pos), pk, row)
+        lower, upper = lower.reshape(p, b), upper.reshape(p, b)
+        exact = self._bounds.exact[:, None]
+        masked = np.where(exact, lower, np.inf)
+        pair = np.argmin(masked, axis=0)
+        best = masked[pair, np.arange(b)]
+        pair = np.where(np.isfinite(best), pair, -1)
+        # the closest pair has lower ≤ min upper: only those can beat `best`
+        bound = np.minimum(best, upper.min(axis=0))
+        need = ~exact & (lower <= bound + _MARGIN)  # the margin covers lower ≈ upper rounding
+        kk, rr = np.nonzero(need)
+        order = np.lexsort((lower[kk, rr], rr))
+        kk, rr = kk[order], rr[order]
+        request = coal.DistanceRequest()
+        for k, r, args in zip(kk, rr, self._coal_pairs(cols, pos, kk, rr), strict=True):
+            if lower[k, r] >= best[r]:
+                continue
+            d = coal.distance(*args, request, coal.DistanceResult())
+            if d < best[r]:
+                best[r], pair[r] = d, k
+        return best, pair
+
+    # -- records ------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """JSON-ready settings that rebuild this model with :meth:`from_dict`."""
+        return {
+            "scene": None if self.scene is None else self.scene.path,
+            "obstacles": None if self.scene is None else self.scene.to_dict()["obstacles"],
+            "srdf": self.srdf,
+            "self_collision": self.self_collision,
+            "clearance": self.clearance,
+        }
+
+    def describe(self) -> dict:
+        """Geometry, checked pairs and disabled pairs with reasons, for ``smm info``."""
+        gm = self.geometry_model
+        frames = self.robot.model.frames  # type: ignore[attr-defined]
+        obstacles = {o.name for o in self.scene.obstacles} if self.scene else set()
+        geometries = []
+        for o in gm.geometryObjects:  # type: ignore[attr-defined]
+            geometries.append(
+                {
+                    "name": o.name,
+                    "shape": _shape_name(o.geometry),
+                    "attached_to": "scene" if o.name in obstacles else frames[o.parentFrame].name,
+                }
+            )
+        return {
+            "self_collision": self.self_collision,
+            "clearance": self.clearance,
+            "scene": None if self.scene is None else self.scene.path,
+            "srdf": self.srdf_used,
+            "geometries": geometries,
+            "pairs_checked": [list(p) for p in self.pair_names],
+            "pairs_disabled": [list(p) for p in self.disabled_pairs],
+        }
+
+    def __repr__(self) -> str:
+        n_obs = len(self.scene.obstacles) if self.scene else 0
+        return (
+            f"CollisionModel({self.robot!r}, pairs={len(self.pair_names)}, obstacles={n_obs}, "
+            f"clearance={self.clearance:g})"
+        )
