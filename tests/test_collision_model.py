@@ -586,3 +586,24 @@ def test_plot_colours_by_clearance(tmp_path, scene_file):
     assert f"{free:,} free" in summary["panels"][0]["title"]
     with pytest.raises(InvalidParameter, match="collisions"):
         plot_manifolds([result], tmp_path / "d.png", color="clearance")
+
+
+def test_example_scene_and_script(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    scene = load_scene(examples / "scenes" / "panda_table_shelf.yaml")
+    assert [o.shape for o in scene.obstacles] == ["box"] * 4 + ["cylinder"] * 2
+    proc = subprocess.run(
+        [sys.executable, str(examples / "08_collisions.py")],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "ready pose free: True" in proc.stdout
+    assert "in collision: True" in proc.stdout
+    assert (tmp_path / "panda_shelf.npz").is_file()
