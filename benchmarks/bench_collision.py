@@ -47,22 +47,28 @@ def median_time(fn, runs: int) -> float:
     return float(np.median(times))
 
 
-def unpruned_rate(robot, qs: np.ndarray, sample: int = 400) -> float:
-    """Configurations per second of Pinocchio's computeCollisions on the checked pairs."""
+def unpruned_rate(robot, qs: np.ndarray, runs: int, sample: int = 4000) -> float:
+    """Configurations per second of Pinocchio's computeCollisions on the checked pairs.
+
+    One C++ call per configuration, every checked pair, stopping at the first
+    collision; a spread-out sample of ``sample`` configurations, median of ``runs``.
+    """
     gm = robot.collisions.geometry_model
     gd = gm.createData()
     sub = qs[:: max(1, len(qs) // sample)][:sample]
-    t = time.perf_counter()
-    for q in sub:
-        pin.computeCollisions(robot.model, robot.data, gm, gd, q, True)
-    return len(sub) / (time.perf_counter() - t)
+
+    def loop() -> None:
+        for q in sub:
+            pin.computeCollisions(robot.model, robot.data, gm, gd, q, True)
+
+    return len(sub) / median_time(loop, runs)
 
 
 def case(name: str, robot, qs: np.ndarray, runs: int, baseline: float | None) -> dict:
     cm = robot.collisions
     seconds = median_time(lambda: cm.is_free(qs), runs)
     free = cm.is_free(qs)
-    ref_rate = unpruned_rate(robot, qs)
+    ref_rate = unpruned_rate(robot, qs, runs)
     sample = qs[:: max(1, len(qs) // 2000)][:2000]
     dist_s = median_time(lambda: cm.distance(sample), max(1, runs // 2))
     row = {

@@ -607,3 +607,48 @@ def test_example_scene_and_script(tmp_path):
     assert "ready pose free: True" in proc.stdout
     assert "in collision: True" in proc.stdout
     assert (tmp_path / "panda_shelf.npz").is_file()
+
+
+def _dense_overlap(robot, gm, q, names, rng, samples=100_000) -> int:
+    """Points of cylinder A's volume inside cylinder B (uniform sample): > 0 proves contact."""
+    data = robot.model.createData()
+    gd = gm.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    pin.updateGeometryPlacements(robot.model, data, gm, gd)
+    (ra, pa, rad_a, half_a), (rb, pb, rad_b, half_b) = [
+        (
+            gd.oMg[gm.getGeometryId(n)].rotation,
+            gd.oMg[gm.getGeometryId(n)].translation,
+            gm.geometryObjects[gm.getGeometryId(n)].geometry.radius,
+            gm.geometryObjects[gm.getGeometryId(n)].geometry.halfLength,
+        )
+        for n in names
+    ]
+    u = rng.uniform(-1.0, 1.0, (samples, 3))
+    u = u[np.hypot(u[:, 0], u[:, 1]) <= 1.0]
+    pts = np.column_stack([u[:, 0] * rad_a, u[:, 1] * rad_a, u[:, 2] * half_a]) @ ra.T + pa
+    local = (pts - pb) @ rb
+    inside = (np.hypot(local[:, 0], local[:, 1]) <= rad_b) & (np.abs(local[:, 2]) <= half_b)
+    return int(inside.sum())
+
+
+def test_folded_dh5_self_collision_against_dense_sampling(dh5):
+    """Sweep points where dh5 folds link 5 back over link 3: a dense point sample decides."""
+    from smm_pin.sweep import sweep
+
+    robot = smm_pin.load_robot("dh5", collisions=True)
+    cm = robot.collisions
+    q = sweep(smm_pin.PositionTask(dh5, [0.2, 0.0, 0.3]), n=300, cluster="none").q
+    rng = np.random.default_rng(0)
+    picks = rng.choice(len(q), 3000, replace=False)
+    free = cm.is_free(q[picks])
+    d, k = cm.distance(q[picks])
+    pair = cm.pair_names.index(("link3_0", "link5_0"))
+    folded = np.flatnonzero(~free & (k == pair) & (d < -0.005))
+    clear = np.flatnonzero(free & (d > 0.005))
+    assert len(folded) >= 5 and len(clear) >= 5
+    for i in folded[:5]:  # every contact claimed is real: the volumes share points
+        assert _dense_overlap(robot, cm.geometry_model, q[picks[i]], cm.pair_names[pair], rng) > 0
+    for i in clear[:5]:  # and free ones share none, for the closest pair
+        names = cm.pair_names[int(k[i])]
+        assert _dense_overlap(robot, cm.geometry_model, q[picks[i]], names, rng) == 0

@@ -106,6 +106,8 @@ class CollisionModel:
         self._nq = int(robot.model.nq)  # type: ignore[attr-defined]
         self._geometry = [o.geometry for o in objs]
         self._bounds = PairBounds(objs, self._pairs, self._kin)
+        mesh = np.array([_shape_name(g) == "mesh" for g in self._geometry], dtype=bool)
+        self._mesh_pair = mesh[self._pairs].all(axis=1) if len(self._pairs) else mesh[:0]
         import coal
 
         # obstacles never move: one coal transform each, made once
@@ -303,20 +305,31 @@ class CollisionModel:
     def _coal_free(
         self, cols: NDArray, pos: NDArray, pk: NDArray, row: NDArray, lower: NDArray, free: NDArray
     ) -> None:
-        """Coal on the (pair, row) entries left undecided, closest bound first per row."""
+        """Coal on the (pair, row) entries left undecided, closest bound first per row.
+
+        Mesh pairs: coal's collision test (exact triangles, stops early). Pairs with a
+        primitive: coal's distance ≤ clearance, the very call :meth:`distance` makes,
+        so the two agree (coal's collision and distance queries can disagree on
+        grazing primitives by a fraction of a millimetre).
+        """
         import coal
 
         request = coal.CollisionRequest()
         request.security_margin = self.clearance
         request.enable_contact = False  # only the verdict is needed
+        dist_request = coal.DistanceRequest()
         order = np.lexsort((lower, row))
         pk, row = pk[order], row[order]
-        for r, args in zip(row, self._coal_pairs(cols, pos, pk, row), strict=True):
+        for r, k, args in zip(row, pk, self._coal_pairs(cols, pos, pk, row), strict=True):
             if not free[r]:
                 continue
-            result = coal.CollisionResult()
-            coal.collide(*args, request, result)
-            if result.isCollision():
+            if self._mesh_pair[k]:
+                result = coal.CollisionResult()
+                coal.collide(*args, request, result)
+                hit = result.isCollision()
+            else:
+                hit = coal.distance(*args, dist_request, coal.DistanceResult()) <= self.clearance
+            if hit:
                 free[r] = False
 
     def bounds(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
