@@ -201,24 +201,44 @@ class PairBounds:
                     lower[sel], upper[sel] = self._box_bracket(pts, one, other, row[sel], clearance)
         rest = np.flatnonzero((self._cyl_side[pk] < 0) & (self._box_side[pk] < 0))
         if len(rest):
-            lower[rest], upper[rest] = self._capsule_bracket(pts, pk[rest], row[rest])
+            lower[rest], upper[rest] = self._capsule_bracket(pts, pk[rest], row[rest], clearance)
         return lower, upper
 
     def _capsule_bracket(
-        self, pts: dict[str, NDArray], pk: NDArray, row: NDArray
+        self, pts: dict[str, NDArray], pk: NDArray, row: NDArray, clearance: float | None
     ) -> tuple[NDArray, NDArray]:
-        """Bounding capsules below, inner (and thin) capsules above."""
+        """Bounding capsules below, inner (and, where still open, thin) capsules above.
+
+        A pair near in most configurations of the block is computed for the whole
+        block at once (contiguous rows, no gathering), then indexed.
+        """
         ga, gb = self.pairs[pk, 0], self.pairs[pk, 1]
+        block = pts["a"].shape[-1]
 
-        def seg(first: str, second: str, i: NDArray | slice = slice(None)) -> NDArray:
-            return segment_distance(
-                pts[f"{first}a"][ga[i], :, row[i]].T, pts[f"{first}b"][ga[i], :, row[i]].T,
-                pts[f"{second}a"][gb[i], :, row[i]].T, pts[f"{second}b"][gb[i], :, row[i]].T,
-            )  # fmt: skip
+        def seg(first: str, second: str, i: NDArray) -> NDArray:
+            out = np.empty(len(i))
+            keys = (f"{first}a", f"{first}b", f"{second}a", f"{second}b")
+            pairs = pk[i]
+            starts = np.flatnonzero(np.r_[True, pairs[1:] != pairs[:-1]])
+            for at in np.split(np.arange(len(i)), starts[1:]):
+                g1, g2, rows = ga[i[at[0]]], gb[i[at[0]]], row[i[at]]
+                if len(at) > block // 4:  # dense: the whole block, then the rows wanted
+                    ends = [pts[k][g][:, :] for k, g in zip(keys, (g1, g1, g2, g2), strict=True)]
+                    out[at] = segment_distance(*ends)[rows]
+                else:
+                    ends = [pts[k][g][:, rows] for k, g in zip(keys, (g1, g1, g2, g2), strict=True)]
+                    out[at] = segment_distance(*ends)
+            return out
 
-        lower = seg("", "") - self._pair_radius[pk]
-        upper = np.where(self._capsules[pk], lower, seg("in_", "in_") - self._pair_in_radius[pk])
-        thin = np.flatnonzero(self._thin_pair[pk] & (upper > lower))
+        every = np.arange(len(pk))
+        lower = seg("", "", every) - self._pair_radius[pk]
+        upper = np.where(
+            self._capsules[pk], lower, seg("in_", "in_", every) - self._pair_in_radius[pk]
+        )
+        open_ = upper > lower
+        if clearance is not None:
+            open_ &= (lower <= clearance) & (upper > clearance)
+        thin = np.flatnonzero(self._thin_pair[pk] & open_)
         for first, second in (("thin", "in"), ("in", "thin"), ("thin", "thin")):
             if not len(thin):  # cylinders: a thinner inner capsule reaches nearer their ends
                 break
