@@ -10,8 +10,9 @@ with ``pin``), after a NumPy pass over a block of configurations:
 2. every checked pair's bounding-capsule distance
    (:mod:`smm_pin.collision.bounds`), a lower bound of the true distance;
 3. a pair whose bound exceeds ``clearance`` (plus 1e-6 m for rounding) is free
-   without coal; sphere and capsule pairs are decided exactly in NumPy; only the
-   remaining pairs are checked by coal, closest bound first.
+   without coal (:mod:`~smm_pin.collision.prune`); sphere, capsule and
+   sphere–cylinder pairs are decided exactly in NumPy; only the remaining pairs
+   are checked by coal, closest bound first (:mod:`~smm_pin.collision.exact`).
 
 Pruning never changes a verdict: it only skips pairs that are provably apart.
 """
@@ -26,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidParameter, SceneError
+from .exact import CoalPairs
 from .kinematics import JointPlacements
 from .pairs import read_srdf, select_pairs
 from .prune import PairBounds
@@ -104,18 +106,8 @@ class CollisionModel:
         self._pairs = np.array(checked, dtype=np.int64).reshape(-1, 2)
         self._kin = JointPlacements(robot.model)  # type: ignore[attr-defined]
         self._nq = int(robot.model.nq)  # type: ignore[attr-defined]
-        self._geometry = [o.geometry for o in objs]
         self._bounds = PairBounds(objs, self._pairs, self._kin)
-        mesh = np.array([_shape_name(g) == "mesh" for g in self._geometry], dtype=bool)
-        self._mesh_pair = mesh[self._pairs].all(axis=1) if len(self._pairs) else mesh[:0]
-        import coal
-
-        # obstacles never move: one coal transform each, made once
-        self._fixed = {
-            g: coal.Transform3s(self._bounds.rot[g], self._bounds.pos[g])
-            for g in range(len(objs))
-            if self._bounds.joint[g] == 0
-        }
+        self._coal = CoalPairs(objs, self._pairs, self._bounds)
 
     # -- construction -------------------------------------------------------------
     @classmethod
@@ -276,61 +268,9 @@ class CollisionModel:
         free[row[contact]] = False
         todo = ~exact & ~contact & (lower <= self.clearance + _MARGIN) & free[row]
         if np.any(todo):
-            self._coal_free(cols, pos, pk[todo], row[todo], lower[todo], free)
+            args = (pk[todo], row[todo], lower[todo], free, self.clearance)
+            self._coal.mark_collisions(cols, pos, *args)
         return free
-
-    def _coal_pairs(
-        self, cols: NDArray, pos: NDArray, pk: NDArray, row: NDArray
-    ) -> list[tuple[object, object, object, object]]:
-        """(geometry a, transform a, geometry b, transform b) of each entry, for coal."""
-        import coal
-
-        out = []
-        ends = []
-        for side in (0, 1):
-            g = self._pairs[pk, side]
-            moving = self._bounds.joint[g] != 0
-            rot, p = self._bounds.transforms(cols, pos, g[moving], row[moving])
-            tf: list[object] = [None] * len(g)
-            for i, r_, p_ in zip(np.flatnonzero(moving), rot, p, strict=True):
-                tf[i] = coal.Transform3s(r_, p_)
-            for i in np.flatnonzero(~moving):
-                tf[i] = self._fixed[int(g[i])]
-            ends.append((g, tf))
-        (ga, ta), (gb, tb) = ends
-        for i in range(len(pk)):
-            out.append((self._geometry[ga[i]], ta[i], self._geometry[gb[i]], tb[i]))
-        return out
-
-    def _coal_free(
-        self, cols: NDArray, pos: NDArray, pk: NDArray, row: NDArray, lower: NDArray, free: NDArray
-    ) -> None:
-        """Coal on the (pair, row) entries left undecided, closest bound first per row.
-
-        Mesh pairs: coal's collision test (exact triangles, stops early). Pairs with a
-        primitive: coal's distance ≤ clearance, the very call :meth:`distance` makes,
-        so the two agree (coal's collision and distance queries can disagree on
-        grazing primitives by a fraction of a millimetre).
-        """
-        import coal
-
-        request = coal.CollisionRequest()
-        request.security_margin = self.clearance
-        request.enable_contact = False  # only the verdict is needed
-        dist_request = coal.DistanceRequest()
-        order = np.lexsort((lower, row))
-        pk, row = pk[order], row[order]
-        for r, k, args in zip(row, pk, self._coal_pairs(cols, pos, pk, row), strict=True):
-            if not free[r]:
-                continue
-            if self._mesh_pair[k]:
-                result = coal.CollisionResult()
-                coal.collide(*args, request, result)
-                hit = result.isCollision()
-            else:
-                hit = coal.distance(*args, dist_request, coal.DistanceResult()) <= self.clearance
-            if hit:
-                free[r] = False
 
     def bounds(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """NumPy lower and upper bounds of every checked pair's distance (no coal).
@@ -372,8 +312,6 @@ class CollisionModel:
         return dist, pair
 
     def _distance_block(self, q: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-        import coal
-
         cols, pos = self._kin.soa(np.ascontiguousarray(q.T))
         p, b = len(self._pairs), len(q)
         pk, row = np.repeat(np.arange(p), b), np.tile(np.arange(b), p)
@@ -388,15 +326,7 @@ class CollisionModel:
         bound = np.minimum(best, upper.min(axis=0))
         need = ~exact & (lower <= bound + _MARGIN)  # the margin covers lower ≈ upper rounding
         kk, rr = np.nonzero(need)
-        order = np.lexsort((lower[kk, rr], rr))
-        kk, rr = kk[order], rr[order]
-        request = coal.DistanceRequest()
-        for k, r, args in zip(kk, rr, self._coal_pairs(cols, pos, kk, rr), strict=True):
-            if lower[k, r] >= best[r]:
-                continue
-            d = coal.distance(*args, request, coal.DistanceResult())
-            if d < best[r]:
-                best[r], pair[r] = d, k
+        self._coal.nearest(cols, pos, kk, rr, lower, best, pair)
         return best, pair
 
     # -- records ------------------------------------------------------------------
