@@ -15,6 +15,16 @@ from the graph and the route recomputed; when no route survives,
 contains an off-manifold configuration: every frame satisfies the task to the
 projection tolerance (``task.error(q) ≤ 1e-11`` with the default ``tol``).
 
+With a collision model on the robot (``robot.collisions``, e.g. reloaded from
+the result file), every graph node and every densified frame — consecutive
+frames at most ``step`` apart — must be collision-free too: an edge with a
+colliding frame is removed like one that leaves the manifold, a start or goal
+in collision is refused (:class:`~smm_pin.exceptions.InvalidParameter`, naming
+the closest pair), and when every route crosses a collision
+:class:`~smm_pin.exceptions.PathNotFound` says so. The frames' clearance and
+closest pair are recorded in the result (``arrays["clearance"]``,
+``arrays["closest_pair"]``).
+
 Two kinds of path:
 
 - **between** two configurations (``start`` and ``goal``): each is projected
@@ -37,6 +47,7 @@ from scipy.sparse import coo_matrix, csr_matrix, diags
 from scipy.sparse.csgraph import dijkstra
 
 from .angles import wrapped_delta
+from .atlas.collide import CollisionGuard, record_collisions
 from .exceptions import InvalidParameter, PathNotFound
 from .manifold import ManifoldSet
 from .neighbors import WrappedKDTree
@@ -206,14 +217,16 @@ def densify(
     *,
     step: float = DEFAULT_STEP,
     tol: float = 1e-12,
+    blocked: list[NDArray[np.float64]] | None = None,
 ) -> NDArray[np.float64] | None:
     """Configurations on the manifold from ``a`` to ``b``, consecutive ones ≤ ``step`` apart.
 
     The segment is bisected: the wrap-around midpoint is projected onto the
     manifold (:func:`smm_pin.newton.project`) and each half refined until it is
     at most ``step`` long. A half that does not shrink below 3/4 of its parent
-    (the projection jumped elsewhere), a projection that fails, or a
-    configuration outside the joint limits ends the attempt.
+    (the projection jumped elsewhere), a projection that fails, a
+    configuration outside the joint limits, or one in collision (when the
+    robot has a collision model) ends the attempt.
 
     Args:
         task: the task whose manifold ``a`` and ``b`` lie on.
@@ -221,11 +234,14 @@ def densify(
         b: end configuration (n,), on the manifold.
         step: largest joint-space distance between consecutive frames [rad].
         tol: projection tolerance ‖f‖ [m / rad].
+        blocked: a list that receives the frame in collision that ended the
+            attempt (nothing is added for other failures).
 
     Returns:
         Frames (F, n) after ``a`` up to and including ``b``, or None on failure.
     """
     robot = task.robot
+    guard = CollisionGuard(robot)
     out: list[NDArray[np.float64]] = []
     stack = [(np.asarray(a, dtype=float), np.asarray(b, dtype=float))]
     while stack:
@@ -239,6 +255,10 @@ def densify(
         if not p.converged or not bool(robot.within_limits(p.q)):
             return None
         if robot.distance(qa, p.q) > _SHRINK * gap or robot.distance(p.q, qb) > _SHRINK * gap:
+            return None
+        if not guard.free(p.q):
+            if blocked is not None:
+                blocked.append(p.q)
             return None
         stack.append((p.q, qb))  # processed after the first half
         stack.append((qa, p.q))
@@ -267,11 +287,16 @@ class _Builder:
         self.nodes: dict[int, NDArray[np.float64]] = {}
         self.segments: dict[tuple[int, int], NDArray[np.float64]] = {}
         self.bad_nodes = np.zeros(len(graph.points), dtype=bool)
+        self.guard = CollisionGuard(task.robot)
+        self.blocked: list[NDArray[np.float64]] = []  # frames and nodes found in collision
 
     def node(self, i: int) -> NDArray[np.float64] | None:
         if i not in self.nodes:
             p = project(self.task, self.graph.points[i], tol=self.tol, max_distance=self.step)
             ok = p.converged and bool(self.task.robot.within_limits(p.q))
+            if ok and not self.guard.free(p.q):
+                ok = False
+                self.blocked.append(p.q)
             self.nodes[i] = p.q if ok else None
             self.bad_nodes[i] = not ok
         return self.nodes[i]
@@ -287,7 +312,7 @@ class _Builder:
             qa, qb = self.node(a), self.node(b)
             seg = None
             if qa is not None and qb is not None:
-                seg = densify(self.task, qa, qb, step=self.step, tol=self.tol)
+                seg = densify(self.task, qa, qb, step=self.step, tol=self.tol, blocked=self.blocked)
             self.segments[(a, b)] = seg
         return self.segments[(a, b)]
 
@@ -315,11 +340,21 @@ class _Builder:
             if self.repairs > self.max_repairs:
                 raise PathNotFound(
                     f"{self.max_repairs} graph edges failed to densify on the manifold "
-                    f"(last between nodes {failed[0]} and {failed[1]})"
+                    f"(last between nodes {failed[0]} and {failed[1]}){self.collision_note()}"
                 )
             if self.bad_nodes[failed[0]] or self.bad_nodes[failed[1]]:
                 continue
             self.graph.remove_edge(*failed)
+
+    def collision_note(self) -> str:
+        """``; N frames … in collision (closest pair a–b)`` when collisions blocked the path."""
+        if not self.blocked:
+            return ""
+        pair, dist = self.guard.closest(self.blocked[-1])
+        return (
+            f"; {len(self.blocked)} nodes or frames at {self.step:g} rad steps were in "
+            f"collision (last: closest pair {pair[0]}–{pair[1]}, distance {dist:.3g} m)"
+        )
 
     def _check_frames(self, nodes: list[int]) -> None:
         """Refuse a route that would take more than :data:`MAX_FRAMES` frames at ``step``."""
@@ -361,6 +396,14 @@ def _on_manifold(task: Task, q: NDArray[np.float64], name: str, tol: float) -> N
             [round(float(v), 6) for v in q],
             f"a configuration within {SNAP_DISTANCE} rad of the manifold (Newton projection "
             f"failed: task error {p.error:.3g} after moving {p.distance:.3g} rad)",
+        )
+    guard = CollisionGuard(task.robot)
+    if not guard.free(p.q):
+        raise InvalidParameter(
+            name,
+            [round(float(v), 6) for v in q],
+            f"a collision-free configuration (its projection onto the manifold is "
+            f"{guard.describe(p.q)})",
         )
     return p.q
 
@@ -480,14 +523,13 @@ def self_motion_path(
             qi = builder.node(int(i))
             if qi is None:
                 continue
-            seg = (
-                densify(task, qi, q, step=step, tol=tol)
-                if reverse
-                else densify(task, q, qi, step=step, tol=tol)
-            )
+            ends = (qi, q) if reverse else (q, qi)
+            seg = densify(task, *ends, step=step, tol=tol, blocked=builder.blocked)
             if seg is not None:
                 return int(i), seg
-        raise PathNotFound("the configuration cannot be joined to a neighbouring point")
+        raise PathNotFound(
+            "the configuration cannot be joined to a neighbouring point" + builder.collision_note()
+        )
 
     def with_fallback(s: int, t: int, banned=None):
         r = builder.route(s, t, banned)
@@ -503,7 +545,11 @@ def self_motion_path(
         g, tail = attach(q_goal, reverse=True)
         r = with_fallback(s, g)
         if r is None:
-            raise PathNotFound(f"start and goal are not connected on component {component}")
+            raise PathNotFound(
+                f"start and goal are not connected on component {component}"
+                + (" without a collision" if builder.blocked else "")
+                + builder.collision_note()
+            )
         frames = np.vstack([q_start[None, :], head[:-1], r[1], tail])
     else:
         if q_start is not None:
@@ -530,7 +576,7 @@ def self_motion_path(
     if np.any(errors > 10 * tol) or np.any(gaps > step * (1 + 1e-9)):
         raise PathNotFound("a densified frame broke the tolerance")  # pragma: no cover
     arc = np.concatenate([[0.0], np.cumsum(gaps)])
-    return ManifoldSet(
+    path = ManifoldSet(
         q=frames,
         component=np.full(len(frames), component, dtype=np.int64),
         method="path",
@@ -562,6 +608,11 @@ def self_motion_path(
         },
         arrays={"arc_length": arc},
     )
+    if builder.guard.active:
+        record_collisions(path, robot)
+        if np.any(path.arrays["clearance"] <= builder.guard.model.clearance):
+            raise PathNotFound("a densified frame is in collision")  # pragma: no cover
+    return path
 
 
 def _loop(

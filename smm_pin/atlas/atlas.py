@@ -10,13 +10,19 @@ the ball, a candidate r = α σ v/‖v‖ is mapped to q_i = φ_c(r) and accepte
   at q_c and q_i is ≥ cos θ,
 - (C3) q_i is inside the limits of every bounded joint,
 - q_i is not singular (rank J = m) and Newton converged;
+- q_i is collision-free, when the robot has a collision model (checked last,
+  so only points that would become charts are checked;
+  :mod:`smm_pin.atlas.collide`);
 
 otherwise α ← β α (for a limit violation, at once to the fraction of the
 step that stays inside, and then only down to the limit floor
 :data:`LIMIT_ALPHA_MIN` = 0.1) until α < α_min (the step floor, default 0.01), where
 the chart's domain is cut by the half-space v̂·x ≤ α σ: the chart meets a
-boundary and stops there. Each cut is logged by cause (joint limit,
-singularity, or the floor: a warning with its configuration;
+boundary and stops there. A colliding q_i is handled as a limit violation:
+the collision boundary is located by bisection along the step (to
+``collision_resolution``), the step shrinks to just inside it, and the chart
+is cut at its free side. Each cut is logged by cause (joint limit, collision
+with its closest pair, singularity, or the floor: a warning with its configuration;
 :mod:`smm_pin.atlas.cuts`).
 A new chart C_i and every chart C_j whose centre lies within 2σ (on the same
 sheet: normal deviation ≤ 2ε) cut each other's domains by the bisectors
@@ -51,6 +57,7 @@ from .chart import (
     tangent_from_jacobian,
     tangent_space,
 )
+from .collide import COLLISION_RESOLUTION, CollisionBoundary, CollisionGuard
 from .cuts import DEFAULT_ALPHA_MIN, CutLog
 from .polytope import ChartDomain, Polygon, make_domain
 
@@ -71,6 +78,8 @@ COUNTERS = (
     "c1_failures",
     "c2_failures",
     "limit_failures",
+    "collision_failures",
+    "seed_collisions",
     "singular",
     "boundary_cuts",
 )
@@ -144,6 +153,8 @@ class AtlasBuilder:
         max_charts: stop once the atlas has this many charts.
         tol: Newton tolerance on ‖f‖ [m / rad].
         general_polytope: use the general polytope even for r = 2.
+        collision_resolution: how closely a collision boundary is located along a
+            step [rad] (used when ``task.robot.collisions`` is set).
     """
 
     def __init__(
@@ -158,6 +169,7 @@ class AtlasBuilder:
         max_charts: int = 100_000,
         tol: float = 1e-12,
         general_polytope: bool = False,
+        collision_resolution: float = COLLISION_RESOLUTION,
     ) -> None:
         check_parameters(
             sigma=sigma,
@@ -196,6 +208,7 @@ class AtlasBuilder:
         self.seeds = 0
         self.truncated = False
         self.cuts = CutLog(self.alpha_min, self.sigma)
+        self.guard = CollisionGuard(self.robot, collision_resolution)
 
     # -- charts -------------------------------------------------------------------------
     def _new_domain(self) -> ChartDomain:
@@ -279,6 +292,8 @@ class AtlasBuilder:
         sigma, tol, beta, epsilon = self.sigma, self.tol, self.beta, self.epsilon
         perf = time.perf_counter
         last, bound, singular = alpha, None, False
+        bound_cause, hit = "limit", None  # what set ``bound``; the collision met
+        guard = self.guard
         floor = self.alpha_min  # raised to the limit floor once a step has met a limit
         while alpha >= floor:
             last = alpha
@@ -303,7 +318,8 @@ class AtlasBuilder:
                 frac = limit_fraction(
                     centre, step, self.robot.lower, self.robot.upper, self.bounded
                 )
-                bound = frac * alpha if bound is None else min(bound, frac * alpha)
+                if bound is None or frac * alpha < bound:
+                    bound, bound_cause = frac * alpha, "limit"
                 alpha *= min(beta, 0.95 * frac) if frac > 0 else 0.0
                 floor = self._limit_floor
                 continue
@@ -321,6 +337,17 @@ class AtlasBuilder:
                 counts["c2_failures"] += 1
                 alpha *= beta
                 continue
+            if guard.active and not guard.free(p.q):
+                counts["collision_failures"] += 1
+                if hit is None:  # locate the boundary once per direction
+                    hit = self._collision_boundary(c, u, alpha, p.q)
+                    if bound is None or hit.alpha_free < bound:
+                        bound, bound_cause = hit.alpha_free, "collision"
+                    alpha = min(alpha * beta, 0.95 * hit.alpha_free)
+                else:
+                    alpha *= beta
+                floor = self._limit_floor
+                continue
             return self._add_chart(p.q, new_basis, p.error)
         # no valid chart in this direction: the chart meets a boundary here, cut
         # strictly inside the ball (so the chart gets bounded in finitely many cuts)
@@ -328,10 +355,31 @@ class AtlasBuilder:
         chart.domain.clip(u, self._boundary_radius(last, bound))
         chart.boundary = True
         counts["boundary_cuts"] += 1
-        cause = "limit" if bound is not None else "singular" if singular else "floor"
-        self.cuts.add(cause, centre, basis @ u)
+        cause = bound_cause if bound is not None else "singular" if singular else "floor"
+        self.cuts.add(cause, centre, basis @ u, boundary=hit if cause == "collision" else None)
         times["clipping"] += perf() - t0
         return None
+
+    def _collision_boundary(
+        self, c: int, u: NDArray[np.float64], alpha: float, q_hit: NDArray[np.float64]
+    ) -> CollisionBoundary:
+        """Bisect the step of chart c along u between its centre and a colliding α."""
+        chart = self.charts[c]
+        centre, basis, sigma = chart.centre, chart.basis, self.sigma
+        robot, task = self.robot, self._memo
+
+        def point(a: float) -> NDArray[np.float64] | None:
+            p = project(
+                task, centre + basis @ ((a * sigma) * u), tol=self.tol, max_iter=_CHART_MAX_ITER
+            )
+            ok = p.converged and p.distance <= self.epsilon
+            return p.q if ok and robot.within_limits(p.q, tol=0.0) else None
+
+        t0 = time.perf_counter()
+        hit = self.guard.boundary(point, alpha, q_hit, sigma)
+        self.times["projection"] += time.perf_counter() - t0
+        self.counts["projections"] += hit.projections
+        return hit
 
     def _boundary_radius(self, last: float, bound: float | None) -> float:
         """Where a failed direction is cut [rad].
@@ -351,9 +399,12 @@ class AtlasBuilder:
             residual: its task error (computed when None).
 
         Returns:
-            Number of charts added.
+            Number of charts added (0 when q is singular or in collision).
         """
         q = self.robot.wrap(np.asarray(q, dtype=float))
+        if not self.guard.free(q):
+            self.counts["seed_collisions"] += 1
+            return 0
         ts = tangent_space(self.task, q)
         if ts.basis is None:
             self.counts["singular"] += 1
@@ -484,6 +535,7 @@ class AtlasBuilder:
             ),
             **self.counts,
             **self.cuts.info(),
+            **self.guard.info(),
             "index_rebuilds": self.index.rebuilds,
             "seconds_projection": round(self.times["projection"], 6),
             "seconds_tangent": round(self.times["tangent"], 6),

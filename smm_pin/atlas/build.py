@@ -15,6 +15,7 @@ from ..tasks import Task
 from ..unseen import DEFAULT_UNSEEN_BOUND
 from ..validation import check_int, check_vector
 from .atlas import AtlasBuilder
+from .collide import COLLISION_RESOLUTION
 from .cover import cover_components
 from .curve import CurveBuilder
 from .cuts import DEFAULT_ALPHA_MIN
@@ -72,6 +73,7 @@ def build_atlas(
     starts: int = 200,
     tol: float = 1e-12,
     general_polytope: bool = False,
+    collision_resolution: float = COLLISION_RESOLUTION,
 ) -> ManifoldSet:
     """Cover the manifold through one seed with an atlas of charts (r = 1: a traced curve).
 
@@ -90,13 +92,17 @@ def build_atlas(
         starts: random starts tried when ``seed`` is None.
         tol: Newton tolerance on ‖f‖ [m / rad]; chart centres satisfy ‖f‖ ≤ 10·tol.
         general_polytope: r = 2 with the general polytope instead of exact polygons.
+        collision_resolution: with a collision model on the robot, how closely a
+            chart cut at a collision boundary is located along the step [rad]
+            (:mod:`smm_pin.atlas.collide`).
 
     Returns:
         A :class:`~smm_pin.manifold.ManifoldSet` (method ``atlas``): q = chart
         centres, one component, chart data in ``arrays`` (see :mod:`smm_pin.atlas`).
 
     Raises:
-        InvalidParameter: bad parameters or seed.
+        InvalidParameter: bad parameters or seed (also a seed in collision, when the
+            robot has a collision model).
         SingularConfiguration: the given seed is singular.
     """
     t0, c0 = time.perf_counter(), time.process_time()
@@ -108,6 +114,7 @@ def build_atlas(
         alpha_min=alpha_min,
         max_charts=max_charts,
         tol=tol,
+        collision_resolution=collision_resolution,
     )
     builder = make_builder(task, general_polytope=general_polytope, **params)
     if seed is not None:
@@ -201,6 +208,7 @@ def all_components(
     seeds: Sequence[ArrayLike] = (),
     tol: float = 1e-12,
     general_polytope: bool = False,
+    collision_resolution: float = COLLISION_RESOLUTION,
 ) -> ManifoldSet:
     """Atlases of every disjoint manifold, labelled by component.
 
@@ -249,6 +257,8 @@ def all_components(
         seeds: configurations (n,) to seed from first.
         tol: Newton tolerance on ‖f‖ [m / rad].
         general_polytope: r = 2 with the general polytope instead of exact polygons.
+        collision_resolution: with a collision model on the robot, how closely a
+            chart cut at a collision boundary is located along the step [rad].
 
     Returns:
         A :class:`~smm_pin.manifold.ManifoldSet` (method ``atlas``): q = the chart
@@ -269,6 +279,7 @@ def all_components(
         alpha_min=alpha_min,
         max_charts=max_charts,
         tol=tol,
+        collision_resolution=collision_resolution,
     )
     builder = make_builder(task, general_polytope=general_polytope, **params)
     extra: dict = {"seeding": seeding}

@@ -20,6 +20,11 @@ atlas must cover all of them:
    an atlas component holding no finder point) is a sentence in
    ``disagreements``.
 
+With a collision model on the robot, only the finder's *free* points count:
+points in collision (by the finder's recorded clearance when it was computed
+with the same model, else checked here) are neither seeds nor points to cover
+(``finder_points_colliding`` counts them).
+
 A component on which the task Jacobian is rank-deficient at every point
 examined (``singular``; taken from the finder's ``info["component_singular"]``
 when it has one) cannot carry a chart: it is kept as the finder's points,
@@ -40,7 +45,7 @@ from ..tasks import Task
 from .chart import tangent_space
 from .seeds import first_good_seed
 
-__all__ = ["Coverage", "candidate_seeds", "cover_components"]
+__all__ = ["Coverage", "candidate_seeds", "cover_components", "free_points"]
 
 #: Points of a component examined for its seed and for the singular test.
 CANDIDATES = 64
@@ -129,12 +134,16 @@ def cover_components(
     """
     periodic = task.robot.periodic
     sigma = builder.sigma
+    free = free_points(builder.guard, found)
     flags = found.info.get("component_singular")
     singular: dict[int, bool] = {}
     seeds_first = failures = 0
     labels = sorted(found.labels, key=lambda k: -int(np.sum(found.component == k)))
     for k in labels:
-        cands, cond = candidate_seeds(task, found.component_points(k))
+        if not free[found.component == k].any():  # entirely in collision: nothing to cover
+            singular[k] = False
+            continue
+        cands, cond = candidate_seeds(task, found.q[(found.component == k) & free])
         if flags is not None and k < len(flags):
             singular[k] = bool(flags[k])
         else:
@@ -147,7 +156,8 @@ def cover_components(
             seeds_first += 1
     # the finder's points to cover: every point of a non-singular component
     regular = [k for k, v in singular.items() if not v]
-    mask = np.isin(found.component, regular) & (found.component >= 0)
+    valid = (found.component >= 0) & free
+    mask = np.isin(found.component, regular) & valid
     todo = np.flatnonzero(mask)
     checked = int(todo.size)
     tried = np.zeros(found.points, dtype=bool)
@@ -192,8 +202,9 @@ def cover_components(
         "seed_failures": failures,
         "reseed_rounds": rounds,
         "finder_points_singular": n_singular,
+        "finder_points_colliding": int(np.count_nonzero(~free & (found.component >= 0))),
     }
-    sing = np.flatnonzero(~mask & (found.component >= 0))
+    sing = np.flatnonzero(~np.isin(found.component, regular) & valid)
     cov = Coverage(
         singular=singular,
         singular_points=found.q[sing],
@@ -202,6 +213,22 @@ def cover_components(
     )
     cov.disagreements = _disagreements(builder, found, mask, todo, dist, by)
     return cov
+
+
+def free_points(guard, found: ManifoldSet) -> NDArray[np.bool_]:
+    """Per point of ``found``: collision-free under ``guard``'s model (all True without one).
+
+    The finder's own verdicts are reused when it recorded them with the same
+    model (``arrays["clearance"]`` [m] and ``info["collisions"]``): free ⇔
+    clearance > the model's clearance margin. Otherwise every point is checked.
+    """
+    if not guard.active:
+        return np.ones(found.points, dtype=bool)
+    clearance = found.arrays.get("clearance")
+    same = found.info.get("collisions") == guard.model.to_dict()
+    if same and clearance is not None and len(clearance) == found.points:
+        return np.asarray(clearance, dtype=float) > guard.model.clearance
+    return guard.free_mask(found.q)
 
 
 def _drop_singular(task, q_all, todo, tested, at_singular) -> NDArray[np.intp]:

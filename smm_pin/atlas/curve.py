@@ -3,10 +3,14 @@
 From a seed, step along the oriented null-space direction t (predictor
 q + α σ t), project with Newton (:func:`smm_pin.atlas.chart.chart_point`),
 and accept under the atlas conditions C1 (‖q_i ⊖ (q + α σ t)‖ ≤ ε), C2
-(|tᵀ t_i| ≥ cos θ), C3 (joint limits) and non-singularity; on failure
-α ← β α down to the floor α_min (default 0.01), where the curve meets a
-boundary: a joint limit, a singularity, or the floor itself (a warning with
-its configuration, :mod:`smm_pin.atlas.cuts`). The loop closes when
+(|tᵀ t_i| ≥ cos θ), C3 (joint limits), non-singularity and, with a collision
+model on the robot, freedom from collision (checked last; a collision is located
+by bisection along the step, :mod:`smm_pin.atlas.collide`, and treated as a
+limit); on failure α ← β α down to the floor α_min (default 0.01), where the
+curve meets a boundary: a joint limit, a collision, a singularity, or the floor
+itself (a warning with its configuration, :mod:`smm_pin.atlas.cuts`). A loop
+that a collision cuts opens there: it is traced as an arc ended at the
+collision boundary (both ends, when the cut region lies between them). The loop closes when
 the seed lies ahead within one step (along t, normal deviation ≤ ε); an open
 arc (ended by limits or singularities) is traced in both directions from the
 seed. Each point is a chart with an interval domain, so the result carries
@@ -27,6 +31,7 @@ from ..manifold import ManifoldSet
 from ..tasks import Task
 from .atlas import COUNTERS, TIMERS, check_parameters, limit_fraction
 from .chart import MemoTask, chart_point, tangent_space
+from .collide import COLLISION_RESOLUTION, CollisionBoundary, CollisionGuard
 from .cuts import DEFAULT_ALPHA_MIN, CutLog
 from .index import ChartIndex
 
@@ -46,6 +51,8 @@ class CurveBuilder:
             (an end at the floor away from limits and singularities is a warning).
         max_charts: stop after this many points in all.
         tol: Newton tolerance on ‖f‖ [m / rad].
+        collision_resolution: how closely a collision boundary is located along a
+            step [rad] (used when ``task.robot.collisions`` is set).
     """
 
     def __init__(
@@ -59,6 +66,7 @@ class CurveBuilder:
         alpha_min: float = DEFAULT_ALPHA_MIN,
         max_charts: int = 100_000,
         tol: float = 1e-12,
+        collision_resolution: float = COLLISION_RESOLUTION,
     ) -> None:
         check_parameters(
             sigma=sigma,
@@ -85,12 +93,14 @@ class CurveBuilder:
         self.counts = dict.fromkeys(COUNTERS, 0)
         self.times = dict.fromkeys(TIMERS, 0.0)
         self.cuts = CutLog(self.alpha_min, self.sigma)
+        self.guard = CollisionGuard(self.robot, collision_resolution)
 
     def _step(
         self, q: NDArray[np.float64], t: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None, float, float]:
         """One predictor–corrector step; returns (q_i, t_i, residual, last α) or Nones."""
         alpha, last, bound, singular = 1.0, 1.0, None, False
+        bound_cause, hit = "limit", None  # what set ``bound``; the collision met
         counts, times = self.counts, self.times
         basis = t.reshape(-1, 1)
         while alpha >= self.alpha_min:
@@ -114,7 +124,8 @@ class CurveBuilder:
                 frac = limit_fraction(
                     q, alpha * self.sigma * t, self.robot.lower, self.robot.upper, self.bounded
                 )
-                bound = frac * alpha if bound is None else min(bound, frac * alpha)
+                if bound is None or frac * alpha < bound:
+                    bound, bound_cause = frac * alpha, "limit"
                 alpha *= min(self.beta, 0.95 * frac) if frac > 0 else 0.0
                 continue
             ts = tangent_space(self._memo, p.q)
@@ -130,11 +141,39 @@ class CurveBuilder:
                 counts["c2_failures"] += 1
                 alpha *= self.beta
                 continue
+            if self.guard.active and not self.guard.free(p.q):
+                counts["collision_failures"] += 1
+                if hit is None:  # locate the boundary once per step
+                    hit = self._collision_boundary(q, basis, alpha, p.q)
+                    if bound is None or hit.alpha_free < bound:
+                        bound, bound_cause = hit.alpha_free, "collision"
+                    alpha = min(alpha * self.beta, 0.95 * hit.alpha_free)
+                else:
+                    alpha *= self.beta
+                continue
             return p.q, (t_new if dot > 0 else -t_new), p.error, last
         counts["boundary_cuts"] += 1
-        self.cuts.add("limit" if bound is not None else "singular" if singular else "floor", q, t)
+        cause = bound_cause if bound is not None else "singular" if singular else "floor"
+        self.cuts.add(cause, q, t, boundary=hit if cause == "collision" else None)
         d = last if bound is None else min(last, bound)
         return None, None, 0.0, min(max(d, self.alpha_min), self.beta)
+
+    def _collision_boundary(
+        self, q: NDArray[np.float64], basis: NDArray[np.float64], alpha: float, q_hit
+    ) -> CollisionBoundary:
+        """Bisect the step from q along ``basis`` (n, 1) between q and a colliding α."""
+        robot, sigma = self.robot, self.sigma
+
+        def point(a: float) -> NDArray[np.float64] | None:
+            p = chart_point(self._memo, q, basis, np.array([a * sigma]), tol=self.tol)
+            ok = p.converged and p.distance <= self.epsilon
+            return p.q if ok and robot.within_limits(p.q, tol=0.0) else None
+
+        t0 = time.perf_counter()
+        hit = self.guard.boundary(point, alpha, q_hit, sigma)
+        self.times["projection"] += time.perf_counter() - t0
+        self.counts["projections"] += hit.projections
+        return hit
 
     def _trace(
         self, q0: NDArray[np.float64], t0: NDArray[np.float64], budget: int
@@ -161,6 +200,9 @@ class CurveBuilder:
     def add_seed(self, q: ArrayLike, *, residual: float | None = None) -> int:
         """Trace the curve through a seed on the manifold; returns the points added."""
         q0 = self.robot.wrap(np.asarray(q, dtype=float))
+        if not self.guard.free(q0):
+            self.counts["seed_collisions"] += 1
+            return 0
         ts = tangent_space(self.task, q0)
         if ts.basis is None:
             self.counts["singular"] += 1
@@ -283,6 +325,7 @@ class CurveBuilder:
             "complete": not self.truncated and self.cuts.counts["floor"] == 0,
             **self.counts,
             **self.cuts.info(),
+            **self.guard.info(),
             "seconds_projection": round(self.times["projection"], 6),
             "seconds_tangent": round(self.times["tangent"], 6),
             "seconds_search": round(self.times["search"], 6),

@@ -3,7 +3,7 @@
 Both builders (:class:`~smm_pin.atlas.atlas.AtlasBuilder`, r ≥ 2, and
 :class:`~smm_pin.atlas.curve.CurveBuilder`, r = 1) shrink a failed step by β,
 down to the floor α_min (default :data:`DEFAULT_ALPHA_MIN`), before they cut
-a chart. A cut has one of three causes:
+a chart. A cut has one of four causes:
 
 - ``limit``: a step left the joint box (condition C3): the step shrinks at
   once to the fraction that stays inside, and on down to the limit floor
@@ -11,8 +11,15 @@ a chart. A cut has one of three causes:
   :class:`~smm_pin.atlas.atlas.AtlasBuilder` only), then the chart is cut at
   the limit's linear estimate;
 - ``singular``: a step landed where the task Jacobian lost rank;
+- ``collision``: a step landed in collision (the robot's collision model,
+  :mod:`smm_pin.atlas.collide`): the boundary is located by bisection along the
+  step to the collision resolution, the step shrinks to just inside it and on
+  down to the limit floor, then the chart is cut at the boundary's free side;
+  each cut is logged with the closest pair (``info["collision_cuts"]``, the
+  first :data:`MAX_REPORTED_CUTS` with their free and colliding
+  configurations; ``info["collision_cut_pairs"]`` counts all by pair);
 - ``floor``: every step down to α_min σ failed Newton, C1 or C2 without
-  meeting a limit or a singularity. The manifold may go on there (a bend too
+  meeting a limit, a collision or a singularity. The manifold may go on there (a bend too
   sharp for the floor), so each such cut is a *warning*, reported with the
   chart centre and the direction in ``info["warnings"]`` and
   ``info["floor_cuts"]``.
@@ -20,14 +27,19 @@ a chart. A cut has one of three causes:
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from .collide import CollisionBoundary
 
 __all__ = ["CUT_CAUSES", "CutLog", "DEFAULT_ALPHA_MIN", "MAX_REPORTED_CUTS"]
 
 #: Default floor of the step fraction α (a step is never shorter than α_min σ).
 DEFAULT_ALPHA_MIN = 0.01
 #: Causes of a chart cut, in the order they are reported.
-CUT_CAUSES = ("limit", "singular", "floor")
+CUT_CAUSES = ("limit", "collision", "singular", "floor")
 #: Floor cuts reported with their configuration (all are counted).
 MAX_REPORTED_CUTS = 20
 
@@ -45,16 +57,41 @@ class CutLog:
         self.sigma = float(sigma)
         self.counts = dict.fromkeys(CUT_CAUSES, 0)
         self.floor: list[dict] = []
+        self.collision: list[dict] = []
+        self.pairs: dict[str, int] = {}
 
-    def add(self, cause: str, q: NDArray, direction: NDArray) -> None:
+    def add(
+        self,
+        cause: str,
+        q: NDArray,
+        direction: NDArray,
+        *,
+        boundary: CollisionBoundary | None = None,
+    ) -> None:
         """Record one cut.
 
         Args:
             cause: one of :data:`CUT_CAUSES`.
             q: the centre of the chart that was cut (n,) [rad / m].
             direction: the unit step direction that failed, in joint space (n,).
+            boundary: for ``collision``: where the step met the collision.
         """
         self.counts[cause] += 1
+        if cause == "collision" and boundary is not None:
+            name = "–".join(boundary.pair)
+            self.pairs[name] = self.pairs.get(name, 0) + 1
+            if len(self.collision) < MAX_REPORTED_CUTS:
+                free = q if boundary.q_free is None else boundary.q_free
+                self.collision.append(
+                    {
+                        "configuration": [round(float(v), 9) for v in q],
+                        "direction": [round(float(v), 6) for v in direction],
+                        "pair": list(boundary.pair),
+                        "distance": round(boundary.distance, 9),
+                        "free": [float(v) for v in free],
+                        "colliding": [float(v) for v in boundary.q_hit],
+                    }
+                )
         if cause == "floor" and len(self.floor) < MAX_REPORTED_CUTS:
             self.floor.append(
                 {
@@ -67,7 +104,11 @@ class CutLog:
         """The JSON-ready fields of the cuts.
 
         Returns:
-            ``cuts_at_limit``, ``cuts_at_singularity``, ``cuts_at_floor``,
+            ``cuts_at_limit``, ``cuts_at_collision``, ``collision_cuts`` (≤
+            :data:`MAX_REPORTED_CUTS`: chart centre, direction, closest pair and its
+            distance [m], the free and the colliding configuration either side of
+            the boundary), ``collision_cut_pairs`` (cuts per pair ``a–b``),
+            ``cuts_at_singularity``, ``cuts_at_floor``,
             ``floor_cuts`` (≤ :data:`MAX_REPORTED_CUTS`, configuration and
             direction) and ``warnings`` (one line per floor cut reported).
         """
@@ -81,6 +122,9 @@ class CutLog:
             warnings.append(f"… and {n - len(self.floor)} more cuts at the step floor")
         return {
             "cuts_at_limit": self.counts["limit"],
+            "cuts_at_collision": self.counts["collision"],
+            "collision_cuts": list(self.collision),
+            "collision_cut_pairs": dict(sorted(self.pairs.items())),
             "cuts_at_singularity": self.counts["singular"],
             "cuts_at_floor": n,
             "floor_cuts": list(self.floor),

@@ -9,6 +9,11 @@
   :func:`smm_pin.batch_kinematics.newton_project`, for position, pose and axis
   tasks) from uniform random starts in the joint box, kept when they converge
   inside the limits (clamped as above) away from singularities.
+
+With a collision model on the robot (``robot.collisions``), a seed in collision
+is rejected like one outside the limits: :func:`project_seed` raises (naming
+the closest pair), :func:`first_good_seed` skips it, :func:`random_seeds`
+drops it.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from ..exceptions import InvalidParameter, SingularConfiguration, SmmError
 from ..newton import project
 from ..tasks import AxisTask, PoseTask, PositionTask, Task
 from .chart import tangent_space
+from .collide import CollisionGuard
 
 __all__ = [
     "CLAMPED_TOL",
@@ -93,8 +99,8 @@ def project_seed(task: Task, q: ArrayLike, *, tol: float = 1e-12) -> tuple[NDArr
         The projected seed (n,) and its task error.
 
     Raises:
-        InvalidParameter: wrong shape, Newton failed, or more than
-            :data:`LIMIT_CLAMP` outside the joint limits.
+        InvalidParameter: wrong shape, Newton failed, more than
+            :data:`LIMIT_CLAMP` outside the joint limits, or in collision.
         SingularConfiguration: the Jacobian has rank < m there.
     """
     robot = task.robot
@@ -114,6 +120,14 @@ def project_seed(task: Task, q: ArrayLike, *, tol: float = 1e-12) -> tuple[NDArr
     ts = tangent_space(task, q_on)
     if ts.singular:
         raise SingularConfiguration(ts.rank, task.dim, "the seed", ts.rtol)
+    guard = CollisionGuard(robot)
+    if not guard.free(q_on):
+        raise InvalidParameter(
+            "seed configuration",
+            [round(float(v), 6) for v in arr],
+            f"a configuration whose projection onto the manifold is collision-free; "
+            f"here: {guard.describe(q_on)}",
+        )
     return q_on, err
 
 
@@ -153,7 +167,8 @@ def random_seeds(
         tol: Newton tolerance.
 
     Returns:
-        ``(q, error)`` pairs, on the manifold, inside limits, not singular.
+        ``(q, error)`` pairs, on the manifold, inside limits, not singular, and
+        collision-free when the robot has a collision model.
     """
     from ..batch_kinematics import BatchTask, newton_project
 
@@ -178,4 +193,8 @@ def random_seeds(
         if isinstance(settled, str) or tangent_space(task, settled[0]).singular:
             continue
         out.append(settled)
+    guard = CollisionGuard(robot)
+    if guard.active and out:
+        free = guard.free_mask(np.array([q for q, _ in out]))
+        out = [s for s, ok in zip(out, free, strict=True) if ok]
     return out

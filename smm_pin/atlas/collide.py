@@ -1,0 +1,192 @@
+"""Collision boundaries for continuation: where a step leaves free space.
+
+With a collision model on the robot (``robot.collisions``,
+:class:`smm_pin.collision.CollisionModel`), a configuration in collision is not
+on the feasible manifold. The builders (:class:`~smm_pin.atlas.atlas.AtlasBuilder`,
+:class:`~smm_pin.atlas.curve.CurveBuilder`) treat it as they treat a joint limit:
+
+- a candidate chart centre is checked last, once it has passed Newton, C1, C2,
+  the limits and the rank test (only points that would become charts are
+  checked, each once);
+- a colliding candidate at step fraction α starts a bisection of the step
+  between the chart centre (free, α = 0) and α: each midpoint is projected
+  onto the manifold (φ_c) and checked, until the free and the colliding step
+  fractions are at most :data:`COLLISION_RESOLUTION` [rad] of tangent length
+  apart (so the collision boundary is located along the manifold to that
+  resolution: the arc is at most resolution / cos θ);
+- the step then shrinks to 0.95 of the free fraction (a chart just inside the
+  boundary), and a direction that cannot advance is cut at the free fraction,
+  logged with cause ``collision`` and the closest pair
+  (:class:`~smm_pin.atlas.cuts.CutLog`).
+
+A midpoint where Newton fails or that leaves the joint limits counts as
+blocked (the bisection moves toward the centre), so the free side is always a
+verified free configuration.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..exceptions import InvalidParameter
+
+__all__ = [
+    "COLLISION_RESOLUTION",
+    "CollisionBoundary",
+    "CollisionGuard",
+    "check_resolution",
+    "record_collisions",
+]
+
+#: Default resolution of the collision boundary along a step [rad of tangent length].
+COLLISION_RESOLUTION = 1e-3
+
+
+def check_resolution(value: float) -> float:
+    """Validate a collision resolution [rad]; returns it as a float.
+
+    Raises:
+        InvalidParameter: not a finite number in (0, 0.1].
+    """
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not (ok and math.isfinite(value) and 0.0 < value <= 0.1):
+        raise InvalidParameter("collision_resolution", value, "a length in (0, 0.1] [rad]")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class CollisionBoundary:
+    """Where a step meets a collision, located by bisection.
+
+    Attributes:
+        alpha_free: largest step fraction found free (0 = the chart centre).
+        alpha_hit: smallest step fraction found blocked (> ``alpha_free``).
+        q_free: the projected free configuration at ``alpha_free`` (n,) [rad / m],
+            or None when only the centre was found free.
+        q_hit: the colliding configuration nearest the boundary (n,) [rad / m].
+        pair: names of the closest pair at ``q_hit``.
+        distance: the signed distance of that pair at ``q_hit`` [m] (≤ clearance).
+        projections: projections spent by the bisection.
+    """
+
+    alpha_free: float
+    alpha_hit: float
+    q_free: NDArray[np.float64] | None
+    q_hit: NDArray[np.float64]
+    pair: tuple[str, str]
+    distance: float
+    projections: int
+
+
+class CollisionGuard:
+    """The robot's collision model as the builders use it.
+
+    Args:
+        robot: the robot; ``robot.collisions`` None turns every check off.
+        resolution: bisection resolution [rad] (:data:`COLLISION_RESOLUTION`).
+
+    Attributes:
+        model: the collision model, or None.
+        active: True when there is a model to check.
+        checks: configurations checked so far.
+    """
+
+    def __init__(self, robot, resolution: float = COLLISION_RESOLUTION) -> None:
+        self.model = getattr(robot, "collisions", None)
+        self.active = self.model is not None
+        self.resolution = check_resolution(resolution)
+        self.checks = 0
+
+    def info(self) -> dict:
+        """``collision_checks`` and, with a model, ``collision_resolution`` [rad]."""
+        out: dict = {"collision_checks": self.checks}
+        if self.active:
+            out["collision_resolution"] = self.resolution
+        return out
+
+    def free(self, q: NDArray[np.float64]) -> bool:
+        """True when q (n,) is collision-free (always True without a model)."""
+        if not self.active:
+            return True
+        self.checks += 1
+        return bool(self.model.is_free(q))
+
+    def free_mask(self, q: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Per row of q (M, n): collision-free (all True without a model)."""
+        q = np.asarray(q, dtype=float).reshape(-1, q.shape[-1])
+        if not self.active or q.shape[0] == 0:
+            return np.ones(q.shape[0], dtype=bool)
+        self.checks += q.shape[0]
+        return np.asarray(self.model.is_free(q), dtype=bool).reshape(-1)
+
+    def closest(self, q: NDArray[np.float64]) -> tuple[tuple[str, str], float]:
+        """The closest pair at q (n,) and its signed distance [m]."""
+        d, k = self.model.distance(np.asarray(q, dtype=float)[None, :])
+        pair = self.model.pair_names[int(np.asarray(k).reshape(-1)[0])]
+        return (str(pair[0]), str(pair[1])), float(np.asarray(d).reshape(-1)[0])
+
+    def describe(self, q: NDArray[np.float64]) -> str:
+        """``in collision (pair a–b, distance d m)`` for a colliding q (n,)."""
+        pair, dist = self.closest(q)
+        return f"in collision (closest pair {pair[0]}–{pair[1]}, distance {dist:.3g} m)"
+
+    def boundary(
+        self,
+        point: Callable[[float], NDArray[np.float64] | None],
+        alpha_hit: float,
+        q_hit: NDArray[np.float64],
+        sigma: float,
+    ) -> CollisionBoundary:
+        """Bisect a step between the free centre (α = 0) and a colliding α.
+
+        Args:
+            point: α ↦ the projected configuration φ_c(α σ u), or None when Newton
+                fails or it leaves the joint limits (counted as blocked).
+            alpha_hit: the colliding step fraction.
+            q_hit: the colliding configuration at ``alpha_hit`` (n,).
+            sigma: the chart radius σ [rad] (α σ is the tangent length).
+
+        Returns:
+            The :class:`CollisionBoundary`: ``alpha_hit − alpha_free`` ≤ resolution / σ.
+        """
+        lo, hi = 0.0, float(alpha_hit)
+        q_lo = None
+        spent = 0
+        while (hi - lo) * sigma > self.resolution:
+            mid = 0.5 * (lo + hi)
+            q = point(mid)
+            spent += 1
+            if q is not None and self.free(q):
+                lo, q_lo = mid, q
+            else:
+                hi = mid
+                if q is not None:
+                    q_hit = q
+        pair, dist = self.closest(q_hit)
+        return CollisionBoundary(lo, hi, q_lo, q_hit, pair, dist, spent)
+
+
+def record_collisions(result, robot) -> None:
+    """Record per point clearance [m] and closest pair in ``result`` (in place).
+
+    Sets ``arrays["clearance"]`` (P,) float64, ``arrays["closest_pair"]`` (P,)
+    int64 (index into ``info["collision_pairs"]``), ``info["collision_pairs"]``
+    and ``info["collisions"]`` (the model's ``to_dict()``); nothing without a model.
+    """
+    model = getattr(robot, "collisions", None)
+    if model is None:
+        return
+    q = np.asarray(result.q, dtype=float).reshape(-1, robot.nq)
+    if q.shape[0]:
+        d, k = model.distance(q)
+    else:
+        d, k = np.zeros(0), np.zeros(0, dtype=np.int64)
+    result.arrays["clearance"] = np.asarray(d, dtype=np.float64).reshape(-1)
+    result.arrays["closest_pair"] = np.asarray(k, dtype=np.int64).reshape(-1)
+    result.info["collision_pairs"] = [[str(a), str(b)] for a, b in model.pair_names]
+    result.info["collisions"] = model.to_dict()
