@@ -14,6 +14,13 @@ The atlas components are matched back to the finder's
 (:func:`smm_pin.matching.match_components`); coverage figures and every
 disagreement are reported in ``info`` (``finder_coverage``,
 ``disagreements``), never hidden, and ``complete`` is false unless they agree.
+
+With a collision model on the robot (``robot.collisions``) everything stays in
+free space: the finder drops colliding configurations (the sweep) or cells
+(the CA), only its free points are seeds and points to cover, charts are cut
+at collision boundaries (:mod:`smm_pin.atlas.collide`), so a component that a
+collision cuts comes out as the pieces on either side; the result records the
+clearance and closest pair of every point.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ import time
 
 from numpy.typing import NDArray
 
+from .atlas.collide import COLLISION_RESOLUTION
 from .atlas.cuts import DEFAULT_ALPHA_MIN
 from .exceptions import InvalidParameter, InvalidTarget
 from .manifold import ManifoldSet
@@ -134,6 +142,7 @@ def hybrid(
     alpha_min: float = DEFAULT_ALPHA_MIN,
     max_charts: int = 100_000,
     progress: bool = False,
+    collision_resolution: float = COLLISION_RESOLUTION,
 ) -> ManifoldSet:
     """Find every component with a complete method, then cover each with an atlas.
 
@@ -156,6 +165,8 @@ def hybrid(
         alpha_min: atlas step floor α_min (see :mod:`smm_pin.atlas.cuts`).
         max_charts: chart budget over all components.
         progress: progress bar on stderr (finder).
+        collision_resolution: with a collision model on the robot, how closely a
+            chart cut at a collision boundary is located along the step [rad].
 
     Returns:
         A :class:`ManifoldSet` with method ``hybrid``: the atlases' chart centres
@@ -178,6 +189,7 @@ def hybrid(
         beta=beta,
         alpha_min=alpha_min,
         max_charts=max_charts,
+        collision_resolution=collision_resolution,
     )
     info = dict(atlas.info)
     issues = list(info.pop("disagreements", []))
@@ -214,6 +226,7 @@ def hybrid(
             "beta": beta,
             "alpha_min": alpha_min,
             "max_charts": max_charts,
+            "collision_resolution": collision_resolution,
         },
         seconds=seconds,
         max_residual=atlas.max_residual,

@@ -15,7 +15,7 @@ from ..tasks import Task
 from ..unseen import DEFAULT_UNSEEN_BOUND
 from ..validation import check_int, check_vector
 from .atlas import AtlasBuilder
-from .collide import COLLISION_RESOLUTION
+from .collide import COLLISION_RESOLUTION, record_collisions
 from .cover import cover_components
 from .curve import CurveBuilder
 from .cuts import DEFAULT_ALPHA_MIN
@@ -137,13 +137,20 @@ def build_atlas(
             extra = {"cpu_seconds": round(time.process_time() - c0, 6), "empty_reason": reason}
             extra["complete"] = False
             seconds = time.perf_counter() - t0
-            return builder.result(params=out_params, seconds=seconds, extra_info=extra)
+            empty = builder.result(params=out_params, seconds=seconds, extra_info=extra)
+            record_collisions(empty, task.robot)
+            return empty
         q0, err = found[0]
     builder.add_seed(q0, residual=err)
-    seconds = time.perf_counter() - t0
     out_params = {**params, "seed": [float(v) for v in q0], "all_components": False}
-    cpu = {"cpu_seconds": round(time.process_time() - c0, 6)}
-    return builder.result(params=out_params, seconds=seconds, extra_info=cpu)
+    result = builder.result(params=out_params, seconds=0.0, extra_info={})
+    record_collisions(result, task.robot)
+    result.seconds = time.perf_counter() - t0
+    result.info["cpu_seconds"] = round(time.process_time() - c0, 6)
+    result.info["charts_per_second"] = (
+        round(result.info["charts"] / result.seconds, 1) if result.seconds > 0 else None
+    )
+    return result
 
 
 def _random_seeding(builder, task, rng, *, starts, max_starts, bound, tol) -> dict:
@@ -347,6 +354,7 @@ def all_components(
     info["cpu_seconds"] = round(time.process_time() - c0, 6)
     if result.points == 0:
         info["empty_reason"] = _empty_reason(task, seeding, info)
+    record_collisions(result, task.robot)
     result.seconds = time.perf_counter() - t0
     info["charts_per_second"] = (
         round(info["charts"] / result.seconds, 1) if result.seconds > 0 else None

@@ -21,12 +21,14 @@ from .common import (
 #: Defaults and choices of the atlas options, kept here so that building the parser
 #: imports neither the atlas nor SciPy (a test checks they equal the library's:
 #: ``smm_pin.atlas.build.SEEDINGS`` / ``DEFAULT_CA_CELL``, ``smm_pin.atlas.cuts.
-#: DEFAULT_ALPHA_MIN``, ``smm_pin.hybrid.FINDERS``, ``smm_pin.unseen.DEFAULT_UNSEEN_BOUND``).
+#: DEFAULT_ALPHA_MIN``, ``smm_pin.hybrid.FINDERS``, ``smm_pin.unseen.DEFAULT_UNSEEN_BOUND``,
+#: ``smm_pin.atlas.collide.COLLISION_RESOLUTION``).
 SEEDINGS = ("finder", "random")
 DEFAULT_CA_CELL = 0.2
 DEFAULT_ALPHA_MIN = 0.01
 FINDERS = ("auto", "sweep", "ca")
 DEFAULT_UNSEEN_BOUND = 0.01
+DEFAULT_COLLISION_RESOLUTION = 1e-3
 
 
 def add_chart_args(p: argparse.ArgumentParser) -> None:
@@ -44,10 +46,27 @@ def add_chart_args(p: argparse.ArgumentParser) -> None:
         help=f"step floor: smallest step fraction α before a cut (default {DEFAULT_ALPHA_MIN})",
     )
     p.add_argument("--max-charts", type=positive_int, default=100_000, help="stop after K charts")
+    p.add_argument(
+        "--collision-resolution",
+        type=positive_float,
+        default=DEFAULT_COLLISION_RESOLUTION,
+        metavar="RAD",
+        help="with collisions (--scene, self-collision): how closely a chart cut at a "
+        f"collision boundary is located along the step [rad] (default "
+        f"{DEFAULT_COLLISION_RESOLUTION:g})",
+    )
 
 
 #: The options :func:`add_chart_args` adds, as keyword names of the atlas functions.
-CHART_OPTIONS = ("sigma", "epsilon", "theta", "beta", "alpha_min", "max_charts")
+CHART_OPTIONS = (
+    "sigma",
+    "epsilon",
+    "theta",
+    "beta",
+    "alpha_min",
+    "max_charts",
+    "collision_resolution",
+)
 
 
 def chart_options(args: argparse.Namespace) -> dict:
@@ -74,6 +93,13 @@ def completeness_lines(s: dict) -> list[str]:
             f"seeding: {s['starts_tried']} random starts, hits per component "
             f"{s['component_hits']}, unseen mass {s['unseen_mass']:.3g} "
             f"(bound {s['unseen_bound']:g}, met: {s['unseen_bound_met']})"
+        )
+    if s.get("collisions") is not None and "cuts_at_collision" in s:
+        pairs = ", ".join(f"{k} ×{v}" for k, v in (s.get("collision_cut_pairs") or {}).items())
+        lines.append(
+            f"collisions: {s['cuts_at_collision']} charts cut at a collision boundary"
+            + (f" ({pairs})" if pairs else "")
+            + f"; {s.get('finder_points_colliding', 0)} finder points in collision skipped"
         )
     if any(s.get("component_singular") or []):
         flags = s["component_singular"]
