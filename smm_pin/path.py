@@ -47,7 +47,8 @@ from scipy.sparse import coo_matrix, csr_matrix, diags
 from scipy.sparse.csgraph import dijkstra
 
 from .angles import wrapped_delta
-from .atlas.collide import CollisionGuard, record_collisions
+from .atlas.collide import CollisionGuard
+from .collision.record import record_collisions
 from .exceptions import InvalidParameter, PathNotFound
 from .manifold import ManifoldSet
 from .neighbors import WrappedKDTree

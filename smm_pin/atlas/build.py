@@ -9,13 +9,14 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..collision.record import record_collisions
 from ..exceptions import InvalidParameter
 from ..manifold import ManifoldSet
 from ..tasks import Task
 from ..unseen import DEFAULT_UNSEEN_BOUND
 from ..validation import check_int, check_vector
 from .atlas import AtlasBuilder
-from .collide import COLLISION_RESOLUTION, record_collisions
+from .collide import COLLISION_RESOLUTION
 from .cover import cover_components
 from .curve import CurveBuilder
 from .cuts import DEFAULT_ALPHA_MIN

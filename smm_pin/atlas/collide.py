@@ -40,7 +40,6 @@ __all__ = [
     "CollisionBoundary",
     "CollisionGuard",
     "check_resolution",
-    "record_collisions",
 ]
 
 #: Default resolution of the collision boundary along a step [rad of tangent length].
@@ -169,24 +168,3 @@ class CollisionGuard:
                     q_hit = q
         pair, dist = self.closest(q_hit)
         return CollisionBoundary(lo, hi, q_lo, q_hit, pair, dist, spent)
-
-
-def record_collisions(result, robot) -> None:
-    """Record per point clearance [m] and closest pair in ``result`` (in place).
-
-    Sets ``arrays["clearance"]`` (P,) float64, ``arrays["closest_pair"]`` (P,)
-    int64 (index into ``info["collision_pairs"]``), ``info["collision_pairs"]``
-    and ``info["collisions"]`` (the model's ``to_dict()``); nothing without a model.
-    """
-    model = getattr(robot, "collisions", None)
-    if model is None:
-        return
-    q = np.asarray(result.q, dtype=float).reshape(-1, robot.nq)
-    if q.shape[0]:
-        d, k = model.distance(q)
-    else:
-        d, k = np.zeros(0), np.zeros(0, dtype=np.int64)
-    result.arrays["clearance"] = np.asarray(d, dtype=np.float64).reshape(-1)
-    result.arrays["closest_pair"] = np.asarray(k, dtype=np.int64).reshape(-1)
-    result.info["collision_pairs"] = [[str(a), str(b)] for a, b in model.pair_names]
-    result.info["collisions"] = model.to_dict()
