@@ -196,6 +196,8 @@ def test_panda_self_collision_splits_a_pose_curve(panda):
     task = smm_pin.PoseTask(robot, panda.frame_placement(q))
     res = all_components(task)
     assert res.n_components == n_free
+    # the finder (CA, colliding cells empty) and the atlas agree on the split
+    assert res.info["complete"] and res.info["disagreements"] == [], res.info["disagreements"]
     assert res.info["open_curves"] >= 2 and res.info["cuts_at_collision"] >= 2
     check_free(res, task, checker)
     check_collision_cuts(res, checker)
@@ -230,6 +232,9 @@ def test_dh5_obstacle_splits_both_manifolds():
     task = smm_pin.PositionTask(robot, DH5_TARGET)
     res = all_components(task, sweep_n=100)
     assert res.n_components == 4
+    # the finder (sweep, colliding solutions dropped) and the atlas agree
+    assert res.info["complete"] and res.info["disagreements"] == [], res.info["disagreements"]
+    assert res.info["finder_components"] == 4
     check_free(res, task, checker)
     check_collision_cuts(res, checker)
     d, _ = WrappedKDTree(res.q, robot.periodic).query(free_pts)

@@ -15,6 +15,11 @@
   them, every CA point checked (until issue 10: 200 random starts, no finder).
 - ``atlas-panda-axis-random``: the same from random starts only (the old
   seeding, with the step floor of issue 10).
+- ``hybrid-panda-axis``: the hybrid method, every component, default
+  parameters (CA finder, h = 0.1 rad), collision-free: the baseline of the next;
+- ``hybrid-panda-axis-table``: the same with collisions: self-collision (the
+  Panda's SRDF pairs) and one table box (:data:`PANDA_TABLE`). Issue 12's
+  target: median ≤ 5× ``hybrid-panda-axis`` in the same run.
 
 Each reports charts, charts per second and the time split (projection,
 tangent spaces, neighbour search, clipping).
@@ -25,10 +30,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..bench import benchmark
+from ..exceptions import InvalidParameter
 
 __all__ = [
     "DH5_LARGEST_SEED",
     "PANDA_READY",
+    "PANDA_TABLE",
     "PAPER_TARGET",
     "panda_axis_task",
 ]
@@ -50,12 +57,33 @@ DH5_LARGEST_SEED = (
 PANDA_READY = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 
 
-def panda_axis_task():
-    """Axis task of the panda: the tool-centre point and tool z axis at :data:`PANDA_READY`."""
+#: The table of the collision cases, as a scene entry: a box in front of the Panda,
+#: x ∈ [0.2, 1.0] m, y ∈ [−0.6, 0.6] m, z ∈ [−0.3, 0.3] m (its top 0.3 m above the base).
+PANDA_TABLE = {
+    "name": "table",
+    "shape": "box",
+    "size": [0.8, 1.2, 0.6],
+    "pose": [0.6, 0.0, 0.0, 0.0, 0.0, 0.0],
+}
+
+
+def panda_axis_task(*, table: bool = False):
+    """Axis task of the panda: the tool-centre point and tool z axis at :data:`PANDA_READY`.
+
+    Args:
+        table: with collisions: self-collision and the :data:`PANDA_TABLE` box.
+    """
     from ..robot import load_robot
     from ..tasks import AxisTask
 
-    robot = load_robot("panda")
+    if not isinstance(table, bool):
+        raise InvalidParameter("table", table, "True or False")
+    if table:
+        from ..collision import scene_from_dict
+
+        robot = load_robot("panda", scene=scene_from_dict({"obstacles": [PANDA_TABLE]}))
+    else:
+        robot = load_robot("panda")
     placement = robot.frame_placement(np.array(PANDA_READY))
     target = np.concatenate([placement.translation, placement.rotation[:, 2]])
     return AxisTask(robot, target)
@@ -144,3 +172,48 @@ def _panda_random():
 )
 def _panda_all():
     return _case(panda_axis_task, True)
+
+
+def _hybrid_report(result) -> dict:
+    info = result.info
+    out = {
+        "charts": info["charts"],
+        "components": result.n_components,
+        "component_sizes": result.component_sizes,
+        "complete": info["complete"],
+        "finder_s": info["finder_seconds"],
+        "atlas_s": info["atlas_seconds"],
+        "finder_points": info["finder_points"],
+    }
+    for key in ("collision_checks", "cuts_at_collision", "min_clearance"):
+        if key in info:
+            out[key] = info[key]
+    return out
+
+
+def _hybrid_case(table: bool):
+    from ..hybrid import hybrid
+
+    task = panda_axis_task(table=table)
+
+    def work():
+        return hybrid(task)
+
+    work()  # warm-up: imports, the collision model's first calls
+    return work, _hybrid_report
+
+
+@benchmark(
+    "hybrid-panda-axis",
+    description="panda axis task, hybrid (CA h=0.1 finds, atlas covers), no collisions",
+)
+def _hybrid_panda():
+    return _hybrid_case(False)
+
+
+@benchmark(
+    "hybrid-panda-axis-table",
+    description="panda axis task, hybrid, self-collision + one table box (≤ 5× hybrid-panda-axis)",
+)
+def _hybrid_panda_table():
+    return _hybrid_case(True)
