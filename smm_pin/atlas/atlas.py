@@ -356,7 +356,12 @@ class AtlasBuilder:
         chart.boundary = True
         counts["boundary_cuts"] += 1
         cause = bound_cause if bound is not None else "singular" if singular else "floor"
-        self.cuts.add(cause, centre, basis @ u, boundary=hit if cause == "collision" else None)
+        self.cuts.add(
+            cause,
+            centre,
+            basis @ u,
+            boundary=guard.with_pair(hit) if cause == "collision" else None,
+        )
         times["clipping"] += perf() - t0
         return None
 

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -68,18 +68,20 @@ class CollisionBoundary:
         q_free: the projected free configuration at ``alpha_free`` (n,) [rad / m],
             or None when only the centre was found free.
         q_hit: the colliding configuration nearest the boundary (n,) [rad / m].
-        pair: names of the closest pair at ``q_hit``.
-        distance: the signed distance of that pair at ``q_hit`` [m] (≤ clearance).
         projections: projections spent by the bisection.
+        pair: names of the closest pair at ``q_hit`` (filled by
+            :meth:`CollisionGuard.with_pair` when the direction is cut; None before).
+        distance: the signed distance of that pair at ``q_hit`` [m] (≤ clearance),
+            or None before :meth:`CollisionGuard.with_pair`.
     """
 
     alpha_free: float
     alpha_hit: float
     q_free: NDArray[np.float64] | None
     q_hit: NDArray[np.float64]
-    pair: tuple[str, str]
-    distance: float
     projections: int
+    pair: tuple[str, str] | None = None
+    distance: float | None = None
 
 
 class CollisionGuard:
@@ -166,5 +168,13 @@ class CollisionGuard:
                 hi = mid
                 if q is not None:
                     q_hit = q
-        pair, dist = self.closest(q_hit)
-        return CollisionBoundary(lo, hi, q_lo, q_hit, pair, dist, spent)
+        return CollisionBoundary(lo, hi, q_lo, q_hit, spent)
+
+    def with_pair(self, boundary: CollisionBoundary) -> CollisionBoundary:
+        """The boundary with its closest pair and distance at ``q_hit`` (one distance query).
+
+        Asked only for a direction that is cut (a step that finds a chart inside the
+        boundary needs no pair), since a distance query costs several collision checks.
+        """
+        pair, dist = self.closest(boundary.q_hit)
+        return replace(boundary, pair=pair, distance=dist)

@@ -154,7 +154,9 @@ class CurveBuilder:
             return p.q, (t_new if dot > 0 else -t_new), p.error, last
         counts["boundary_cuts"] += 1
         cause = bound_cause if bound is not None else "singular" if singular else "floor"
-        self.cuts.add(cause, q, t, boundary=hit if cause == "collision" else None)
+        self.cuts.add(
+            cause, q, t, boundary=self.guard.with_pair(hit) if cause == "collision" else None
+        )
         d = last if bound is None else min(last, bound)
         return None, None, 0.0, min(max(d, self.alpha_min), self.beta)
 

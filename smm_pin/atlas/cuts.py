@@ -77,7 +77,7 @@ class CutLog:
             boundary: for ``collision``: where the step met the collision.
         """
         self.counts[cause] += 1
-        if cause == "collision" and boundary is not None:
+        if cause == "collision" and boundary is not None and boundary.pair is not None:
             name = "–".join(boundary.pair)
             self.pairs[name] = self.pairs.get(name, 0) + 1
             if len(self.collision) < MAX_REPORTED_CUTS:

@@ -1,0 +1,127 @@
+"""Hybrid with collisions vs without, interleaved, with the time spent in the checker.
+
+Usage::
+
+    python benchmarks/bench_collision_hybrid.py [--repeat 5] [--json]
+
+Runs the ``smm bench`` cases ``hybrid-panda-axis`` (no collisions) and
+``hybrid-panda-axis-table`` (self-collision + the table box,
+:data:`smm_pin.atlas.bench.PANDA_TABLE`) alternately, ``repeat`` times each, so
+both see the same machine load, and reports per case the median wall time, the
+median finder and atlas times, and — for the collision case — the median time
+spent in :meth:`CollisionModel.is_free` and :meth:`CollisionModel.distance`
+(the per-point clearance record) inside the finder and inside the atlas, and the
+ratio of the medians (issue 12's target: ≤ 5).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+from smm_pin.bench import cases, machine
+
+
+class CheckerClock:
+    """Wall time spent in ``CollisionModel.is_free`` / ``distance``, by stage."""
+
+    def __init__(self) -> None:
+        from smm_pin.collision import CollisionModel
+
+        self.seconds = {"is_free": 0.0, "distance": 0.0}
+        self.calls = {"is_free": 0, "distance": 0}
+        for name in ("is_free", "distance"):
+            orig = getattr(CollisionModel, name)
+
+            def timed(model, q, _orig=orig, _name=name):
+                t0 = time.perf_counter()
+                try:
+                    return _orig(model, q)
+                finally:
+                    self.seconds[_name] += time.perf_counter() - t0
+                    self.calls[_name] += 1
+
+            setattr(CollisionModel, name, timed)
+
+    def take(self) -> dict:
+        out = {f"{k}_s": round(v, 4) for k, v in self.seconds.items()}
+        out.update({f"{k}_calls": v for k, v in self.calls.items()})
+        self.seconds = dict.fromkeys(self.seconds, 0.0)
+        self.calls = dict.fromkeys(self.calls, 0)
+        return out
+
+
+def main() -> None:
+    """Run both cases interleaved and print the medians, the split and the ratio."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    from smm_pin import hybrid as hybrid_module
+
+    clock = CheckerClock()
+    # split the checker time into finder and atlas: time the finder call separately
+    finder_checks: list[dict] = []
+    orig_find = hybrid_module.find_components
+
+    def find(*a, **k):
+        clock.take()
+        found = orig_find(*a, **k)
+        finder_checks.append(clock.take())
+        return found
+
+    hybrid_module.find_components = find
+    names = ("hybrid-panda-axis", "hybrid-panda-axis-table")
+    all_cases = cases()
+    setups = {n: all_cases[n].setup() for n in names}  # includes one warm-up run each
+    rows: dict[str, list[dict]] = {n: [] for n in names}
+    for _ in range(args.repeat):
+        for n in names:
+            work, report = setups[n]
+            finder_checks.clear()
+            clock.take()
+            t0 = time.perf_counter()
+            result = work()
+            seconds = time.perf_counter() - t0
+            atlas_checks = clock.take()
+            row = {"seconds": seconds, **report(result)}
+            if n.endswith("table"):
+                row["finder_checker"] = finder_checks[-1]
+                row["atlas_checker"] = atlas_checks
+            rows[n].append(row)
+
+    def med(n: str, key: str, sub: str | None = None) -> float:
+        vals = [r[key][sub] if sub else r[key] for r in rows[n]]
+        return round(statistics.median(vals), 4)
+
+    out: dict = {"machine": machine(), "repeat": args.repeat, "cases": {}}
+    for n in names:
+        c = {
+            "median_s": med(n, "seconds"),
+            "finder_s": med(n, "finder_s"),
+            "atlas_s": med(n, "atlas_s"),
+            "charts": rows[n][-1]["charts"],
+            "components": rows[n][-1]["components"],
+            "complete": rows[n][-1]["complete"],
+        }
+        if n.endswith("table"):
+            for stage in ("finder_checker", "atlas_checker"):
+                c[stage] = {k: med(n, stage, k) for k in rows[n][-1][stage]}
+            c["cuts_at_collision"] = rows[n][-1]["cuts_at_collision"]
+        out["cases"][n] = c
+    base, coll = (out["cases"][n] for n in names)
+    out["ratio"] = round(coll["median_s"] / base["median_s"], 2)
+    out["atlas_ratio"] = round(coll["atlas_s"] / base["atlas_s"], 2)
+    if args.json:
+        print(json.dumps(out))
+        return
+    for n, c in out["cases"].items():
+        print(f"{n}: {json.dumps(c)}")
+    print(f"ratio (median, with / without collisions): {out['ratio']}")
+    print(f"atlas part ratio: {out['atlas_ratio']}")
+
+
+if __name__ == "__main__":
+    main()
