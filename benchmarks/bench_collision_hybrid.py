@@ -12,6 +12,13 @@ median finder and atlas times, and — for the collision case — the median tim
 spent in :meth:`CollisionModel.is_free` and :meth:`CollisionModel.distance`
 (the per-point clearance record) inside the finder and inside the atlas, and the
 ratio of the medians (issue 12's target: ≤ 5).
+
+``--finder-without-clearance`` adds a third, interleaved run of the collision
+case in which the finder (the CA) skips its per-point clearance record
+(:func:`smm_pin.collision.record.record_collisions`, a ``distance`` query per
+finder point) — a counterfactual: what the hybrid would cost if finders used
+inside it recorded no clearance (the atlas then checks the finder's points with
+``is_free``, batched, to pick the free ones).
 """
 
 from __future__ import annotations
@@ -58,7 +65,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--finder-without-clearance", action="store_true")
     args = ap.parse_args()
+    import smm_pin.collision.record as record
+
+    real_record = record.record_collisions
     from smm_pin import hybrid as hybrid_module
 
     clock = CheckerClock()
@@ -73,21 +84,27 @@ def main() -> None:
         return found
 
     hybrid_module.find_components = find
-    names = ("hybrid-panda-axis", "hybrid-panda-axis-table")
+    names: tuple[str, ...] = ("hybrid-panda-axis", "hybrid-panda-axis-table")
     all_cases = cases()
     setups = {n: all_cases[n].setup() for n in names}  # includes one warm-up run each
+    if args.finder_without_clearance:
+        names += ("hybrid-panda-axis-table-no-finder-clearance",)
+        setups[names[-1]] = setups["hybrid-panda-axis-table"]
     rows: dict[str, list[dict]] = {n: [] for n in names}
     for _ in range(args.repeat):
         for n in names:
             work, report = setups[n]
             finder_checks.clear()
+            # the CA imports record_collisions when it runs: the counterfactual patches it
+            skip = n.endswith("no-finder-clearance")
+            record.record_collisions = (lambda r, _robot: r) if skip else real_record
             clock.take()
             t0 = time.perf_counter()
             result = work()
             seconds = time.perf_counter() - t0
             atlas_checks = clock.take()
             row = {"seconds": seconds, **report(result)}
-            if n.endswith("table"):
+            if "table" in n:
                 row["finder_checker"] = finder_checks[-1]
                 row["atlas_checker"] = atlas_checks
             rows[n].append(row)
@@ -106,14 +123,17 @@ def main() -> None:
             "components": rows[n][-1]["components"],
             "complete": rows[n][-1]["complete"],
         }
-        if n.endswith("table"):
+        if "table" in n:
             for stage in ("finder_checker", "atlas_checker"):
                 c[stage] = {k: med(n, stage, k) for k in rows[n][-1][stage]}
             c["cuts_at_collision"] = rows[n][-1]["cuts_at_collision"]
         out["cases"][n] = c
-    base, coll = (out["cases"][n] for n in names)
+    base, coll = (out["cases"][n] for n in names[:2])
     out["ratio"] = round(coll["median_s"] / base["median_s"], 2)
     out["atlas_ratio"] = round(coll["atlas_s"] / base["atlas_s"], 2)
+    if args.finder_without_clearance:
+        alt = out["cases"][names[2]]
+        out["ratio_no_finder_clearance"] = round(alt["median_s"] / base["median_s"], 2)
     if args.json:
         print(json.dumps(out))
         return
@@ -121,6 +141,8 @@ def main() -> None:
         print(f"{n}: {json.dumps(c)}")
     print(f"ratio (median, with / without collisions): {out['ratio']}")
     print(f"atlas part ratio: {out['atlas_ratio']}")
+    if "ratio_no_finder_clearance" in out:
+        print(f"ratio without the finder's clearance record: {out['ratio_no_finder_clearance']}")
 
 
 if __name__ == "__main__":
