@@ -302,3 +302,39 @@ def test_collision_resolution_is_validated_and_reported(panda_table):
     from smm_pin.cli import atlas as cli_atlas
 
     assert cli_atlas.DEFAULT_COLLISION_RESOLUTION == COLLISION_RESOLUTION
+
+
+def test_atlas_and_path_cli_with_a_scene(tmp_path, capsys):
+    """``smm atlas --scene``: the pieces, cuts and clearance; ``smm path`` refuses a start in
+    collision with one line and exit 2 (the result file carries the collision model)."""
+    import json
+
+    from smm_pin.cli.main import main
+
+    yaml = tmp_path / "balls.yaml"
+    yaml.write_text(
+        "obstacles:\n"
+        + "".join(
+            f"  - {{name: {b['name']}, shape: sphere, radius: {b['radius']}, pose: {b['pose']}}}\n"
+            for b in DH5_BALLS
+        )
+    )
+    out = tmp_path / "a.npz"
+    target = [str(v) for v in DH5_TARGET]
+    args = ["atlas", "dh5", "--target", *target, "--all-components", "--scene", str(yaml)]
+    code = main([*args, "--no-self-collision", "--out", str(out), "--json"])
+    s = json.loads(capsys.readouterr().out)
+    assert code == 0 and s["components"] == 4 and s["complete"]
+    assert s["cuts_at_collision"] > 0 and s["min_clearance"] > 0
+    assert s["collision_resolution"] == COLLISION_RESOLUTION
+    loaded = smm_pin.ManifoldSet.load(out)
+    robot = loaded.load_robot()
+    assert (
+        robot.collisions is not None and not dh5_checker(robot, DH5_BALLS).collides(loaded.q).any()
+    )
+    # a configuration on the manifold, in collision with a ball
+    plain = build_atlas(smm_pin.PositionTask(smm_pin.load_robot("dh5"), DH5_TARGET), rng=0)
+    inside = plain.q[dh5_checker(robot, DH5_BALLS).collides(plain.q)][0]
+    code = main(["path", str(out), "--from", *[str(v) for v in inside]])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "collision" in err, err

@@ -57,7 +57,7 @@ from .chart import (
     tangent_from_jacobian,
     tangent_space,
 )
-from .collide import COLLISION_RESOLUTION, CollisionBoundary, CollisionGuard
+from .collide import COLLISION_RESOLUTION, CollisionGuard, step_boundary
 from .cuts import DEFAULT_ALPHA_MIN, CutLog
 from .polytope import ChartDomain, Polygon, make_domain
 
@@ -340,7 +340,7 @@ class AtlasBuilder:
             if guard.active and not guard.free(p.q):
                 counts["collision_failures"] += 1
                 if hit is None:  # locate the boundary once per direction
-                    hit = self._collision_boundary(c, u, alpha, p.q)
+                    hit = step_boundary(self, centre, basis, u, alpha, p.q)
                     if bound is None or hit.alpha_free < bound:
                         bound, bound_cause = hit.alpha_free, "collision"
                     alpha = min(alpha * beta, 0.95 * hit.alpha_free)
@@ -364,27 +364,6 @@ class AtlasBuilder:
         )
         times["clipping"] += perf() - t0
         return None
-
-    def _collision_boundary(
-        self, c: int, u: NDArray[np.float64], alpha: float, q_hit: NDArray[np.float64]
-    ) -> CollisionBoundary:
-        """Bisect the step of chart c along u between its centre and a colliding α."""
-        chart = self.charts[c]
-        centre, basis, sigma = chart.centre, chart.basis, self.sigma
-        robot, task = self.robot, self._memo
-
-        def point(a: float) -> NDArray[np.float64] | None:
-            p = project(
-                task, centre + basis @ ((a * sigma) * u), tol=self.tol, max_iter=_CHART_MAX_ITER
-            )
-            ok = p.converged and p.distance <= self.epsilon
-            return p.q if ok and robot.within_limits(p.q, tol=0.0) else None
-
-        t0 = time.perf_counter()
-        hit = self.guard.boundary(point, alpha, q_hit, sigma)
-        self.times["projection"] += time.perf_counter() - t0
-        self.counts["projections"] += hit.projections
-        return hit
 
     def _boundary_radius(self, last: float, bound: float | None) -> float:
         """Where a failed direction is cut [rad].

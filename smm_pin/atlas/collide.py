@@ -27,6 +27,7 @@ verified free configuration.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -40,6 +41,7 @@ __all__ = [
     "CollisionBoundary",
     "CollisionGuard",
     "check_resolution",
+    "step_boundary",
 ]
 
 #: Default resolution of the collision boundary along a step [rad of tangent length].
@@ -178,3 +180,47 @@ class CollisionGuard:
         """
         pair, dist = self.closest(boundary.q_hit)
         return replace(boundary, pair=pair, distance=dist)
+
+
+def step_boundary(
+    builder,
+    centre: NDArray[np.float64],
+    basis: NDArray[np.float64],
+    u: NDArray[np.float64],
+    alpha: float,
+    q_hit: NDArray[np.float64],
+) -> CollisionBoundary:
+    """Locate a collision along a builder's chart step q_c + Φ_c (α σ u), projected by φ_c.
+
+    A midpoint counts as free when Newton converges within ε of the tangent step
+    (C1: on the same sheet), inside the joint limits, and collision-free. The
+    projections are counted and timed in the builder's ``counts`` and ``times``.
+
+    Args:
+        builder: an :class:`~smm_pin.atlas.atlas.AtlasBuilder` or
+            :class:`~smm_pin.atlas.curve.CurveBuilder` (its task, σ, ε, tolerance
+            and :class:`CollisionGuard`).
+        centre: q_c (n,) [rad / m], free.
+        basis: Φ_c (n, r).
+        u: unit step direction in tangent coordinates (r,).
+        alpha: the colliding step fraction.
+        q_hit: the colliding configuration there (n,).
+
+    Returns:
+        The :class:`CollisionBoundary`.
+    """
+    from .chart import chart_point
+
+    task, robot, sigma = builder._memo, builder.robot, builder.sigma
+    epsilon, tol = builder.epsilon, builder.tol
+
+    def point(a: float) -> NDArray[np.float64] | None:
+        p = chart_point(task, centre, basis, (a * sigma) * u, tol=tol)
+        ok = p.converged and p.distance <= epsilon
+        return p.q if ok and robot.within_limits(p.q, tol=0.0) else None
+
+    t0 = time.perf_counter()
+    hit = builder.guard.boundary(point, alpha, q_hit, sigma)
+    builder.times["projection"] += time.perf_counter() - t0
+    builder.counts["projections"] += hit.projections
+    return hit

@@ -31,7 +31,7 @@ from ..manifold import ManifoldSet
 from ..tasks import Task
 from .atlas import COUNTERS, TIMERS, check_parameters, limit_fraction
 from .chart import MemoTask, chart_point, tangent_space
-from .collide import COLLISION_RESOLUTION, CollisionBoundary, CollisionGuard
+from .collide import COLLISION_RESOLUTION, CollisionGuard, step_boundary
 from .cuts import DEFAULT_ALPHA_MIN, CutLog
 from .index import ChartIndex
 
@@ -144,7 +144,7 @@ class CurveBuilder:
             if self.guard.active and not self.guard.free(p.q):
                 counts["collision_failures"] += 1
                 if hit is None:  # locate the boundary once per step
-                    hit = self._collision_boundary(q, basis, alpha, p.q)
+                    hit = step_boundary(self, q, basis, np.ones(1), alpha, p.q)
                     if bound is None or hit.alpha_free < bound:
                         bound, bound_cause = hit.alpha_free, "collision"
                     alpha = min(alpha * self.beta, 0.95 * hit.alpha_free)
@@ -159,23 +159,6 @@ class CurveBuilder:
         )
         d = last if bound is None else min(last, bound)
         return None, None, 0.0, min(max(d, self.alpha_min), self.beta)
-
-    def _collision_boundary(
-        self, q: NDArray[np.float64], basis: NDArray[np.float64], alpha: float, q_hit
-    ) -> CollisionBoundary:
-        """Bisect the step from q along ``basis`` (n, 1) between q and a colliding α."""
-        robot, sigma = self.robot, self.sigma
-
-        def point(a: float) -> NDArray[np.float64] | None:
-            p = chart_point(self._memo, q, basis, np.array([a * sigma]), tol=self.tol)
-            ok = p.converged and p.distance <= self.epsilon
-            return p.q if ok and robot.within_limits(p.q, tol=0.0) else None
-
-        t0 = time.perf_counter()
-        hit = self.guard.boundary(point, alpha, q_hit, sigma)
-        self.times["projection"] += time.perf_counter() - t0
-        self.counts["projections"] += hit.projections
-        return hit
 
     def _trace(
         self, q0: NDArray[np.float64], t0: NDArray[np.float64], budget: int
