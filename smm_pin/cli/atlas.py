@@ -100,6 +100,7 @@ def completeness_lines(s: dict) -> list[str]:
             f"collisions: {s['cuts_at_collision']} charts cut at a collision boundary"
             + (f" ({pairs})" if pairs else "")
             + f"; {s.get('finder_points_colliding', 0)} finder points in collision skipped"
+            + (f"; min clearance {s['min_clearance']:.3g} m" if s.get("min_clearance") else "")
         )
     if any(s.get("component_singular") or []):
         flags = s["component_singular"]
