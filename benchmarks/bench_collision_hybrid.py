@@ -7,7 +7,7 @@ Usage::
 Runs the ``smm bench`` cases ``hybrid-panda-axis`` (no collisions) and
 ``hybrid-panda-axis-table`` (self-collision + the table box,
 :data:`smm_pin.atlas.bench.PANDA_TABLE`) alternately, ``repeat`` times each, so
-both see the same machine load, and reports per case the median wall time, the
+both see the same machine load, and reports per case the median wall and CPU time, the
 median finder and atlas times, and — for the collision case — the median time
 spent in :meth:`CollisionModel.is_free` and :meth:`CollisionModel.distance`
 (the per-point clearance record) inside the finder and inside the atlas, and the
@@ -99,11 +99,11 @@ def main() -> None:
             skip = n.endswith("no-finder-clearance")
             record.record_collisions = (lambda r, _robot: r) if skip else real_record
             clock.take()
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             result = work()
-            seconds = time.perf_counter() - t0
+            seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
             atlas_checks = clock.take()
-            row = {"seconds": seconds, **report(result)}
+            row = {"seconds": seconds, "cpu": cpu, **report(result)}
             if "table" in n:
                 row["finder_checker"] = finder_checks[-1]
                 row["atlas_checker"] = atlas_checks
@@ -117,6 +117,7 @@ def main() -> None:
     for n in names:
         c = {
             "median_s": med(n, "seconds"),
+            "median_cpu_s": med(n, "cpu"),
             "finder_s": med(n, "finder_s"),
             "atlas_s": med(n, "atlas_s"),
             "charts": rows[n][-1]["charts"],
@@ -130,16 +131,18 @@ def main() -> None:
         out["cases"][n] = c
     base, coll = (out["cases"][n] for n in names[:2])
     out["ratio"] = round(coll["median_s"] / base["median_s"], 2)
+    out["cpu_ratio"] = round(coll["median_cpu_s"] / base["median_cpu_s"], 2)
     out["atlas_ratio"] = round(coll["atlas_s"] / base["atlas_s"], 2)
     if args.finder_without_clearance:
         alt = out["cases"][names[2]]
         out["ratio_no_finder_clearance"] = round(alt["median_s"] / base["median_s"], 2)
+        out["cpu_ratio_no_finder_clearance"] = round(alt["median_cpu_s"] / base["median_cpu_s"], 2)
     if args.json:
         print(json.dumps(out))
         return
     for n, c in out["cases"].items():
         print(f"{n}: {json.dumps(c)}")
-    print(f"ratio (median, with / without collisions): {out['ratio']}")
+    print(f"ratio (median, with / without collisions): {out['ratio']} (CPU: {out['cpu_ratio']})")
     print(f"atlas part ratio: {out['atlas_ratio']}")
     if "ratio_no_finder_clearance" in out:
         print(f"ratio without the finder's clearance record: {out['ratio_no_finder_clearance']}")

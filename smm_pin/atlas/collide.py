@@ -8,9 +8,11 @@ on the feasible manifold. The builders (:class:`~smm_pin.atlas.atlas.AtlasBuilde
 - a candidate chart centre is checked last, once it has passed Newton, C1, C2,
   the limits and the rank test (only points that would become charts are
   checked, each once);
-- a colliding candidate at step fraction α starts a bisection of the step
-  between the chart centre (free, α = 0) and α: each midpoint is projected
-  onto the manifold (φ_c) and checked, until the free and the colliding step
+- a colliding candidate at step fraction α starts a search of the step
+  between the chart centre (free, α = 0) and α (a bisection generalised to
+  :data:`SECTIONS` points per round, checked in one batched call): each point
+  is projected onto the manifold (φ_c) and checked, and the bracket shrinks to
+  the gap before the first blocked point, until the free and the colliding step
   fractions are at most :data:`COLLISION_RESOLUTION` [rad] of tangent length
   apart (so the collision boundary is located along the manifold to that
   resolution: the arc is at most resolution / cos θ);
@@ -19,9 +21,9 @@ on the feasible manifold. The builders (:class:`~smm_pin.atlas.atlas.AtlasBuilde
   logged with cause ``collision`` and the closest pair
   (:class:`~smm_pin.atlas.cuts.CutLog`).
 
-A midpoint where Newton fails or that leaves the joint limits counts as
-blocked (the bisection moves toward the centre), so the free side is always a
-verified free configuration.
+A point where Newton fails or that leaves the joint limits counts as blocked
+(the search moves toward the centre), so the free side is always a verified
+free configuration.
 """
 
 from __future__ import annotations
@@ -46,6 +48,12 @@ __all__ = [
 
 #: Default resolution of the collision boundary along a step [rad of tangent length].
 COLLISION_RESOLUTION = 1e-3
+#: Points projected and checked (in one batched call) per round of the boundary search.
+#: One batched check of up to ~32 configurations costs about one single check (the
+#: checker's per-call overhead dominates), so 8 points per round (3 rounds for σ = 0.3
+#: at 1e-3 rad) beat a bisection's 9 single checks: on the Panda axis task with the
+#: table, CPU time of the atlas part 7.6 s (bisection), 6.3 s (4), 5.5 s (8), medians of 3.
+SECTIONS = 8
 
 
 def check_resolution(value: float) -> float:
@@ -62,7 +70,7 @@ def check_resolution(value: float) -> float:
 
 @dataclass(frozen=True)
 class CollisionBoundary:
-    """Where a step meets a collision, located by bisection.
+    """Where a step meets a collision, located by :meth:`CollisionGuard.boundary`.
 
     Attributes:
         alpha_free: largest step fraction found free (0 = the chart centre).
@@ -70,7 +78,7 @@ class CollisionBoundary:
         q_free: the projected free configuration at ``alpha_free`` (n,) [rad / m],
             or None when only the centre was found free.
         q_hit: the colliding configuration nearest the boundary (n,) [rad / m].
-        projections: projections spent by the bisection.
+        projections: projections spent by the search.
         pair: names of the closest pair at ``q_hit`` (filled by
             :meth:`CollisionGuard.with_pair` when the direction is cut; None before).
         distance: the signed distance of that pair at ``q_hit`` [m] (≤ clearance),
@@ -91,7 +99,7 @@ class CollisionGuard:
 
     Args:
         robot: the robot; ``robot.collisions`` None turns every check off.
-        resolution: bisection resolution [rad] (:data:`COLLISION_RESOLUTION`).
+        resolution: boundary resolution [rad] (:data:`COLLISION_RESOLUTION`).
 
     Attributes:
         model: the collision model, or None.
@@ -145,7 +153,15 @@ class CollisionGuard:
         q_hit: NDArray[np.float64],
         sigma: float,
     ) -> CollisionBoundary:
-        """Bisect a step between the free centre (α = 0) and a colliding α.
+        """Locate the first collision along a step between the free centre (α = 0) and α_hit.
+
+        A search in rounds: each round projects :data:`SECTIONS` evenly spaced
+        points strictly inside the bracket [lo, hi] and checks them in one batched
+        call; the bracket becomes the gap before the first point that is blocked
+        (colliding, or Newton failed), until it is at most the resolution long.
+        Rounds of one batched call cost about as much as one single check, so this
+        takes ⌈log₉(α σ / resolution)⌉ calls (3 for σ = 0.3 at 1e-3) instead of a
+        bisection's ⌈log₂⌉ (9).
 
         Args:
             point: α ↦ the projected configuration φ_c(α σ u), or None when Newton
@@ -161,15 +177,20 @@ class CollisionGuard:
         q_lo = None
         spent = 0
         while (hi - lo) * sigma > self.resolution:
-            mid = 0.5 * (lo + hi)
-            q = point(mid)
-            spent += 1
-            if q is not None and self.free(q):
-                lo, q_lo = mid, q
-            else:
-                hi = mid
-                if q is not None:
-                    q_hit = q
+            fractions = lo + (hi - lo) * np.arange(1, SECTIONS + 1) / (SECTIONS + 1)
+            qs = [point(float(a)) for a in fractions]
+            spent += len(qs)
+            ok = [k for k, q in enumerate(qs) if q is not None]
+            free = np.zeros(len(qs), dtype=bool)
+            if ok:
+                free[ok] = self.free_mask(np.array([qs[k] for k in ok]))
+            first = int(np.argmin(free)) if not free.all() else len(qs)  # first blocked
+            if first > 0:
+                lo, q_lo = float(fractions[first - 1]), qs[first - 1]
+            if first < len(qs):
+                hi = float(fractions[first])
+                if qs[first] is not None:
+                    q_hit = qs[first]
         return CollisionBoundary(lo, hi, q_lo, q_hit, spent)
 
     def with_pair(self, boundary: CollisionBoundary) -> CollisionBoundary:
@@ -192,7 +213,7 @@ def step_boundary(
 ) -> CollisionBoundary:
     """Locate a collision along a builder's chart step q_c + Φ_c (α σ u), projected by φ_c.
 
-    A midpoint counts as free when Newton converges within ε of the tangent step
+    A point counts as free when Newton converges within ε of the tangent step
     (C1: on the same sheet), inside the joint limits, and collision-free. The
     projections are counted and timed in the builder's ``counts`` and ``times``.
 
