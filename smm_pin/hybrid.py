@@ -72,6 +72,7 @@ def find_components(
     ca_cell: float = 0.1,
     ca_seeds: int = 4096,
     progress: bool = False,
+    record_clearance: bool = False,
 ) -> ManifoldSet:
     """Every component of the task's manifold, by a complete method.
 
@@ -86,25 +87,40 @@ def find_components(
         ca_seeds: CA seed samples per round (the CA adds rounds until its
             unseen-mass bound holds).
         progress: progress bar on stderr.
+        record_clearance: with a collision model, record the clearance of every
+            finder point (one distance query each). False (default): the finder
+            only records that its points were checked free
+            (:func:`~smm_pin.collision.record.record_checked_free`); the hybrid
+            and the atlas need no more, and record the clearance of their own points.
 
     Returns:
         The finder's result.
     """
     if finder not in FINDERS:
         raise InvalidParameter("finder", finder, f"one of {', '.join(FINDERS)}")
+    if not isinstance(record_clearance, bool):
+        raise InvalidParameter("record_clearance", record_clearance, "True or False")
     fallback = None
     if finder in ("auto", "sweep") and (finder == "sweep" or sweep_applies(task)):
         from .sweep import sweep
 
         try:
-            return sweep(task, n=sweep_n, cluster="grid", progress=progress)
+            return sweep(
+                task,
+                n=sweep_n,
+                cluster="grid",
+                progress=progress,
+                record_clearance=record_clearance,
+            )
         except InvalidTarget as err:
             if finder == "sweep":
                 raise
             fallback = f"the sweep refused the target ({err}); the CA found the components"
     from .ca import cellular_automata
 
-    found = cellular_automata(task, cell=ca_cell, seeds=ca_seeds, progress=progress)
+    found = cellular_automata(
+        task, cell=ca_cell, seeds=ca_seeds, progress=progress, record_clearance=record_clearance
+    )
     if fallback:
         found.info["finder_fallback"] = fallback
     return found

@@ -219,13 +219,17 @@ def free_points(guard, found: ManifoldSet) -> NDArray[np.bool_]:
     """Per point of ``found``: collision-free under ``guard``'s model (all True without one).
 
     The finder's own verdicts are reused when it recorded them with the same
-    model (``arrays["clearance"]`` [m] and ``info["collisions"]``): free ⇔
-    clearance > the model's clearance margin. Otherwise every point is checked.
+    model (``info["collisions"]``): every point is free when it says so
+    (``info["points_free"]``, :func:`~smm_pin.collision.record.record_checked_free`),
+    else free ⇔ the recorded clearance (``arrays["clearance"]`` [m]) > the model's
+    clearance margin. Otherwise every point is checked (one batched call).
     """
     if not guard.active:
         return np.ones(found.points, dtype=bool)
     clearance = found.arrays.get("clearance")
     same = found.info.get("collisions") == guard.model.to_dict()
+    if same and found.info.get("points_free") is True:
+        return np.ones(found.points, dtype=bool)
     if same and clearance is not None and len(clearance) == found.points:
         return np.asarray(clearance, dtype=float) > guard.model.clearance
     return guard.free_mask(found.q)

@@ -191,6 +191,7 @@ def cellular_automata(
     max_rounds: int = 8,
     limit_share: float = 0.25,
     progress: bool = False,
+    record_clearance: bool = True,
 ) -> ManifoldSet:
     """Every self-motion manifold inside the joint box, by cellular-automaton grid search.
 
@@ -221,6 +222,11 @@ def cellular_automata(
             ``max_rounds · (1 + limit_share) · seeds``).
         limit_share: joint-limit face samples per round, as a fraction of ``seeds``.
         progress: show a tqdm progress bar on stderr.
+        record_clearance: with a collision model, record every point's clearance
+            (:func:`~smm_pin.collision.record.record_collisions`, one distance query
+            per point); False: record only that every point was checked free
+            (:func:`~smm_pin.collision.record.record_checked_free`), as the hybrid's
+            finder does.
 
     Returns:
         A :class:`ManifoldSet` with method ``"ca"``: one representative per
@@ -263,6 +269,7 @@ def cellular_automata(
             number(limit_share) and 0 <= limit_share <= 1,
             "a number in [0, 1]",
         ),
+        ("record_clearance", record_clearance, isinstance(record_clearance, bool), "True or False"),
     ):
         if not ok:
             raise InvalidParameter(name, value, valid)
@@ -478,6 +485,6 @@ def cellular_automata(
     )
     if collisions is None:
         return result
-    from ..collision.record import record_collisions
+    from ..collision.record import record_checked_free, record_collisions
 
-    return record_collisions(result, robot)
+    return (record_collisions if record_clearance else record_checked_free)(result, robot)

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidParameter, SceneError
+from .direct import DIRECT_MAX, DirectPairs
 from .exact import CoalPairs
 from .kinematics import JointPlacements
 from .pairs import read_srdf, select_pairs
@@ -108,6 +109,7 @@ class CollisionModel:
         self._nq = int(robot.model.nq)  # type: ignore[attr-defined]
         self._bounds = PairBounds(objs, self._pairs, self._kin)
         self._coal = CoalPairs(objs, self._pairs, self._bounds)
+        self._direct = DirectPairs(robot, geometry_model, self._pairs, self._coal.mesh_pair)
 
     # -- construction -------------------------------------------------------------
     @classmethod
@@ -249,7 +251,9 @@ class CollisionModel:
         """
         arr, single = self._block(q)
         out = np.ones(len(arr), dtype=bool)
-        if len(self._pairs):
+        if len(self._pairs) and len(arr) <= DIRECT_MAX:  # a few: direct (direct.py)
+            out[:] = [self._direct.free(c, self.clearance) for c in arr]
+        elif len(self._pairs):
             for start in range(0, len(arr), _BLOCK):
                 out[start : start + _BLOCK] = self._free_block(arr[start : start + _BLOCK])
         return bool(out[0]) if single else out
@@ -303,7 +307,10 @@ class CollisionModel:
         arr, single = self._block(q)
         dist = np.full(len(arr), np.inf)
         pair = np.full(len(arr), -1, dtype=np.int64)
-        if len(self._pairs):
+        if len(self._pairs) and len(arr) <= DIRECT_MAX:  # a few: direct (direct.py)
+            for i, c in enumerate(arr):
+                dist[i], pair[i] = self._direct.nearest(c)
+        elif len(self._pairs):
             for start in range(0, len(arr), _BLOCK):
                 sl = slice(start, start + _BLOCK)
                 dist[sl], pair[sl] = self._distance_block(arr[sl])

@@ -16,6 +16,15 @@ Every method's result computed with a collision model on the robot
   when there are no points or no pairs).
 
 Without a collision model nothing is added.
+
+A finder used inside the hybrid or the atlas (:func:`smm_pin.hybrid.find_components`)
+needs no clearance: its points only seed and check the atlas, whose own result
+records it. There :func:`record_checked_free` stands in: it records the model
+(``info["collisions"]``, ``info["collision_pairs"]``) and ``info["points_free"]``
+= True — every point was checked collision-free by that model when the method
+kept it (the sweep drops colliding solutions, the CA occupies no cell with a
+colliding representative) — so :func:`smm_pin.atlas.cover.free_points` need not
+check them again.
 """
 
 from __future__ import annotations
@@ -24,7 +33,7 @@ import numpy as np
 
 from ..manifold import ManifoldSet
 
-__all__ = ["CLEARANCE_CHUNK", "record_collisions"]
+__all__ = ["CLEARANCE_CHUNK", "record_checked_free", "record_collisions"]
 
 #: Configurations per call of :meth:`CollisionModel.distance`.
 CLEARANCE_CHUNK = 1 << 16
@@ -60,4 +69,29 @@ def record_collisions(result: ManifoldSet, robot) -> ManifoldSet:
     result.info["collisions"] = model.to_dict()
     finite = clearance[np.isfinite(clearance)]
     result.info["min_clearance"] = float(finite.min()) if finite.size else None
+    return result
+
+
+def record_checked_free(result: ManifoldSet, robot) -> ManifoldSet:
+    """Record that every point of ``result`` was checked free by ``robot.collisions``.
+
+    No clearance is computed (no distance query): for a method whose points are
+    collision-free by construction, used where only the verdict matters (see the
+    module docstring).
+
+    Args:
+        result: a method's result whose points ``q`` (P, n) were each checked
+            collision-free by ``robot.collisions`` when the method kept them.
+        robot: the robot the result was computed on.
+
+    Returns:
+        ``result`` itself, with ``info["collisions"]``, ``info["collision_pairs"]``
+        and ``info["points_free"]`` (True) set; unchanged without a collision model.
+    """
+    model = getattr(robot, "collisions", None)
+    if model is None:
+        return result
+    result.info["collision_pairs"] = [[str(a), str(b)] for a, b in model.pair_names]
+    result.info["collisions"] = model.to_dict()
+    result.info["points_free"] = True
     return result

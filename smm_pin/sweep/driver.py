@@ -292,6 +292,7 @@ def sweep(
     chunk_cells: int = 1 << 18,
     refine_spacing: float | None = None,
     plugin: SweepPlugin | None = None,
+    record_clearance: bool = True,
 ) -> ManifoldSet:
     """Self-motion manifolds by the analytic sweep (paper §3).
 
@@ -319,6 +320,9 @@ def sweep(
         chunk_cells: grid cells per chunk.
         refine_spacing: target spacing of refined points [rad]; default the grid step.
         plugin: use this plugin instead of looking one up.
+        record_clearance: with a collision model, record every point's clearance
+            (one distance query per point); False: record only that every point
+            was checked free (as the hybrid's finder does).
 
     Returns:
         The points (method ``sweep``), component labels and diagnostics.
@@ -337,7 +341,11 @@ def sweep(
         raise InvalidParameter("cluster", cluster, f"one of {', '.join(CLUSTERINGS)}")
     if refine is None:
         refine = cluster == "dbscan"
-    for name, flag in (("refine", refine), ("progress", progress)):
+    for name, flag in (
+        ("refine", refine),
+        ("progress", progress),
+        ("record_clearance", record_clearance),
+    ):
         if not isinstance(flag, (bool, np.bool_)):
             raise InvalidParameter(name, flag, "True or False")
     if noise_fraction is not None and not (
@@ -539,10 +547,10 @@ def sweep(
     )
     if free is None:
         return result
-    from ..collision.record import record_collisions
+    from ..collision.record import record_checked_free, record_collisions
 
     t0 = time.perf_counter()
-    result = record_collisions(result, robot)
+    result = (record_collisions if record_clearance else record_checked_free)(result, robot)
     result.info["clearance_s"] = round(time.perf_counter() - t0, 6)
     result.seconds = time.perf_counter() - t_start
     return result

@@ -1,0 +1,144 @@
+"""The direct check of a few configurations: Pinocchio placements, then coal pair by pair.
+
+The NumPy pass of :class:`~smm_pin.collision.model.CollisionModel` (batched
+joint frames, capsule and box bounds, :mod:`~smm_pin.collision.prune`) costs
+a few milliseconds per call whatever the number of configurations, so it pays
+only for a block. For one configuration, or a handful (the atlas checks its
+chart candidates one at a time and its collision boundaries eight at a time),
+:class:`DirectPairs` does less:
+
+1. Pinocchio's ``updateGeometryPlacements`` (C++) places every geometry;
+2. a pair whose bounding spheres (of the bounding capsules,
+   :func:`~smm_pin.collision.bounds.bounding_capsule`) are farther apart than
+   the clearance (plus 1e-6 m) is provably free — against a box fixed in the
+   world the other sphere is tested against the box itself;
+3. every other pair goes to coal with the same calls as the batched path
+   (:class:`~smm_pin.collision.exact.CoalPairs`): mesh–mesh pairs by coal's
+   collision test with the clearance as security margin, the rest by coal's
+   distance ≤ clearance, so the verdicts are the same.
+
+:meth:`DirectPairs.nearest` takes coal's distance of the pairs in order of
+their sphere lower bound, skipping a pair once its bound cannot beat the best.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .bounds import bounding_capsule
+
+__all__ = ["DIRECT_MAX", "DirectPairs"]
+
+#: Configurations up to which a query is checked directly (not by the NumPy pass).
+#: Measured on the Panda with a table (60 pairs, 2-core Xeon VM), per configuration:
+#: direct ~0.4–1.3 ms; NumPy pass 4.6 ms (M = 1), 1.3 ms (8), 0.48 ms (16).
+DIRECT_MAX = 16
+
+_MARGIN = 1e-6  # [m], as the batched path: a bound this close to the clearance goes to coal
+
+
+class DirectPairs:
+    """Collision and distance queries of one configuration at a time.
+
+    Args:
+        robot: the :class:`~smm_pin.robot.Robot` (its Pinocchio model).
+        geometry_model: the Pinocchio ``GeometryModel`` of the collision model.
+        pairs: checked pairs, index array (P, 2).
+        mesh_pair: per pair, True when both geometries are meshes (P,).
+    """
+
+    def __init__(self, robot, geometry_model, pairs: NDArray[np.int64], mesh_pair) -> None:
+        import coal
+        import pinocchio as pin
+
+        self._pin = pin
+        self._model = robot.model
+        self._data = robot.model.createData()
+        self._gm = geometry_model
+        self._gd = pin.GeometryData(geometry_model)
+        objs = geometry_model.geometryObjects
+        self.pairs = pairs
+        self.mesh_pair = np.asarray(mesh_pair, dtype=bool)
+        self._geometry = [o.geometry for o in objs]
+        caps = [bounding_capsule(o.geometry) for o in objs]
+        self._centre = np.array([(np.asarray(c.a) + np.asarray(c.b)) / 2 for c in caps])
+        self._centre = self._centre.reshape(-1, 3)
+        half_len = [np.linalg.norm(np.asarray(c.a) - np.asarray(c.b)) / 2 for c in caps]
+        self._radius = np.array([h + c.radius for h, c in zip(half_len, caps, strict=True)])
+        fixed_box = [isinstance(o.geometry, coal.Box) and int(o.parentJoint) == 0 for o in objs]
+        ia, ib = pairs[:, 0], pairs[:, 1]
+        box = np.array(fixed_box, dtype=bool)
+        self._box_side = np.where(box[ib], 1, np.where(box[ia], 0, -1))
+        self._box_side[box[ia] & box[ib]] = -1
+        self._half = np.array(
+            [
+                np.asarray(o.geometry.halfSide) if b else np.zeros(3)
+                for o, b in zip(objs, box, strict=True)
+            ]
+        ).reshape(-1, 3)
+        self._collide = coal.CollisionRequest()
+        self._collide.enable_contact = False
+        self._distance = coal.DistanceRequest()
+
+    def _place(self, q: NDArray[np.float64]) -> tuple[list, NDArray[np.float64]]:
+        """Placements of every geometry at q (n,), and each pair's sphere lower bound (P,) [m]."""
+        pin = self._pin
+        pin.updateGeometryPlacements(self._model, self._data, self._gm, self._gd, q)
+        placements = list(self._gd.oMg)
+        rot = np.array([m.rotation for m in placements])
+        pos = np.array([m.translation for m in placements])
+        centre = np.einsum("gij,gj->gi", rot, self._centre) + pos
+        ia, ib = self.pairs[:, 0], self.pairs[:, 1]
+        lower = (
+            np.linalg.norm(centre[ia] - centre[ib], axis=1) - self._radius[ia] - self._radius[ib]
+        )
+        for k in np.flatnonzero(self._box_side >= 0):  # a world box: its own extent
+            bx, g = self.pairs[k, self._box_side[k]], self.pairs[k, 1 - self._box_side[k]]
+            local = rot[bx].T @ (centre[g] - pos[bx])
+            gap = np.linalg.norm(np.maximum(np.abs(local) - self._half[bx], 0.0)) - self._radius[g]
+            if gap > 0.0:  # the sphere is outside the box: a bound (in contact it need not be)
+                lower[k] = max(lower[k], gap)
+        return placements, lower
+
+    def _args(self, placements: list, k: int) -> tuple:
+        import coal
+
+        a, b = int(self.pairs[k, 0]), int(self.pairs[k, 1])
+        ta = coal.Transform3s(placements[a].rotation, placements[a].translation)
+        tb = coal.Transform3s(placements[b].rotation, placements[b].translation)
+        return self._geometry[a], ta, self._geometry[b], tb
+
+    def free(self, q: NDArray[np.float64], clearance: float) -> bool:
+        """True when no checked pair is within ``clearance`` [m] at q (n,)."""
+        import coal
+
+        placements, lower = self._place(q)
+        self._collide.security_margin = clearance
+        near = np.flatnonzero(lower <= clearance + _MARGIN)
+        for k in near[np.argsort(lower[near], kind="stable")]:  # closest bound first
+            args = self._args(placements, int(k))
+            if self.mesh_pair[k]:
+                result = coal.CollisionResult()
+                coal.collide(*args, self._collide, result)
+                if result.isCollision():
+                    return False
+            elif coal.distance(*args, self._distance, coal.DistanceResult()) <= clearance:
+                return False
+        return True
+
+    def nearest(self, q: NDArray[np.float64]) -> tuple[float, int]:
+        """Smallest coal distance over the checked pairs at q (n,) [m], and its pair index."""
+        import coal
+
+        placements, lower = self._place(q)
+        best, pair = np.inf, -1
+        for k in np.argsort(lower, kind="stable"):
+            if lower[k] >= best:
+                break  # sorted: no later pair can beat it
+            d = coal.distance(
+                *self._args(placements, int(k)), self._distance, coal.DistanceResult()
+            )
+            if d < best:
+                best, pair = float(d), int(k)
+        return best, pair
