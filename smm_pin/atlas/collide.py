@@ -10,7 +10,7 @@ on the feasible manifold. The builders (:class:`~smm_pin.atlas.atlas.AtlasBuilde
   checked, each once);
 - a colliding candidate at step fraction α starts a search of the step
   between the chart centre (free, α = 0) and α (a bisection generalised to
-  :data:`SECTIONS` points per round, checked in one batched call): each point
+  :data:`SECTIONS` points per round, checked in one call): each point
   is projected onto the manifold (φ_c) and checked, and the bracket shrinks to
   the gap before the first blocked point, until the free and the colliding step
   fractions are at most :data:`COLLISION_RESOLUTION` [rad] of tangent length
@@ -49,11 +49,13 @@ __all__ = [
 #: Default resolution of the collision boundary along a step [rad of tangent length].
 COLLISION_RESOLUTION = 1e-3
 #: Points projected and checked (in one batched call) per round of the boundary search.
-#: One batched check of up to ~32 configurations costs about one single check (the
-#: checker's per-call overhead dominates), so 8 points per round (3 rounds for σ = 0.3
-#: at 1e-3 rad) beat a bisection's 9 single checks: on the Panda axis task with the
-#: table, CPU time of the atlas part 7.6 s (bisection), 6.3 s (4), 5.5 s (8), medians of 3.
-SECTIONS = 8
+#: With the checker's NumPy pass, a batch of up to ~32 configurations cost about one
+#: single check, and 8 points per round won (CPU time of the atlas part on the Panda axis
+#: task with the table: 7.6 s bisection, 5.5 s with 8). Since the checker checks up to
+#: :data:`~smm_pin.collision.direct.DIRECT_MAX` configurations directly, at a cost per
+#: configuration, fewer points per round win: CPU time of the whole hybrid, medians of 3
+#: interleaved, 9.5 s (1, bisection), 8.5 s (2), 11.0 s (8); atlas part 4.1 s, 4.0 s, 6.6 s.
+SECTIONS = 2
 
 
 def check_resolution(value: float) -> float:
@@ -158,10 +160,9 @@ class CollisionGuard:
         A search in rounds: each round projects :data:`SECTIONS` evenly spaced
         points strictly inside the bracket [lo, hi] and checks them in one batched
         call; the bracket becomes the gap before the first point that is blocked
-        (colliding, or Newton failed), until it is at most the resolution long.
-        Rounds of one batched call cost about as much as one single check, so this
-        takes ⌈log₉(α σ / resolution)⌉ calls (3 for σ = 0.3 at 1e-3) instead of a
-        bisection's ⌈log₂⌉ (9).
+        (colliding, or Newton failed), until it is at most the resolution long:
+        ⌈log_{S+1}(α σ / resolution)⌉ rounds for S = :data:`SECTIONS` (6 for σ = 0.3
+        at 1e-3 with S = 2).
 
         Args:
             point: α ↦ the projected configuration φ_c(α σ u), or None when Newton
