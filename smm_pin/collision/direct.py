@@ -8,17 +8,19 @@ chart candidates one at a time and its collision boundaries eight at a time),
 :class:`DirectPairs` does less:
 
 1. Pinocchio's ``updateGeometryPlacements`` (C++) places every geometry;
-2. a pair whose bounding spheres (of the bounding capsules,
-   :func:`~smm_pin.collision.bounds.bounding_capsule`) are farther apart than
+2. a pair whose bounding capsules
+   (:func:`~smm_pin.collision.bounds.bounding_capsule`) are farther apart than
    the clearance (plus 1e-6 m) is provably free — against a box fixed in the
-   world the other sphere is tested against the box itself;
+   world the other capsule is measured against the box itself
+   (:func:`~smm_pin.collision.bounds.segment_box_distance`), one vectorised
+   call per configuration for all pairs;
 3. every other pair goes to coal with the same calls as the batched path
    (:class:`~smm_pin.collision.exact.CoalPairs`): mesh–mesh pairs by coal's
    collision test with the clearance as security margin, the rest by coal's
    distance ≤ clearance, so the verdicts are the same.
 
 :meth:`DirectPairs.nearest` takes coal's distance of the pairs in order of
-their sphere lower bound, skipping a pair once its bound cannot beat the best.
+their capsule lower bound, skipping a pair once its bound cannot beat the best.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .bounds import bounding_capsule
+from .bounds import bounding_capsule, segment_box_distance, segment_distance
 
 __all__ = ["DIRECT_MAX", "DirectPairs"]
 
@@ -62,10 +64,9 @@ class DirectPairs:
         self.mesh_pair = np.asarray(mesh_pair, dtype=bool)
         self._geometry = [o.geometry for o in objs]
         caps = [bounding_capsule(o.geometry) for o in objs]
-        self._centre = np.array([(np.asarray(c.a) + np.asarray(c.b)) / 2 for c in caps])
-        self._centre = self._centre.reshape(-1, 3)
-        half_len = [np.linalg.norm(np.asarray(c.a) - np.asarray(c.b)) / 2 for c in caps]
-        self._radius = np.array([h + c.radius for h, c in zip(half_len, caps, strict=True)])
+        self._cap_a = np.array([c.a for c in caps], dtype=float).reshape(-1, 3)  # geometry frame
+        self._cap_b = np.array([c.b for c in caps], dtype=float).reshape(-1, 3)
+        self._radius = np.array([c.radius for c in caps], dtype=float)
         fixed_box = [isinstance(o.geometry, coal.Box) and int(o.parentJoint) == 0 for o in objs]
         ia, ib = pairs[:, 0], pairs[:, 1]
         box = np.array(fixed_box, dtype=bool)
@@ -82,23 +83,33 @@ class DirectPairs:
         self._distance = coal.DistanceRequest()
 
     def _place(self, q: NDArray[np.float64]) -> tuple[list, NDArray[np.float64]]:
-        """Placements of every geometry at q (n,), and each pair's sphere lower bound (P,) [m]."""
+        """Placements of every geometry at q (n,), and each pair's lower bound (P,) [m].
+
+        The bound is the signed distance of the pair's bounding capsules (a lower
+        bound of coal's signed distance, in contact too: separating the capsules
+        separates what they hold); against a box fixed in the world, the larger of
+        that and the capsule segment's exact distance to the box less its radius
+        when positive (the capsule is then outside the box).
+        """
         pin = self._pin
         pin.updateGeometryPlacements(self._model, self._data, self._gm, self._gd, q)
         placements = list(self._gd.oMg)
         rot = np.array([m.rotation for m in placements])
         pos = np.array([m.translation for m in placements])
-        centre = np.einsum("gij,gj->gi", rot, self._centre) + pos
+        a = np.einsum("gij,gj->gi", rot, self._cap_a) + pos  # (G, 3) world
+        b = np.einsum("gij,gj->gi", rot, self._cap_b) + pos
         ia, ib = self.pairs[:, 0], self.pairs[:, 1]
-        lower = (
-            np.linalg.norm(centre[ia] - centre[ib], axis=1) - self._radius[ia] - self._radius[ib]
-        )
-        for k in np.flatnonzero(self._box_side >= 0):  # a world box: its own extent
-            bx, g = self.pairs[k, self._box_side[k]], self.pairs[k, 1 - self._box_side[k]]
-            local = rot[bx].T @ (centre[g] - pos[bx])
-            gap = np.linalg.norm(np.maximum(np.abs(local) - self._half[bx], 0.0)) - self._radius[g]
-            if gap > 0.0:  # the sphere is outside the box: a bound (in contact it need not be)
-                lower[k] = max(lower[k], gap)
+        gap = segment_distance(a[ia].T, b[ia].T, a[ib].T, b[ib].T)
+        lower = gap - self._radius[ia] - self._radius[ib]
+        k = np.flatnonzero(self._box_side >= 0)
+        if len(k):  # world boxes: the other capsule against the box itself, in its frame
+            bx = self.pairs[k, self._box_side[k]]
+            g = self.pairs[k, 1 - self._box_side[k]]
+            rt = np.transpose(rot[bx], (0, 2, 1))
+            la = np.einsum("kij,kj->ik", rt, a[g] - pos[bx])
+            lb = np.einsum("kij,kj->ik", rt, b[g] - pos[bx])
+            d = segment_box_distance(la, lb, self._half[bx].T) - self._radius[g]
+            lower[k] = np.where(d > 0.0, np.maximum(lower[k], d), lower[k])
         return placements, lower
 
     def _args(self, placements: list, k: int) -> tuple:
