@@ -7,10 +7,15 @@ for the Franka Panda and FR3 (``seven_r.spherical_shoulder``), the elbow
 swivel angle for exactly-concurrent SRS arms (KUKA iiwa, …, ``seven_r.srs``).
 That is the paper's sweep, generalised:
 
-- **pose task** (r = 1): the grid is N values of ``t``; every branch slot at
-  every value is one point. Branch slots are the chart labels' sign bits
-  (elbow, shoulder, wrist: 8 slots); charts of one slot on disjoint ``t``
-  intervals share it.
+- **pose task** (r = 1): the axis is N uniform values of ``t`` plus every
+  chart-domain end (folds), every limit crossing of every slot (both sides,
+  by bisection) and the values a refinement adds until every joint moves at
+  most a grid step between neighbours (:func:`~.analytic_limits.pose_axis`);
+  every branch slot at every value is one point. So every in-limit piece is
+  sampled at both ends however narrow, and neighbours of a slot are joined
+  inside the limits: the sweep is a complete finder for pose tasks. Branch
+  slots are the chart labels' sign bits (elbow, shoulder, wrist: 8 slots);
+  charts of one slot on disjoint ``t`` intervals share it.
 - **axis task** (r = 2): the grid is (spin about the tool axis) × ``t``; each
   spin value gives a pose, solved as above.
 
@@ -54,8 +59,17 @@ from .analytic_arms import (
     missing_extra_hint,
     ssik_available,
 )
-from .analytic_gaps import MAX_RIB, N_SLOTS, cut_limit_crossings, gap_points
+from .analytic_gaps import (
+    FOLD_TOL,
+    MAX_RIB,
+    N_SLOTS,
+    cut_limit_crossings,
+    fold_points,
+    gap_points,
+)
+from .analytic_limits import pose_axis
 from .driver import _limit_fixer
+from .fragments import ALL_COMPONENTS
 from .plugin import GridSolutions, Solutions, SweepPlugin
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -69,6 +83,7 @@ __all__ = [
     "FRAGMENT_POINTS",
     "FRAGMENT_RADIUS",
     "INSTALL_HINT",
+    "MIN_JOINT_STEP",
     "POLISH_ABOVE",
     "SsikPlugin",
     "analytic_arm",
@@ -80,12 +95,13 @@ __all__ = [
 POLISH_ABOVE = 1e-11
 #: Points whose task error still exceeds this after polishing are dropped [m / rad].
 ACCEPT_ERROR = 1e-10
-#: Axis task: components with fewer grid points are fragments (:mod:`.fragments`).
-FRAGMENT_POINTS = 8
-#: Axis task: largest distance from a fragment to the component it joins [rad].
+#: Axis task: every component is a fragment (:mod:`.fragments`): components closer
+#: than :data:`FRAGMENT_RADIUS` are one (strips narrower than a cell come in pieces).
+FRAGMENT_POINTS = ALL_COMPONENTS
+#: Axis task: components closer than this are one [rad] (CA: √(n+3)·h, 0.32 at h = 0.1).
 FRAGMENT_RADIUS = 0.15
-#: Two branch slots meet at a fold when their configurations there are this close [rad].
-FOLD_TOL = 1e-3
+#: Pose task: the refinement's joint step is the q7 grid step, but at least this [rad].
+MIN_JOINT_STEP = 1e-3
 
 
 def _shoulder_dual(q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -114,10 +130,10 @@ class SsikPlugin(SweepPlugin):
     name = "ssik"
     description = "7-DOF arms solved in closed form by ssik (Panda, FR3, iiwa, …); pose, axis"
     task_kinds = ("pose", "axis")
-    #: Not proven a complete finder for any kind yet (see the README): at N = 300
-    #: the pose sweep misses in-limit pieces narrower than a q7 step, the axis sweep
-    #: splits pieces near the shoulder singularity; hybrid and atlas use the CA.
-    complete_task_kinds = ()
+    #: A complete finder for the pose task (its q7 axis holds every fold and limit
+    #: crossing, :mod:`.analytic_limits`; checked against CA and frankik on seeded
+    #: targets). Not yet for the axis task (see the README): hybrid and atlas use the CA.
+    complete_task_kinds = ("pose",)
     n_joints = 7
     swept = (6,)
     n_branches = N_SLOTS
@@ -157,7 +173,7 @@ class _BoundSweep(SweepPlugin):
     n_branches = N_SLOTS
 
     def __init__(self, arm: AnalyticArm, task: Task) -> None:
-        from ..batch_kinematics import BatchKinematics, batch_task
+        from ..batch_kinematics import batch_task
 
         self.arm = arm
         self.task = task
@@ -166,14 +182,14 @@ class _BoundSweep(SweepPlugin):
         self.joint = 6 if arm.parameter == "q6" else None
         self.swept = (6,) if self.joint is not None else ()
         self.btask = batch_task(task)
-        self.kin = BatchKinematics(task.robot, task.frame)
+        self.kin = self.btask.kinematics  # the same frame: one set-up, not two
         self.within = _limit_fixer(task.robot)
         if task.kind == "pose":
             self.base_pose = task.placement.homogeneous
         else:
             rot = _axis_rotation(task.direction, task._axis_index)
             self.base_pose = pin.SE3(rot, task.position).homogeneous
-        if task.kind == "axis":  # slivers along the limits sampled at isolated cells
+        if task.kind == "axis":  # strips narrower than a cell, sampled in pieces
             self.fragment_points = FRAGMENT_POINTS
             self.fragment_radius = FRAGMENT_RADIUS
         self._junctions: list = []
@@ -196,8 +212,22 @@ class _BoundSweep(SweepPlugin):
         """Pose: (t,); axis: (spin, t), spin over [−π, π] both ends included."""
         t, closed = self.t_axis(n)
         if self.task.kind == "pose":
-            return [t], [closed]
+            return [self._pose_axis(t)], [closed]
         return [np.linspace(-math.pi, math.pi, n), t], [True, closed]
+
+    def _pose_axis(self, grid: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Pose task: the uniform grid plus every fold, limit crossing and refinement value.
+
+        See :func:`~.analytic_limits.pose_axis`: between consecutive values every
+        joint of every slot moves by at most the grid step; the slots on the axis
+        are kept for :meth:`solve_grid`.
+        """
+        step = float(grid[-1] - grid[0]) / max(grid.size - 1, 1)
+        manifold = self.arm.charts(self.pose())
+        t, q = pose_axis(self, manifold, grid, max_step=max(step, MIN_JOINT_STEP))
+        self._pose_samples = (t, q)
+        self.axis_values = int(t.size)
+        return t
 
     def coordinate_names(self, robot: Robot) -> list[str]:
         """Names of the grid axes."""
@@ -229,7 +259,7 @@ class _BoundSweep(SweepPlugin):
         the shoulder duals of their partners instead of by ssik (half the cost).
         """
         q = np.full((t.size, N_SLOTS, 7), np.nan)
-        labels = manifold.labels()
+        labels = self._labels(manifold)
         if self._dual is None:
             self._dual = self._check_dual(manifold, labels)
         for label in labels:
@@ -250,6 +280,12 @@ class _BoundSweep(SweepPlugin):
                 fill = np.isnan(q[rows, s, 0]) & ~np.isnan(values).any(axis=1)
                 q[rows[fill], s] = values[fill]
         return q
+
+    def _labels(self, manifold) -> list:
+        """``manifold.labels()``, cached for the last manifold (ssik recomputes them)."""
+        if getattr(self, "_labels_of", (None,))[0] is not manifold:
+            self._labels_of = (manifold, manifold.labels())
+        return self._labels_of[1]
 
     def _check_dual(self, manifold, labels) -> bool:
         """True when each slot with its last bit set is its partner's shoulder dual.
@@ -328,7 +364,9 @@ class _BoundSweep(SweepPlugin):
         blocks = []
         for s in spins:
             manifold = self.arm.charts(self.pose(s))
-            blocks.append(self._evaluate(manifold, t))
+            blocks.append(self._on_axis(t) if self.task.kind == "pose" else None)
+            if blocks[-1] is None:
+                blocks[-1] = self._evaluate(manifold, t)
             if self.task.kind == "axis":
                 self._junctions += self._folds(manifold, (s,))
             elif not self._junctions:
@@ -336,72 +374,33 @@ class _BoundSweep(SweepPlugin):
         q = np.concatenate(blocks)
         valid = self._accept(q)
         shape = tuple(len(a) for a in axes)
-        self._cut_limit_crossings(
-            q.reshape(*shape, N_SLOTS, 7), valid.reshape(*shape, N_SLOTS), axes
-        )
+        if self.task.kind == "axis":  # the pose axis has its limit crossings (pose_axis)
+            cut = self._cut_limit_crossings(
+                q.reshape(*shape, N_SLOTS, 7), valid.reshape(*shape, N_SLOTS), axes
+            )
+            valid &= ~cut.reshape(-1, N_SLOTS)  # both cells dropped (see the README)
         cells = np.flatnonzero(valid.any(axis=1))
         return GridSolutions(shape, np.zeros((0, q.shape[0]), bool), cells, q[cells], valid[cells])
 
-    def _cut_limit_crossings(self, q, valid, axes) -> None:
-        """Cut grid links through the joint limits (:func:`~.analytic_gaps.cut_limit_crossings`)."""
-        cut_limit_crossings(self, q, valid, axes)
+    def _on_axis(self, t: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The slots :meth:`_pose_axis` computed at values ``t`` (a copy), or None."""
+        samples = getattr(self, "_pose_samples", None)
+        if samples is None:
+            return None
+        axis, q = samples
+        rows = np.clip(np.searchsorted(axis, t), 0, axis.size - 1)
+        if not np.array_equal(axis[rows], t):
+            return None
+        return q[rows].copy()
+
+    def _cut_limit_crossings(self, q, valid, axes) -> NDArray[np.bool_]:
+        """Grid links through the joint limits (:func:`~.analytic_gaps.cut_limit_crossings`)."""
+        return cut_limit_crossings(self, q, valid, axes)
 
     # -- folds ----------------------------------------------------------------------
     def _folds(self, manifold, row: tuple[float, ...]) -> list:
-        """Fold points of one pose: ``(params, ((b, c),))`` where slots b and c meet.
-
-        Args:
-            manifold: ssik's charts at the pose.
-            row: the spin value of the pose (axis task), or ``()``.
-        """
-        t = self.t_axis(2)[0]
-        lo, hi = float(t[0]), float(t[-1])
-        ends: dict[float, dict[int, NDArray[np.float64]]] = {}
-        for label in manifold.labels():
-            chart = manifold.by_label(label)
-            e = np.array([v for ab in chart.domain for v in ab], dtype=float)
-            inward = np.tile([1.0, -1.0], e.size // 2)
-            keep = (e > lo + 1e-9) & (e < hi - 1e-9)
-            if self.joint is None:  # the swivel circle: ±π is no end
-                keep &= np.abs(np.abs(e) - math.pi) > 1e-9
-            e, inward = e[keep], inward[keep]
-            if e.size == 0:
-                continue
-            q = np.full((e.size, 7), np.nan)
-            for delta in (0.0, 1e-12, 1e-10):  # the end itself may evaluate NaN
-                todo = np.flatnonzero(np.isnan(q[:, 0]))
-                if todo.size == 0:
-                    break
-                v = np.asarray(chart.q(e[todo] + inward[todo] * delta), dtype=float)
-                q[todo] = v.reshape(todo.size, 7)
-            slot = self._slot(label)
-            for ei, qi in zip(e, q, strict=True):
-                if not np.isnan(qi).any():
-                    ends.setdefault(round(float(ei), 8), {})[slot] = qi
-        out = []
-        for e, found in sorted(ends.items()):
-            if len(found) < 2:
-                continue
-            qe = np.full((N_SLOTS, 7), np.nan)
-            for slot, q in found.items():
-                qe[slot] = q
-            have = ~np.isnan(qe).any(axis=1)
-            qe[have] = wrap_to_pi(qe[have])
-            inside = have.copy()
-            if self.within is not None:
-                sub = qe[have]
-                inside[have] = self.within(sub)
-                qe[have] = sub
-            slots = sorted(s for s in found if inside[s])
-            groups = tuple(
-                (b, c)
-                for i, b in enumerate(slots)
-                for c in slots[i + 1 :]
-                if np.abs(wrap_to_pi(qe[b] - qe[c])).max() < FOLD_TOL
-            )
-            if groups:
-                out.append((np.array([*row, e]), groups))
-        return out
+        """Fold points of one pose (:func:`~.analytic_gaps.fold_points`)."""
+        return fold_points(self, manifold, row)
 
     def junctions(self, target):
         """The fold points found while solving the grid, with the slot pairs that meet."""

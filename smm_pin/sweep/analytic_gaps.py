@@ -6,8 +6,9 @@ as ``plugin``):
 - :func:`gap_points` (``refine=True``, pose task): points that close the gaps
   a q7 step leaves along a branch — near singularities, and at the ends of a
   branch's valid runs (joint limits, domain ends), found by bisection;
+- :func:`fold_points`: the folds of a pose, where two branch slots meet;
 - :func:`cut_limit_crossings`: grid links along which a bounded joint turns
-  through its limits are cut (both cells dropped).
+  through its limits are cut (the caller drops both cells).
 """
 
 from __future__ import annotations
@@ -21,12 +22,14 @@ from ..angles import wrap_to_pi
 
 __all__ = [
     "BISECTIONS",
+    "FOLD_TOL",
     "LINK_SAMPLES",
     "boundaries",
     "cut_limit_crossings",
     "eval_slots",
+    "fold_points",
     "gap_points",
-    "link_path",
+    "link_paths",
 ]
 
 #: Bisection steps to a branch's end between two grid values (the gap shrinks by 2^-24).
@@ -37,26 +40,33 @@ LINK_SAMPLES = 6
 MAX_RIB = 64
 #: Branch slots (3 sign bits of a chart label).
 N_SLOTS = 8
+#: Two branch slots meet at a fold when their configurations there are this close [rad].
+FOLD_TOL = 1e-3
 
 
-def cut_limit_crossings(plugin, q: NDArray[np.float64], valid: NDArray[np.bool_], axes) -> None:
-    """Drop both cells of a grid link along which a bounded joint leaves its limits.
+def cut_limit_crossings(
+    plugin, q: NDArray[np.float64], valid: NDArray[np.bool_], axes
+) -> NDArray[np.bool_]:
+    """The cells of the grid links along which a bounded joint leaves its limits.
 
     Two neighbouring cells can both be inside the limits while the branch
     between them is not: near a singularity a joint can turn by more than
     π in one grid step. Where a bounded joint (range < 2π) differs by more
     than π between two neighbouring valid cells of a slot, the link is
-    checked at :data:`LINK_SAMPLES` values between them: when a sample is
-    missing or outside the limits, or still more than π from its
-    neighbour, the cells are not joined — both are dropped (they lie
-    within one grid step of a limit crossing). Links between chunks of
-    rows are not checked (one chunk holds ``chunk_cells`` cells).
+    checked at :data:`LINK_SAMPLES` values between them (all links at once,
+    one ssik call per spin value): when a sample is missing or outside the
+    limits, or still more than π from its neighbour, the cells must not be
+    joined (they lie within one grid step of a limit crossing). Links between
+    chunks of rows are not checked (one chunk holds ``chunk_cells`` cells).
+
+    Returns:
+        Shape of ``valid``: True at both cells (and the slot) of every cut link.
     """
     bounded = ~plugin.robot.periodic
-    if not bounded.any():
-        return
     cut = np.zeros_like(valid)
-    u = np.linspace(0.0, 1.0, LINK_SAMPLES + 2)[1:-1]
+    if not bounded.any():
+        return cut
+    links = []  # (cell index (r,), next cell index (r,), slot)
     for axis in range(valid.ndim - 1):
         n = valid.shape[axis]
         if n < 2:
@@ -64,28 +74,50 @@ def cut_limit_crossings(plugin, q: NDArray[np.float64], valid: NDArray[np.bool_]
         a = (slice(None),) * axis + (slice(0, n - 1),)
         b = (slice(None),) * axis + (slice(1, n),)
         jump = np.abs(q[a][..., bounded] - q[b][..., bounded]).max(axis=-1) > math.pi
-        for idx in np.argwhere(jump & valid[a] & valid[b]):
-            *cell, slot = (int(v) for v in idx)
-            nxt = list(cell)
-            nxt[axis] += 1
-            params = np.array([[ax[c] for ax, c in zip(axes, cell, strict=True)]])
-            end = np.array([[ax[c] for ax, c in zip(axes, nxt, strict=True)]])
-            path = link_path(plugin, params + u[:, None] * (end - params), slot)
-            path = np.vstack([q[tuple(cell)][slot], path, q[tuple(nxt)][slot]])
-            ok = plugin._accept(path[:, None, :])[:, 0].all()
-            ok = ok and np.abs(np.diff(path[:, bounded], axis=0)).max() <= math.pi
-            if not ok:
-                cut[(*cell, slot)] = cut[(*nxt, slot)] = True
+        idx = np.argwhere(jump & valid[a] & valid[b])
+        if idx.size:
+            nxt = idx[:, :-1].copy()
+            nxt[:, axis] += 1
+            links.append(np.concatenate([idx[:, :-1], nxt, idx[:, -1:]], axis=1))
+    if not links:
+        return cut
+    e = np.concatenate(links)
+    r = valid.ndim - 1
+    cell, nxt, slot = e[:, :r], e[:, r : 2 * r], e[:, -1]
+    start = np.stack([np.asarray(ax)[cell[:, k]] for k, ax in enumerate(axes)], axis=1)
+    end = np.stack([np.asarray(ax)[nxt[:, k]] for k, ax in enumerate(axes)], axis=1)
+    u = np.linspace(0.0, 1.0, LINK_SAMPLES + 2)[1:-1]
+    params = start[:, None, :] + u[None, :, None] * (end - start)[:, None, :]
+    path = link_paths(plugin, params.reshape(-1, r), np.repeat(slot, u.size))
+    path = np.concatenate(
+        [
+            q[(*cell.T, slot)][:, None, :],
+            path.reshape(slot.size, u.size, -1),
+            q[(*nxt.T, slot)][:, None, :],
+        ],
+        axis=1,
+    )
+    ok = plugin._accept(path.reshape(-1, 1, path.shape[-1]))[:, 0].reshape(slot.size, -1)
+    ok = ok.all(axis=1) & (np.abs(np.diff(path[..., bounded], axis=1)).max(axis=(1, 2)) <= math.pi)
+    bad = ~ok
+    cut[(*cell[bad].T, slot[bad])] = True
+    cut[(*nxt[bad].T, slot[bad])] = True
     plugin.cut_cells += int(cut.sum())
-    valid &= ~cut
+    return cut
 
 
-def link_path(plugin, params: NDArray[np.float64], slot: int) -> NDArray[np.float64]:
-    """Slot ``slot`` at grid parameters (M, r): (t,) or (spin, t); shape (M, 7)."""
-    out = np.empty((params.shape[0], 7))
-    for i, p in enumerate(params):
-        spin = float(p[0]) if p.size == 2 else 0.0
-        out[i] = plugin._evaluate(plugin.arm.charts(plugin.pose(spin)), p[-1:])[0, slot]
+def link_paths(plugin, params: NDArray[np.float64], slots: NDArray[np.intp]) -> NDArray[np.float64]:
+    """Slot ``slots[i]`` at grid parameters ``params[i]`` ((t,) or (spin, t)): shape (M, 7).
+
+    One ssik call per distinct spin value (the pose changes with it).
+    """
+    out = np.full((params.shape[0], 7), np.nan)
+    spins = params[:, 0] if params.shape[1] == 2 else np.zeros(params.shape[0])
+    for spin in np.unique(spins):
+        rows = np.flatnonzero(spins == spin)
+        manifold = plugin.arm.charts(plugin.pose(float(spin)))
+        q = plugin._evaluate(manifold, params[rows, -1])
+        out[rows] = q[np.arange(rows.size), slots[rows]]
     return out
 
 
@@ -172,3 +204,63 @@ def boundaries(plugin, manifold, slots, inside, outside) -> NDArray[np.float64]:
         lo = np.where(ok, mid, lo)
         hi = np.where(ok, hi, mid)
     return lo
+
+
+def fold_points(plugin, manifold, row: tuple[float, ...]) -> list:
+    """Fold points of one pose: ``(params, ((b, c),))`` where slots b and c meet.
+
+    Args:
+        plugin: the bound ssik plugin.
+        manifold: ssik's charts at the pose.
+        row: the spin value of the pose (axis task), or ``()``.
+    """
+    t = plugin.t_axis(2)[0]
+    lo, hi = float(t[0]), float(t[-1])
+    ends: dict[float, dict[int, NDArray[np.float64]]] = {}
+    exact: dict[float, float] = {}
+    for label in manifold.labels():
+        chart = manifold.by_label(label)
+        e = np.array([v for ab in chart.domain for v in ab], dtype=float)
+        inward = np.tile([1.0, -1.0], e.size // 2)
+        keep = (e > lo + 1e-9) & (e < hi - 1e-9)
+        if plugin.joint is None:  # the swivel circle: ±π is no end
+            keep &= np.abs(np.abs(e) - math.pi) > 1e-9
+        e, inward = e[keep], inward[keep]
+        if e.size == 0:
+            continue
+        q = np.full((e.size, 7), np.nan)
+        for delta in (0.0, 1e-12, 1e-10):  # the end itself may evaluate NaN
+            todo = np.flatnonzero(np.isnan(q[:, 0]))
+            if todo.size == 0:
+                break
+            v = np.asarray(chart.q(e[todo] + inward[todo] * delta), dtype=float)
+            q[todo] = v.reshape(todo.size, 7)
+        slot = plugin._slot(label)
+        for ei, qi in zip(e, q, strict=True):
+            if not np.isnan(qi).any():
+                ends.setdefault(round(float(ei), 8), {})[slot] = qi
+                exact.setdefault(round(float(ei), 8), float(ei))  # on the pose axis
+    out = []
+    for e, found in sorted(ends.items()):
+        if len(found) < 2:
+            continue
+        qe = np.full((N_SLOTS, 7), np.nan)
+        for slot, q in found.items():
+            qe[slot] = q
+        have = ~np.isnan(qe).any(axis=1)
+        qe[have] = wrap_to_pi(qe[have])
+        inside = have.copy()
+        if plugin.within is not None:
+            sub = qe[have]
+            inside[have] = plugin.within(sub)
+            qe[have] = sub
+        slots = sorted(s for s in found if inside[s])
+        groups = tuple(
+            (b, c)
+            for i, b in enumerate(slots)
+            for c in slots[i + 1 :]
+            if np.abs(wrap_to_pi(qe[b] - qe[c])).max() < FOLD_TOL
+        )
+        if groups:
+            out.append((np.array([*row, exact[e]]), groups))
+    return out
