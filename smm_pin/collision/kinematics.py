@@ -83,17 +83,27 @@ class JointPlacements:
         pos = np.empty((self.njoints, 3, b))
         cols[0] = np.eye(3)[:, :, None]
         pos[0] = 0.0
+        x = np.empty((3, 3, b))  # columns of parent · C
+        tmp = np.empty((3, b))
         for k, (parent, iq, prismatic, c, t, w) in enumerate(self._steps, start=1):
-            g = cols[parent].reshape(3, 3 * b)  # rows: columns of the parent frame
-            x = (c.T @ g).reshape(3, 3, b)  # columns of parent · C
-            pos[k] = pos[parent] + (t @ g).reshape(3, b)
+            if parent == 0:  # the universe: parent · C = C, the same for the whole block
+                x[...] = c.T[:, :, None]
+                pos[k] = t[:, None]
+            else:
+                g = cols[parent].reshape(3, 3 * b)  # rows: columns of the parent frame
+                np.matmul(c.T, g, out=x.reshape(3, 3 * b))
+                np.matmul(t, g, out=pos[k].reshape(3 * b))
+                pos[k] += pos[parent]
             if prismatic:
                 cols[k] = x
                 pos[k] += qt[iq] * (w @ x.reshape(3, 3 * b)).reshape(3, b)
                 continue
             cq, sq = np.cos(qt[iq]), np.sin(qt[iq])
-            cols[k, 0] = cq * x[0] + sq * x[1]
-            cols[k, 1] = cq * x[1] - sq * x[0]
+            c0, c1 = cols[k, 0], cols[k, 1]
+            np.multiply(cq, x[0], out=c0)  # in place: no temporaries of 3 B values
+            c0 += np.multiply(sq, x[1], out=tmp)
+            np.multiply(cq, x[1], out=c1)
+            c1 -= np.multiply(sq, x[0], out=tmp)
             cols[k, 2] = x[2]
         return cols, pos
 

@@ -108,6 +108,8 @@ class CollisionModel:
         self._nq = int(robot.model.nq)  # type: ignore[attr-defined]
         self._bounds = PairBounds(objs, self._pairs, self._kin)
         self._coal = CoalPairs(objs, self._pairs, self._bounds)
+        self._exact = np.flatnonzero(self._bounds.exact)  # decided in NumPy
+        self._inexact = np.flatnonzero(~self._bounds.exact)  # bounds, then coal
 
     # -- construction -------------------------------------------------------------
     @classmethod
@@ -241,6 +243,10 @@ class CollisionModel:
     def is_free(self, q: ArrayLike) -> bool | NDArray[np.bool_]:
         """True where no checked pair is within ``clearance``.
 
+        The verdict is exactly ``distance(q) > clearance`` (the same numbers decide
+        both: NumPy's exact distances for sphere, capsule and sphere–cylinder pairs,
+        coal's distance for the rest), found with fewer coal calls.
+
         Args:
             q: a configuration (n,) or configurations (M, n) [rad / m].
 
@@ -251,22 +257,70 @@ class CollisionModel:
         out = np.ones(len(arr), dtype=bool)
         if len(self._pairs):
             for start in range(0, len(arr), _BLOCK):
-                out[start : start + _BLOCK] = self._free_block(arr[start : start + _BLOCK])
+                out[start : start + _BLOCK] = self._free_block(*self._prepare(arr[start:][:_BLOCK]))
         return bool(out[0]) if single else out
 
-    def _free_block(self, q: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """Free flags of a block: spheres, then capsules and box bounds, then coal."""
+    def check(
+        self, q: ArrayLike
+    ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.int64]]:
+        """:meth:`is_free` and the :meth:`distance` of the free configurations, in one pass.
+
+        The kinematics and the NumPy distances are computed once for both (what the
+        sweep needs: drop the colliding solutions, record the clearance of the rest).
+
+        Args:
+            q: configurations (M, n) [rad / m].
+
+        Returns:
+            ``(free, distance, pair)``: ``free`` (M,) as :meth:`is_free`; ``distance``
+            [m] and ``pair`` (F,) as :meth:`distance` at ``q[free]`` (F of them, in order).
+        """
+        arr, _ = self._block(q)
+        free = np.ones(len(arr), dtype=bool)
+        dist, pair = [np.full(0, np.inf)], [np.full(0, -1, dtype=np.int64)]
+        for start in range(0, len(arr), _BLOCK):
+            block = arr[start:][:_BLOCK]
+            if not len(self._pairs):
+                dist.append(np.full(len(block), np.inf))
+                pair.append(np.full(len(block), -1, dtype=np.int64))
+                continue
+            prepared = self._prepare(block)
+            ok = self._free_block(*prepared)
+            free[start : start + len(block)] = ok
+            cols, pos, pts, d_exact = prepared
+            if not ok.all():  # only the free rows (coal needs the frames of inexact pairs)
+                cols, pos = (cols[..., ok], pos[..., ok]) if len(self._inexact) else (cols, pos)
+                pts = {k: v[..., ok] for k, v in pts.items()} if len(self._inexact) else pts
+                d_exact = d_exact[:, ok]
+            d, k = self._distance_block(cols, pos, pts, d_exact)
+            dist.append(d)
+            pair.append(k)
+        return free, np.concatenate(dist), np.concatenate(pair)
+
+    def _prepare(self, q: NDArray[np.float64]) -> tuple[NDArray, NDArray, dict, NDArray]:
+        """Joint frames, capsule end points and the exact pairs' distances (E, B) of a block."""
         cols, pos = self._kin.soa(np.ascontiguousarray(q.T))
-        free = np.ones(len(q), dtype=bool)
-        pts = self._bounds.points(cols, pos)
-        pk, row = self._bounds.near(pts, self.clearance + _MARGIN)
+        pts = self._bounds.points(cols, pos, inner=len(self._inexact) > 0)
+        return cols, pos, pts, self._bounds.exact_distances(pts)
+
+    def _free_block(
+        self, cols: NDArray, pos: NDArray, pts: dict, d_exact: NDArray
+    ) -> NDArray[np.bool_]:
+        """Free flags of a block: the exact pairs, then bounds and coal for the rest."""
+        free = ~np.any(d_exact <= self.clearance, axis=0)
+        if not len(self._inexact):
+            return free
+        pk, row = self._bounds.near(pts, self.clearance + _MARGIN, self._inexact)
+        keep = free[row]
+        pk, row = pk[keep], row[keep]
         if not len(pk):
             return free
         lower, upper = self._bounds.bracket(pts, pk, row, self.clearance + _MARGIN)
-        exact = self._bounds.exact[pk]
-        contact = upper <= self.clearance
+        # an upper bound at or below the clearance decides contact without coal, unless
+        # within the margin of it (there coal's own number decides, as in distance)
+        contact = upper <= self.clearance - _MARGIN
         free[row[contact]] = False
-        todo = ~exact & ~contact & (lower <= self.clearance + _MARGIN) & free[row]
+        todo = ~contact & (lower <= self.clearance + _MARGIN) & free[row]
         if np.any(todo):
             args = (pk[todo], row[todo], lower[todo], free, self.clearance)
             self._coal.mark_collisions(cols, pos, *args)
@@ -306,25 +360,30 @@ class CollisionModel:
         if len(self._pairs):
             for start in range(0, len(arr), _BLOCK):
                 sl = slice(start, start + _BLOCK)
-                dist[sl], pair[sl] = self._distance_block(arr[sl])
+                dist[sl], pair[sl] = self._distance_block(*self._prepare(arr[sl]))
         if single:
             return dist[0].copy(), pair[0].copy()
         return dist, pair
 
-    def _distance_block(self, q: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-        cols, pos = self._kin.soa(np.ascontiguousarray(q.T))
-        p, b = len(self._pairs), len(q)
-        pk, row = np.repeat(np.arange(p), b), np.tile(np.arange(b), p)
-        lower, upper = self._bounds.bracket(self._bounds.points(cols, pos), pk, row)
-        lower, upper = lower.reshape(p, b), upper.reshape(p, b)
-        exact = self._bounds.exact[:, None]
-        masked = np.where(exact, lower, np.inf)
-        pair = np.argmin(masked, axis=0)
-        best = masked[pair, np.arange(b)]
-        pair = np.where(np.isfinite(best), pair, -1)
+    def _distance_block(
+        self, cols: NDArray, pos: NDArray, pts: dict, d_exact: NDArray
+    ) -> tuple[NDArray, NDArray]:
+        b = d_exact.shape[1]
+        best, pair = np.full(b, np.inf), np.full(b, -1, dtype=np.int64)
+        if len(self._exact):
+            i = np.argmin(d_exact, axis=0)
+            best, pair = d_exact[i, np.arange(b)], self._exact[i]
+        if not len(self._inexact) or not b:
+            return best, pair
+        p = len(self._pairs)
+        kk = self._inexact
+        pk, row = np.repeat(kk, b), np.tile(np.arange(b), len(kk))
+        lower = np.full((p, b), np.inf)
+        lo, up = self._bounds.bracket(pts, pk, row)
+        lower[kk] = lo.reshape(len(kk), b)
         # the closest pair has lower ≤ min upper: only those can beat `best`
-        bound = np.minimum(best, upper.min(axis=0))
-        need = ~exact & (lower <= bound + _MARGIN)  # the margin covers lower ≈ upper rounding
+        bound = np.minimum(best, up.reshape(len(kk), b).min(axis=0))
+        need = lower <= bound + _MARGIN  # the margin covers lower ≈ upper rounding
         kk, rr = np.nonzero(need)
         self._coal.nearest(cols, pos, kk, rr, lower, best, pair)
         return best, pair

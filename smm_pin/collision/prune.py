@@ -53,6 +53,34 @@ def _separation(a: NDArray, b: NDArray, half: NDArray) -> NDArray[np.float64]:
     return best
 
 
+def _point_cylinder(a: NDArray, b: NDArray, p: NDArray, radius, length) -> NDArray[np.float64]:
+    """Signed distance (N,) of points p to cylinders of axis [a, b], each (3, N) [m].
+
+    ``radius`` and ``length`` = |b − a| [m] are scalars or (N,). Negative inside:
+    the largest of the (negative) distances to the side and the caps.
+    """
+    v = p - 0.5 * (a + b)
+    axis = b - a
+    z = v[0] * axis[0]
+    z += v[1] * axis[1]
+    z += v[2] * axis[2]
+    z /= length
+    v *= v
+    rho2 = v[0] + v[1]
+    rho2 += v[2]
+    rho2 -= z * z
+    dr = np.sqrt(np.maximum(rho2, 0.0, out=rho2), out=rho2)
+    dr -= radius
+    dz = np.abs(z, out=z)
+    dz -= 0.5 * length
+    inside = np.maximum(dz, dr)
+    outside = np.maximum(dz, 0.0)
+    outside *= outside
+    dr_out = np.maximum(dr, 0.0, out=dr)
+    outside += dr_out * dr_out
+    return np.where(inside > 0, np.sqrt(outside, out=outside), inside)
+
+
 def _sampled(a: NDArray, b: NDArray, half: NDArray) -> NDArray[np.float64]:
     """An upper bound (N,) of the segment–box distance: five points of the segment."""
     best = np.full(a.shape[1], np.inf)
@@ -82,6 +110,7 @@ class PairBounds:
 
         self.pairs = pairs
         self.joint = np.array([int(o.parentJoint) for o in objects], dtype=np.int64)
+        self._used = np.unique(pairs)  # geometries in a checked pair
         et = np.transpose(kinematics.basis[self.joint], (0, 2, 1))  # E_jᵀ per geometry
         rot = np.array([np.array(o.placement.rotation) for o in objects]).reshape(-1, 3, 3)
         pos = np.array([np.array(o.placement.translation) for o in objects]).reshape(-1, 3)
@@ -122,6 +151,8 @@ class PairBounds:
         cyl = np.array([isinstance(o.geometry, coal.Cylinder) for o in objects], dtype=bool)
         self._cyl_side = np.where(cyl[ib] & sph[ia], 1, np.where(cyl[ia] & sph[ib], 0, -1))
         self.exact = self.exact | (self._cyl_side >= 0)
+        # (radius, length) [m] of each geometry's bounding capsule: a cylinder's own
+        self._cyl_size = np.array([radius, np.linalg.norm(self._a - self._b, axis=1)])
         self._half = np.array(
             [
                 np.asarray(o.geometry.halfSide) if b else np.zeros(3)
@@ -133,42 +164,86 @@ class PairBounds:
         """Geometry-frame points (G, 3) → re-oriented joint frame."""
         return np.einsum("gij,gj->gi", self.rot, np.array(points).reshape(-1, 3)) + self.pos
 
-    def points(self, cols: NDArray, pos: NDArray) -> dict[str, NDArray[np.float64]]:
+    def points(
+        self, cols: NDArray, pos: NDArray, *, inner: bool = True
+    ) -> dict[str, NDArray[np.float64]]:
         """World capsule end points of every geometry, each (G, 3, B) [m].
 
-        Keys: ``a``, ``b`` (bounding capsule) and ``in_a``, ``in_b`` (inner capsule).
+        Keys: ``a``, ``b`` (bounding capsule) and, when ``inner``, ``in_a``, ``in_b``
+        (inner capsule) and ``thin_a``, ``thin_b`` (thin capsule).
 
         Args:
             cols: joint frame columns (J, 3, 3, B) from ``JointPlacements.soa``.
             pos: joint positions (J, 3, B) [m].
+            inner: also the inner and thin capsules (only pairs that are not
+                :attr:`exact` need them).
         """
         b = cols.shape[-1]
-        keys = ("a", "b", "in_a", "in_b", "thin_a", "thin_b")
+        keys = ("a", "b", "in_a", "in_b", "thin_a", "thin_b") if inner else ("a", "b")
         local = np.stack([getattr(self, f"_{k}") for k in keys], axis=1)  # (G, 6, 3)
-        out = np.empty((len(keys), len(self.joint), 3, b))
-        for g, j in enumerate(self.joint):  # one small matrix product per geometry
+        out = np.empty((len(keys), len(self.joint), 3, b))  # rows of unchecked geometries unset
+        for g in self._used:  # one small matrix product per geometry
+            j = self.joint[g]
+            if j == 0:  # fixed in the world (the base, obstacles): the same for the block
+                out[:, g] = local[g][:, :, None]
+                continue
             out[:, g] = (local[g] @ cols[j].reshape(3, 3 * b)).reshape(len(keys), 3, b)
             out[:, g] += pos[j]
         return dict(zip(keys, out, strict=True))
 
-    def near(self, pts: dict[str, NDArray], clearance: float) -> tuple[NDArray, NDArray]:
+    def near(
+        self, pts: dict[str, NDArray], clearance: float, which: NDArray | None = None
+    ) -> tuple[NDArray, NDArray]:
         """(pair, configuration) entries whose bounding spheres are within ``clearance``.
 
         Against a world box, the other geometry's sphere is tested against the box
         itself (point–box distance), not against the box's loose sphere. Entries
         come grouped by pair (pair-major order).
+
+        Args:
+            pts: :meth:`points` of the block.
+            clearance: the contact distance [m].
+            which: the pairs to test (indices, ascending); None: every pair.
         """
+        which = np.arange(len(self.pairs)) if which is None else which
         centre = (pts["a"] + pts["b"]) / 2
-        gap = centre[self.pairs[:, 0]] - centre[self.pairs[:, 1]]
-        reach = self._pair_sphere + clearance
+        gap = centre[self.pairs[which, 0]] - centre[self.pairs[which, 1]]
+        reach = self._pair_sphere[which] + clearance
         close = np.einsum("pib,pib->pb", gap, gap) <= (reach * reach)[:, None]
-        for k in np.flatnonzero(self._box_side >= 0):
+        for i in np.flatnonzero(self._box_side[which] >= 0):
+            k = which[i]
             bx, g = self.pairs[k, self._box_side[k]], self.pairs[k, 1 - self._box_side[k]]
             local = self.rot[bx].T @ (centre[g] - self.pos[bx][:, None])
             out = np.maximum(np.abs(local) - self._half[bx][:, None], 0.0)
             d = np.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2)
-            close[k] = d <= self._sphere[g] + clearance
-        return np.nonzero(close)
+            close[i] = d <= self._sphere[g] + clearance
+        i, row = np.nonzero(close)
+        return which[i], row
+
+    def exact_distances(self, pts: dict[str, NDArray]) -> NDArray[np.float64]:
+        """Distances of the :attr:`exact` pairs at every configuration of the block.
+
+        Args:
+            pts: :meth:`points` of the block (``a`` and ``b`` suffice).
+
+        Returns:
+            Signed distances (E, B) [m] of the pairs ``np.flatnonzero(self.exact)``, in order.
+        """
+        index = np.flatnonzero(self.exact)
+        out = np.empty((len(index), pts["a"].shape[-1]))
+        for i, k in enumerate(index):
+            ga, gb = self.pairs[k]
+            if self._cyl_side[k] >= 0:
+                cyl, ball = (gb, ga) if self._cyl_side[k] == 1 else (ga, gb)
+                out[i] = _point_cylinder(
+                    pts["a"][cyl], pts["b"][cyl], pts["a"][ball], *self._cyl_size[:, cyl]
+                )
+                out[i] -= self._radius[ball]
+            else:
+                ends = (pts["a"][ga], pts["b"][ga], pts["a"][gb], pts["b"][gb])
+                out[i] = segment_distance(*ends)
+                out[i] -= self._pair_radius[k]
+        return out
 
     def bracket(
         self,
@@ -254,15 +329,7 @@ class PairBounds:
         """Exact signed distance of spheres ``ball`` to cylinders ``cyl`` (both bounds)."""
         a, b = pts["a"][cyl, :, row].T, pts["b"][cyl, :, row].T  # the cylinder's axis
         p = pts["a"][ball, :, row].T
-        axis = b - a
-        half = np.sqrt((axis * axis).sum(axis=0)) / 2
-        u = axis / (2 * half)
-        v = p - (a + b) / 2
-        z = (v * u).sum(axis=0)
-        rho = np.sqrt(np.maximum((v * v).sum(axis=0) - z * z, 0.0))
-        dz, dr = np.abs(z) - half, rho - self._radius[cyl]
-        outside = np.sqrt(np.maximum(dz, 0.0) ** 2 + np.maximum(dr, 0.0) ** 2)
-        d = np.where((dz > 0) | (dr > 0), outside, np.maximum(dz, dr)) - self._radius[ball]
+        d = _point_cylinder(a, b, p, *self._cyl_size[:, cyl]) - self._radius[ball]
         return d, d
 
     def _box_bracket(

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..exceptions import InvalidParameter
 from ..manifold import ManifoldSet
 
 __all__ = ["CLEARANCE_CHUNK", "record_collisions"]
@@ -30,12 +31,20 @@ __all__ = ["CLEARANCE_CHUNK", "record_collisions"]
 CLEARANCE_CHUNK = 1 << 16
 
 
-def record_collisions(result: ManifoldSet, robot) -> ManifoldSet:
+def record_collisions(
+    result: ManifoldSet,
+    robot,
+    *,
+    known: tuple[np.ndarray, np.ndarray] | None = None,
+) -> ManifoldSet:
     """Add the per-point clearance and closest pair of ``robot.collisions`` to a result.
 
     Args:
         result: a method's result; its points ``q`` (P, n) are configurations of ``robot``.
         robot: the robot the result was computed on (:class:`~smm_pin.robot.Robot`).
+        known: the clearance [m] and closest pair, each (K,) with K ≤ P, of the first
+            K points, already computed by the same model (``CollisionModel.check``);
+            only the other points are computed. None: all of them.
 
     Returns:
         ``result`` itself, with ``arrays["clearance"]`` (P,) [m],
@@ -49,8 +58,16 @@ def record_collisions(result: ManifoldSet, robot) -> ManifoldSet:
     q = result.q
     clearance = np.full(q.shape[0], np.inf)
     closest = np.full(q.shape[0], -1, dtype=np.int64)
+    first = 0
+    if known is not None:
+        first = len(known[0])
+        if len(known[1]) != first or first > q.shape[0]:
+            raise InvalidParameter(
+                "known", f"{first} / {len(known[1])} values", f"two arrays of ≤ {q.shape[0]}"
+            )
+        clearance[:first], closest[:first] = known
     if len(model.pair_names):
-        for i in range(0, q.shape[0], CLEARANCE_CHUNK):
+        for i in range(first, q.shape[0], CLEARANCE_CHUNK):
             d, k = model.distance(q[i : i + CLEARANCE_CHUNK])
             clearance[i : i + CLEARANCE_CHUNK] = d
             closest[i : i + CLEARANCE_CHUNK] = k

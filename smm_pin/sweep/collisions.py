@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["COLLISION_BOUND", "collision_filter", "junction_collisions"]
+__all__ = ["COLLISION_BOUND", "collision_check", "collision_filter", "junction_collisions"]
 
 #: What ``complete`` means with a collision model (appended to ``info["complete_bound"]``).
 COLLISION_BOUND = (
@@ -42,6 +42,19 @@ def collision_filter(robot) -> Callable[[NDArray[np.float64]], NDArray[np.bool_]
         return out.reshape(q.shape[:-1])
 
     return free
+
+
+def collision_check(
+    robot,
+) -> Callable[[NDArray[np.float64]], tuple[NDArray, NDArray, NDArray]] | None:
+    """The filter and the clearance of what it keeps, in one pass (None without a model).
+
+    The function takes solutions q (M, n) and returns ``(free, distance, pair)`` of
+    :meth:`CollisionModel.check`: the mask (M,) of :func:`collision_filter`, and the
+    clearance [m] and closest pair (F,) of ``q[free]``, as ``record_collisions`` records.
+    """
+    model = getattr(robot, "collisions", None)
+    return None if model is None else model.check
 
 
 def junction_collisions(plugin, target, junctions, free) -> list[str]:

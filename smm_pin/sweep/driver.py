@@ -34,7 +34,7 @@ from ..grid_graph import grid_components
 from ..manifold import ManifoldSet
 from ..tasks import Task
 from ..validation import check_memory
-from .collisions import COLLISION_BOUND, collision_filter, junction_collisions
+from .collisions import COLLISION_BOUND, collision_check, collision_filter, junction_collisions
 from .plugin import SweepPlugin, find_plugin, plugins
 
 __all__ = [
@@ -73,6 +73,8 @@ class SweepGrid:
         closed: per axis, True for a full turn with both ends included.
         solved_cells: cells where the plugin found a solution.
         colliding: solutions dropped because they collide (0 without a collision model).
+        clearance: with a collision model, the clearance [m] and closest pair of each
+            point, ``(distance (P,), pair (P,))`` (``record_collisions``); else None.
     """
 
     def __init__(self, q, valid, fold_ok, axes, closed) -> None:
@@ -83,6 +85,7 @@ class SweepGrid:
         self.closed = closed
         self.solved_cells = 0
         self.colliding = 0
+        self.clearance = None
 
     def index_of(self, params) -> NDArray[np.float64]:
         """Fractional grid indices of swept joint values, shape (r,) (axes may be non-uniform)."""
@@ -169,8 +172,9 @@ def run_grid(
     per_branch = None  # (cells, B), only once some cell has invalid branches
     fold_ok = np.zeros((nk, cells), dtype=bool)
     within = _limit_fixer(robot)
-    free = collision_filter(robot) if collisions else None
+    screen = collision_check(robot) if collisions else None
     colliding = 0
+    clearance: list[tuple[NDArray, NDArray]] = []  # per chunk, of the kept points
     starts = range(0, shape[0], rows_per_chunk)
     bar = None
     if progress:
@@ -186,9 +190,10 @@ def run_grid(
         q, ok = sol.q, np.asarray(sol.valid, dtype=bool)
         if within is not None and q.size:
             ok = ok & within(q)
-        if free is not None and ok.any():  # after the limits: only in-limit solutions
+        if screen is not None and ok.any():  # after the limits: only in-limit solutions
             kept = np.zeros_like(ok)
-            kept[ok] = free(q[ok])
+            kept[ok], dist, pair = screen(q[ok])  # the clearance of q[kept], in order
+            clearance.append((dist, pair))
             colliding += int(ok.sum() - kept.sum())
             ok = kept
         k = int(ok.sum())
@@ -232,6 +237,9 @@ def run_grid(
     )
     grid.solved_cells = n_cells
     grid.colliding = colliding
+    if screen is not None:
+        empty = (np.zeros(0), np.zeros(0, dtype=np.int64))
+        grid.clearance = tuple(np.concatenate(a) for a in zip(empty, *clearance, strict=True))
     return grid
 
 
@@ -542,7 +550,7 @@ def sweep(
     from ..collision.record import record_collisions
 
     t0 = time.perf_counter()
-    result = record_collisions(result, robot)
+    result = record_collisions(result, robot, known=grid.clearance)
     result.info["clearance_s"] = round(time.perf_counter() - t0, 6)
     result.seconds = time.perf_counter() - t_start
     return result
