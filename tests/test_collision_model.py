@@ -652,3 +652,54 @@ def test_folded_dh5_self_collision_against_dense_sampling(dh5):
     for i in clear[:5]:  # and free ones share none, for the closest pair
         names = cm.pair_names[int(k[i])]
         assert _dense_overlap(robot, cm.geometry_model, q[picks[i]], names, rng) == 0
+
+
+def _boundary(model, robot, rng, pairs=80, steps=30):
+    """Configurations within ~1e-9 rad of the collision boundary, both sides, by bisection
+    between seeded random free and colliding in-limit configurations."""
+    qs = robot.random_configurations(8 * pairs, rng)
+    free = model.is_free(qs)
+    k = min(pairs, int(free.sum()), int((~free).sum()))
+    a, b = qs[free][:k].copy(), qs[~free][:k].copy()
+    for _ in range(steps):
+        mid = 0.5 * (a + b)
+        ok = model.is_free(mid)
+        a[ok], b[~ok] = mid[ok], mid[~ok]
+    return np.concatenate([a, b])
+
+
+@pytest.mark.parametrize(
+    "name, clearance, table",
+    [("dh5", 0.0, False), ("panda", 0.0, True), ("panda", 0.02, True)],
+)
+def test_is_free_is_distance_above_clearance_at_the_boundary(name, clearance, table):
+    """One verdict rule: is_free ⇔ distance > clearance, where it is hardest (bisected
+    boundary points, shallow contact and grazing pairs), and check() gives both at once;
+    the stateless Pinocchio + coal reference gives the same distances (1e-5 m) and,
+    more than 1e-5 m from the clearance, the same verdicts. dh5: cylinder pairs (coal's
+    distance); Panda: meshes (coal screens by its collision test) and a table box."""
+    obstacles = [Obstacle("table", "box", (1.2, 1.0, 0.04), (0.3, 0.0, -0.021, 0, 0, 0))]
+    scene = Scene(tuple(obstacles)) if table else None
+    robot = smm_pin.load_robot(name, collisions=True, scene=scene, clearance=clearance)
+    cm = robot.collisions
+    q = _boundary(cm, robot, np.random.default_rng(11))
+    assert len(q) >= 100
+    free = cm.is_free(q)
+    d, k = cm.distance(q)
+    np.testing.assert_array_equal(free, d > clearance)
+    assert np.median(np.abs(d - clearance)) < 1e-5, "the points lie on the boundary"
+    got_free, got_d, got_k = cm.check(q)
+    np.testing.assert_array_equal(got_free, free)
+    np.testing.assert_array_equal(got_d, d[free])
+    np.testing.assert_array_equal(got_k, k[free])
+    gm = _reference(robot, scene, robot.srdf)
+    parents = robot.model.parents
+    for i in reversed(range(len(gm.collisionPairs))) if robot.srdf is None else ():
+        p = gm.collisionPairs[i]  # no SRDF (dh5): parent–child links are not checked
+        ja, jb = (gm.geometryObjects[g].parentJoint for g in (p.first, p.second))
+        if parents[ja] == jb or parents[jb] == ja:
+            gm.removeCollisionPair(p)
+    ref_free, ref_d = _reference_verdicts(robot, gm, q, clearance)
+    np.testing.assert_allclose(d, ref_d, atol=1e-5)  # the same distances, independently
+    clear = np.abs(ref_d - clearance) > 1e-5  # where coal's two queries cannot disagree
+    np.testing.assert_array_equal(free[clear], ref_free[clear])

@@ -386,13 +386,6 @@ def test_panda_ssik_sweep_self_collision(panda_case):
     assert res.n_components == n_free
 
 
-@pytest.mark.xfail(
-    reason="CollisionModel.is_free asks coal with enable_contact=False, which misses "
-    "shallow cylinder-cylinder contact (dh5 link3-link5, 1.7e-4 m at 8 of 144,648 points "
-    "at N = 300): those points are kept although coal.collide (default request) and the "
-    "model's own distance() say contact",
-    strict=False,
-)
 def test_dh5_self_collision_sweep_points_are_free(dh5_plain):
     """dh5 self-collision, N = 300: no returned point is in contact (clearance and coal)."""
     robot = smm_pin.load_robot("dh5", collisions=True)
@@ -400,3 +393,18 @@ def test_dh5_self_collision_sweep_points_are_free(dh5_plain):
     close = res.arrays["clearance"] < 1e-3  # the only points a verdict could get wrong
     assert np.all(reference_checker(dh5_plain)(res.q[close]))
     assert np.all(res.arrays["clearance"] > 0.0)
+    # the sweep's one-pass record (CollisionModel.check on the grid) is the model's distance
+    d, k = robot.collisions.distance(res.q)
+    np.testing.assert_array_equal(res.arrays["clearance"], d)
+    np.testing.assert_array_equal(res.arrays["closest_pair"], k)
+
+
+def test_refined_sweep_records_the_model_distance(dh5_ball):
+    """With refinement: grid points (recorded by the one-pass check) and refined points
+    (recorded by distance) carry exactly the model's distance and closest pair."""
+    res = sweep(smm_pin.PositionTask(dh5_ball, TARGET), n=60, refine=True)
+    assert res.info["refined_points"] > 0 and res.info["colliding_points"] > 0
+    d, k = dh5_ball.collisions.distance(res.q)
+    np.testing.assert_array_equal(res.arrays["clearance"], d)
+    np.testing.assert_array_equal(res.arrays["closest_pair"], k)
+    assert np.all(d > 0.0)

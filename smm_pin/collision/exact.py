@@ -2,13 +2,15 @@
 
 :class:`CoalPairs` builds each open entry's coal transforms from the batched joint
 frames (obstacles, fixed in the world, get theirs once) and calls coal (installed
-with ``pin``) pair by pair, closest bound first:
+with ``pin``) pair by pair, closest bound first. One rule decides both queries:
+a pair is in contact when coal's distance is ≤ the clearance, so ``is_free`` and
+``distance`` agree (coal's collision query, with contacts off, misses shallow
+cylinder overlaps, and with a margin reports contact up to ~1e-6 m apart):
 
-- :meth:`CoalPairs.mark_collisions`: mesh pairs by coal's collision test (exact
-  triangles, stops early); pairs with a primitive by coal's distance ≤ clearance,
-  the same call :meth:`CoalPairs.nearest` makes, so ``is_free`` and ``distance``
-  agree (coal's collision and distance queries can disagree on grazing
-  primitives by a fraction of a millimetre);
+- :meth:`CoalPairs.mark_collisions`: coal's distance ≤ clearance; on mesh pairs
+  coal's collision test (default request, exact triangles, stops early) first
+  screens with the clearance plus :data:`SCREEN_MARGIN`, and only the pairs it
+  finds that close ask for the distance;
 - :meth:`CoalPairs.nearest`: coal's distance, skipping pairs whose lower bound
   cannot beat the best distance found so far.
 """
@@ -22,7 +24,12 @@ from numpy.typing import NDArray
 
 from .prune import PairBounds
 
-__all__ = ["CoalPairs"]
+__all__ = ["CoalPairs", "SCREEN_MARGIN"]
+
+#: Added to the clearance [m] for coal's collision test on mesh pairs, which then
+#: only screens: a mesh pair it finds within ``clearance + SCREEN_MARGIN`` is decided
+#: by coal's distance (coal's collision test reports contact up to ~1e-6 m apart).
+SCREEN_MARGIN = 1e-5
 
 
 class CoalPairs:
@@ -91,22 +98,20 @@ class CoalPairs:
         """
         import coal
 
-        request = coal.CollisionRequest()
-        request.security_margin = clearance
-        request.enable_contact = False  # only the verdict is needed
+        request = coal.CollisionRequest()  # the default request: contacts on
+        request.security_margin = clearance + SCREEN_MARGIN
         dist_request = coal.DistanceRequest()
         order = np.lexsort((lower, row))
         pk, row = pk[order], row[order]
         for r, k, args in zip(row, pk, self.arguments(cols, pos, pk, row), strict=True):
             if not free[r]:
                 continue
-            if self.mesh_pair[k]:
+            if self.mesh_pair[k]:  # triangles: collide screens (stops early), distance decides
                 result = coal.CollisionResult()
                 coal.collide(*args, request, result)
-                hit = result.isCollision()
-            else:
-                hit = coal.distance(*args, dist_request, coal.DistanceResult()) <= clearance
-            if hit:
+                if not result.isCollision():
+                    continue
+            if coal.distance(*args, dist_request, coal.DistanceResult()) <= clearance:
                 free[r] = False
 
     def nearest(

@@ -14,7 +14,11 @@ with ``pin``), after a NumPy pass over a block of configurations:
    sphere–cylinder pairs are decided exactly in NumPy; only the remaining pairs
    are checked by coal, closest bound first (:mod:`~smm_pin.collision.exact`).
 
-Pruning never changes a verdict: it only skips pairs that are provably apart.
+Pruning never changes a verdict: it only skips pairs that are provably apart
+(or, by an inner bound more than 1e-6 m below the clearance, provably in
+contact). A configuration is free exactly when :meth:`CollisionModel.distance`
+exceeds the clearance: both read the same numbers. :meth:`CollisionModel.check`
+gives the verdict and the distance of the free configurations from one pass.
 """
 
 from __future__ import annotations
@@ -31,30 +35,12 @@ from .exact import CoalPairs
 from .kinematics import JointPlacements
 from .pairs import read_srdf, select_pairs
 from .prune import PairBounds
-from .scene import Obstacle, Scene, load_scene, scene_from_dict
+from .scene import Scene, load_scene, scene_from_dict
 
 __all__ = ["CollisionModel"]
 
 _MARGIN = 1e-6  # [m] a bound this close to the clearance goes to coal (rounding)
 _BLOCK = 4096  # configurations per NumPy block
-
-
-def _coal_geometry(ob: Obstacle) -> object:
-    import coal
-
-    if ob.shape == "box":
-        return coal.Box(*ob.dimensions)
-    if ob.shape == "sphere":
-        return coal.Sphere(ob.dimensions[0])
-    if ob.shape == "cylinder":
-        return coal.Cylinder(*ob.dimensions)
-    if ob.shape == "capsule":
-        return coal.Capsule(*ob.dimensions)
-    try:
-        mesh = coal.MeshLoader().load(ob.file, np.array(ob.dimensions, dtype=float))
-    except (RuntimeError, ValueError) as err:
-        raise SceneError(f"obstacle {ob.name!r} mesh file", ob.file, "a mesh assimp reads") from err
-    return mesh
 
 
 def _shape_name(geometry: object) -> str:
@@ -108,7 +94,6 @@ class CollisionModel:
         self._nq = int(robot.model.nq)  # type: ignore[attr-defined]
         self._bounds = PairBounds(objs, self._pairs, self._kin)
         self._coal = CoalPairs(objs, self._pairs, self._bounds)
-        self._exact = np.flatnonzero(self._bounds.exact)  # decided in NumPy
         self._inexact = np.flatnonzero(~self._bounds.exact)  # bounds, then coal
 
     # -- construction -------------------------------------------------------------
@@ -169,7 +154,7 @@ class CollisionModel:
             if ob.name in names:
                 raise SceneError("obstacle name", ob.name, "a name no robot geometry has")
             gm.addGeometryObject(
-                pin.GeometryObject(ob.name, 0, 0, ob.placement(), _coal_geometry(ob))
+                pin.GeometryObject(ob.name, 0, 0, ob.placement(), ob.coal_geometry())
             )
             is_obstacle.append(True)
         srdf_user = None if srdf is None else str(Path(srdf).expanduser().resolve())
@@ -287,27 +272,26 @@ class CollisionModel:
             prepared = self._prepare(block)
             ok = self._free_block(*prepared)
             free[start : start + len(block)] = ok
-            cols, pos, pts, d_exact = prepared
+            cols, pos, pts, exact = prepared
             if not ok.all():  # only the free rows (coal needs the frames of inexact pairs)
-                cols, pos = (cols[..., ok], pos[..., ok]) if len(self._inexact) else (cols, pos)
-                pts = {k: v[..., ok] for k, v in pts.items()} if len(self._inexact) else pts
-                d_exact = d_exact[:, ok]
-            d, k = self._distance_block(cols, pos, pts, d_exact)
+                if len(self._inexact):
+                    cols, pos = cols[..., ok], pos[..., ok]
+                    pts = {k: v[..., ok] for k, v in pts.items()}
+                exact = (exact[0][ok], exact[1][ok])
+            d, k = self._distance_block(cols, pos, pts, exact)
             dist.append(d)
             pair.append(k)
         return free, np.concatenate(dist), np.concatenate(pair)
 
-    def _prepare(self, q: NDArray[np.float64]) -> tuple[NDArray, NDArray, dict, NDArray]:
-        """Joint frames, capsule end points and the exact pairs' distances (E, B) of a block."""
+    def _prepare(self, q: NDArray[np.float64]) -> tuple[NDArray, NDArray, dict, tuple]:
+        """Joint frames, capsule end points and the closest exact pair of a block."""
         cols, pos = self._kin.soa(np.ascontiguousarray(q.T))
         pts = self._bounds.points(cols, pos, inner=len(self._inexact) > 0)
-        return cols, pos, pts, self._bounds.exact_distances(pts)
+        return cols, pos, pts, self._bounds.nearest_exact(pts)
 
-    def _free_block(
-        self, cols: NDArray, pos: NDArray, pts: dict, d_exact: NDArray
-    ) -> NDArray[np.bool_]:
+    def _free_block(self, cols: NDArray, pos: NDArray, pts: dict, exact: tuple) -> NDArray:
         """Free flags of a block: the exact pairs, then bounds and coal for the rest."""
-        free = ~np.any(d_exact <= self.clearance, axis=0)
+        free = exact[0] > self.clearance
         if not len(self._inexact):
             return free
         pk, row = self._bounds.near(pts, self.clearance + _MARGIN, self._inexact)
@@ -366,13 +350,10 @@ class CollisionModel:
         return dist, pair
 
     def _distance_block(
-        self, cols: NDArray, pos: NDArray, pts: dict, d_exact: NDArray
+        self, cols: NDArray, pos: NDArray, pts: dict, exact: tuple
     ) -> tuple[NDArray, NDArray]:
-        b = d_exact.shape[1]
-        best, pair = np.full(b, np.inf), np.full(b, -1, dtype=np.int64)
-        if len(self._exact):
-            i = np.argmin(d_exact, axis=0)
-            best, pair = d_exact[i, np.arange(b)], self._exact[i]
+        best, pair = exact[0].copy(), exact[1].copy()
+        b = len(best)
         if not len(self._inexact) or not b:
             return best, pair
         p = len(self._pairs)

@@ -153,6 +153,7 @@ class PairBounds:
         self.exact = self.exact | (self._cyl_side >= 0)
         # (radius, length) [m] of each geometry's bounding capsule: a cylinder's own
         self._cyl_size = np.array([radius, np.linalg.norm(self._a - self._b, axis=1)])
+        self._exact_index = np.flatnonzero(self.exact)
         self._half = np.array(
             [
                 np.asarray(o.geometry.halfSide) if b else np.zeros(3)
@@ -220,30 +221,33 @@ class PairBounds:
         i, row = np.nonzero(close)
         return which[i], row
 
-    def exact_distances(self, pts: dict[str, NDArray]) -> NDArray[np.float64]:
-        """Distances of the :attr:`exact` pairs at every configuration of the block.
+    def nearest_exact(self, pts: dict[str, NDArray]) -> tuple[NDArray, NDArray]:
+        """The closest :attr:`exact` pair at every configuration of the block.
 
         Args:
             pts: :meth:`points` of the block (``a`` and ``b`` suffice).
 
         Returns:
-            Signed distances (E, B) [m] of the pairs ``np.flatnonzero(self.exact)``, in order.
+            ``(distance, pair)``, each (B,): the smallest signed distance [m] over
+            the exact pairs and its pair index (``inf`` and −1 without exact pairs).
         """
-        index = np.flatnonzero(self.exact)
-        out = np.empty((len(index), pts["a"].shape[-1]))
-        for i, k in enumerate(index):
+        b = pts["a"].shape[-1]
+        best, pair = np.full(b, np.inf), np.full(b, -1, dtype=np.int64)
+        for k in self._exact_index:
             ga, gb = self.pairs[k]
             if self._cyl_side[k] >= 0:
                 cyl, ball = (gb, ga) if self._cyl_side[k] == 1 else (ga, gb)
-                out[i] = _point_cylinder(
+                d = _point_cylinder(
                     pts["a"][cyl], pts["b"][cyl], pts["a"][ball], *self._cyl_size[:, cyl]
                 )
-                out[i] -= self._radius[ball]
+                d -= self._radius[ball]
             else:
-                ends = (pts["a"][ga], pts["b"][ga], pts["a"][gb], pts["b"][gb])
-                out[i] = segment_distance(*ends)
-                out[i] -= self._pair_radius[k]
-        return out
+                d = segment_distance(pts["a"][ga], pts["b"][ga], pts["a"][gb], pts["b"][gb])
+                d -= self._pair_radius[k]
+            closer = d < best
+            pair[closer] = k
+            np.minimum(best, d, out=best)
+        return best, pair
 
     def bracket(
         self,

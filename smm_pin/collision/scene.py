@@ -107,6 +107,29 @@ class Obstacle:
         t = self.pose
         return pin.SE3(t[:3, :3], t[:3, 3])
 
+    def coal_geometry(self) -> object:
+        """The obstacle's coal collision geometry (a mesh loaded with its scale).
+
+        Raises:
+            SceneError: a mesh file that assimp cannot read.
+        """
+        import coal
+
+        if self.shape == "box":
+            return coal.Box(*self.dimensions)
+        if self.shape == "sphere":
+            return coal.Sphere(self.dimensions[0])
+        if self.shape == "cylinder":
+            return coal.Cylinder(*self.dimensions)
+        if self.shape == "capsule":
+            return coal.Capsule(*self.dimensions)
+        try:
+            return coal.MeshLoader().load(self.file, np.array(self.dimensions, dtype=float))
+        except (RuntimeError, ValueError) as err:
+            raise SceneError(
+                f"obstacle {self.name!r} mesh file", self.file, "a mesh assimp reads"
+            ) from err
+
     def to_dict(self) -> dict:
         """The obstacle as a scene-file entry (JSON / YAML ready)."""
         d: dict = {"name": self.name, "shape": self.shape}
