@@ -83,28 +83,30 @@ class JointPlacements:
         pos = np.empty((self.njoints, 3, b))
         cols[0] = np.eye(3)[:, :, None]
         pos[0] = 0.0
-        x = np.empty((3, 3, b))  # columns of parent · C
+        x = np.empty((2, 3, b))  # the first two columns of parent · C (the third: cols[k, 2])
         tmp = np.empty((3, b))
+        cq_all, sq_all = np.cos(qt), np.sin(qt)
         for k, (parent, iq, prismatic, c, t, w) in enumerate(self._steps, start=1):
             if parent == 0:  # the universe: parent · C = C, the same for the whole block
-                x[...] = c.T[:, :, None]
+                x[...] = c.T[:2, :, None]
+                cols[k, 2] = c[:, 2, None]
                 pos[k] = t[:, None]
             else:
                 g = cols[parent].reshape(3, 3 * b)  # rows: columns of the parent frame
-                np.matmul(c.T, g, out=x.reshape(3, 3 * b))
+                np.matmul(c.T[:2], g, out=x.reshape(2, 3 * b))
+                np.matmul(c.T[2], g, out=cols[k, 2].reshape(3 * b))
                 np.matmul(t, g, out=pos[k].reshape(3 * b))
                 pos[k] += pos[parent]
             if prismatic:
-                cols[k] = x
-                pos[k] += qt[iq] * (w @ x.reshape(3, 3 * b)).reshape(3, b)
+                cols[k, :2] = x
+                pos[k] += qt[iq] * (w @ cols[k].reshape(3, 3 * b)).reshape(3, b)
                 continue
-            cq, sq = np.cos(qt[iq]), np.sin(qt[iq])
+            cq, sq = cq_all[iq], sq_all[iq]
             c0, c1 = cols[k, 0], cols[k, 1]
             np.multiply(cq, x[0], out=c0)  # in place: no temporaries of 3 B values
             c0 += np.multiply(sq, x[1], out=tmp)
             np.multiply(cq, x[1], out=c1)
             c1 -= np.multiply(sq, x[0], out=tmp)
-            cols[k, 2] = x[2]
         return cols, pos
 
     def __call__(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -190,19 +190,22 @@ def run_grid(
         q, ok = sol.q, np.asarray(sol.valid, dtype=bool)
         if within is not None and q.size:
             ok = ok & within(q)
+        inside = None
         if screen is not None and ok.any():  # after the limits: only in-limit solutions
-            kept = np.zeros_like(ok)
-            kept[ok], dist, pair = screen(q[ok])  # the clearance of q[kept], in order
+            inside = q[ok]
+            free, dist, pair = screen(inside)  # the clearance of inside[free], in order
             clearance.append((dist, pair))
-            colliding += int(ok.sum() - kept.sum())
-            ok = kept
+            colliding += int(ok.sum() - free.sum())
+            kept = np.zeros_like(ok)
+            kept[ok] = free
+            ok, inside = kept, inside[free]
         k = int(ok.sum())
         dest = buf[p * nj : (p + k) * nj].reshape(k, nj)
         if ok.all():
             if k and q.ctypes.data != dest.ctypes.data:  # the plugin did not write in place
                 dest[...] = q.reshape(-1, nj)
         else:
-            dest[...] = q[ok]
+            dest[...] = q[ok] if inside is None else inside
         where = c0 + sol.cells
         if ok.all():
             valid_cell[where] = True
