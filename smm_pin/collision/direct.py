@@ -14,10 +14,11 @@ chart candidates one at a time and its collision boundaries eight at a time),
    world the other capsule is measured against the box itself
    (:func:`~smm_pin.collision.bounds.segment_box_distance`), one vectorised
    call per configuration for all pairs;
-3. every other pair goes to coal with the same calls as the batched path
-   (:class:`~smm_pin.collision.exact.CoalPairs`): mesh–mesh pairs by coal's
-   collision test with the clearance as security margin, the rest by coal's
-   distance ≤ clearance, so the verdicts are the same.
+3. every other pair goes to coal with the same rule as the batched path
+   (:class:`~smm_pin.collision.exact.CoalPairs`): in contact when coal's
+   distance is ≤ the clearance; on mesh–mesh pairs coal's collision test (with
+   the clearance plus :data:`~smm_pin.collision.exact.SCREEN_MARGIN`) screens
+   first. So the verdicts are the same.
 
 :meth:`DirectPairs.nearest` takes coal's distance of the pairs in order of
 their capsule lower bound, skipping a pair once its bound cannot beat the best.
@@ -29,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .bounds import bounding_capsule, segment_box_distance, segment_distance
+from .exact import SCREEN_MARGIN
 
 __all__ = ["DIRECT_MAX", "DirectPairs"]
 
@@ -78,8 +80,7 @@ class DirectPairs:
                 for o, b in zip(objs, box, strict=True)
             ]
         ).reshape(-1, 3)
-        self._collide = coal.CollisionRequest()
-        self._collide.enable_contact = False
+        self._collide = coal.CollisionRequest()  # the default request, as CoalPairs
         self._distance = coal.DistanceRequest()
 
     def _place(self, q: NDArray[np.float64]) -> tuple[list, NDArray[np.float64]]:
@@ -125,16 +126,16 @@ class DirectPairs:
         import coal
 
         placements, lower = self._place(q)
-        self._collide.security_margin = clearance
+        self._collide.security_margin = clearance + SCREEN_MARGIN
         near = np.flatnonzero(lower <= clearance + _MARGIN)
         for k in near[np.argsort(lower[near], kind="stable")]:  # closest bound first
             args = self._args(placements, int(k))
-            if self.mesh_pair[k]:
+            if self.mesh_pair[k]:  # triangles: collide screens (stops early), distance decides
                 result = coal.CollisionResult()
                 coal.collide(*args, self._collide, result)
-                if result.isCollision():
-                    return False
-            elif coal.distance(*args, self._distance, coal.DistanceResult()) <= clearance:
+                if not result.isCollision():
+                    continue
+            if coal.distance(*args, self._distance, coal.DistanceResult()) <= clearance:
                 return False
         return True
 
