@@ -13,18 +13,18 @@ spent in :meth:`CollisionModel.is_free` and :meth:`CollisionModel.distance`
 (the per-point clearance record) inside the finder and inside the atlas, and the
 ratio of the medians (issue 12's target: ≤ 5).
 
-``--finder-without-clearance`` adds a third, interleaved run of the collision
-case in which the finder (the CA) skips its per-point clearance record
-(:func:`smm_pin.collision.record.record_collisions`, a ``distance`` query per
-finder point) — a counterfactual: what the hybrid would cost if finders used
-inside it recorded no clearance (the atlas then checks the finder's points with
-``is_free``, batched, to pick the free ones).
+The finder inside the hybrid records no per-point clearance
+(:func:`smm_pin.hybrid.find_components` with ``record_clearance=False``: the
+atlas needs only its free verdicts). ``--finder-with-clearance`` adds a third,
+interleaved run of the collision case in which it does (``record_clearance=True``,
+a ``distance`` query per finder point, as before), for comparison.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import time
 
@@ -65,11 +65,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--finder-without-clearance", action="store_true")
+    ap.add_argument("--finder-with-clearance", action="store_true")
     args = ap.parse_args()
-    import smm_pin.collision.record as record
-
-    real_record = record.record_collisions
     from smm_pin import hybrid as hybrid_module
 
     clock = CheckerClock()
@@ -77,9 +74,11 @@ def main() -> None:
     finder_checks: list[dict] = []
     orig_find = hybrid_module.find_components
 
+    with_clearance = [False]  # the counterfactual case sets it
+
     def find(*a, **k):
         clock.take()
-        found = orig_find(*a, **k)
+        found = orig_find(*a, record_clearance=with_clearance[0], **k)
         finder_checks.append(clock.take())
         return found
 
@@ -87,17 +86,16 @@ def main() -> None:
     names: tuple[str, ...] = ("hybrid-panda-axis", "hybrid-panda-axis-table")
     all_cases = cases()
     setups = {n: all_cases[n].setup() for n in names}  # includes one warm-up run each
-    if args.finder_without_clearance:
-        names += ("hybrid-panda-axis-table-no-finder-clearance",)
+    if args.finder_with_clearance:
+        names += ("hybrid-panda-axis-table-finder-clearance",)
         setups[names[-1]] = setups["hybrid-panda-axis-table"]
     rows: dict[str, list[dict]] = {n: [] for n in names}
+    load = os.getloadavg()  # 1, 5, 15 min load averages, before and after the runs
     for _ in range(args.repeat):
         for n in names:
             work, report = setups[n]
             finder_checks.clear()
-            # the CA imports record_collisions when it runs: the counterfactual patches it
-            skip = n.endswith("no-finder-clearance")
-            record.record_collisions = (lambda r, _robot: r) if skip else real_record
+            with_clearance[0] = n.endswith("finder-clearance")
             clock.take()
             t0, c0 = time.perf_counter(), time.process_time()
             result = work()
@@ -113,7 +111,8 @@ def main() -> None:
         vals = [r[key][sub] if sub else r[key] for r in rows[n]]
         return round(statistics.median(vals), 4)
 
-    out: dict = {"machine": machine(), "repeat": args.repeat, "cases": {}}
+    out: dict = {"machine": machine(), "repeat": args.repeat, "load": [load, os.getloadavg()]}
+    out["cases"] = {}
     for n in names:
         c = {
             "median_s": med(n, "seconds"),
@@ -133,10 +132,10 @@ def main() -> None:
     out["ratio"] = round(coll["median_s"] / base["median_s"], 2)
     out["cpu_ratio"] = round(coll["median_cpu_s"] / base["median_cpu_s"], 2)
     out["atlas_ratio"] = round(coll["atlas_s"] / base["atlas_s"], 2)
-    if args.finder_without_clearance:
+    if args.finder_with_clearance:
         alt = out["cases"][names[2]]
-        out["ratio_no_finder_clearance"] = round(alt["median_s"] / base["median_s"], 2)
-        out["cpu_ratio_no_finder_clearance"] = round(alt["median_cpu_s"] / base["median_cpu_s"], 2)
+        out["ratio_finder_clearance"] = round(alt["median_s"] / base["median_s"], 2)
+        out["cpu_ratio_finder_clearance"] = round(alt["median_cpu_s"] / base["median_cpu_s"], 2)
     if args.json:
         print(json.dumps(out))
         return
@@ -144,8 +143,8 @@ def main() -> None:
         print(f"{n}: {json.dumps(c)}")
     print(f"ratio (median, with / without collisions): {out['ratio']} (CPU: {out['cpu_ratio']})")
     print(f"atlas part ratio: {out['atlas_ratio']}")
-    if "ratio_no_finder_clearance" in out:
-        print(f"ratio without the finder's clearance record: {out['ratio_no_finder_clearance']}")
+    if "ratio_finder_clearance" in out:
+        print(f"ratio with the finder's clearance record: {out['ratio_finder_clearance']}")
 
 
 if __name__ == "__main__":
