@@ -8,7 +8,7 @@ On the Panda with self-collision and the table box (:data:`smm_pin.atlas.bench.P
 seeded random in-limit configurations; per block size M, the median over ``repeat``
 runs of the time per configuration of
 
-- ``numpy``: the NumPy pass then coal (``CollisionModel._free_block``, what
+- ``numpy``: the NumPy pass then coal (``CollisionModel._prepare`` and ``_free_block``, what
   ``is_free`` does for M > :data:`~smm_pin.collision.direct.DIRECT_MAX`);
 - ``direct``: :meth:`~smm_pin.collision.direct.DirectPairs.free` per configuration;
 
@@ -41,9 +41,9 @@ def main() -> None:
     rng = np.random.default_rng(0)
     q = robot.lower + (robot.upper - robot.lower) * rng.random((args.configs, robot.nq))
     direct = model._direct
-    verdict_numpy = model._free_block(q)
+    verdict_numpy = model._free_block(*model._prepare(q))
     verdict_direct = np.array([direct.free(c, model.clearance) for c in q])
-    d_numpy, _ = model._distance_block(q)
+    d_numpy, _ = model._distance_block(*model._prepare(q))
     d_direct = np.array([direct.nearest(c)[0] for c in q])
     out: dict = {
         "machine": machine(),
@@ -54,9 +54,9 @@ def main() -> None:
         "ms_per_configuration": {},
     }
     paths = {
-        "free_numpy": lambda b: model._free_block(b),
+        "free_numpy": lambda b: model._free_block(*model._prepare(b)),
         "free_direct": lambda b: [direct.free(c, model.clearance) for c in b],
-        "distance_numpy": lambda b: model._distance_block(b),
+        "distance_numpy": lambda b: model._distance_block(*model._prepare(b)),
         "distance_direct": lambda b: [direct.nearest(c) for c in b],
     }
     for m in (1, 2, 4, 8, 16, 32):

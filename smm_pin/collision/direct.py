@@ -35,8 +35,10 @@ from .exact import SCREEN_MARGIN
 __all__ = ["DIRECT_MAX", "DirectPairs"]
 
 #: Configurations up to which a query is checked directly (not by the NumPy pass).
-#: Measured on the Panda with a table (60 pairs, 2-core Xeon VM), per configuration:
-#: direct ~0.4–1.3 ms; NumPy pass 4.6 ms (M = 1), 1.3 ms (8), 0.48 ms (16).
+#: ``benchmarks/bench_collision_direct.py --repeat 5`` (Panda with the table, 60 pairs,
+#: 2-core Xeon VM, random in-limit configurations), median ms per configuration,
+#: is_free direct / NumPy pass: 0.52 / 2.9 (M = 1), 0.37 / 0.85 (8), 0.36 / 0.56 (16),
+#: 0.36 / 0.35 (32); distance: 0.93 / 13.1 (1), 0.96 / 1.48 (16), 1.04 / 1.06 (32).
 DIRECT_MAX = 16
 
 _MARGIN = 1e-6  # [m], as the batched path: a bound this close to the clearance goes to coal
