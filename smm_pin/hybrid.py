@@ -20,7 +20,8 @@ free space: the finder drops colliding configurations (the sweep) or cells
 (the CA), only its free points are seeds and points to cover, charts are cut
 at collision boundaries (:mod:`smm_pin.atlas.collide`), so a component that a
 collision cuts comes out as the pieces on either side; the result records the
-clearance and closest pair of every point.
+clearance and closest pair of every point (the finder's own points need none:
+it records only that they were checked free, ``record_clearance=False``).
 """
 
 from __future__ import annotations

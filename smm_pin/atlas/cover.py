@@ -21,9 +21,9 @@ atlas must cover all of them:
    ``disagreements``.
 
 With a collision model on the robot, only the finder's *free* points count:
-points in collision (by the finder's recorded clearance when it was computed
-with the same model, else checked here) are neither seeds nor points to cover
-(``finder_points_colliding`` counts them).
+points in collision (by the finder's record when it was computed with the same
+model — all free, ``info["points_free"]``, or its clearance — else checked here)
+are neither seeds nor points to cover (``finder_points_colliding`` counts them).
 
 A component on which the task Jacobian is rank-deficient at every point
 examined (``singular``; taken from the finder's ``info["component_singular"]``

@@ -6,6 +6,7 @@
 - :mod:`~smm_pin.collision.bounds`: bounding (and inner) capsules, segment distances.
 - :mod:`~smm_pin.collision.prune`: per-pair distance brackets over a block, in NumPy.
 - :mod:`~smm_pin.collision.exact`: coal on the pairs the brackets leave open.
+- :mod:`~smm_pin.collision.direct`: a few configurations without the NumPy pass.
 - :mod:`~smm_pin.collision.model`: :class:`CollisionModel` (``is_free``, ``distance``).
 """
 

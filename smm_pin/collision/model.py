@@ -19,6 +19,8 @@ Pruning never changes a verdict: it only skips pairs that are provably apart
 contact). A configuration is free exactly when :meth:`CollisionModel.distance`
 exceeds the clearance: both read the same numbers. :meth:`CollisionModel.check`
 gives the verdict and the distance of the free configurations from one pass.
+Up to :data:`~smm_pin.collision.direct.DIRECT_MAX` configurations skip the NumPy
+pass (its cost per call dominates): :mod:`~smm_pin.collision.direct`, same rule.
 """
 
 from __future__ import annotations
