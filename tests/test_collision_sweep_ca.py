@@ -408,3 +408,19 @@ def test_refined_sweep_records_the_model_distance(dh5_ball):
     np.testing.assert_array_equal(res.arrays["clearance"], d)
     np.testing.assert_array_equal(res.arrays["closest_pair"], k)
     assert np.all(d > 0.0)
+
+
+def test_record_collisions_known_values_are_checked(dh5_ball):
+    """Precomputed clearances are used as given for the first points; a mismatched
+    pair of arrays or more values than points is an InvalidParameter naming ``known``."""
+    from smm_pin.collision.record import record_collisions
+    from smm_pin.exceptions import InvalidParameter
+
+    res = sweep(smm_pin.PositionTask(dh5_ball, TARGET), n=30)
+    d, k = dh5_ball.collisions.distance(res.q)
+    again = record_collisions(res, dh5_ball, known=(d[:5] + 1.0, k[:5]))
+    np.testing.assert_array_equal(again.arrays["clearance"][:5], d[:5] + 1.0)  # used as given
+    np.testing.assert_array_equal(again.arrays["clearance"][5:], d[5:])  # the rest measured
+    for bad in [(d[:5], k[:4]), (np.zeros(res.points + 1), np.zeros(res.points + 1, int))]:
+        with pytest.raises(InvalidParameter, match="known"):
+            record_collisions(res, dh5_ball, known=bad)
