@@ -333,3 +333,28 @@ def test_row_sizes_and_singular_flag_against_finite_differences(dh5):
     present = sorted(set(many.tolist()) - {-1})
     assert row["components"] == len(present)
     assert row["component_sizes"] == [int(np.sum(many == k)) for k in present]
+
+
+def test_map_with_a_scene_checks_collisions_at_every_target(tmp_path):
+    """A scene reaches every target's sweep: counts equal the per-target collision sweep."""
+    scene = tmp_path / "ball.yaml"
+    scene.write_text(
+        "obstacles:\n  - {name: ball, shape: sphere, radius: 0.05, pose: [0, 0, 0.2, 0, 0, 0]}\n"
+    )
+    settings = {"scene": str(scene), "srdf": None, "self_collision": False, "clearance": 0.0}
+    pts = [[0.2, 0.0, 0.3], [0.25, 0.0, 0.3]]
+    df = compute_map(
+        "dh5", pts, tmp_path / "m", method="sweep", collisions=settings, scheduler="serial"
+    )
+    meta = df.attrs["smm_map"]
+    assert meta["symmetry"]["used"] is False and "collisions" in meta["symmetry"]["reason"]
+    assert meta["spec"]["collisions"]["obstacles"][0]["name"] == "ball"
+    robot = smm_pin.load_robot("dh5", scene=scene, self_collision=False)
+    plain = smm_pin.load_robot("dh5")
+    for p, row in zip(pts, df.sort_values("target_id").itertuples(), strict=True):
+        with_ball = sweep(smm_pin.PositionTask(robot, p), n=300).n_components
+        assert row.components == with_ball
+        assert with_ball != sweep(smm_pin.PositionTask(plain, p), n=300).n_components
+    # a different scene is a different map: the rerun refuses
+    with pytest.raises(InvalidParameter):
+        compute_map("dh5", pts, tmp_path / "m", method="sweep", scheduler="serial")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import add_robot_args, emit, positive_float, positive_int
+from .common import add_robot_args, collision_settings, emit, positive_float, positive_int
 
 _METHODS = ("auto", "sweep", "ca", "hybrid")
 
@@ -124,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
         locked_joints=args.lock,
         orientation=orientation,
         tool_axis=args.tool_axis,
+        collisions=collision_settings(args),
         symmetry=args.symmetry,
         scheduler=args.scheduler,
         workers=args.workers,

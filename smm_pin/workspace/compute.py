@@ -89,6 +89,7 @@ def make_spec(
     locked_joints: list[str] | None = None,
     orientation: list[float] | None = None,
     tool_axis: str = "z",
+    collisions: dict | None = None,
 ) -> dict:
     """The plain description of a map's computation that workers receive.
 
@@ -102,6 +103,9 @@ def make_spec(
         orientation: the fixed part of every target: roll pitch yaw [rad] for a
             pose task, a direction dx dy dz for an axis task; None for position.
         tool_axis: axis task's tool axis (``x``, ``y`` or ``z``).
+        collisions: the collision model's settings
+            (:meth:`~smm_pin.collision.CollisionModel.to_dict`, obstacles inline), or
+            None for none; every worker rebuilds the same model.
 
     Raises:
         InvalidParameter: an unknown method or parameter, or a missing/extra orientation.
@@ -136,6 +140,8 @@ def make_spec(
         "tool_axis": tool_axis,
         "method": method,
         "params": params,
+        # only when on, so maps computed before collisions existed still resume
+        **({"collisions": collisions} if collisions is not None else {}),
     }
 
 
@@ -144,11 +150,16 @@ def _robot(key: str):
     from ..robot import load_robot
 
     d = json.loads(key)
-    return load_robot(d["robot"], frame=d["frame"], locked_joints=d["locked_joints"])
+    robot = load_robot(d["robot"], frame=d["frame"], locked_joints=d["locked_joints"])
+    if d.get("collisions") is not None:
+        from ..collision import CollisionModel
+
+        robot.collisions = CollisionModel.from_dict(robot, d["collisions"])
+    return robot
 
 
 def _load_robot(spec: dict):
-    key = {k: spec[k] for k in ("robot", "frame", "locked_joints")}
+    key = {k: spec.get(k) for k in ("robot", "frame", "locked_joints", "collisions")}
     return _robot(json.dumps(key, sort_keys=True))
 
 

@@ -182,6 +182,7 @@ def compute_map(
     locked_joints: list[str] | None = None,
     orientation: ArrayLike | None = None,
     tool_axis: str = "z",
+    collisions: dict | None = None,
     symmetry: str = "auto",
     scheduler=None,
     workers: int | None = None,
@@ -207,6 +208,11 @@ def compute_map(
         orientation: the fixed orientation of a pose map (roll pitch yaw [rad]) or
             the fixed direction of an axis map (dx dy dz); None for position.
         tool_axis: the axis task's tool axis.
+        collisions: collision settings (``scene``, ``srdf``, ``self_collision``,
+            ``clearance``, as :meth:`~smm_pin.collision.CollisionModel.to_dict`), or None:
+            the robot's own model when a :class:`~smm_pin.robot.Robot` with one is given,
+            else no collision checks. With collisions the half-plane shortcut is off (the
+            base and the obstacles do not turn with joint 1).
         symmetry: ``auto`` (half-plane when :func:`symmetry_reason` allows),
             ``on`` (error when it does not apply) or ``off``.
         scheduler: None (local cluster), ``"tcp://HOST:PORT"``, a
@@ -249,9 +255,19 @@ def compute_map(
         locked_joints = list(robot.locked_joints) if locked_joints is None else locked_joints
         frame = robot.default_frame if frame is None else frame
         robot_obj, source = robot, robot.source
+        if collisions is None and robot.collisions is not None:
+            collisions = robot.collisions.to_dict()
     else:
         source = str(robot)
         robot_obj = load_robot(source, frame=frame, locked_joints=locked_joints)
+    if collisions is not None:
+        from ..collision import CollisionModel
+
+        if not isinstance(collisions, dict):
+            raise InvalidParameter("collisions", collisions, "a dict of collision settings or None")
+        plain = load_robot(source, frame=frame, locked_joints=locked_joints)
+        plain.collisions = CollisionModel.from_dict(plain, collisions)
+        robot_obj, collisions = plain, plain.collisions.to_dict()
     orient = None if orientation is None else [float(v) for v in np.ravel(orientation)]
     probe = [float(v) for v in points[0]] + (orient or [])
     if task != "position" and orient is None:
@@ -269,9 +285,12 @@ def compute_map(
         locked_joints=locked_joints,
         orientation=orient,
         tool_axis=tool_axis,
+        collisions=collisions,
     )
 
     reason = symmetry_reason(robot_obj, task, frame)
+    if reason is None and collisions is not None:
+        reason = "collisions are checked: the base and the obstacles do not turn with joint 1"
     if symmetry == "on" and reason is not None:
         raise InvalidParameter("symmetry", "on", f"off or auto here: {reason}")
     use = symmetry != "off" and reason is None
