@@ -56,7 +56,10 @@ def wrapped_delta(a: ArrayLike, b: ArrayLike, periodic: ArrayLike) -> NDArray[np
     """
     d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
     mask = np.asarray(periodic, dtype=bool)
-    d[..., mask] = wrap_to_pi(d[..., mask])
+    if mask.all():  # the same numbers without the gather and scatter
+        return wrap_to_pi(d)
+    if mask.any():
+        d[..., mask] = wrap_to_pi(d[..., mask])
     return d
 
 

@@ -96,6 +96,13 @@ def _const_times(c: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.f
     return c.T @ f  # broadcast: out[i] = Cᵀ F[i] → out[i, j, b] = Σ_l F[i, l, b] C[l, j]
 
 
+def _as_slice(index: NDArray[np.intp]) -> NDArray[np.intp] | slice:
+    """``index`` as a slice when it is a non-empty range a, a+1, …, else unchanged."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
+
+
 class BatchKinematics:
     """Vectorised forward kinematics and frame Jacobian of one frame of a robot.
 
@@ -172,6 +179,16 @@ class BatchKinematics:
         )
         self._frame_on_chain = frame_joint >= 0
         self.support = np.array([iq[jj] for jj in chain], dtype=int)
+        # revolute / prismatic steps: chain positions, coordinates, row in the cos table
+        kinds = np.array([pr for _, _, pr, _ in self._steps], dtype=bool)
+        self._rev_pos = np.flatnonzero(~kinds)
+        self._pri_pos = np.flatnonzero(kinds)
+        self._rev_q = self.support[self._rev_pos]
+        self._pri_q = self.support[self._pri_pos]
+        # index arrays as slices where they are ranges (views instead of copies)
+        self._rev_sel = _as_slice(self._rev_pos)
+        self._rev_cols = _as_slice(self._rev_q)
+        self._rev_row = np.cumsum(~kinds) - 1
 
     def _check(self, q: ArrayLike) -> NDArray[np.float64]:
         q = np.asarray(q, dtype=float)
@@ -182,44 +199,66 @@ class BatchKinematics:
     def _soa(
         self, qt: NDArray[np.float64], jacobian: bool
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
-        """Frame rotation (3, 3, B), position (3, B) and Jacobian (6, n, B) of q (n, B)."""
+        """Frame rotation (3, 3, B), position (3, B) and Jacobian (6, n, B) of q (n, B).
+
+        The support chain is walked once; cos and sin of every revolute coordinate
+        are taken in one call each, the root joint (whose parent frame is the
+        identity) skips its product, and the joint origins and world axes are
+        stored side by side (3, k, B) so the Jacobian's cross products are three
+        operations over all joints at once.
+        """
         b = qt.shape[1]
-        eye = np.broadcast_to(np.eye(3)[:, :, None], (3, 3, b))
-        zero = np.zeros((3, b))
-        frames: list[tuple[NDArray, NDArray, NDArray]] = []  # (F, p, world axis)
-        for par, col, prismatic, m in self._steps:
-            f_par, p_par = (eye, zero) if par < 0 else frames[par][:2]
-            x = _const_times(m, f_par)  # (3, 4|5, B)
-            g, p = x[:, :3], p_par + x[:, 3]
+        steps = self._steps
+        k = len(steps)
+        cos_q, sin_q = np.cos(qt[self._rev_q]), np.sin(qt[self._rev_q])
+        origin = np.empty((3, k, b))  # p_j: joint origins [m]
+        axis_w = np.empty((3, k, b))  # w_j: world joint axes
+        f_par = p_par = None
+        for j, (par, col, prismatic, m) in enumerate(steps):
+            if par < 0:  # parent frame = identity: the product is the constant (broadcast)
+                x = m[:, :, None]
+                p = x[:, 3]
+            else:
+                x = _const_times(m, f_par)  # (3, 4|5, B)
+                p = p_par + x[:, 3]
             if prismatic:
                 w = x[:, 4]
-                frames.append((g, p + qt[col] * w, w))
-                continue
-            c, s = np.cos(qt[col]), np.sin(qt[col])
-            g0, g1 = g[:, 0], g[:, 1]
-            f = np.empty((3, 3, b))
-            f[:, 0] = c * g0 + s * g1
-            f[:, 1] = c * g1 - s * g0
-            f[:, 2] = g[:, 2]
-            frames.append((f, p, g[:, 2]))
-        if self._frame_on_chain:
-            f_last, p_last = frames[-1][:2]
+                f_par, p_par = x[:, :3], p + qt[col] * w
+            else:
+                c, s = cos_q[self._rev_row[j]], sin_q[self._rev_row[j]]
+                g0, g1 = x[:, 0], x[:, 1]
+                f = np.empty((3, 3, b))
+                np.multiply(c, g0, out=f[:, 0])
+                f[:, 0] += s * g1
+                np.multiply(c, g1, out=f[:, 1])
+                f[:, 1] -= s * g0
+                f[:, 2] = w = x[:, 2]
+                f_par, p_par = f, p
+            origin[:, j] = p_par if prismatic else p
+            axis_w[:, j] = w
+        if k:
+            x = _const_times(self._frame_m, f_par)
+            rot, pos = x[:, :3], p_par + x[:, 3]
         else:
-            f_last, p_last = eye, zero
-        x = _const_times(self._frame_m, f_last)
-        rot, pos = np.ascontiguousarray(x[:, :3]), p_last + x[:, 3]
+            rot, pos = self._frame_m[:, :3, None], self._frame_m[:, 3, None]
+        # (3, 3, 1) / (3, 1) when no revolute joint moved them: broadcast to the block
+        if rot.shape[2] != b:
+            rot = np.broadcast_to(rot, (3, 3, b))
+        if pos.shape[1] != b:
+            pos = np.broadcast_to(pos, (3, b))
+        rot, pos = np.ascontiguousarray(rot), np.ascontiguousarray(pos)
         if not jacobian:
             return rot, pos, None
         jac = np.zeros((6, self.nq, b))
-        for (_, col, prismatic, _), (_, p, w) in zip(self._steps, frames, strict=True):
-            if prismatic:
-                jac[:3, col] = w
-                continue
-            d = pos - p
-            jac[0, col] = w[1] * d[2] - w[2] * d[1]
-            jac[1, col] = w[2] * d[0] - w[0] * d[2]
-            jac[2, col] = w[0] * d[1] - w[1] * d[0]
-            jac[3:, col] = w
+        rev, cols = self._rev_sel, self._rev_cols
+        if self._rev_pos.size:
+            w, d = axis_w[:, rev], pos[:, None, :] - origin[:, rev]
+            jac[0, cols] = w[1] * d[2] - w[2] * d[1]
+            jac[1, cols] = w[2] * d[0] - w[0] * d[2]
+            jac[2, cols] = w[0] * d[1] - w[1] * d[0]
+            jac[3:, cols] = w
+        if self._pri_pos.size:
+            jac[:3, self._pri_q] = axis_w[:, self._pri_pos]
         return rot, pos, jac
 
     def placements(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

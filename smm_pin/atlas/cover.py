@@ -294,12 +294,16 @@ def _disagreements(builder, found, mask, todo, dist, by) -> list[str]:
     if len(centres) == 0:
         return out
     atlas_labels = builder.chart_labels()
-    keep = np.flatnonzero(mask)
-    keep = np.setdiff1d(keep[by[keep] >= 0], todo)  # the covered points
-    nearest = atlas_labels[by[keep]]
+    covered = mask & (by >= 0)
+    covered[todo] = False
+    keep = np.flatnonzero(covered)
+    # the distinct (finder component, atlas component) pairs of the covered points
+    width = int(atlas_labels.max()) + 1
+    codes = np.unique(found.component[keep] * width + atlas_labels[by[keep]])
+    pairs = np.stack(np.divmod(codes, width), axis=1).tolist()
     seen_by: dict[int, set[int]] = {}
-    for k in np.unique(found.component[keep]):
-        cov = set(np.unique(nearest[found.component[keep] == k]).tolist())
+    for k in sorted({p[0] for p in pairs}):
+        cov = {a for f, a in pairs if f == k}
         if len(cov) > 1:
             out.append(
                 f"{found.method} component {int(k)} is covered by atlas components "
