@@ -57,6 +57,7 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -67,6 +68,7 @@ from .robot import Robot
 from .tasks import AxisTask, PoseTask, PositionTask, Task
 
 __all__ = [
+    "BLOCK_ROWS",
     "BatchKinematics",
     "BatchProjection",
     "BatchTask",
@@ -76,6 +78,10 @@ __all__ = [
 ]
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+#: Rows of one vectorised Newton block: larger blocks are split into equal parts (on a
+#: 2-core Xeon, 2048-row blocks of the panda axis task cost ~20 % less per row than
+#: 1024 and about the same as 4096–8192, whose temporaries outgrow the cache).
+BLOCK_ROWS = 2048
 
 
 def _skew(u: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -453,6 +459,17 @@ class BatchProjection:
     error: NDArray[np.float64]
     distance: NDArray[np.float64]
 
+    @classmethod
+    def concatenate(cls, parts: list[BatchProjection]) -> BatchProjection:
+        """One projection of consecutive blocks' projections (rows in order)."""
+        return cls(
+            q=np.concatenate([p.q for p in parts]),
+            converged=np.concatenate([p.converged for p in parts]),
+            iterations=np.concatenate([p.iterations for p in parts]),
+            error=np.concatenate([p.error for p in parts]),
+            distance=np.concatenate([p.distance for p in parts]),
+        )
+
 
 def _min_norm_steps(f: NDArray[np.float64], jac: NDArray[np.float64]) -> NDArray[np.float64]:
     """Newton steps −J⁺f, f (m, B), J (m, n, B) → (n, B), for full-row-rank J.
@@ -468,18 +485,27 @@ def _min_norm_steps(f: NDArray[np.float64], jac: NDArray[np.float64]) -> NDArray
     low = [[None] * m for _ in range(m)]
     for i in range(m):
         for j in range(i + 1):
-            acc = a[i, j] - sum(low[i][k] * low[j][k] for k in range(j))
+            acc = a[i, j] - _sum_products(low[i][:j], low[j][:j]) if j else a[i, j]
             if i == j:
                 low[i][i] = np.sqrt(np.maximum(acc + eps, 1e-300))
             else:
                 low[i][j] = acc / low[j][j]
     z = [None] * m
     for i in range(m):  # L z = f
-        z[i] = (f[i] - sum(low[i][k] * z[k] for k in range(i))) / low[i][i]
+        z[i] = ((f[i] - _sum_products(low[i][:i], z[:i])) if i else f[i]) / low[i][i]
     y = [None] * m
     for i in reversed(range(m)):  # Lᵀ y = z
-        y[i] = (z[i] - sum(low[k][i] * y[k] for k in range(i + 1, m))) / low[i][i]
+        col = [low[k][i] for k in range(i + 1, m)]
+        y[i] = ((z[i] - _sum_products(col, y[i + 1 :])) if i < m - 1 else z[i]) / low[i][i]
     return -np.einsum("inb,ib->nb", jac, np.stack(y))
+
+
+def _sum_products(a: list[NDArray], b: list[NDArray]) -> NDArray:
+    """Σ_k a_k b_k over two non-empty lists of equal-shape arrays, left to right."""
+    out = a[0] * b[0]
+    for x, y in zip(a[1:], b[1:], strict=True):
+        out += x * y
+    return out
 
 
 def newton_project(
@@ -530,57 +556,101 @@ def newton_project(
         return None if v is None else np.broadcast_to(np.asarray(v, dtype=float), (b,))
 
     step_cap, dist_cap = per_row(max_step), per_row(max_distance)
-    col_mask = None
-    if fixed is not None:
-        fx = np.asarray(fixed)
+    fx = None if fixed is None else np.asarray(fixed)
+    if fx is not None:
         if fx.ndim == 2:
             if fx.shape != (b, n):
                 raise InvalidParameter("fixed mask shape", fx.shape, f"({b}, {n})")
-            col_mask = np.where(fx.T.astype(bool), 0.0, 1.0)
         else:
             fx = np.broadcast_to(fx.astype(int), (b,))
+    if b > BLOCK_ROWS:  # rows are independent: equal blocks of at most BLOCK_ROWS
+
+        def rows_of(v: NDArray | None, lo: int, hi: int) -> NDArray | None:
+            return None if v is None else v[lo:hi]
+
+        cuts = np.linspace(0, b, -(-b // BLOCK_ROWS) + 1).astype(int)
+        return BatchProjection.concatenate(
+            [
+                newton_project(
+                    btask,
+                    q_start[lo:hi],
+                    tol=tol,
+                    max_iter=max_iter,
+                    max_step=rows_of(step_cap, lo, hi),
+                    max_distance=rows_of(dist_cap, lo, hi),
+                    fixed=rows_of(fx, lo, hi),
+                    clip=clip,
+                )
+                for lo, hi in pairwise(cuts.tolist())
+            ]
+        )
+    col_mask = None
+    if fx is not None:
+        if fx.ndim == 2:
+            col_mask = np.where(fx.T.astype(bool), 0.0, 1.0)
+        else:
             rows = np.nonzero(fx >= 0)[0]
             col_mask = np.ones((n, b))
             col_mask[fx[rows], rows] = 0.0
     periodic = robot.periodic
     bounded = np.nonzero(~periodic)[0]
+    every = slice(None) if bounded.size == n else bounded  # a view when all are bounded
     lo, hi = robot.lower[bounded, None], robot.upper[bounded, None]
     start_t = np.ascontiguousarray(q_start.T)
-    qt = start_t.copy()
+    qt = start_t.copy()  # each row's current iterate, written back when it leaves the block
     iters = np.zeros(b, dtype=np.int64)
     failed = np.zeros(b, dtype=bool)
     sq_norm = np.full(b, np.inf)  # ‖f‖² at each row's current iterate
-    active = np.arange(b)
+    # the rows still iterating, and their iterates, start values and budgets, compacted
+    active, qa = np.arange(b), qt.copy()
+    start_a, cap_a = start_t, None if step_cap is None else step_cap.copy()
+    dist2_a = None if dist_cap is None else dist_cap**2
+    mask_a = col_mask
+
+    def retain(sel: NDArray[np.bool_]) -> None:
+        nonlocal active, qa, start_a, cap_a, dist2_a, mask_a
+        active, qa = active[sel], qa[:, sel]
+        if dist2_a is not None:
+            start_a, dist2_a = start_a[:, sel], dist2_a[sel]
+        if cap_a is not None:
+            cap_a = cap_a[sel]
+        if mask_a is not None:
+            mask_a = mask_a[:, sel]
+
     for it in range(max_iter + 1):
         if active.size == 0:
             break
-        qa = qt[:, active]
         f, jac = btask._soa(qa)
         sq = np.einsum("ib,ib->b", f, f)
         sq_norm[active] = sq
         keep = sq > tol * tol
-        active, qa, f, jac = active[keep], qa[:, keep], f[:, keep], jac[:, :, keep]
+        if not keep.all():
+            qt[:, active[~keep]] = qa[:, ~keep]
+            f, jac = f[:, keep], jac[:, :, keep]
+            retain(keep)
         if active.size == 0 or it == max_iter:
             break
-        if col_mask is not None:
-            jac = jac * col_mask[:, active]
+        if mask_a is not None:
+            jac *= mask_a  # a fresh array: fixed coordinates get no step
         dq = _min_norm_steps(f, jac)
-        if step_cap is not None:
+        if cap_a is not None:
             norm = np.sqrt(np.einsum("ib,ib->b", dq, dq))
-            cap = step_cap[active]
-            dq *= np.where(norm > cap, cap / np.maximum(norm, 1e-300), 1.0)
-        qa = qa + dq
+            dq *= np.where(norm > cap_a, cap_a / np.maximum(norm, 1e-300), 1.0)
+        q_new = qa + dq
         if clip and bounded.size:
-            qa[bounded] = np.clip(qa[bounded], lo, hi)
-        bad = ~np.all(np.isfinite(qa), axis=0)
-        if dist_cap is not None:  # iterates are not wrapped in the loop: plain differences
-            d = qa - start_t[:, active]
-            bad |= np.einsum("ib,ib->b", d, d) > dist_cap[active] ** 2
-        good = ~bad
-        qt[:, active[good]] = qa[:, good]
+            q_new[every] = np.clip(q_new[every], lo, hi)
+        bad = ~np.all(np.isfinite(q_new), axis=0)
+        if dist2_a is not None:  # iterates are not wrapped in the loop: plain differences
+            d = q_new - start_a
+            bad |= np.einsum("ib,ib->b", d, d) > dist2_a
         iters[active] += 1
-        failed[active[bad]] = True
-        active = active[good]
+        if bad.any():
+            failed[active[bad]] = True  # their iterate stays the last finite one, qa
+            qt[:, active[bad]] = qa[:, bad]
+            q_new = q_new[:, ~bad]
+            retain(~bad)
+        qa = q_new
+    qt[:, active] = qa
     q = qt.T.copy()
     q[:, periodic] = wrap_to_pi(q[:, periodic])
     err = np.sqrt(sq_norm)

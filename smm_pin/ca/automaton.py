@@ -282,7 +282,7 @@ def cellular_automata(
         face, face_axis = limit_face_sample(robot, round(limit_share * round_seeds), rng)
         starts = np.concatenate([box, face])
         fixed = np.concatenate([np.full(box.shape[0], -1, dtype=np.int64), face_axis])
-        sp = project_seeds(btask, starts, tol=tol, batch=max(batch, 256), fixed=fixed)
+        sp = project_seeds(btask, starts, tol=tol, fixed=fixed)
         n_samples += starts.shape[0]
         n_box += box.shape[0]
         n_face += face.shape[0]

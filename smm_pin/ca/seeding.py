@@ -34,11 +34,12 @@ its bound; the estimate is over the mixture of the box and face samples.
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..batch_kinematics import BatchProjection, BatchTask, newton_project
+from ..batch_kinematics import BLOCK_ROWS, BatchProjection, BatchTask, newton_project
 from ..exceptions import InvalidParameter
 from ..robot import Robot
 
@@ -110,7 +111,7 @@ def project_seeds(
     tol: float = 1e-12,
     max_step: float = 0.5,
     max_iter: int = 60,
-    batch: int = 2048,
+    batch: int = BLOCK_ROWS,
     fixed: NDArray[np.int64] | None = None,
 ) -> BatchProjection:
     """Project seed starts onto the manifold (damped Newton, steps ≤ ``max_step`` rad).
@@ -121,30 +122,28 @@ def project_seeds(
         tol: residual tolerance [m / rad].
         max_step: step bound [rad]: a damped start, so far starts approach gradually.
         max_iter: step budget.
-        batch: rows per vectorised block.
+        batch: rows per vectorised block at most (equal blocks).
         fixed: per start, a coordinate held at its start value (−1: none), shape (S,).
 
     Returns:
         The projections of all starts (concatenated :class:`BatchProjection`).
     """
+    # equal blocks of at most ``batch`` rows (no short last block that costs a whole
+    # block's per-iteration overhead for a few rows)
+    count = starts.shape[0]
+    cuts = np.linspace(0, count, max(1, -(-count // batch)) + 1).astype(int).tolist()
     parts = [
         newton_project(
             btask,
-            starts[i : i + batch],
+            starts[lo:hi],
             tol=tol,
             max_iter=max_iter,
             max_step=max_step,
-            fixed=None if fixed is None else fixed[i : i + batch],
+            fixed=None if fixed is None else fixed[lo:hi],
         )
-        for i in range(0, max(starts.shape[0], 1), batch)
+        for lo, hi in pairwise(cuts)
     ]
-    return BatchProjection(
-        q=np.concatenate([p.q for p in parts]),
-        converged=np.concatenate([p.converged for p in parts]),
-        iterations=np.concatenate([p.iterations for p in parts]),
-        error=np.concatenate([p.error for p in parts]),
-        distance=np.concatenate([p.distance for p in parts]),
-    )
+    return BatchProjection.concatenate(parts)
 
 
 def miss_probability(
