@@ -39,7 +39,8 @@ def wrap(q: ArrayLike, periodic: ArrayLike) -> NDArray[np.float64]:
     """
     q = np.array(q, dtype=float)
     mask = np.asarray(periodic, dtype=bool)
-    q[..., mask] = wrap_to_pi(q[..., mask])
+    if mask.any():  # nothing to wrap (e.g. the panda): the copy, without mask indexing
+        q[..., mask] = wrap_to_pi(q[..., mask])
     return q
 
 

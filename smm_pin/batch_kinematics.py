@@ -396,13 +396,15 @@ class BatchTask:
         f = np.concatenate([pos - t.position[:, None], t._perp @ u])
         if jac is None:
             return f, None
-        rows = []
-        for e in t._perp:  # d(e·u)/dt = (u × e) · ω
-            c = np.stack(
-                [u[1] * e[2] - u[2] * e[1], u[2] * e[0] - u[0] * e[2], u[0] * e[1] - u[1] * e[0]]
-            )
-            rows.append(np.einsum("lb,lnb->nb", c, jac[3:]))
-        return f, np.concatenate([jac[:3], np.stack(rows)])
+        out = np.empty((5, jac.shape[1], jac.shape[2]))
+        out[:3] = jac[:3]
+        c = np.empty((3, u.shape[1]))
+        for row, e in zip((3, 4), t._perp, strict=True):  # d(e·u)/dt = (u × e) · ω
+            np.subtract(u[1] * e[2], u[2] * e[1], out=c[0])
+            np.subtract(u[2] * e[0], u[0] * e[2], out=c[1])
+            np.subtract(u[0] * e[1], u[1] * e[0], out=c[2])
+            np.einsum("lb,lnb->nb", c, jac[3:], out=out[row])
+        return f, out
 
     def _errors_soa(self, qt: NDArray[np.float64]) -> NDArray[np.float64]:
         t = self.task

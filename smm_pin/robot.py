@@ -201,6 +201,7 @@ class Robot:
             bad = self.joint_names[int(np.argmax(~self.periodic & unlimited))]
             raise MalformedUrdf(source, f"prismatic joint {bad!r} has no finite limits")
         self._all_periodic = bool(self.periodic.all())
+        self._none_periodic = not bool(self.periodic.any())
         self._q_shape = (int(self.model.nq),)
         self.lower = np.where(self.periodic, -math.pi, lo)
         self.upper = np.where(self.periodic, math.pi, hi)
@@ -270,12 +271,16 @@ class Robot:
         """Wrap the periodic coordinates of ``q`` (shape (..., n)) to [−π, π)."""
         if self._all_periodic:  # fast path: no mask indexing (hot in Newton loops)
             return wrap_to_pi(q)
+        if self._none_periodic:  # nothing to wrap: a float copy
+            return np.array(q, dtype=float)
         return wrap(q, self.periodic)
 
     def delta(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
         """Shortest difference ``a − b`` with wrap-around, shapes (..., n)."""
         if self._all_periodic:
             return wrap_to_pi(np.subtract(a, b, dtype=float))
+        if self._none_periodic:
+            return np.subtract(a, b, dtype=float)
         return wrapped_delta(a, b, self.periodic)
 
     def distance(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
