@@ -482,7 +482,9 @@ def _min_norm_steps(f: NDArray[np.float64], jac: NDArray[np.float64]) -> NDArray
     large and the caller's step bound and convergence test reject the row).
     """
     m = f.shape[0]
-    a = np.einsum("inb,jnb->ijb", jac, jac)
+    a = np.empty((m, m, f.shape[1]))  # J Jᵀ: only the lower triangle is used
+    for i in range(m):
+        np.einsum("nb,jnb->jb", jac[i], jac[: i + 1], out=a[i, : i + 1])
     eps = 1e-14 * np.einsum("iib->b", a) / m + 1e-300
     low = [[None] * m for _ in range(m)]
     for i in range(m):

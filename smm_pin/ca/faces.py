@@ -111,11 +111,13 @@ def face_starts(
         cand = ok_p & np.all(~others | ((a0 >= elo) & (a0 <= ehi)), axis=1)
         start = a0
     elif r == 2:
-        # the flat is the line a0 + s v, v ∝ a column of the rank-1 Π = P − P e eᵀ P / P_ii
-        pi = proj - col.T[:, None, :] * col.T[None, :, :] / np.where(ok_p, pii, 1.0)
-        dg = np.einsum("iib->bi", pi)
+        # the flat is the line a0 + s v, v ∝ a column of the rank-1 Π = P − P e eᵀ P / P_ii:
+        # its largest diagonal entry's column (Π's diagonal and that column only)
+        den = np.where(ok_p, pii, 1.0)
+        dg = np.einsum("iib->bi", proj) - col * col / den[:, None]
         k = np.argmax(dg, axis=1)
-        v = pi[:, k, rows].T / np.sqrt(np.maximum(dg[rows, k], 1e-300))[:, None]
+        pk = proj[:, k, rows].T - col * col[rows, k][:, None] / den[:, None]
+        v = pk / np.sqrt(np.maximum(dg[rows, k], 1e-300))[:, None]
         flat = np.abs(v) < 1e-12
         emin, emax = _segment(a0, v, flat, elo, ehi, others)
         fmin, fmax = _segment(a0, v, flat, lo, hi, others)
