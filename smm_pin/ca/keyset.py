@@ -80,7 +80,13 @@ class KeyMap:
         inserted = np.zeros(keys.size, dtype=bool)
         if keys.size == 0:
             return inserted
-        _, first = np.unique(keys, return_index=True)
+        # the keys not stored yet (one probe pass), then the first occurrence of each:
+        # sorting only those is much cheaper when most keys are already stored
+        absent = np.flatnonzero(self.get(keys) < 0)
+        if absent.size == 0:
+            return inserted
+        _, first = np.unique(keys[absent], return_index=True)
+        first = absent[first]
         if 2 * (self.size + first.size) > self._keys.size:
             self._grow(self.size + first.size)
         slot = self._slots(keys[first])
