@@ -78,10 +78,12 @@ __all__ = [
 ]
 
 _AXES = {"x": 0, "y": 1, "z": 2}
-#: Rows of one vectorised Newton block: larger blocks are split into equal parts (on a
-#: 2-core Xeon, 2048-row blocks of the panda axis task cost ~20 % less per row than
-#: 1024 and about the same as 4096–8192, whose temporaries outgrow the cache).
-BLOCK_ROWS = 2048
+#: Rows of one vectorised Newton block at most: larger blocks are split into equal parts,
+#: which bounds the temporaries (a few MB). Up to this size, bigger blocks are cheaper:
+#: the rows that do not converge iterate to the budget, and every iteration of a block
+#: costs ~0.25 ms of interpreter overhead however few rows are left (on a 2-core Xeon,
+#: the CA of ``ca-panda-axis`` spends ~20 % less in Newton with 4096–8192 than 1024).
+BLOCK_ROWS = 8192
 
 
 def _skew(u: NDArray[np.float64]) -> NDArray[np.float64]:

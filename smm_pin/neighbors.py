@@ -50,6 +50,8 @@ class WrappedKDTree:
         self._valid[bounded] = span + 2.0 * margin
         self.tree = cKDTree(pts + self._offset, leafsize=leafsize, boxsize=self._box)
         self.n = int(pts.shape[0])
+        self._all_periodic = bool(self.periodic.all())
+        self._none_periodic = not bool(self.periodic.any())
 
     def _map(self, q: ArrayLike) -> NDArray[np.float64]:
         q = np.array(q, dtype=float, ndmin=2)
@@ -78,6 +80,23 @@ class WrappedKDTree:
     def query_ball_point(self, q: ArrayLike, r: float) -> list[list[int]]:
         """Indices of the points within ``r`` of each row of ``q`` (m, n)."""
         return list(self.tree.query_ball_point(self._queries(q), r))
+
+    def query_ball_one(self, q: NDArray[np.float64], r: float) -> list[int]:
+        """Indices of the points within ``r`` of one configuration q (n,).
+
+        :meth:`query_ball_point` for a single query, with the same coordinates sent
+        to the tree but without the general mapping's per-call overhead (the hot
+        path of growing an atlas: one query per chart).
+        """
+        if self._none_periodic:
+            x = np.clip(q + self._offset, 0.0, self._valid)
+        elif self._all_periodic:
+            x = np.mod(q, TWO_PI)
+            if x.max() >= TWO_PI:  # float rounding: cKDTree wants [0, 2π)
+                x[x >= TWO_PI] = 0.0
+        else:
+            x = self._queries(q)[0]
+        return self.tree.query_ball_point(x, r)
 
     def query_pairs(self, r: float) -> NDArray[np.intp]:
         """All index pairs (i < j) closer than ``r``, shape (K, 2)."""

@@ -27,3 +27,15 @@ def test_wrap_makes_pi_and_minus_pi_neighbours():
     assert coverage_distance([[-np.pi, 0.0]], [[np.pi, 0.0]], periodic)[0] < 1e-12
     assert tree.query_pairs(0.1).shape == (0, 2)
     assert sorted(tree.query_ball_point([[3.1, 0.0]], 0.1)[0]) == [0]
+
+
+def test_single_ball_query_matches_brute_force_on_every_kind_of_arm(rng):
+    # all periodic (dh5), none (panda), mixed: the fast single query agrees with the
+    # wrap-around distance computed directly, including queries outside the data range
+    for periodic in ([True] * 5, [False] * 7, [True, False, True, False]):
+        periodic = np.array(periodic)
+        pts = rng.uniform(-3.0, 3.0, (300, periodic.size))
+        tree = WrappedKDTree(pts, periodic)
+        for q in rng.uniform(-4.0, 4.0, (40, periodic.size)):
+            brute = np.flatnonzero(wrapped_distance(q, pts, periodic) <= 1.2)
+            assert sorted(tree.query_ball_one(q, 1.2)) == brute.tolist()

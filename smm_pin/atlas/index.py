@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..angles import TWO_PI, wrap_to_pi, wrapped_delta
+from ..angles import wrap_to_pi, wrapped_delta
 from ..neighbors import WrappedKDTree
 
 __all__ = ["ChartIndex"]
@@ -60,16 +60,7 @@ class ChartIndex:
         q = np.asarray(q, dtype=float)
         found: list[int] = []
         if self._tree is not None and self._in_tree:
-            if self._all_periodic:
-                # every coordinate on the circle: the tree holds q mod 2π (see
-                # smm_pin.neighbors); query its cKDTree directly, without the
-                # general mapping's per-call overhead
-                m = np.mod(q, TWO_PI)
-                if m.max() >= TWO_PI:
-                    m[m >= TWO_PI] = 0.0
-                found = self._tree.tree.query_ball_point(m, radius)
-            else:
-                found = self._tree.query_ball_point(q, radius)[0]
+            found = self._tree.query_ball_one(q, radius)
         if self.n > self._in_tree:
             recent = self._pts[self._in_tree : self.n]
             if self._all_periodic:  # no mask indexing
