@@ -35,7 +35,9 @@ Classes and functions (``Q`` is always (B, n), joint coordinates [rad / m]):
 
 Cost: one FK + Jacobian is about 0.5 µs per configuration for blocks of
 10³–10⁴ (dh5, 5 joints, on a 2-core Xeon); a Newton step with the solve about
-1.5 µs. Blocks larger than ~4096 rows get slower (cache); split them.
+1.5 µs. :func:`newton_project` splits more than :data:`BLOCK_ROWS` rows into
+equal blocks; below that, one block per call is cheapest (each iteration of a
+block costs ~0.25 ms of interpreter overhead however few rows are left in it).
 
 Layout: inside, arrays keep the batch axis last ("structure of arrays":
 rotations (3, 3, B), Jacobians (m, n, B)), so each operation is one long
