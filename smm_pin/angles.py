@@ -39,7 +39,8 @@ def wrap(q: ArrayLike, periodic: ArrayLike) -> NDArray[np.float64]:
     """
     q = np.array(q, dtype=float)
     mask = np.asarray(periodic, dtype=bool)
-    q[..., mask] = wrap_to_pi(q[..., mask])
+    if mask.any():  # nothing to wrap (e.g. the panda): the copy, without mask indexing
+        q[..., mask] = wrap_to_pi(q[..., mask])
     return q
 
 
@@ -56,7 +57,10 @@ def wrapped_delta(a: ArrayLike, b: ArrayLike, periodic: ArrayLike) -> NDArray[np
     """
     d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
     mask = np.asarray(periodic, dtype=bool)
-    d[..., mask] = wrap_to_pi(d[..., mask])
+    if mask.all():  # the same numbers without the gather and scatter
+        return wrap_to_pi(d)
+    if mask.any():
+        d[..., mask] = wrap_to_pi(d[..., mask])
     return d
 
 
