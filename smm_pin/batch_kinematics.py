@@ -35,7 +35,9 @@ Classes and functions (``Q`` is always (B, n), joint coordinates [rad / m]):
 
 Cost: one FK + Jacobian is about 0.5 µs per configuration for blocks of
 10³–10⁴ (dh5, 5 joints, on a 2-core Xeon); a Newton step with the solve about
-1.5 µs. Blocks larger than ~4096 rows get slower (cache); split them.
+1.5 µs. :func:`newton_project` splits more than :data:`BLOCK_ROWS` rows into
+equal blocks; below that, one block per call is cheapest (each iteration of a
+block costs ~0.25 ms of interpreter overhead however few rows are left in it).
 
 Layout: inside, arrays keep the batch axis last ("structure of arrays":
 rotations (3, 3, B), Jacobians (m, n, B)), so each operation is one long
@@ -57,6 +59,7 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -67,6 +70,7 @@ from .robot import Robot
 from .tasks import AxisTask, PoseTask, PositionTask, Task
 
 __all__ = [
+    "BLOCK_ROWS",
     "BatchKinematics",
     "BatchProjection",
     "BatchTask",
@@ -76,6 +80,12 @@ __all__ = [
 ]
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+#: Rows of one vectorised Newton block at most: larger blocks are split into equal parts,
+#: which bounds the temporaries (a few MB). Up to this size, bigger blocks are cheaper:
+#: the rows that do not converge iterate to the budget, and every iteration of a block
+#: costs ~0.25 ms of interpreter overhead however few rows are left (on a 2-core Xeon,
+#: the CA of ``ca-panda-axis`` spends ~20 % less in Newton with 4096–8192 than 1024).
+BLOCK_ROWS = 8192
 
 
 def _skew(u: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -94,6 +104,13 @@ def _frame_with_z(u: NDArray[np.float64]) -> NDArray[np.float64]:
 def _const_times(c: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
     """Row-block product F·C for F of shape (3, k, B) and constant C (k, l): (3, l, B)."""
     return c.T @ f  # broadcast: out[i] = Cᵀ F[i] → out[i, j, b] = Σ_l F[i, l, b] C[l, j]
+
+
+def _as_slice(index: NDArray[np.intp]) -> NDArray[np.intp] | slice:
+    """``index`` as a slice when it is a non-empty range a, a+1, …, else unchanged."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
 
 
 class BatchKinematics:
@@ -172,6 +189,16 @@ class BatchKinematics:
         )
         self._frame_on_chain = frame_joint >= 0
         self.support = np.array([iq[jj] for jj in chain], dtype=int)
+        # revolute / prismatic steps: chain positions, coordinates, row in the cos table
+        kinds = np.array([pr for _, _, pr, _ in self._steps], dtype=bool)
+        self._rev_pos = np.flatnonzero(~kinds)
+        self._pri_pos = np.flatnonzero(kinds)
+        self._rev_q = self.support[self._rev_pos]
+        self._pri_q = self.support[self._pri_pos]
+        # index arrays as slices where they are ranges (views instead of copies)
+        self._rev_sel = _as_slice(self._rev_pos)
+        self._rev_cols = _as_slice(self._rev_q)
+        self._rev_row = np.cumsum(~kinds) - 1
 
     def _check(self, q: ArrayLike) -> NDArray[np.float64]:
         q = np.asarray(q, dtype=float)
@@ -182,44 +209,66 @@ class BatchKinematics:
     def _soa(
         self, qt: NDArray[np.float64], jacobian: bool
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
-        """Frame rotation (3, 3, B), position (3, B) and Jacobian (6, n, B) of q (n, B)."""
+        """Frame rotation (3, 3, B), position (3, B) and Jacobian (6, n, B) of q (n, B).
+
+        The support chain is walked once; cos and sin of every revolute coordinate
+        are taken in one call each, the root joint (whose parent frame is the
+        identity) skips its product, and the joint origins and world axes are
+        stored side by side (3, k, B) so the Jacobian's cross products are three
+        operations over all joints at once.
+        """
         b = qt.shape[1]
-        eye = np.broadcast_to(np.eye(3)[:, :, None], (3, 3, b))
-        zero = np.zeros((3, b))
-        frames: list[tuple[NDArray, NDArray, NDArray]] = []  # (F, p, world axis)
-        for par, col, prismatic, m in self._steps:
-            f_par, p_par = (eye, zero) if par < 0 else frames[par][:2]
-            x = _const_times(m, f_par)  # (3, 4|5, B)
-            g, p = x[:, :3], p_par + x[:, 3]
+        steps = self._steps
+        k = len(steps)
+        cos_q, sin_q = np.cos(qt[self._rev_q]), np.sin(qt[self._rev_q])
+        origin = np.empty((3, k, b))  # p_j: joint origins [m]
+        axis_w = np.empty((3, k, b))  # w_j: world joint axes
+        f_par = p_par = None
+        for j, (par, col, prismatic, m) in enumerate(steps):
+            if par < 0:  # parent frame = identity: the product is the constant (broadcast)
+                x = m[:, :, None]
+                p = x[:, 3]
+            else:
+                x = _const_times(m, f_par)  # (3, 4|5, B)
+                p = p_par + x[:, 3]
             if prismatic:
                 w = x[:, 4]
-                frames.append((g, p + qt[col] * w, w))
-                continue
-            c, s = np.cos(qt[col]), np.sin(qt[col])
-            g0, g1 = g[:, 0], g[:, 1]
-            f = np.empty((3, 3, b))
-            f[:, 0] = c * g0 + s * g1
-            f[:, 1] = c * g1 - s * g0
-            f[:, 2] = g[:, 2]
-            frames.append((f, p, g[:, 2]))
-        if self._frame_on_chain:
-            f_last, p_last = frames[-1][:2]
+                f_par, p_par = x[:, :3], p + qt[col] * w
+            else:
+                c, s = cos_q[self._rev_row[j]], sin_q[self._rev_row[j]]
+                g0, g1 = x[:, 0], x[:, 1]
+                f = np.empty((3, 3, b))
+                np.multiply(c, g0, out=f[:, 0])
+                f[:, 0] += s * g1
+                np.multiply(c, g1, out=f[:, 1])
+                f[:, 1] -= s * g0
+                f[:, 2] = w = x[:, 2]
+                f_par, p_par = f, p
+            origin[:, j] = p_par if prismatic else p
+            axis_w[:, j] = w
+        if k:
+            x = _const_times(self._frame_m, f_par)
+            rot, pos = x[:, :3], p_par + x[:, 3]
         else:
-            f_last, p_last = eye, zero
-        x = _const_times(self._frame_m, f_last)
-        rot, pos = np.ascontiguousarray(x[:, :3]), p_last + x[:, 3]
+            rot, pos = self._frame_m[:, :3, None], self._frame_m[:, 3, None]
+        # (3, 3, 1) / (3, 1) when no revolute joint moved them: broadcast to the block
+        if rot.shape[2] != b:
+            rot = np.broadcast_to(rot, (3, 3, b))
+        if pos.shape[1] != b:
+            pos = np.broadcast_to(pos, (3, b))
+        rot, pos = np.ascontiguousarray(rot), np.ascontiguousarray(pos)
         if not jacobian:
             return rot, pos, None
         jac = np.zeros((6, self.nq, b))
-        for (_, col, prismatic, _), (_, p, w) in zip(self._steps, frames, strict=True):
-            if prismatic:
-                jac[:3, col] = w
-                continue
-            d = pos - p
-            jac[0, col] = w[1] * d[2] - w[2] * d[1]
-            jac[1, col] = w[2] * d[0] - w[0] * d[2]
-            jac[2, col] = w[0] * d[1] - w[1] * d[0]
-            jac[3:, col] = w
+        rev, cols = self._rev_sel, self._rev_cols
+        if self._rev_pos.size:
+            w, d = axis_w[:, rev], pos[:, None, :] - origin[:, rev]
+            jac[0, cols] = w[1] * d[2] - w[2] * d[1]
+            jac[1, cols] = w[2] * d[0] - w[0] * d[2]
+            jac[2, cols] = w[0] * d[1] - w[1] * d[0]
+            jac[3:, cols] = w
+        if self._pri_pos.size:
+            jac[:3, self._pri_q] = axis_w[:, self._pri_pos]
         return rot, pos, jac
 
     def placements(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -351,13 +400,15 @@ class BatchTask:
         f = np.concatenate([pos - t.position[:, None], t._perp @ u])
         if jac is None:
             return f, None
-        rows = []
-        for e in t._perp:  # d(e·u)/dt = (u × e) · ω
-            c = np.stack(
-                [u[1] * e[2] - u[2] * e[1], u[2] * e[0] - u[0] * e[2], u[0] * e[1] - u[1] * e[0]]
-            )
-            rows.append(np.einsum("lb,lnb->nb", c, jac[3:]))
-        return f, np.concatenate([jac[:3], np.stack(rows)])
+        out = np.empty((5, jac.shape[1], jac.shape[2]))
+        out[:3] = jac[:3]
+        c = np.empty((3, u.shape[1]))
+        for row, e in zip((3, 4), t._perp, strict=True):  # d(e·u)/dt = (u × e) · ω
+            np.subtract(u[1] * e[2], u[2] * e[1], out=c[0])
+            np.subtract(u[2] * e[0], u[0] * e[2], out=c[1])
+            np.subtract(u[0] * e[1], u[1] * e[0], out=c[2])
+            np.einsum("lb,lnb->nb", c, jac[3:], out=out[row])
+        return f, out
 
     def _errors_soa(self, qt: NDArray[np.float64]) -> NDArray[np.float64]:
         t = self.task
@@ -414,6 +465,17 @@ class BatchProjection:
     error: NDArray[np.float64]
     distance: NDArray[np.float64]
 
+    @classmethod
+    def concatenate(cls, parts: list[BatchProjection]) -> BatchProjection:
+        """One projection of consecutive blocks' projections (rows in order)."""
+        return cls(
+            q=np.concatenate([p.q for p in parts]),
+            converged=np.concatenate([p.converged for p in parts]),
+            iterations=np.concatenate([p.iterations for p in parts]),
+            error=np.concatenate([p.error for p in parts]),
+            distance=np.concatenate([p.distance for p in parts]),
+        )
+
 
 def _min_norm_steps(f: NDArray[np.float64], jac: NDArray[np.float64]) -> NDArray[np.float64]:
     """Newton steps −J⁺f, f (m, B), J (m, n, B) → (n, B), for full-row-rank J.
@@ -424,23 +486,34 @@ def _min_norm_steps(f: NDArray[np.float64], jac: NDArray[np.float64]) -> NDArray
     large and the caller's step bound and convergence test reject the row).
     """
     m = f.shape[0]
-    a = np.einsum("inb,jnb->ijb", jac, jac)
+    a = np.empty((m, m, f.shape[1]))  # J Jᵀ: only the lower triangle is used
+    for i in range(m):
+        np.einsum("nb,jnb->jb", jac[i], jac[: i + 1], out=a[i, : i + 1])
     eps = 1e-14 * np.einsum("iib->b", a) / m + 1e-300
     low = [[None] * m for _ in range(m)]
     for i in range(m):
         for j in range(i + 1):
-            acc = a[i, j] - sum(low[i][k] * low[j][k] for k in range(j))
+            acc = a[i, j] - _sum_products(low[i][:j], low[j][:j]) if j else a[i, j]
             if i == j:
                 low[i][i] = np.sqrt(np.maximum(acc + eps, 1e-300))
             else:
                 low[i][j] = acc / low[j][j]
     z = [None] * m
     for i in range(m):  # L z = f
-        z[i] = (f[i] - sum(low[i][k] * z[k] for k in range(i))) / low[i][i]
+        z[i] = ((f[i] - _sum_products(low[i][:i], z[:i])) if i else f[i]) / low[i][i]
     y = [None] * m
     for i in reversed(range(m)):  # Lᵀ y = z
-        y[i] = (z[i] - sum(low[k][i] * y[k] for k in range(i + 1, m))) / low[i][i]
+        col = [low[k][i] for k in range(i + 1, m)]
+        y[i] = ((z[i] - _sum_products(col, y[i + 1 :])) if i < m - 1 else z[i]) / low[i][i]
     return -np.einsum("inb,ib->nb", jac, np.stack(y))
+
+
+def _sum_products(a: list[NDArray], b: list[NDArray]) -> NDArray:
+    """Σ_k a_k b_k over two non-empty lists of equal-shape arrays, left to right."""
+    out = a[0] * b[0]
+    for x, y in zip(a[1:], b[1:], strict=True):
+        out += x * y
+    return out
 
 
 def newton_project(
@@ -491,57 +564,101 @@ def newton_project(
         return None if v is None else np.broadcast_to(np.asarray(v, dtype=float), (b,))
 
     step_cap, dist_cap = per_row(max_step), per_row(max_distance)
-    col_mask = None
-    if fixed is not None:
-        fx = np.asarray(fixed)
+    fx = None if fixed is None else np.asarray(fixed)
+    if fx is not None:
         if fx.ndim == 2:
             if fx.shape != (b, n):
                 raise InvalidParameter("fixed mask shape", fx.shape, f"({b}, {n})")
-            col_mask = np.where(fx.T.astype(bool), 0.0, 1.0)
         else:
             fx = np.broadcast_to(fx.astype(int), (b,))
+    if b > BLOCK_ROWS:  # rows are independent: equal blocks of at most BLOCK_ROWS
+
+        def rows_of(v: NDArray | None, lo: int, hi: int) -> NDArray | None:
+            return None if v is None else v[lo:hi]
+
+        cuts = np.linspace(0, b, -(-b // BLOCK_ROWS) + 1).astype(int)
+        return BatchProjection.concatenate(
+            [
+                newton_project(
+                    btask,
+                    q_start[lo:hi],
+                    tol=tol,
+                    max_iter=max_iter,
+                    max_step=rows_of(step_cap, lo, hi),
+                    max_distance=rows_of(dist_cap, lo, hi),
+                    fixed=rows_of(fx, lo, hi),
+                    clip=clip,
+                )
+                for lo, hi in pairwise(cuts.tolist())
+            ]
+        )
+    col_mask = None
+    if fx is not None:
+        if fx.ndim == 2:
+            col_mask = np.where(fx.T.astype(bool), 0.0, 1.0)
+        else:
             rows = np.nonzero(fx >= 0)[0]
             col_mask = np.ones((n, b))
             col_mask[fx[rows], rows] = 0.0
     periodic = robot.periodic
     bounded = np.nonzero(~periodic)[0]
+    every = slice(None) if bounded.size == n else bounded  # a view when all are bounded
     lo, hi = robot.lower[bounded, None], robot.upper[bounded, None]
     start_t = np.ascontiguousarray(q_start.T)
-    qt = start_t.copy()
+    qt = start_t.copy()  # each row's current iterate, written back when it leaves the block
     iters = np.zeros(b, dtype=np.int64)
     failed = np.zeros(b, dtype=bool)
     sq_norm = np.full(b, np.inf)  # ‖f‖² at each row's current iterate
-    active = np.arange(b)
+    # the rows still iterating, and their iterates, start values and budgets, compacted
+    active, qa = np.arange(b), qt.copy()
+    start_a, cap_a = start_t, None if step_cap is None else step_cap.copy()
+    dist2_a = None if dist_cap is None else dist_cap**2
+    mask_a = col_mask
+
+    def retain(sel: NDArray[np.bool_]) -> None:
+        nonlocal active, qa, start_a, cap_a, dist2_a, mask_a
+        active, qa = active[sel], qa[:, sel]
+        if dist2_a is not None:
+            start_a, dist2_a = start_a[:, sel], dist2_a[sel]
+        if cap_a is not None:
+            cap_a = cap_a[sel]
+        if mask_a is not None:
+            mask_a = mask_a[:, sel]
+
     for it in range(max_iter + 1):
         if active.size == 0:
             break
-        qa = qt[:, active]
         f, jac = btask._soa(qa)
         sq = np.einsum("ib,ib->b", f, f)
         sq_norm[active] = sq
         keep = sq > tol * tol
-        active, qa, f, jac = active[keep], qa[:, keep], f[:, keep], jac[:, :, keep]
+        if not keep.all():
+            qt[:, active[~keep]] = qa[:, ~keep]
+            f, jac = f[:, keep], jac[:, :, keep]
+            retain(keep)
         if active.size == 0 or it == max_iter:
             break
-        if col_mask is not None:
-            jac = jac * col_mask[:, active]
+        if mask_a is not None:
+            jac *= mask_a  # a fresh array: fixed coordinates get no step
         dq = _min_norm_steps(f, jac)
-        if step_cap is not None:
+        if cap_a is not None:
             norm = np.sqrt(np.einsum("ib,ib->b", dq, dq))
-            cap = step_cap[active]
-            dq *= np.where(norm > cap, cap / np.maximum(norm, 1e-300), 1.0)
-        qa = qa + dq
+            dq *= np.where(norm > cap_a, cap_a / np.maximum(norm, 1e-300), 1.0)
+        q_new = qa + dq
         if clip and bounded.size:
-            qa[bounded] = np.clip(qa[bounded], lo, hi)
-        bad = ~np.all(np.isfinite(qa), axis=0)
-        if dist_cap is not None:  # iterates are not wrapped in the loop: plain differences
-            d = qa - start_t[:, active]
-            bad |= np.einsum("ib,ib->b", d, d) > dist_cap[active] ** 2
-        good = ~bad
-        qt[:, active[good]] = qa[:, good]
+            q_new[every] = np.clip(q_new[every], lo, hi)
+        bad = ~np.all(np.isfinite(q_new), axis=0)
+        if dist2_a is not None:  # iterates are not wrapped in the loop: plain differences
+            d = q_new - start_a
+            bad |= np.einsum("ib,ib->b", d, d) > dist2_a
         iters[active] += 1
-        failed[active[bad]] = True
-        active = active[good]
+        if bad.any():
+            failed[active[bad]] = True  # their iterate stays the last finite one, qa
+            qt[:, active[bad]] = qa[:, bad]
+            q_new = q_new[:, ~bad]
+            retain(~bad)
+        qa = q_new
+    qt[:, active] = qa
     q = qt.T.copy()
     q[:, periodic] = wrap_to_pi(q[:, periodic])
     err = np.sqrt(sq_norm)
