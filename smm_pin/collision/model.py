@@ -228,9 +228,11 @@ class CollisionModel:
     def is_free(self, q: ArrayLike) -> bool | NDArray[np.bool_]:
         """True where no checked pair is within ``clearance``.
 
-        The verdict is exactly ``distance(q) > clearance`` (the same numbers decide
-        both: NumPy's exact distances for sphere, capsule and sphere–cylinder pairs,
-        coal's distance for the rest), found with fewer coal calls.
+        The verdict is ``distance(q) > clearance`` (the same numbers decide both:
+        NumPy's exact distances for sphere, capsule and sphere–cylinder pairs, coal's
+        distance for the rest), found with fewer coal calls; the only shortcut, an
+        inner-capsule distance ≤ clearance − 1e-6 m taken as contact without coal,
+        agrees unless coal's distance is off by more than 1e-6 m.
 
         Args:
             q: a configuration (n,) or configurations (M, n) [rad / m].
