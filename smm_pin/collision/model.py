@@ -236,7 +236,10 @@ class CollisionModel:
         NumPy's exact distances for sphere, capsule and sphere–cylinder pairs, coal's
         distance for the rest), found with fewer coal calls; the only shortcut, an
         inner-capsule distance ≤ clearance − 1e-6 m taken as contact without coal,
-        agrees unless coal's distance is off by more than 1e-6 m.
+        agrees unless coal's distance is off by more than 1e-6 m. Up to
+        :data:`~smm_pin.collision.direct.DIRECT_MAX` configurations are checked
+        directly (:mod:`~smm_pin.collision.direct`: coal's distance for every pair
+        its capsule bounds leave open; on exact pairs it equals NumPy's to rounding).
 
         Args:
             q: a configuration (n,) or configurations (M, n) [rad / m].
