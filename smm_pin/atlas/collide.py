@@ -10,7 +10,7 @@ on the feasible manifold. The builders (:class:`~smm_pin.atlas.atlas.AtlasBuilde
   checked, each once);
 - a colliding candidate at step fraction α starts a search of the step
   between the chart centre (free, α = 0) and α (a bisection generalised to
-  :data:`SECTIONS` points per round, checked in one call): each point
+  :data:`SECTIONS` points per round, checked in order): each point
   is projected onto the manifold (φ_c) and checked, and the bracket shrinks to
   the gap before the first blocked point, until the free and the colliding step
   fractions are at most :data:`COLLISION_RESOLUTION` [rad] of tangent length
@@ -48,14 +48,14 @@ __all__ = [
 
 #: Default resolution of the collision boundary along a step [rad of tangent length].
 COLLISION_RESOLUTION = 1e-3
-#: Points projected and checked (in one batched call) per round of the boundary search.
-#: With the checker's NumPy pass, a batch of up to ~32 configurations cost about one
-#: single check, and 8 points per round won (CPU time of the atlas part on the Panda axis
-#: task with the table: 7.6 s bisection, 5.5 s with 8). Since the checker checks up to
+#: Points per round of the boundary search (1: a bisection). With the checker's NumPy
+#: pass a batch of up to ~32 configurations cost about one single check, and 8 points
+#: per round, checked in one call, won (atlas part on the Panda axis task with the table:
+#: 7.6 s bisection, 5.5 s with 8, CPU). The checker now checks up to
 #: :data:`~smm_pin.collision.direct.DIRECT_MAX` configurations directly, at a cost per
-#: configuration, fewer points per round win: CPU time of the whole hybrid, medians of 3
-#: interleaved, 9.5 s (1, bisection), 8.5 s (2), 11.0 s (8); atlas part 4.1 s, 4.0 s, 6.6 s.
-SECTIONS = 2
+#: configuration, and a round stops at its first blocked point, so the fewest checks
+#: win: atlas part 2.21 s (1), 2.75 s (2), 2.91 s (4), medians of 3 interleaved.
+SECTIONS = 1
 
 
 def check_resolution(value: float) -> float:
@@ -157,12 +157,12 @@ class CollisionGuard:
     ) -> CollisionBoundary:
         """Locate the first collision along a step between the free centre (α = 0) and α_hit.
 
-        A search in rounds: each round projects :data:`SECTIONS` evenly spaced
-        points strictly inside the bracket [lo, hi] and checks them in one batched
-        call; the bracket becomes the gap before the first point that is blocked
+        A search in rounds: each round takes :data:`SECTIONS` evenly spaced points
+        strictly inside the bracket [lo, hi], projects and checks them in order from
+        lo, stopping at the first blocked one; the bracket becomes the gap before it
         (colliding, or Newton failed), until it is at most the resolution long:
-        ⌈log_{S+1}(α σ / resolution)⌉ rounds for S = :data:`SECTIONS` (6 for σ = 0.3
-        at 1e-3 with S = 2).
+        ⌈log_{S+1}(α σ / resolution)⌉ rounds for S = :data:`SECTIONS` (9 for σ = 0.3
+        at 1e-3 with S = 1, a bisection).
 
         Args:
             point: α ↦ the projected configuration φ_c(α σ u), or None when Newton
@@ -179,19 +179,14 @@ class CollisionGuard:
         spent = 0
         while (hi - lo) * sigma > self.resolution:
             fractions = lo + (hi - lo) * np.arange(1, SECTIONS + 1) / (SECTIONS + 1)
-            qs = [point(float(a)) for a in fractions]
-            spent += len(qs)
-            ok = [k for k, q in enumerate(qs) if q is not None]
-            free = np.zeros(len(qs), dtype=bool)
-            if ok:
-                free[ok] = self.free_mask(np.array([qs[k] for k in ok]))
-            first = int(np.argmin(free)) if not free.all() else len(qs)  # first blocked
-            if first > 0:
-                lo, q_lo = float(fractions[first - 1]), qs[first - 1]
-            if first < len(qs):
-                hi = float(fractions[first])
-                if qs[first] is not None:
-                    q_hit = qs[first]
+            for a in fractions:  # from the free side; points past a blocked one cannot matter
+                q = point(float(a))
+                spent += 1
+                if q is None or not self.free(q):
+                    hi = float(a)
+                    q_hit = q_hit if q is None else q
+                    break
+                lo, q_lo = float(a), q
         return CollisionBoundary(lo, hi, q_lo, q_hit, spent)
 
     def with_pair(self, boundary: CollisionBoundary) -> CollisionBoundary:
