@@ -374,8 +374,15 @@ def cellular_automata(
                 n_tests += c.size
                 n_iters += iters
                 if collisions is not None and reps.shape[0]:  # a colliding point occupies nothing
-                    ok = np.tile(collisions.is_free(reps[: reps.shape[0] // 2]), 2)
-                    n_rep_colliding += int(ok.size - ok.sum()) // 2
+                    # a point is checked only if it could occupy a cell (one of its two cells
+                    # is still empty); the others would be dropped by cells.add anyway
+                    half = reps.shape[0] // 2
+                    empty = ~cells.keys.contains(grid.key(found))
+                    check = empty[:half] | empty[half:]
+                    free = np.ones(half, dtype=bool)
+                    free[check] = collisions.is_free(reps[:half][check])
+                    ok = np.tile(free, 2)
+                    n_rep_colliding += int(half - free.sum())
                     found, reps = found[ok], reps[ok]
                 cells.add(found, reps)
                 visited.add(grid.key(found))
