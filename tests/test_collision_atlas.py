@@ -281,6 +281,10 @@ def test_dh5_obstacle_splits_both_manifolds():
     check_collision_cuts(res, checker, task.robot.collisions)
     d, _ = WrappedKDTree(res.q, robot.periodic).query(free_pts)
     assert d.max() <= 2 * 0.3  # every free reference point within 2σ of a chart
+    # the hybrid with the CA as its finder (no sweep involved) reports the same count
+    hyb = hybrid(task, finder="ca", ca_cell=0.2)
+    assert hyb.n_components == 4 and hyb.info["complete"], hyb.info.get("disagreements")
+    check_free(hyb, task, checker)
 
 
 def test_path_refused_across_an_obstacle():
