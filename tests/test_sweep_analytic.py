@@ -68,6 +68,7 @@ def test_panda_pose_components_match_ca(panda, seed):
     result = sweep(task, n=300)
     check_points(task, result)
     assert result.info["complete"]
+    assert "q7 axis" in result.info["complete_bound"]  # the bound it rests on, not the grid's
     ca = cellular_automata(task, cell=CA_CELL)
     assert check_against_ca(task, result, ca) <= 0.05
 

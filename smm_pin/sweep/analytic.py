@@ -85,6 +85,7 @@ __all__ = [
     "INSTALL_HINT",
     "MIN_JOINT_STEP",
     "POLISH_ABOVE",
+    "POSE_BOUND",
     "SsikPlugin",
     "analytic_arm",
     "missing_extra_hint",
@@ -124,6 +125,13 @@ def _axis_rotation(direction: NDArray[np.float64], axis: int) -> NDArray[np.floa
     return np.stack([cols[order.index(i)] for i in range(3)], axis=1)
 
 
+#: What ``complete`` promises for the pose task (``info["complete_bound"]``).
+POSE_BOUND = (
+    "every in-limit piece of every branch, however narrow: the q7 axis holds every fold and "
+    "both sides of every joint-limit crossing (bisection), no noise points"
+)
+
+
 class SsikPlugin(SweepPlugin):
     """The registered entry for ssik's arms; :meth:`bind` gives the plugin for one task."""
 
@@ -135,6 +143,11 @@ class SsikPlugin(SweepPlugin):
     #: targets). Not yet for the axis task (see the README): hybrid and atlas use the CA.
     complete_task_kinds = ("pose",)
     n_joints = 7
+
+    def completeness_bound(self, kind: str) -> str:
+        """The pose task's bound is its q7 axis (:mod:`.analytic_limits`), not the grid."""
+        return POSE_BOUND if kind == "pose" else SweepPlugin.completeness_bound(self, kind)
+
     swept = (6,)
     n_branches = N_SLOTS
 
@@ -167,6 +180,7 @@ class _BoundSweep(SweepPlugin):
     junction_radius = 1.0
     task_kinds = ("pose", "axis")
     complete_task_kinds = SsikPlugin.complete_task_kinds
+    completeness_bound = SsikPlugin.completeness_bound
     #: Nothing is noise: every point is a checked configuration.
     noise_points = 1
     n_joints = 7

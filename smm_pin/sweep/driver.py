@@ -538,7 +538,7 @@ def sweep(
     info["complete_bound"] = (
         "closed form: out of reach"
         if empty_reason is not None
-        else "every manifold at least two grid cells wide in the swept joints, no noise points"
+        else plug.completeness_bound(task.kind)
         + ("" if cluster != "dbscan" or refine else "; dbscan without refinement: unreliable")
         + ("" if free is None else COLLISION_BOUND)
     )

@@ -195,6 +195,17 @@ class SweepPlugin(ABC):
         kinds = self.task_kinds if self.complete_task_kinds is None else self.complete_task_kinds
         return kind in kinds
 
+    def completeness_bound(self, kind: str) -> str:
+        """The bound behind ``complete`` for a task of this kind (``info["complete_bound"]``).
+
+        Args:
+            kind: a task kind the plugin is a complete finder for.
+
+        Returns:
+            One sentence; by default the grid bound of the paper's sweep.
+        """
+        return "every manifold at least two grid cells wide in the swept joints, no noise points"
+
     def check_resolution(self, target: NDArray[np.float64], n: int) -> None:
         """Reject a target the N-point grid cannot resolve (default: every target is fine).
 
