@@ -38,11 +38,24 @@ from smm_pin.neighbors import WrappedKDTree
 
 __all__ = [
     "ARM4_URDF",
+    "ISSUE_POSE",
     "Reference",
     "brute_force_reference",
     "dh5_axis_reference",
     "panda_pose_reference",
     "random_reachable",
+]
+
+#: The Panda pose of issue 10 (x y z [m], roll pitch yaw [rad]): ``smm hybrid`` exited 2
+#: there (a CA point on a joint limit), and its slot 2 has an in-limit piece only 1.4e-3
+#: rad of q7 wide (10 components).
+ISSUE_POSE = [
+    0.405536296700583,
+    0.342262300743676,
+    0.722064410446832,
+    0.284746480479640,
+    -0.712160215199845,
+    -2.282294046807012,
 ]
 
 #: A 4R arm that has no sweep plugin (any URDF): z, y, y, x joints, limits on three of

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from reference import (
     ARM4_URDF,
+    ISSUE_POSE,
     brute_force_reference,
     dh5_axis_reference,
     panda_pose_reference,
@@ -34,15 +35,6 @@ from smm_pin.neighbors import WrappedKDTree
 
 #: Task tolerance every returned configuration meets [m / rad].
 TOL = 1e-9
-#: The Panda pose of issue 10 at which ``smm hybrid`` exited 2 (a CA point on a limit).
-ISSUE_POSE = [
-    0.405536296700583,
-    0.342262300743676,
-    0.722064410446832,
-    0.284746480479640,
-    -0.712160215199845,
-    -2.282294046807012,
-]
 #: Seed of ``random_reachable(panda, ·)`` whose pose has the hairpin of issue 10:
 #: σ_min(J) ≈ 0.002 and a 132° turn of the tangent within ±0.1 rad of arc.
 HAIRPIN_SEED = 214

@@ -161,21 +161,19 @@ def check_free(result, task, checker):
 def check_collision_cuts(result, checker, model, resolution=COLLISION_RESOLUTION):
     """Collision cuts: the free side is free, the colliding side collides, within resolution.
 
-    ``model`` is the robot's CollisionModel (its distance says where the free side is
-    in shallow contact).
+    ``model`` is the robot's CollisionModel (its distance is the verdict's number).
     """
     cuts = result.info["collision_cuts"]
     assert result.info["cuts_at_collision"] >= len(cuts) > 0
     free = np.array([c["free"] for c in cuts])
     hit = np.array([c["colliding"] for c in cuts])
     assert checker.collides(hit).all()
-    # the free side lies within the resolution of contact. Where the model's own distance
-    # is > 0 the reference must say free; at a free side in shallow contact (the model's
-    # distance 0, though its is_free said free: a gap of CollisionModel.is_free, which
-    # asks coal without contact details) it cannot, so those are only counted
+    # the free side is free by the model's one rule (distance > clearance = 0), and by the
+    # reference wherever it is farther from contact than coal's collision test resolves
+    # (coal reports contact up to ~1e-6 m apart)
     clear, _ = model.distance(free)
-    assert not checker.collides(free[clear > 0]).any()
-    assert np.count_nonzero(clear <= 0) <= 0.25 * len(free)
+    assert (clear > 0).all(), clear.min()
+    assert not checker.collides(free[clear > 1e-5]).any()
     # along the manifold the boundary is bracketed to the resolution (tangent length;
     # the arc is longer by at most 1/cos θ, and the projections add second order)
     assert np.linalg.norm(free - hit, axis=1).max() <= 2.0 * resolution

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from reference import panda_pose_reference, random_reachable
+from reference import ISSUE_POSE, panda_pose_reference, random_reachable
 
 import smm_pin
 from smm_pin.ca import cellular_automata
@@ -25,15 +25,6 @@ pytest.importorskip("ssik")
 
 CA_CELL = 0.1
 TOL = 1e-9
-#: The Panda pose of issue 10: slot 2 has an in-limit piece 1.4e-3 rad of q7 wide.
-ISSUE_POSE = [
-    0.405536296700583,
-    0.342262300743676,
-    0.722064410446832,
-    0.284746480479640,
-    -0.712160215199845,
-    -2.282294046807012,
-]
 
 
 def random_pose_task(panda, seed: int) -> smm_pin.PoseTask:
