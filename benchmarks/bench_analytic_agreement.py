@@ -2,7 +2,8 @@
 
 Usage:
     python benchmarks/bench_analytic_agreement.py [--kind pose axis] [--seeds 12]
-        [--first 0] [--n-pose 300] [--n-axis 150] [--cell 0.1] [--json OUT.json]
+        [--first 0] [--n-pose 300] [--n-axis 150] [--cell 0.1] [--bf-radius 0.15]
+        [--json OUT.json]
 
 For each seeded random reachable target (``random_reachable(panda, seed)`` of
 ``tests/reference.py``: T = FK(q), q inside the limits):
@@ -12,7 +13,10 @@ For each seeded random reachable target (``random_reachable(panda, seed)`` of
   closed-form library, 6001 q7 values);
 - axis task: the sweep's count, the CA's, and that of brute-force projection
   (``brute_force_reference``: dense stratified seeds projected by Newton,
-  joined within a radius);
+  joined within ``--bf-radius``; 0.15 rad, because near the shoulder
+  singularity distinct components come within 0.2 rad of each other, seed 11;
+  a flood that does not settle is run once more with 40,000 samples and 200
+  rounds, seed 14);
 
 and for every target: the largest task error of the sweep's points (Pinocchio
 FK), whether all are inside the limits, the components matched one to one with
@@ -50,7 +54,7 @@ def task_of(robot, kind: str, seed: int) -> smm_pin.Task:
     return smm_pin.AxisTask(robot, [*placement.translation, *placement.rotation[:, 2]])
 
 
-def one(robot, kind: str, seed: int, n: int, cell: float) -> dict:
+def one(robot, kind: str, seed: int, n: int, cell: float, bf_radius: float = 0.15) -> dict:
     """Sweep, CA and the independent reference at one target."""
     task = task_of(robot, kind, seed)
     t0 = time.perf_counter()
@@ -60,7 +64,9 @@ def one(robot, kind: str, seed: int, n: int, cell: float) -> dict:
     if kind == "pose":
         ref = panda_pose_reference(robot, task.placement)
     else:
-        ref = brute_force_reference(task)
+        ref = brute_force_reference(task, radius=bf_radius)
+        if not ref.valid:  # the flood did not settle: once more, twice the samples, longer
+            ref = brute_force_reference(task, radius=bf_radius, samples=40_000, rounds=200)
     matches, issues = match_components(result, ca, robot.periodic)
     per = robot.periodic
     row = {
@@ -85,6 +91,7 @@ def one(robot, kind: str, seed: int, n: int, cell: float) -> dict:
     # a reference that cannot vouch for itself (frankik loses branches at the shoulder
     # singularity and beyond its elbow stretch) counts as no check
     same_ref = row["reference"] == row["sweep"] or not row["reference_valid"]
+    row["agree_reference"] = row["reference_valid"] and row["reference"] == row["sweep"]
     row["agree"] = (
         row["sweep"] == row["ca"]
         and same_ref
@@ -104,6 +111,7 @@ def main(argv=None) -> int:
     ap.add_argument("--n-pose", type=int, default=300)
     ap.add_argument("--n-axis", type=int, default=150)
     ap.add_argument("--cell", type=float, default=0.1, help="CA cell side [rad]")
+    ap.add_argument("--bf-radius", type=float, default=0.15, help="brute force join [rad]")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     robot = smm_pin.load_robot("panda")
@@ -112,7 +120,7 @@ def main(argv=None) -> int:
         n = args.n_pose if kind == "pose" else args.n_axis
         rows = []
         for seed in range(args.first, args.first + args.seeds):
-            row = one(robot, kind, seed, n, args.cell)
+            row = one(robot, kind, seed, n, args.cell, args.bf_radius)
             rows.append(row)
             print(
                 f"{kind} seed {seed:3d}: sweep {row['sweep']:2d} ca {row['ca']:2d} "
@@ -125,6 +133,10 @@ def main(argv=None) -> int:
             )
         agree = sum(r["agree"] for r in rows)
         vouched = [r for r in rows if r["reference_valid"]]
+        print(
+            f"{kind}: sweep = the independent reference on "
+            f"{sum(r['agree_reference'] for r in rows)}/{len(vouched)} targets where it vouches"
+        )
         print(
             f"{kind}: N = {n}, {agree}/{len(rows)} targets agree (sweep = CA, and = the "
             f"reference where it vouches: {sum(r['agree'] for r in vouched)}/{len(vouched)})"

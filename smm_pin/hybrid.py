@@ -62,7 +62,9 @@ def sweep_applies(task: Task, *, complete: bool = True) -> bool:
     plugin = find_plugin(task.robot, task.frame)
     if plugin is None or task.kind not in plugin.task_kinds:
         return False
-    return plugin.is_complete_finder(task.kind) if complete else True
+    # bound to the task: a plugin may be complete for some tasks of a kind only (ssik's
+    # axis task when the tool axis is the last joint's axis)
+    return plugin.bind(task).is_complete_finder(task.kind) if complete else True
 
 
 def find_components(

@@ -18,11 +18,20 @@ def panda_axis(panda):
     return smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
 
 
-def test_finder_choice(paper_task, panda_axis, monkeypatch):
+@pytest.fixture(scope="module")
+def panda_x_axis(panda):
+    """The tool x axis: joint 7 moves it, so ssik's sweep of it is not complete."""
+    tool = panda.frame_placement(Q_READY)
+    return smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 0]], tool_axis="x")
+
+
+def test_finder_choice(paper_task, panda_axis, panda_x_axis, monkeypatch):
     assert sweep_applies(paper_task)
     # the ssik plugin solves pose and axis tasks (the analytic extra is a test dependency)
-    # and is a proven complete finder for pose tasks only: auto uses CA for the axis task
-    assert sweep_applies(panda_axis, complete=False) and not sweep_applies(panda_axis)
+    # and is a proven complete finder for pose tasks and for axis tasks about joint 7's
+    # axis (the tool z axis); auto uses CA for the tool x axis
+    assert sweep_applies(panda_axis)
+    assert sweep_applies(panda_x_axis, complete=False) and not sweep_applies(panda_x_axis)
     pose = smm_pin.PoseTask(panda_axis.robot, panda_axis.robot.frame_placement(Q_READY))
     assert sweep_applies(pose, complete=False) and sweep_applies(pose)
     assert not sweep_applies(smm_pin.PositionTask(panda_axis.robot, [0.3, 0.0, 0.5]))
@@ -34,18 +43,20 @@ def test_finder_choice(paper_task, panda_axis, monkeypatch):
         sweep_applies(paper_task, complete=1)
 
 
-def test_complete_task_kinds(paper_task, panda_axis):
-    """A plugin is a complete finder only for its stated kinds (default: all it solves)."""
+def test_complete_task_kinds(paper_task, panda_x_axis):
+    """A plugin is a complete finder only for its stated kinds (default: all it solves),
+    and a bound plugin may narrow them for its task."""
     from smm_pin.sweep import find_plugin, sweep
 
     dh5 = find_plugin(paper_task.robot)
     assert dh5.complete_task_kinds is None and dh5.is_complete_finder("position")
-    ssik = find_plugin(panda_axis.robot)
-    assert ssik.is_complete_finder("pose") and not ssik.is_complete_finder("axis")
-    r = sweep(panda_axis, n=40)  # the sweep still runs, and says it is not complete
+    ssik = find_plugin(panda_x_axis.robot)
+    assert ssik.is_complete_finder("pose") and ssik.is_complete_finder("axis")
+    assert not ssik.bind(panda_x_axis).is_complete_finder("axis")
+    r = sweep(panda_x_axis, n=40)  # the sweep still runs, and says it is not complete
     assert r.points > 0 and r.info["complete"] is False
     assert "not proven a complete finder for axis" in r.info["incomplete_reason"]
-    found = find_components(panda_axis, "auto", ca_cell=0.4)
+    found = find_components(panda_x_axis, "auto", ca_cell=0.4)
     assert found.method == "ca"
     found = find_components(paper_task, "auto")  # dh5: complete for position tasks
     assert (

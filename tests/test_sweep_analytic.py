@@ -12,14 +12,16 @@ import math
 
 import numpy as np
 import pytest
-from reference import ISSUE_POSE, panda_pose_reference, random_reachable
+from reference import ISSUE_POSE, brute_force_reference, panda_pose_reference, random_reachable
 
 import smm_pin
+from smm_pin.angles import wrap_to_pi as wrap
 from smm_pin.ca import cellular_automata
 from smm_pin.cli.main import main
 from smm_pin.matching import match_components
 from smm_pin.neighbors import coverage_distance
 from smm_pin.sweep import find_plugin, sweep
+from smm_pin.sweep.analytic import spins_tool
 
 pytest.importorskip("ssik")
 
@@ -135,61 +137,125 @@ def test_panda_pose_from_a_urdf_file_is_recognised(tmp_path, panda):
     assert result.params["plugin"] == "ssik" and result.info["swept_joints"] == ["panda_joint7"]
 
 
+def axis_task(panda, seed: int, tool_axis: str = "z") -> smm_pin.AxisTask:
+    """The axis task at the tool of a seeded random in-limit configuration."""
+    tool = panda.frame_placement(random_reachable(panda, seed))
+    k = "xyz".index(tool_axis)
+    return smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, k]], tool_axis=tool_axis)
+
+
+def test_panda_tool_axis_is_joint_7s():
+    """The Panda's flange z is joint 7's axis: the z axis task does not move with q7."""
+    panda = smm_pin.load_robot("panda")
+    assert spins_tool(axis_task(panda, 0))
+    assert not spins_tool(axis_task(panda, 0, tool_axis="x"))
+    # and it is a fact of the kinematics, not of the check: q7 moves the x axis task only
+    q = random_reachable(panda, 1)
+    for axis, moves in (("z", False), ("x", True)):
+        task = axis_task(panda, 2, tool_axis=axis)
+        turned = q.copy()
+        turned[6] += 0.7
+        assert (abs(task.error(turned) - task.error(q)) > 1e-3) is moves
+
+
 def test_panda_axis_components_match_ca(panda):
-    """The 2-D analytic sweep (spin about the tool axis × q7) at the ready pose."""
+    """The spin-free axis sweep (t over its circle × q7) at the ready pose: complete."""
     ready = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
     tool = panda.frame_placement(ready)
     task = smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
     result = sweep(task, n=150)
-    assert result.info["swept_joints"] == ["spin", "panda_joint7"]
+    assert result.info["swept_joints"] == ["panda_joint7 at spin 0", "panda_joint7"]
     check_points(task, result)
+    assert result.info["complete"] and "last joint's axis" in result.info["complete_bound"]
+    assert result.info["grid"][1] == 150 and result.info["grid"][0] > 150  # the exact t axis
+    q7 = np.unique(result.q[:, 6])
+    assert (
+        q7.size == 150 and np.isclose(q7[0], panda.lower[6]) and np.isclose(q7[-1], panda.upper[6])
+    )
     ca = cellular_automata(task, cell=CA_CELL)
-    cover = check_against_ca(task, result, ca)
-    assert cover <= 0.1  # N = 150: grid step 0.042 rad in both axes, stretched by the map
+    assert check_against_ca(task, result, ca) <= 0.06  # CA reps within grid resolution
 
 
-def test_panda_axis_links_through_the_limits_are_cut(panda):
-    """Near the shoulder singularity q1 and q3 turn by > π per grid step; where that turn
-    passes through their limits, neighbouring cells are not one component (CA and the
-    atlas agree: the two parts are 4.95 rad apart at this seeded pose)."""
-    q = np.random.default_rng(102).uniform(panda.lower, panda.upper)
-    tool = panda.frame_placement(q)
-    task = smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
+@pytest.mark.parametrize("seed", [4, 8])
+def test_panda_axis_near_the_shoulder_singularity_matches_ca(panda, seed):
+    """Seeds where the (spin, q7) grid failed: seed 4 has a component with q2 in
+    [0.04, 0.05] (27 pieces at N = 300, missed at N = 150); seed 8 a sliver along a
+    limit. The exact t axis resolves q1 and q3 turning by π near q2 = 0."""
+    task = axis_task(panda, seed)
+    result = sweep(task, n=150)
+    check_points(task, result)
+    assert result.info["complete"] and (result.component >= 0).all()
+    assert "fragment_joins" not in result.info  # no fragment rule: the axis is exact
+    ca = cellular_automata(task, cell=CA_CELL)
+    assert check_against_ca(task, result, ca) <= 0.06
+
+
+def test_panda_axis_components_close_together_match_brute_force(panda):
+    """Seed 11: six components, three of them within 0.2 rad of each other near q2 = 0
+    (one with |q2| < 0.005 throughout). CA and brute-force projection (joined at 0.15
+    rad, below that gap) agree with the sweep; the (spin, q7) grid found 5."""
+    task = axis_task(panda, 11)
+    result = sweep(task, n=150)
+    check_points(task, result)
+    assert result.info["complete"]
+    ref = brute_force_reference(task, radius=0.15)
+    assert ref.valid and ref.count == result.n_components == 6
+    assert coverage_distance(ref.points, result.q, panda.periodic).max() <= 0.06
+    ref_set = smm_pin.ManifoldSet(
+        q=ref.points,
+        component=ref.labels,
+        method="brute force",
+        robot=panda.source,
+        task=task.to_dict(),
+        joint_names=list(panda.joint_names),
+    )
+    matched, issues = match_components(result, ref_set, panda.periodic)
+    assert issues == [] and len(matched) == 6
+
+
+def test_panda_axis_with_another_tool_axis_is_not_complete(panda):
+    """Tool axis x: q7 moves it, so the (spin, q7) grid runs; it is not a complete
+    finder (the fragment rule joins pieces), and says so; its points are still exact.
+    Grid links along which q1 or q3 turns through its limits are cut."""
+    task = axis_task(panda, 3, tool_axis="x")
     plugin = find_plugin(panda).bind(task)
-    result = sweep(task, n=150, plugin=plugin)
+    assert not plugin.spin_free and not plugin.is_complete_finder("axis")
+    result = sweep(task, n=60, plugin=plugin)
     check_points(task, result)
-    assert plugin.cut_cells > 0
-    ca = cellular_automata(task, cell=CA_CELL)
-    assert result.n_components == ca.n_components == 5
-    matches, issues = match_components(result, ca, panda.periodic)
-    assert issues == [] and len(matches) == 5
+    assert result.info["swept_joints"] == ["spin", "panda_joint7"]
+    assert result.info["complete"] is False and "incomplete_reason" in result.info
+    assert "fragment_rule" in result.info
 
 
 def test_panda_axis_points_are_frankiks(panda):
-    """At fixed (spin, q7) the 2-D sweep's points are frankik's solutions of the spun pose."""
+    """At the grid's (t, q7), the sweep's joints 1-6 are frankik's solutions of the
+    unspun pose with q7 = t (any q7 then: it only spins the tool)."""
     frankik = pytest.importorskip("frankik")
     q = np.random.default_rng(5).uniform(panda.lower, panda.upper)
     tool = panda.frame_placement(q)
     task = smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
     plugin = find_plugin(panda).bind(task)
+    assert plugin.spin_free
     flange_from_tool = (
         np.linalg.inv(panda.frame_placement(q).homogeneous)
         @ panda.frame_placement(q, "panda_link8").homogeneous
     )  # a fixed transform
     rng = np.random.default_rng(0)
     compared = 0
-    for spin, t in zip(rng.uniform(-np.pi, np.pi, 30), rng.uniform(-2.8, 2.8, 30), strict=True):
-        sol = plugin.solve(np.zeros(0), np.array([[spin, t]]))
+    for t, q7 in zip(rng.uniform(-np.pi, np.pi, 30), rng.uniform(-2.8, 2.8, 30), strict=True):
+        sol = plugin.solve(np.zeros(0), np.array([[t, q7]]))
         ours = sol.q[0][sol.valid[0]]
         assert (task.errors(ours) <= TOL).all() if len(ours) else True
-        flange = plugin.pose(float(spin)) @ flange_from_tool
+        assert np.allclose(ours[:, 6], q7)
+        flange = plugin.pose(0.0) @ flange_from_tool
         theirs = np.asarray(frankik.ik_full(flange, q7=float(t)))
         theirs = theirs[~np.isnan(theirs).any(axis=1)]
         theirs = np.array([b for b in theirs if task.error(b) <= TOL]).reshape(-1, 7)
+        theirs[:, 6] = q7
         theirs = theirs[panda.within_limits(theirs)]
-        assert len(ours) == len(theirs), (spin, t)
+        assert len(ours) == len(theirs), (t, q7)
         for b in theirs:
-            assert np.abs(ours - b).max(axis=1).min() <= 1e-6
+            assert np.abs(wrap(ours - b)).max(axis=1).min() <= 1e-6
         compared += len(ours)
     assert compared > 0
 
@@ -247,17 +313,32 @@ def test_fragments_join_transitively_and_all_components_mode():
     assert joined == 1 and out[0] == out[15] != out[30]
 
 
-def test_panda_axis_fragment_joins_its_component(panda):
-    """Seed 8: a grid cell on a sliver along a limit was a component of its own
-    (4 against CA's 3); it joins its neighbour 0.08 rad away, and nothing is noise."""
-    q = np.random.default_rng(8).uniform(panda.lower, panda.upper)
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_axis_rotation_puts_the_direction_in_its_column(axis):
+    """The spun pose of an axis task has the tool axis in the asked column (the x and
+    y tool axes used to land in the wrong column, so their sweeps found nothing)."""
+    from smm_pin.sweep.analytic import _axis_rotation
+
+    d = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    rot = _axis_rotation(d, axis)
+    assert np.allclose(rot[:, axis], d) and np.isclose(np.linalg.det(rot), 1.0)
+    assert np.allclose(rot.T @ rot, np.eye(3))
+
+
+@pytest.mark.parametrize("kind", ["pose", "axis"])
+def test_exact_shoulder_singularity_is_not_called_complete(panda, kind):
+    """At the tool of a configuration with q2 = 0 exactly, q1 and q3 jump by π across
+    the singular value of t: no refinement resolves it, so the sweep warns and does not
+    promise completeness (its branches are not glued there)."""
+    q = random_reachable(panda, 2)
+    q[1] = 0.0
     tool = panda.frame_placement(q)
-    task = smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
-    result = sweep(task, n=300)
+    if kind == "pose":
+        task = smm_pin.PoseTask(panda, tool)
+    else:
+        task = smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]])
+    plugin = find_plugin(panda).bind(task)
+    result = sweep(task, n=150, plugin=plugin)
     check_points(task, result)
-    assert result.info["fragment_joins"] >= 1 and (result.component >= 0).all()
-    assert result.info["complete"] is False  # the ssik plugin is not a proven axis finder
-    ca = cellular_automata(task, cell=CA_CELL)
-    assert result.n_components == ca.n_components == 3
-    matches, issues = match_components(result, ca, panda.periodic)
-    assert issues == [] and len(matches) == 3
+    assert plugin.unresolved_steps > 0 and result.info["complete"] is False
+    assert any("no refinement resolved" in w for w in result.info["warnings"])

@@ -16,8 +16,17 @@ That is the paper's sweep, generalised:
   inside the limits: the sweep is a complete finder for pose tasks. Branch
   slots are the chart labels' sign bits (elbow, shoulder, wrist: 8 slots);
   charts of one slot on disjoint ``t`` intervals share it.
-- **axis task** (r = 2): the grid is (spin about the tool axis) × ``t``; each
-  spin value gives a pose, solved as above.
+- **axis task** (r = 2): where the tool axis is the last joint's axis line
+  (the Panda's and FR3's flange z, :func:`spins_tool`), the task does not
+  depend on that joint: the manifold is the *product* of a curve set (joints
+  1–6 of every solution of one spun pose, the last joint running over its
+  full circle and standing for the spin) and the last joint's range. The
+  sweep is then the pose task's exact axis over that circle (folds, limit
+  crossings, refinement; the last joint's limits do not apply to it) times N
+  values of the last joint: a complete finder with the pose task's bound
+  (:data:`AXIS_BOUND`). Otherwise the grid is (spin about the tool axis) ×
+  ``t``, each spin value solved as a pose; not a complete finder (strips
+  narrower than a cell come in pieces, joined by the fragment rule).
 
 Folds: where a chart's domain ends inside the range of ``t`` two branch slots
 meet (a double root of a subproblem). Each fold is found exactly from the
@@ -78,6 +87,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "ACCEPT_ERROR",
+    "AXIS_BOUND",
     "AnalyticArm",
     "FOLD_TOL",
     "FRAGMENT_POINTS",
@@ -86,9 +96,11 @@ __all__ = [
     "MIN_JOINT_STEP",
     "POLISH_ABOVE",
     "POSE_BOUND",
+    "SPIN_JOINT_TOL",
     "SsikPlugin",
     "analytic_arm",
     "missing_extra_hint",
+    "spins_tool",
     "ssik_available",
 ]
 
@@ -103,6 +115,35 @@ FRAGMENT_POINTS = ALL_COMPONENTS
 FRAGMENT_RADIUS = 0.15
 #: Pose task: the refinement's joint step is the q7 grid step, but at least this [rad].
 MIN_JOINT_STEP = 1e-3
+#: Axis task: the last joint only spins the tool when its column of the task Jacobian
+#: stays below this at seeded random configurations (exactly 0 up to rounding) [m / rad].
+SPIN_JOINT_TOL = 1e-12
+#: Configurations :func:`spins_tool` checks.
+SPIN_JOINT_CHECKS = 4
+
+
+def spins_tool(task: Task) -> bool:
+    """True when an axis task does not depend on the robot's last joint.
+
+    That is so when the last joint's axis is the tool axis line (the tool
+    point on it, the tool axis along it): turning the joint only spins the
+    tool about its axis. Checked on the task Jacobian's last column at
+    :data:`SPIN_JOINT_CHECKS` seeded random in-limit configurations.
+
+    Args:
+        task: an axis task.
+
+    Returns:
+        Whether every checked column is below :data:`SPIN_JOINT_TOL`.
+    """
+    robot = task.robot
+    lo = np.maximum(robot.lower, -math.pi)
+    hi = np.minimum(robot.upper, math.pi)
+    rng = np.random.default_rng(0)
+    for q in rng.uniform(lo, hi, size=(SPIN_JOINT_CHECKS, robot.nq)):
+        if np.abs(task.jacobian(q)[:, -1]).max() > SPIN_JOINT_TOL:
+            return False
+    return True
 
 
 def _shoulder_dual(q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -122,13 +163,18 @@ def _axis_rotation(direction: NDArray[np.float64], axis: int) -> NDArray[np.floa
     e2 = np.cross(direction, e1)
     cols = [e1, e2, direction]  # right-handed (e1, e2, d)
     order = {2: (0, 1, 2), 0: (2, 0, 1), 1: (1, 2, 0)}[axis]  # cyclic: keeps det = +1
-    return np.stack([cols[order.index(i)] for i in range(3)], axis=1)
+    return np.stack([cols[order[i]] for i in range(3)], axis=1)
 
 
 #: What ``complete`` promises for the pose task (``info["complete_bound"]``).
 POSE_BOUND = (
     "every in-limit piece of every branch, however narrow: the q7 axis holds every fold and "
     "both sides of every joint-limit crossing (bisection), no noise points"
+)
+#: What ``complete`` promises for an axis task the last joint does not move.
+AXIS_BOUND = (
+    "the tool axis is the last joint's axis, so the manifold is a curve set times that "
+    "joint's range; the curve set as for a pose: " + POSE_BOUND
 )
 
 
@@ -140,13 +186,16 @@ class SsikPlugin(SweepPlugin):
     task_kinds = ("pose", "axis")
     #: A complete finder for the pose task (its q7 axis holds every fold and limit
     #: crossing, :mod:`.analytic_limits`; checked against CA and frankik on seeded
-    #: targets). Not yet for the axis task (see the README): hybrid and atlas use the CA.
-    complete_task_kinds = ("pose",)
+    #: targets), and for axis tasks whose tool axis is the last joint's axis
+    #: (:func:`spins_tool`; decided per task by :meth:`bind`).
+    complete_task_kinds = ("pose", "axis")
     n_joints = 7
 
     def completeness_bound(self, kind: str) -> str:
         """The pose task's bound is its q7 axis (:mod:`.analytic_limits`), not the grid."""
-        return POSE_BOUND if kind == "pose" else SweepPlugin.completeness_bound(self, kind)
+        return {"pose": POSE_BOUND, "axis": AXIS_BOUND}.get(
+            kind, SweepPlugin.completeness_bound(self, kind)
+        )
 
     swept = (6,)
     n_branches = N_SLOTS
@@ -172,15 +221,23 @@ class SsikPlugin(SweepPlugin):
 
 
 class _BoundSweep(SweepPlugin):
-    """The ssik sweep of one task (pose: t; axis: spin × t)."""
+    """The ssik sweep of one task (pose: t; axis: t over its circle × q7, or spin × t).
+
+    Attributes:
+        spin_free: an axis task the last joint does not move (:func:`spins_tool`):
+            swept as (t over the full circle at spin 0) × the last joint's range.
+        free_joints: joints whose limits the t axis ignores (the last joint when
+            ``spin_free``: there t stands for the spin, and the grid's own q7
+            values are inside the limits).
+        unresolved_steps: steps of the t axis a jump no refinement resolved
+            (an exact singularity; see :func:`~.analytic_limits.pose_axis`).
+    """
 
     name = "ssik"
     #: A fold is exact: join only the cells next to it (in its row), not another
     #: sheet of the same branch a few cells away (across a limit cut or a domain gap).
     junction_radius = 1.0
     task_kinds = ("pose", "axis")
-    complete_task_kinds = SsikPlugin.complete_task_kinds
-    completeness_bound = SsikPlugin.completeness_bound
     #: Nothing is noise: every point is a checked configuration.
     noise_points = 1
     n_joints = 7
@@ -197,13 +254,19 @@ class _BoundSweep(SweepPlugin):
         self.swept = (6,) if self.joint is not None else ()
         self.btask = batch_task(task)
         self.kin = self.btask.kinematics  # the same frame: one set-up, not two
-        self.within = _limit_fixer(task.robot)
+        self.spin_free = (
+            task.kind == "axis" and self.joint == task.robot.nq - 1 and spins_tool(task)
+        )
+        self.free_joints: tuple[int, ...] = (self.joint,) if self.spin_free else ()
+        self.within = _limit_fixer(task.robot, skip=self.free_joints)
+        self.complete_task_kinds = ("pose", "axis") if self.spin_free else ("pose",)
+        self.unresolved_steps = 0
         if task.kind == "pose":
             self.base_pose = task.placement.homogeneous
         else:
             rot = _axis_rotation(task.direction, task._axis_index)
             self.base_pose = pin.SE3(rot, task.position).homogeneous
-        if task.kind == "axis":  # strips narrower than a cell, sampled in pieces
+        if task.kind == "axis" and not self.spin_free:  # strips narrower than a cell
             self.fragment_points = FRAGMENT_POINTS
             self.fragment_radius = FRAGMENT_RADIUS
         self._junctions: list = []
@@ -212,10 +275,20 @@ class _BoundSweep(SweepPlugin):
         self.polished = 0
         self.dropped = 0
 
+    def is_complete_finder(self, kind: str) -> bool:
+        """As the kinds say, unless the t axis holds a jump no refinement resolved."""
+        return kind in self.complete_task_kinds and not self.unresolved_steps
+
+    def completeness_bound(self, kind: str) -> str:
+        """The pose (or spin-free axis) task's bound is its t axis, not the grid."""
+        if kind == "pose":
+            return POSE_BOUND
+        return AXIS_BOUND if self.spin_free else SweepPlugin.completeness_bound(self, kind)
+
     # -- the grid -------------------------------------------------------------------
     def t_axis(self, n: int) -> tuple[NDArray[np.float64], bool]:
-        """Values of the redundancy coordinate (joint range, or the swivel circle)."""
-        if self.joint is not None:
+        """Values of the redundancy coordinate (joint range, or the full circle)."""
+        if self.joint is not None and not self.spin_free:
             j = self.joint
             return np.linspace(self.robot.lower[j], self.robot.upper[j], n), bool(
                 self.robot.periodic[j]
@@ -223,10 +296,21 @@ class _BoundSweep(SweepPlugin):
         return np.linspace(-math.pi, math.pi, n), True
 
     def grid_axes(self, robot: Robot, n: int):
-        """Pose: (t,); axis: (spin, t), spin over [−π, π] both ends included."""
+        """Pose: (t,); spin-free axis: (t over the circle, q7); else (spin, t).
+
+        Spin over [−π, π], both ends included; q7 over its range, N values.
+        """
         t, closed = self.t_axis(n)
         if self.task.kind == "pose":
             return [self._pose_axis(t)], [closed]
+        if self.spin_free:
+            j = self.joint
+            q7 = np.linspace(robot.lower[j], robot.upper[j], n)
+            u = self._pose_axis(t)
+            self._junctions = [  # one q7 column is enough: the columns are joined
+                (np.array([*par, q7[0]]), groups) for par, groups in self._folds(self._u_charts, ())
+            ]
+            return [u, q7], [closed, bool(robot.periodic[j])]
         return [np.linspace(-math.pi, math.pi, n), t], [True, closed]
 
     def _pose_axis(self, grid: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -239,13 +323,16 @@ class _BoundSweep(SweepPlugin):
         step = float(grid[-1] - grid[0]) / max(grid.size - 1, 1)
         manifold = self.arm.charts(self.pose())
         t, q = pose_axis(self, manifold, grid, max_step=max(step, MIN_JOINT_STEP))
+        self._u_charts = manifold
         self._pose_samples = (t, q)
         self.axis_values = int(t.size)
         return t
 
     def coordinate_names(self, robot: Robot) -> list[str]:
-        """Names of the grid axes."""
+        """Names of the grid axes (spin-free: t is the last joint's angle at spin 0)."""
         t = robot.joint_names[self.joint] if self.joint is not None else "swivel"
+        if self.spin_free:
+            return [f"{t} at spin 0", t]
         return [t] if self.task.kind == "pose" else ["spin", t]
 
     def pose(self, spin: float = 0.0) -> NDArray[np.float64]:
@@ -346,11 +433,21 @@ class _BoundSweep(SweepPlugin):
         return ok.reshape(q.shape[:-1])
 
     def _polish(self, flat: NDArray[np.float64], rows: NDArray[np.intp]) -> NDArray[np.bool_]:
+        """Newton-project ``flat[rows]`` onto the task; True where a point is kept (in place).
+
+        A free joint's value (the t of a spin-free axis task, which may lie outside
+        the joint's limits) is moved inside them for the projection, which would
+        clip it there, and put back after: the task does not depend on it.
+        """
         from ..batch_kinematics import newton_project
 
-        proj = newton_project(self.btask, flat[rows], tol=1e-13, max_step=1e-3, max_distance=1e-3)
+        start = flat[rows].copy()
+        free = list(self.free_joints)
+        start[:, free] = np.clip(start[:, free], self.robot.lower[free], self.robot.upper[free])
+        proj = newton_project(self.btask, start, tol=1e-13, max_step=1e-3, max_distance=1e-3)
         good = proj.converged & (self.btask.errors(proj.q) <= ACCEPT_ERROR)
         good &= self.robot.within_limits(proj.q)
+        proj.q[:, free] = flat[rows][:, free]
         flat[rows[good]] = proj.q[good]
         self.polished += int(good.sum())
         self.dropped += int((~good).sum())
@@ -361,8 +458,18 @@ class _BoundSweep(SweepPlugin):
         return self.kin.placements(np.asarray(q, dtype=float).reshape(-1, 7))[1]
 
     def solve(self, target: NDArray[np.float64], params: NDArray[np.float64]) -> Solutions:
-        """Every slot at M grid values: (t,) for a pose task, (spin, t) for an axis task."""
+        """Every slot at M grid values: (t,) for a pose task, (spin, t) for an axis task.
+
+        A spin-free axis task takes the grid's (t, q7) instead (see :meth:`grid_axes`).
+        """
         params = np.asarray(params, dtype=float).reshape(-1, 1 if self.task.kind == "pose" else 2)
+        if self.spin_free:
+            j = self.joint
+            q = self._evaluate(self.arm.charts(self.pose()), params[:, 0])
+            valid = self._accept(q)
+            q[..., j] = params[:, 1:]
+            inside = (params[:, 1] >= self.robot.lower[j]) & (params[:, 1] <= self.robot.upper[j])
+            return Solutions(q, valid & inside[:, None], np.zeros((params.shape[0], 0)))
         q = np.full((params.shape[0], N_SLOTS, 7), np.nan)
         spins = np.zeros(params.shape[0]) if self.task.kind == "pose" else params[:, 0]
         for s in np.unique(spins):
@@ -373,6 +480,8 @@ class _BoundSweep(SweepPlugin):
 
     def solve_grid(self, target, axes, out=None) -> GridSolutions:
         """Rows of the grid, one pose (and its fold junctions) per row."""
+        if self.spin_free:
+            return self._spin_free_grid(axes)
         t = np.asarray(axes[-1], dtype=float)
         spins = [0.0] if self.task.kind == "pose" else [float(s) for s in axes[0]]
         blocks = []
@@ -395,6 +504,51 @@ class _BoundSweep(SweepPlugin):
             valid &= ~cut.reshape(-1, N_SLOTS)  # both cells dropped (see the README)
         cells = np.flatnonzero(valid.any(axis=1))
         return GridSolutions(shape, np.zeros((0, q.shape[0]), bool), cells, q[cells], valid[cells])
+
+    def _spin_free_grid(self, axes) -> GridSolutions:
+        """(t values) × (q7 values): joints 1–6 of each slot at t, the last joint from q7.
+
+        The slots are computed and checked once per t (at q7 = t, spin 0); every
+        q7 column holds the same joints 1–6, because the task does not depend on
+        the last joint (:func:`spins_tool`). The first and last columns are
+        checked by FK too (and, should one fail there, every column).
+        """
+        u, q7 = (np.asarray(a, dtype=float) for a in axes)
+        base = self._on_axis(u)
+        if base is None:
+            base = self._evaluate(self._u_charts, u)
+        ok = self._accept(base)  # (M, 8): wrapped, inside joints 1-6's limits, FK-checked
+        rows = np.flatnonzero(ok.any(axis=1))
+        q = np.repeat(base[rows, None], q7.size, axis=1)  # (R, K, 8, 7)
+        q[..., self.joint] = q7[None, :, None]
+        valid = np.repeat(ok[rows, None], q7.size, axis=1)
+        ends = [0, q7.size - 1]
+        before = int(valid[:, ends].sum())
+        self._drop_failing(q, valid, ends)
+        if int(valid[:, ends].sum()) < before:  # not expected: then check every column
+            self._drop_failing(q, valid, list(range(q7.size)))
+        cells = (rows[:, None] * q7.size + np.arange(q7.size)).ravel()
+        shape = (u.size, q7.size)
+        return GridSolutions(
+            shape,
+            np.zeros((0, u.size * q7.size), bool),
+            cells,
+            q.reshape(-1, N_SLOTS, 7),
+            valid.reshape(-1, N_SLOTS),
+        )
+
+    def _drop_failing(self, q, valid, columns: list[int]) -> None:
+        """Invalidate the points of ``q[:, columns]`` whose task error exceeds ACCEPT_ERROR.
+
+        Args:
+            q: shape (R, K, 8, 7), a spin-free block (rows × q7 columns × slots).
+            valid: shape (R, K, 8), updated in place.
+            columns: the q7 columns checked by FK.
+        """
+        sub = valid[:, columns]
+        idx = np.nonzero(sub)
+        sub[idx] = self.btask.errors(q[:, columns][idx]) <= ACCEPT_ERROR
+        valid[:, columns] = sub
 
     def _on_axis(self, t: NDArray[np.float64]) -> NDArray[np.float64] | None:
         """The slots :meth:`_pose_axis` computed at values ``t`` (a copy), or None."""
@@ -429,8 +583,11 @@ class _BoundSweep(SweepPlugin):
         """
         params = np.asarray(params, dtype=float)
         groups = next(gs for p, gs in self._junctions if np.array_equal(p, params))
-        e = float(params[-1])
-        manifold = self.arm.charts(self.pose(float(params[0]) if params.size == 2 else 0.0))
+        if self.spin_free:  # (t, q7): the rib along t at spin 0, in the fold's q7 column
+            e, manifold = float(params[0]), self._u_charts
+        else:
+            e = float(params[-1])
+            manifold = self.arm.charts(self.pose(float(params[0]) if params.size == 2 else 0.0))
         k = max(1, min(MAX_RIB, count // 2))
         depth = 4.0 * 2.0 * math.pi / max(count, 8)
         u = np.linspace(0.0, 1.0, k) ** 2
@@ -444,6 +601,8 @@ class _BoundSweep(SweepPlugin):
                         break
         ok = self._accept(out.reshape(-1, 1, 7)).reshape(len(groups), count)
         out[~ok] = np.nan
+        if self.spin_free:
+            out[..., self.joint] = params[1]
         return out
 
     def refine_points(self, target, grid, spacing):
@@ -451,7 +610,14 @@ class _BoundSweep(SweepPlugin):
         return gap_points(self, grid, spacing)
 
     def warnings(self, target: NDArray[np.float64]) -> list[str]:
-        """Points polished or dropped near folds."""
-        if not self.dropped:
-            return []
-        return [f"{self.dropped} closed-form points near folds failed FK polishing, dropped"]
+        """Points polished or dropped near folds; jumps the t axis could not resolve."""
+        out = []
+        if self.dropped:
+            out.append(f"{self.dropped} closed-form points near folds failed FK polishing, dropped")
+        if self.unresolved_steps:
+            out.append(
+                f"{self.unresolved_steps} steps of the t axis hold a jump no refinement "
+                "resolved (an exact singularity such as the shoulder's q2 = 0): the branches "
+                "are not glued there, so the sweep is not a complete finder here"
+            )
+        return out

@@ -9,12 +9,13 @@ The Panda (fingers locked) at the tool pose of its "ready" configuration
   reference (one-sided Hausdorff distance from the reference to the sweep [rad]).
 - ``analytic-panda-pose-ca`` / ``-hybrid``: the cellular automaton (cell 0.1)
   and the hybrid (analytic finder + atlas) on the same task.
-- ``analytic-panda-axis``: axis task (tool z axis), spin × q7 at N = :data:`AXIS_N`,
-  with ``-ca`` and ``-hybrid`` beside it.
+- ``analytic-panda-axis``: axis task (tool z axis, joint 7's axis: the exact t
+  axis over its circle × q7 at N = :data:`AXIS_N`), with ``-ca`` and ``-hybrid``
+  beside it.
 
 The reference of the coverage figure is independent of the grid: every chart
 of ssik evaluated at :data:`REFERENCE_SAMPLES` random values of the redundancy
-coordinate (spin and q7 for the axis task), kept where FK holds and inside the
+coordinate (t over its circle and q7 for the axis task), kept where FK holds and inside the
 limits. The cases need the optional library ssik (``pip install
 'smm_pin[analytic]'``); without it they report ``skipped``.
 """
@@ -58,6 +59,10 @@ def reference_points(task, samples: int = REFERENCE_SAMPLES, seed: int = 0) -> n
     t, _ = plugin.t_axis(2)
     if task.kind == "pose":
         params = rng.uniform(t[0], t[-1], size=(samples, 1))
+    elif plugin.spin_free:  # (t over its circle, q7 over its range)
+        j = plugin.joint
+        lo, hi = task.robot.lower[j], task.robot.upper[j]
+        params = np.stack([rng.uniform(t[0], t[-1], samples), rng.uniform(lo, hi, samples)], 1)
     else:
         count = max(1, samples // 2000)  # poses (spin values) × values of t
         spin = np.repeat(rng.uniform(-np.pi, np.pi, count), 2000)
@@ -147,7 +152,7 @@ def _pose_hybrid():
     return _other_case("pose", "hybrid")
 
 
-@benchmark("analytic-panda-axis", description=f"Panda axis, ssik sweep spin × q7, N={AXIS_N}")
+@benchmark("analytic-panda-axis", description=f"Panda axis, ssik sweep t × q7, N={AXIS_N}")
 def _axis():
     return _sweep_case("axis", AXIS_N, False)
 

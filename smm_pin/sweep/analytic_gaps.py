@@ -214,7 +214,7 @@ def fold_points(plugin, manifold, row: tuple[float, ...]) -> list:
         manifold: ssik's charts at the pose.
         row: the spin value of the pose (axis task), or ``()``.
     """
-    t = plugin.t_axis(2)[0]
+    t, closed = plugin.t_axis(2)
     lo, hi = float(t[0]), float(t[-1])
     ends: dict[float, dict[int, NDArray[np.float64]]] = {}
     exact: dict[float, float] = {}
@@ -223,7 +223,7 @@ def fold_points(plugin, manifold, row: tuple[float, ...]) -> list:
         e = np.array([v for ab in chart.domain for v in ab], dtype=float)
         inward = np.tile([1.0, -1.0], e.size // 2)
         keep = (e > lo + 1e-9) & (e < hi - 1e-9)
-        if plugin.joint is None:  # the swivel circle: ±π is no end
+        if closed:  # a full circle of t: ±π is no end
             keep &= np.abs(np.abs(e) - math.pi) > 1e-9
         e, inward = e[keep], inward[keep]
         if e.size == 0:

@@ -47,22 +47,25 @@ MAX_HALVINGS = 40
 END_NUDGE = 1e-10
 
 
-def in_joint_limits(robot, q: NDArray[np.float64]) -> NDArray[np.bool_]:
+def in_joint_limits(robot, q: NDArray[np.float64], skip=()) -> NDArray[np.bool_]:
     """Per joint: inside its limits on some turn (``q``, ``q ± 2π``); NaN is outside.
 
     Args:
         robot: the robot (limits, periodic flags).
         q: configurations, shape (..., n) [rad].
+        skip: joints treated as unlimited (as periodic joints are).
 
     Returns:
-        Shape (..., n); periodic joints are always inside.
+        Shape (..., n); periodic and skipped joints are always inside.
     """
     lo, hi = robot.lower, robot.upper
     ok = np.zeros(q.shape, dtype=bool)
     for shift in (0.0, 2.0 * math.pi, -2.0 * math.pi):
         v = q + shift
         ok |= (v >= lo - 1e-12) & (v <= hi + 1e-12)
-    return ok | (np.asarray(robot.periodic) & ~np.isnan(q))
+    free = np.asarray(robot.periodic).copy()
+    free[list(skip)] = True
+    return ok | (free & ~np.isnan(q))
 
 
 def _evaluate(plugin, manifold, t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -74,7 +77,8 @@ def _refine(plugin, manifold, t, q, max_step: float):
     left, right = np.arange(t.size - 1), np.arange(1, t.size)
     lt, rt, lq, rq = t[left], t[right], q[left], q[right]
     new_t, new_q = [], []
-    for _ in range(MAX_HALVINGS):
+    plugin.unresolved_steps = 0  # steps still too long after MAX_HALVINGS levels
+    for level in range(MAX_HALVINGS):
         if lt.size == 0:
             break
         mt = 0.5 * (lt + rt)
@@ -85,6 +89,8 @@ def _refine(plugin, manifold, t, q, max_step: float):
         split = np.maximum(move, bend) > max_step
         if not split.any():
             break
+        if level == MAX_HALVINGS - 1:  # a jump no halving resolves (an exact singularity)
+            plugin.unresolved_steps = int(split.sum())
         new_t.append(mt[split])
         new_q.append(mq[split])
         lt, rt = np.concatenate([lt[split], mt[split]]), np.concatenate([mt[split], rt[split]])
@@ -100,7 +106,8 @@ def _refine(plugin, manifold, t, q, max_step: float):
 def _crossings(plugin, manifold, t, q) -> NDArray[np.float64]:
     """Both sides of every limit crossing between consecutive values, by bisection."""
     robot = plugin.robot
-    inside = in_joint_limits(robot, q)  # (M, 8, n)
+    skip = plugin.free_joints
+    inside = in_joint_limits(robot, q, skip)  # (M, 8, n)
     finite = ~np.isnan(q).any(axis=2)
     change = (inside[:-1] != inside[1:]) & (finite[:-1] & finite[1:])[..., None]
     k, slot, joint = np.nonzero(change)
@@ -112,7 +119,7 @@ def _crossings(plugin, manifold, t, q) -> NDArray[np.float64]:
     for _ in range(LIMIT_BISECTIONS):
         mid = 0.5 * (t_in + t_out)
         qm = eval_slots(plugin, manifold, slot, mid)
-        ok = in_joint_limits(robot, qm)[np.arange(mid.size), joint]
+        ok = in_joint_limits(robot, qm, skip)[np.arange(mid.size), joint]
         ok &= ~np.isnan(qm).any(axis=1)
         t_in = np.where(ok, mid, t_in)
         t_out = np.where(ok, t_out, mid)
@@ -125,7 +132,11 @@ def pose_axis(
     """The q7 axis of a pose sweep and every slot on it.
 
     Args:
-        plugin: the bound ssik plugin (its ``_evaluate`` and ``robot``).
+        plugin: the bound ssik plugin (its ``_evaluate``, ``robot`` and
+            ``free_joints``, the joints whose limits do not apply); sets its
+            ``unresolved_steps``: steps across which some joint still moves more
+            than ``max_step`` after :data:`MAX_HALVINGS` halvings (a jump: an
+            exact singularity such as the shoulder's q2 = 0), 0 normally.
         manifold: ssik's charts of the pose.
         grid: the uniform grid of the redundancy coordinate, increasing (N,) [rad].
         max_step: largest joint move between consecutive values [rad].

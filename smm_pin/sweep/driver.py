@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -106,13 +106,20 @@ def _check_int(name: str, value: object, lo: int, hi: int | None = None) -> int:
     return int(value)
 
 
-def _limit_fixer(robot) -> Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None:
+def _limit_fixer(
+    robot, skip: Sequence[int] = ()
+) -> Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None:
     """A filter for bounded joints (None when every joint is periodic).
 
     A bounded revolute joint's angle may sit in its range only after a turn of
     2π (limits such as [0, 4]); the filter shifts it in place when that helps.
+
+    Args:
+        robot: the robot (limits, periodic flags, joint kinds).
+        skip: joints whose limits the filter ignores (left as they are).
     """
     bounded = np.flatnonzero(~robot.periodic)
+    bounded = bounded[~np.isin(bounded, np.asarray(skip, dtype=int))]
     if bounded.size == 0:
         return None
     lo, hi = robot.lower[bounded], robot.upper[bounded]
@@ -403,6 +410,8 @@ def sweep(
     t0 = time.perf_counter()
     grid = run_grid(plug, robot, target, n, chunk_cells=chunk_cells, progress=progress)
     timings["sweep_s"] = time.perf_counter() - t0
+    info["grid"] = [int(v) for v in grid.valid.shape[:-1]]  # a plugin's axes may hold more
+    info["cells"] = math.prod(info["grid"])
     warnings = list(plug.warnings(target))  # after the grid: a plugin may find junctions there
     junctions = list(plug.junctions(target))
     if junctions:
