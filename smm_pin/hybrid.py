@@ -71,7 +71,7 @@ def find_components(
     task: Task,
     finder: str = "auto",
     *,
-    sweep_n: int = 300,
+    sweep_n: int | None = None,
     ca_cell: float = 0.1,
     ca_seeds: int = 4096,
     progress: bool = False,
@@ -84,8 +84,10 @@ def find_components(
         finder: ``sweep``, ``ca``, or ``auto`` (the sweep when it is a complete
             finder for the task, :func:`sweep_applies`, else CA;
             also CA when the sweep refuses the target, e.g. dh5 on its base axis,
-            with the sweep's message in ``info["finder_fallback"]``).
-        sweep_n: sweep grid points per swept joint.
+            or reports ``complete: false`` there (an exact singularity on the
+            ssik sweep's axis), with the reason in ``info["finder_fallback"]``).
+        sweep_n: sweep grid points per swept joint (None: the plugin's
+            :attr:`~smm_pin.sweep.SweepPlugin.finder_n`, 300 for dh5, 150 for ssik arms).
         ca_cell: cellular-automaton cell side [rad].
         ca_seeds: CA seed samples per round (the CA adds rounds until its
             unseen-mass bound holds).
@@ -105,10 +107,13 @@ def find_components(
         raise InvalidParameter("record_clearance", record_clearance, "True or False")
     fallback = None
     if finder in ("auto", "sweep") and (finder == "sweep" or sweep_applies(task)):
-        from .sweep import sweep
+        from .sweep import find_plugin, sweep
 
+        if sweep_n is None:
+            plugin = find_plugin(task.robot, task.frame)
+            sweep_n = plugin.finder_n if plugin is not None else 300
         try:
-            return sweep(
+            found = sweep(
                 task,
                 n=sweep_n,
                 cluster="grid",
@@ -119,6 +124,16 @@ def find_components(
             if finder == "sweep":
                 raise
             fallback = f"the sweep refused the target ({err}); the CA found the components"
+        else:
+            # a sweep that withdrew its completeness at this target (an exact singularity
+            # on its axis: see its warnings) is no finder for ``auto``
+            if finder == "sweep" or found.info.get("complete") or found.info.get("empty_reason"):
+                return found
+            fallback = (
+                "the sweep is not complete at this target ("
+                + "; ".join(found.info.get("warnings", [])[-1:] or ["see its warnings"])
+                + "); the CA found the components"
+            )
     from .ca import cellular_automata
 
     found = cellular_automata(
@@ -152,7 +167,7 @@ def hybrid(
     task: Task,
     *,
     finder: str = "auto",
-    sweep_n: int = 300,
+    sweep_n: int | None = None,
     ca_cell: float = 0.1,
     sigma: float = 0.3,
     epsilon: float = 0.1,
@@ -175,7 +190,7 @@ def hybrid(
     Args:
         task: the task.
         finder: ``auto``, ``sweep`` or ``ca`` (see :func:`find_components`).
-        sweep_n: sweep resolution for the finder.
+        sweep_n: sweep resolution for the finder (None: the plugin's ``finder_n``).
         ca_cell: CA cell side for the finder [rad].
         sigma: atlas chart radius σ [rad] (paper: 0.3).
         epsilon: atlas C1 tolerance ε [rad] (paper: 0.1).
@@ -237,7 +252,7 @@ def hybrid(
         joint_names=atlas.joint_names,
         params={
             "finder": found.method,
-            "sweep_n": sweep_n,
+            "sweep_n": found.params.get("n") if found.method == "sweep" else sweep_n,
             "ca_cell": ca_cell,
             "sigma": sigma,
             "epsilon": epsilon,

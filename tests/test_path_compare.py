@@ -113,7 +113,7 @@ def test_panda_pose_sweep_and_hybrid_paths_agree(panda):
     q = np.random.default_rng(3).uniform(panda.lower, panda.upper)
     task = smm_pin.PoseTask(panda, panda.frame_placement(q))
     sw = sweep(task, n=300, refine=True)
-    hy = hybrid(task, finder="sweep", sweep_n=300)  # auto: CA (ssik is no proven finder)
+    hy = hybrid(task, finder="sweep", sweep_n=300)
     assert hy.params["finder"] == "sweep" and hy.n_components == sw.n_components
     label = sw.labels[0]
     pts = sw.component_points(label)

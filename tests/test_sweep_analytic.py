@@ -18,6 +18,7 @@ import smm_pin
 from smm_pin.angles import wrap_to_pi as wrap
 from smm_pin.ca import cellular_automata
 from smm_pin.cli.main import main
+from smm_pin.hybrid import find_components
 from smm_pin.matching import match_components
 from smm_pin.neighbors import coverage_distance
 from smm_pin.sweep import find_plugin, sweep
@@ -340,5 +341,28 @@ def test_exact_shoulder_singularity_is_not_called_complete(panda, kind):
     plugin = find_plugin(panda).bind(task)
     result = sweep(task, n=150, plugin=plugin)
     check_points(task, result)
-    assert plugin.unresolved_steps > 0 and result.info["complete"] is False
-    assert any("no refinement resolved" in w for w in result.info["warnings"])
+    assert plugin.unresolved_jumps > 0 and result.info["complete"] is False
+    assert any("no refinement resolves" in w for w in result.info["warnings"])
+    assert result.info["grid"][0] < 10 * 150  # steps stop halving at MIN_STEP: no blow-up
+    # the auto finder does not take a sweep that withdrew its completeness
+    found = find_components(task, "auto", sweep_n=60, ca_cell=0.4)
+    assert found.method == "ca" and "not complete at this target" in found.info["finder_fallback"]
+
+
+@pytest.mark.parametrize("kind", ["pose", "axis"])
+def test_sweep_with_folds_on_a_robot_with_collisions(kind):
+    """Fold junctions are checked for collisions on their ribs; ribs that failed their
+    FK check are NaN and skipped (this raised on non-finite values before). With
+    collisions the axis sweep has a junction per fold and q7 column."""
+    robot = smm_pin.load_robot("panda", collisions=True)
+    q = random_reachable(robot, 7)  # collision-free, with folds in the limits
+    assert robot.feasible(q[None])[0]
+    tool = robot.frame_placement(q)
+    if kind == "pose":
+        task = smm_pin.PoseTask(robot, tool)
+    else:
+        task = smm_pin.AxisTask(robot, [*tool.translation, *tool.rotation[:, 2]])
+    result = sweep(task, n=60, record_clearance=False)  # the verdict only: quick
+    assert result.info.get("junctions", 0) == (4 if kind == "pose" else 4 * 60)
+    check_points(task, result)
+    assert robot.feasible(result.q).all()

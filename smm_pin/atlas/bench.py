@@ -10,13 +10,17 @@
   200 until the Good–Turing unseen mass ≤ 0.01), the old ``atlas-dh5-all``
   seeding without the sweep.
 - ``atlas-panda-axis-all``: panda (fingers locked), axis task at the tool
-  pose of :data:`PANDA_READY`, every component, σ = 0.3, default seeding: the
-  CA (h = 0.2 rad, 1024 seeds per round) finds the components, the atlas covers
-  them, every CA point checked (until issue 10: 200 random starts, no finder).
+  pose of :data:`PANDA_READY`, every component, σ = 0.3, finder seeding with
+  the CA (h = 0.2 rad, 1024 seeds per round) pinned: it finds the components,
+  the atlas covers them, every CA point checked (until issue 10: 200 random
+  starts, no finder). The ``auto`` finder now picks ssik's exact axis sweep for
+  this task (``analytic-panda-axis-hybrid`` measures that); these cases keep
+  the CA so that their figures stay comparable.
 - ``atlas-panda-axis-random``: the same from random starts only (the old
   seeding, with the step floor of issue 10).
 - ``hybrid-panda-axis``: the hybrid method, every component, default
-  parameters (CA finder, h = 0.1 rad), collision-free: the baseline of the next;
+  parameters with the CA finder pinned (h = 0.1 rad), collision-free: the
+  baseline of the next;
 - ``hybrid-panda-axis-table``: the same with collisions: self-collision (the
   Panda's SRDF pairs) and one table box (:data:`PANDA_TABLE`). Issue 12's
   target: median ≤ 5× ``hybrid-panda-axis`` in the same run.
@@ -171,7 +175,7 @@ def _panda_random():
     description="panda axis task, every component, sigma=0.3 (CA finds, atlas covers)",
 )
 def _panda_all():
-    return _case(panda_axis_task, True)
+    return _case(panda_axis_task, True, finder="ca")
 
 
 def _hybrid_report(result) -> dict:
@@ -197,7 +201,7 @@ def _hybrid_case(table: bool):
     task = panda_axis_task(table=table)
 
     def work():
-        return hybrid(task)
+        return hybrid(task, finder="ca")
 
     work()  # warm-up: imports, the collision model's first calls
     return work, _hybrid_report

@@ -206,7 +206,7 @@ def all_components(
     finder: str = "auto",
     finder_result: ManifoldSet | None = None,
     use_sweep: bool = True,
-    sweep_n: int = 300,
+    sweep_n: int | None = None,
     ca_cell: float = DEFAULT_CA_CELL,
     ca_seeds: int = DEFAULT_CA_SEEDS,
     rng: np.random.Generator | int | None = None,
@@ -255,7 +255,7 @@ def all_components(
         finder: ``auto``, ``sweep`` or ``ca`` (finder seeding).
         finder_result: a finder's result to seed from instead of running the finder.
         use_sweep: False forbids the sweep as the finder (``auto`` then means CA).
-        sweep_n: sweep resolution of the finder.
+        sweep_n: sweep resolution of the finder (None: the plugin's ``finder_n``).
         ca_cell: cell side of the CA finder [rad].
         ca_seeds: CA seed samples per round.
         rng: generator or integer seed for the random starts (default 0).
@@ -369,7 +369,7 @@ def all_components(
         "max_starts": int(max_starts),
         "unseen_bound": float(unseen_bound),
         "use_sweep": bool(use_sweep),
-        "sweep_n": int(sweep_n),
+        "sweep_n": None if sweep_n is None else int(sweep_n),  # None: the plugin's finder_n
         "ca_cell": float(ca_cell),
         "ca_seeds": int(ca_seeds),
         "rng": rng if isinstance(rng, int) else None,

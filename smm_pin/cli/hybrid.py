@@ -36,7 +36,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="auto",
         help="method that finds the components (default: sweep if it applies, else ca)",
     )
-    p.add_argument("--sweep-n", type=positive_int, default=300, help="sweep grid points (300)")
+    p.add_argument(
+        "--sweep-n",
+        type=positive_int,
+        default=None,
+        help="sweep grid points (the plugin's finder N: 300 for dh5, 150 for ssik arms)",
+    )
     p.add_argument("--ca-cell", type=positive_float, default=0.1, help="CA cell side [rad] (0.1)")
     add_chart_args(p)
     p.add_argument("--progress", action="store_true", help="progress bar on stderr")

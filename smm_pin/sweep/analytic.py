@@ -17,7 +17,7 @@ That is the paper's sweep, generalised:
   slots are the chart labels' sign bits (elbow, shoulder, wrist: 8 slots);
   charts of one slot on disjoint ``t`` intervals share it.
 - **axis task** (r = 2): where the tool axis is the last joint's axis line
-  (the Panda's and FR3's flange z, :func:`spins_tool`), the task does not
+  (the Panda's tool z, :func:`spins_tool`), the task does not
   depend on that joint: the manifold is the *product* of a curve set (joints
   1–6 of every solution of one spun pose, the last joint running over its
   full circle and standing for the spin) and the last joint's range. The
@@ -168,8 +168,9 @@ def _axis_rotation(direction: NDArray[np.float64], axis: int) -> NDArray[np.floa
 
 #: What ``complete`` promises for the pose task (``info["complete_bound"]``).
 POSE_BOUND = (
-    "every in-limit piece of every branch, however narrow: the q7 axis holds every fold and "
-    "both sides of every joint-limit crossing (bisection), no noise points"
+    "every in-limit piece of every branch, however narrow, up to excursions into or out of "
+    "the limits shallower than the joint step between two axis values: the q7 axis holds "
+    "every fold and both sides of every joint-limit crossing (bisection), no noise points"
 )
 #: What ``complete`` promises for an axis task the last joint does not move.
 AXIS_BOUND = (
@@ -190,6 +191,8 @@ class SsikPlugin(SweepPlugin):
     #: (:func:`spins_tool`; decided per task by :meth:`bind`).
     complete_task_kinds = ("pose", "axis")
     n_joints = 7
+    #: As a finder: the t axis is exact at any N; N = 150 keeps joint steps ≤ 0.042 rad.
+    finder_n = 150
 
     def completeness_bound(self, kind: str) -> str:
         """The pose task's bound is its q7 axis (:mod:`.analytic_limits`), not the grid."""
@@ -229,8 +232,8 @@ class _BoundSweep(SweepPlugin):
         free_joints: joints whose limits the t axis ignores (the last joint when
             ``spin_free``: there t stands for the spin, and the grid's own q7
             values are inside the limits).
-        unresolved_steps: steps of the t axis a jump no refinement resolved
-            (an exact singularity; see :func:`~.analytic_limits.pose_axis`).
+        unresolved_jumps: places on the t axis where a jump no refinement
+            resolves (an exact singularity; see :func:`~.analytic_limits.pose_axis`).
     """
 
     name = "ssik"
@@ -260,7 +263,8 @@ class _BoundSweep(SweepPlugin):
         self.free_joints: tuple[int, ...] = (self.joint,) if self.spin_free else ()
         self.within = _limit_fixer(task.robot, skip=self.free_joints)
         self.complete_task_kinds = ("pose", "axis") if self.spin_free else ("pose",)
-        self.unresolved_steps = 0
+        self.unresolved_jumps = 0
+        self._axes: dict = {}  # (first, last, N) of the uniform grid: its exact t axis
         if task.kind == "pose":
             self.base_pose = task.placement.homogeneous
         else:
@@ -277,7 +281,7 @@ class _BoundSweep(SweepPlugin):
 
     def is_complete_finder(self, kind: str) -> bool:
         """As the kinds say, unless the t axis holds a jump no refinement resolved."""
-        return kind in self.complete_task_kinds and not self.unresolved_steps
+        return kind in self.complete_task_kinds and not self.unresolved_jumps
 
     def completeness_bound(self, kind: str) -> str:
         """The pose (or spin-free axis) task's bound is its t axis, not the grid."""
@@ -301,14 +305,21 @@ class _BoundSweep(SweepPlugin):
         Spin over [−π, π], both ends included; q7 over its range, N values.
         """
         t, closed = self.t_axis(n)
+        self.polished = self.dropped = self.cut_cells = 0  # per grid (not the coarse estimate's)
         if self.task.kind == "pose":
             return [self._pose_axis(t)], [closed]
         if self.spin_free:
             j = self.joint
             q7 = np.linspace(robot.lower[j], robot.upper[j], n)
             u = self._pose_axis(t)
-            self._junctions = [  # one q7 column is enough: the columns are joined
-                (np.array([*par, q7[0]]), groups) for par, groups in self._folds(self._u_charts, ())
+            # without collisions every q7 column is the same, and the columns are joined: one
+            # junction per fold is enough; with them a column may collide there, so all
+            columns = q7 if robot.collisions is not None else q7[:1]
+            folds = self._folds(self._u_charts, ())
+            self._fold_groups = {float(par[0]): groups for par, groups in folds}
+            self._ribs = {}
+            self._junctions = [
+                (np.array([*par, v]), groups) for par, groups in folds for v in columns
             ]
             return [u, q7], [closed, bool(robot.periodic[j])]
         return [np.linspace(-math.pi, math.pi, n), t], [True, closed]
@@ -320,10 +331,13 @@ class _BoundSweep(SweepPlugin):
         joint of every slot moves by at most the grid step; the slots on the axis
         are kept for :meth:`solve_grid`.
         """
-        step = float(grid[-1] - grid[0]) / max(grid.size - 1, 1)
-        manifold = self.arm.charts(self.pose())
-        t, q = pose_axis(self, manifold, grid, max_step=max(step, MIN_JOINT_STEP))
-        self._u_charts = manifold
+        key = (float(grid[0]), float(grid[-1]), int(grid.size))
+        if key not in self._axes:  # the memory estimate and the sweep ask for the same N
+            step = float(grid[-1] - grid[0]) / max(grid.size - 1, 1)
+            manifold = self.arm.charts(self.pose())
+            t, q = pose_axis(self, manifold, grid, max_step=max(step, MIN_JOINT_STEP))
+            self._axes[key] = (manifold, t, q, self.unresolved_jumps)
+        self._u_charts, t, q, self.unresolved_jumps = self._axes[key]
         self._pose_samples = (t, q)
         self.axis_values = int(t.size)
         return t
@@ -577,17 +591,27 @@ class _BoundSweep(SweepPlugin):
     def junction_points(self, target, params, count):
         """A rib on both slots of each pair at a fold: ``t_fold ± D u²`` (D = 4 spacings).
 
+        Spin-free axis task: the rib at spin 0 is the same in every q7 column (computed
+        once per fold), with q7 set to the junction's column.
+
         Returns:
             Shape (G, count, 7), one set per slot pair of the junction; points
             that fail the FK check are NaN (the refinement drops them).
         """
         params = np.asarray(params, dtype=float)
+        if self.spin_free:
+            e = float(params[0])
+            if (e, count) not in self._ribs:
+                self._ribs[e, count] = self._rib(self._u_charts, e, self._fold_groups[e], count)
+            out = self._ribs[e, count].copy()
+            out[np.isfinite(out).all(axis=-1), self.joint] = params[1]
+            return out
         groups = next(gs for p, gs in self._junctions if np.array_equal(p, params))
-        if self.spin_free:  # (t, q7): the rib along t at spin 0, in the fold's q7 column
-            e, manifold = float(params[0]), self._u_charts
-        else:
-            e = float(params[-1])
-            manifold = self.arm.charts(self.pose(float(params[0]) if params.size == 2 else 0.0))
+        spin = float(params[0]) if params.size == 2 else 0.0
+        return self._rib(self.arm.charts(self.pose(spin)), float(params[-1]), groups, count)
+
+    def _rib(self, manifold, e: float, groups, count: int) -> NDArray[np.float64]:
+        """The rib of :meth:`junction_points` at fold ``e`` of ``manifold``: (G, count, 7)."""
         k = max(1, min(MAX_RIB, count // 2))
         depth = 4.0 * 2.0 * math.pi / max(count, 8)
         u = np.linspace(0.0, 1.0, k) ** 2
@@ -601,8 +625,6 @@ class _BoundSweep(SweepPlugin):
                         break
         ok = self._accept(out.reshape(-1, 1, 7)).reshape(len(groups), count)
         out[~ok] = np.nan
-        if self.spin_free:
-            out[..., self.joint] = params[1]
         return out
 
     def refine_points(self, target, grid, spacing):
@@ -614,10 +636,10 @@ class _BoundSweep(SweepPlugin):
         out = []
         if self.dropped:
             out.append(f"{self.dropped} closed-form points near folds failed FK polishing, dropped")
-        if self.unresolved_steps:
+        if self.unresolved_jumps:
             out.append(
-                f"{self.unresolved_steps} steps of the t axis hold a jump no refinement "
-                "resolved (an exact singularity such as the shoulder's q2 = 0): the branches "
+                f"{self.unresolved_jumps} places on the t axis hold a jump no refinement "
+                "resolves (an exact singularity such as the shoulder's q2 = 0): the branches "
                 "are not glued there, so the sweep is not a complete finder here"
             )
         return out

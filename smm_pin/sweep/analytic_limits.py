@@ -36,13 +36,27 @@ from numpy.typing import NDArray
 from ..angles import wrap_to_pi
 from .analytic_gaps import eval_slots
 
-__all__ = ["LIMIT_BISECTIONS", "MAX_HALVINGS", "in_joint_limits", "pose_axis"]
+__all__ = [
+    "LIMIT_BISECTIONS",
+    "MAX_HALVINGS",
+    "MIN_STEP",
+    "PLACE_GAP",
+    "in_joint_limits",
+    "pose_axis",
+]
 
 #: Halvings of a bracket around a limit crossing: a step (joints move ≤ ``max_step``
 #: across it) shrinks 2^18-fold, so an end lies ≤ 1e-7 rad (N = 150) from the crossing.
 LIMIT_BISECTIONS = 18
 #: Refinement stops halving a step after this many levels (steps of 2^-40 of the grid).
 MAX_HALVINGS = 40
+#: A step narrower than this is not halved again [rad of t]: a joint that still moves
+#: more than ``max_step`` across it jumps there (an exact singularity, where the closed
+#: form is noise; halving on would double the values per level). A near miss of the
+#: shoulder singularity at |q2| = 0.002 needs steps of ≈ 3e-5.
+MIN_STEP = 1e-9
+#: Unresolved steps closer than this are one place on the axis [rad of t].
+PLACE_GAP = 1e-6
 #: Domain ends are sampled at the end and this far inside it [rad].
 END_NUDGE = 1e-10
 
@@ -77,7 +91,7 @@ def _refine(plugin, manifold, t, q, max_step: float):
     left, right = np.arange(t.size - 1), np.arange(1, t.size)
     lt, rt, lq, rq = t[left], t[right], q[left], q[right]
     new_t, new_q = [], []
-    plugin.unresolved_steps = 0  # steps still too long after MAX_HALVINGS levels
+    stuck = []  # midpoints of steps that need a split but may not have one
     for level in range(MAX_HALVINGS):
         if lt.size == 0:
             break
@@ -87,14 +101,18 @@ def _refine(plugin, manifold, t, q, max_step: float):
         move = np.nan_to_num(np.abs(2.0 * half), nan=0.0).max(axis=(1, 2))
         bend = np.nan_to_num(np.abs(wrap_to_pi(mq - (lq + half))), nan=0.0).max(axis=(1, 2))
         split = np.maximum(move, bend) > max_step
+        narrow = split & ((rt - lt) < MIN_STEP) if level < MAX_HALVINGS - 1 else split
+        if narrow.any():  # a jump: no halving resolves it
+            stuck.append(mt[narrow])
+            split &= ~narrow
         if not split.any():
             break
-        if level == MAX_HALVINGS - 1:  # a jump no halving resolves (an exact singularity)
-            plugin.unresolved_steps = int(split.sum())
         new_t.append(mt[split])
         new_q.append(mq[split])
         lt, rt = np.concatenate([lt[split], mt[split]]), np.concatenate([mt[split], rt[split]])
         lq, rq = np.concatenate([lq[split], mq[split]]), np.concatenate([mq[split], rq[split]])
+    places = np.sort(np.concatenate([np.zeros(0), *stuck]))
+    plugin.unresolved_jumps = int(places.size and 1 + np.count_nonzero(np.diff(places) > PLACE_GAP))
     if not new_t:
         return t, q
     t = np.concatenate([t, *new_t])
@@ -134,9 +152,10 @@ def pose_axis(
     Args:
         plugin: the bound ssik plugin (its ``_evaluate``, ``robot`` and
             ``free_joints``, the joints whose limits do not apply); sets its
-            ``unresolved_steps``: steps across which some joint still moves more
-            than ``max_step`` after :data:`MAX_HALVINGS` halvings (a jump: an
-            exact singularity such as the shoulder's q2 = 0), 0 normally.
+            ``unresolved_jumps``: the places (steps within :data:`PLACE_GAP` are
+            one) where some joint still moves more than ``max_step`` across a
+            step narrower than :data:`MIN_STEP` (a jump: an exact singularity
+            such as the shoulder's q2 = 0), 0 normally.
         manifold: ssik's charts of the pose.
         grid: the uniform grid of the redundancy coordinate, increasing (N,) [rad].
         max_step: largest joint move between consecutive values [rad].

@@ -71,7 +71,8 @@ def junction_collisions(plugin, target, junctions, free) -> list[str]:
     """
     out = []
     for par, _groups in junctions:
-        circles = plugin.junction_points(target, par, 64)
+        circles = plugin.junction_points(target, par, 64).reshape(-1, plugin.n_joints)
+        circles = circles[np.isfinite(circles).all(axis=1)]  # ssik: NaN where a rib failed
         if circles.size and not np.all(free(circles)):
             out.append(
                 f"the junction circle over swept values {np.round(par, 4).tolist()} collides "

@@ -147,6 +147,7 @@ def run_grid(
     chunk_cells: int = 1 << 18,
     progress: bool = False,
     collisions: bool = True,
+    clearance: bool = True,
 ) -> SweepGrid:
     """Sweep the plugin's joints over an N-per-axis grid, chunk by chunk.
 
@@ -159,6 +160,9 @@ def run_grid(
         progress: show a tqdm bar on stderr.
         collisions: drop colliding solutions when the robot has a collision model
             (False: keep them, as for the memory estimate).
+        clearance: also compute the clearance and closest pair of every kept
+            solution (``grid.clearance``); False: only the free/colliding verdict,
+            ≈ 100× cheaper (a finder that does not record clearance).
 
     Returns:
         The raw sweep.
@@ -179,9 +183,16 @@ def run_grid(
     per_branch = None  # (cells, B), only once some cell has invalid branches
     fold_ok = np.zeros((nk, cells), dtype=bool)
     within = _limit_fixer(robot)
-    screen = collision_check(robot) if collisions else None
+    screen = None
+    if collisions and clearance:
+        screen = collision_check(robot)
+    elif collisions and (verdict := collision_filter(robot)) is not None:
+
+        def screen(q, verdict=verdict):  # the verdict only: no distances
+            return verdict(q), None, None
+
     colliding = 0
-    clearance: list[tuple[NDArray, NDArray]] = []  # per chunk, of the kept points
+    kept_clearance: list[tuple[NDArray, NDArray]] = []  # per chunk, of the kept points
     starts = range(0, shape[0], rows_per_chunk)
     bar = None
     if progress:
@@ -201,7 +212,8 @@ def run_grid(
         if screen is not None and ok.any():  # after the limits: only in-limit solutions
             inside = q[ok]
             free, dist, pair = screen(inside)  # the clearance of inside[free], in order
-            clearance.append((dist, pair))
+            if dist is not None:
+                kept_clearance.append((dist, pair))
             colliding += int(ok.sum() - free.sum())
             kept = np.zeros_like(ok)
             kept[ok] = free
@@ -247,32 +259,36 @@ def run_grid(
     )
     grid.solved_cells = n_cells
     grid.colliding = colliding
-    if screen is not None:
+    if screen is not None and clearance:
         empty = (np.zeros(0), np.zeros(0, dtype=np.int64))
-        grid.clearance = tuple(np.concatenate(a) for a in zip(empty, *clearance, strict=True))
+        grid.clearance = tuple(np.concatenate(a) for a in zip(empty, *kept_clearance, strict=True))
     return grid
 
 
 def sweep_bytes(plugin: SweepPlugin, robot, target: NDArray[np.float64], n: int) -> float:
     """Estimated peak memory of a sweep with grid clustering at N = n [bytes].
 
-    The points P are estimated from a coarse sweep (N = 33: the fraction of
-    cell-branches with a solution, times the cells and branches at N = n, plus
+    The cells are the product of the plugin's axis sizes at N = n
+    (:meth:`~SweepPlugin.grid_axes`). The points P are estimated from a coarse
+    sweep (N = 33: the fraction of cell-branches with a solution, times the cells
+    and branches at N = n, plus
     10 %; skipped when the bound with every branch valid is under 64 MB). The
     peak holds the points and their labels, P (8 n_joints + 8) bytes,
     and per cell the validity, fold and label arrays, (1 + K + 5 B) bytes for B
     branches and K folds (measured at N = 6000: 3.1 GB; this gives 3.6 GB).
     """
-    r, nb, nk = len(plugin.coordinate_names(robot)), plugin.n_branches, len(plugin.folds)
+    nb, nk = plugin.n_branches, len(plugin.folds)
     coarse = 33
     if n <= coarse:
         return 0.0
-    cells = float(n) ** r
+    # the axes' own sizes: a plugin may add values to N (ssik's exact t axis)
+    cells = float(math.prod(a.size for a in plugin.grid_axes(robot, n)[0]))
     upper = cells * nb * (8 * robot.nq + 8) + cells * (1 + nk + 5 * nb)  # every branch valid
     if upper < 2**26:  # 64 MB: no need to estimate (an r = 1 sweep)
         return upper
     # without the collision filter: fewer points with it, so this bounds them
-    fill = run_grid(plugin, robot, target, coarse, collisions=False).q.shape[0] / (coarse**r * nb)
+    small = run_grid(plugin, robot, target, coarse, collisions=False)
+    fill = small.q.shape[0] / (math.prod(small.valid.shape[:-1]) * nb)
     points = min(1.0, 1.1 * fill) * cells * nb
     return points * (8 * robot.nq + 8) + cells * (1 + nk + 5 * nb)
 
@@ -408,7 +424,15 @@ def sweep(
     )
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    grid = run_grid(plug, robot, target, n, chunk_cells=chunk_cells, progress=progress)
+    grid = run_grid(
+        plug,
+        robot,
+        target,
+        n,
+        chunk_cells=chunk_cells,
+        progress=progress,
+        clearance=record_clearance,
+    )
     timings["sweep_s"] = time.perf_counter() - t0
     info["grid"] = [int(v) for v in grid.valid.shape[:-1]]  # a plugin's axes may hold more
     info["cells"] = math.prod(info["grid"])

@@ -121,6 +121,10 @@ class SweepPlugin(ABC):
         n_branches: IK branches per grid cell B.
         folds: per margin k, the branch pairs that coincide where ``m_k = 0``.
         junction_radius: grid cells around a junction whose sheets it joins.
+        finder_n: grid points per axis when the sweep serves as the finder of
+            ``hybrid`` / ``atlas --all-components`` and no N is given: the paper's
+            sweep needs N = 300 for its grid bound; ssik's t axis is exact at any N,
+            so 150 (joint steps ≤ 0.042 rad) saves points to check and cover.
     """
 
     name: ClassVar[str]
@@ -133,6 +137,8 @@ class SweepPlugin(ABC):
     folds: ClassVar[tuple[tuple[tuple[int, int], ...], ...]] = ()
     #: Radius [grid cells] around a junction within which its branches' sheets are joined.
     junction_radius: ClassVar[float] = 3.0
+    #: Default N of the sweep as a finder (see the class docstring).
+    finder_n: ClassVar[int] = 300
     #: Absolute noise rule: components with fewer grid points are noise; None: the
     #: sweep's ``noise_fraction`` rule (a fraction of all grid points).
     noise_points: ClassVar[int | None] = None

@@ -50,7 +50,7 @@ METHODS = ("auto", "ca", "hybrid", "sweep")
 DEFAULT_PARAMS: dict[str, dict] = {
     "sweep": {"n": 300, "cluster": "grid"},
     "ca": {"cell": 0.1, "seeds": 1024, "seed": 0, "max_cells": 500_000},
-    "hybrid": {"finder": "auto", "sweep_n": 300, "ca_cell": 0.1},
+    "hybrid": {"finder": "auto", "sweep_n": None, "ca_cell": 0.1},
 }
 _ALLOWED = {
     "sweep": ("n", "cluster", "refine", "noise_fraction", "eps", "check"),
