@@ -24,6 +24,9 @@
 - ``hybrid-panda-axis-table``: the same with collisions: self-collision (the
   Panda's SRDF pairs) and one table box (:data:`PANDA_TABLE`). Issue 12's
   target: median ≤ 5× ``hybrid-panda-axis`` in the same run.
+- ``hybrid-panda-axis-auto`` / ``hybrid-panda-axis-table-auto``: the same two
+  with the default finder (``auto``: ssik's exact axis sweep at its
+  ``finder_n`` = 150 when the analytic extra is installed, else the CA).
 
 Each reports charts, charts per second and the time split (projection,
 tangent spaces, neighbour search, clipping).
@@ -188,6 +191,7 @@ def _hybrid_report(result) -> dict:
         "finder_s": info["finder_seconds"],
         "atlas_s": info["atlas_seconds"],
         "finder_points": info["finder_points"],
+        "finder": result.params.get("finder"),
     }
     for key in ("collision_checks", "cuts_at_collision", "min_clearance"):
         if key in info:
@@ -195,13 +199,13 @@ def _hybrid_report(result) -> dict:
     return out
 
 
-def _hybrid_case(table: bool):
+def _hybrid_case(table: bool, finder: str = "ca"):
     from ..hybrid import hybrid
 
     task = panda_axis_task(table=table)
 
     def work():
-        return hybrid(task, finder="ca")
+        return hybrid(task, finder=finder)
 
     work()  # warm-up: imports, the collision model's first calls
     return work, _hybrid_report
@@ -221,3 +225,19 @@ def _hybrid_panda():
 )
 def _hybrid_panda_table():
     return _hybrid_case(True)
+
+
+@benchmark(
+    "hybrid-panda-axis-auto",
+    description="panda axis task, hybrid with the default finder (ssik's exact sweep, N=150)",
+)
+def _hybrid_panda_auto():
+    return _hybrid_case(False, "auto")
+
+
+@benchmark(
+    "hybrid-panda-axis-table-auto",
+    description="panda axis task, hybrid, default finder, self-collision + one table box",
+)
+def _hybrid_panda_table_auto():
+    return _hybrid_case(True, "auto")
