@@ -22,7 +22,7 @@ from smm_pin.hybrid import find_components
 from smm_pin.matching import match_components
 from smm_pin.neighbors import coverage_distance
 from smm_pin.sweep import find_plugin, sweep
-from smm_pin.sweep.analytic import spins_tool
+from smm_pin.sweep.analytic_spin import spins_tool
 
 pytest.importorskip("ssik")
 

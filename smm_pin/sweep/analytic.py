@@ -17,7 +17,7 @@ That is the paper's sweep, generalised:
   slots are the chart labels' sign bits (elbow, shoulder, wrist: 8 slots);
   charts of one slot on disjoint ``t`` intervals share it.
 - **axis task** (r = 2): where the tool axis is the last joint's axis line
-  (the Panda's tool z, :func:`spins_tool`), the task does not
+  (the Panda's tool z, :func:`~.analytic_spin.spins_tool`), the task does not
   depend on that joint: the manifold is the *product* of a curve set (joints
   1–6 of every solution of one spun pose, the last joint running over its
   full circle and standing for the spin) and the last joint's range. The
@@ -77,6 +77,7 @@ from .analytic_gaps import (
     gap_points,
 )
 from .analytic_limits import pose_axis
+from .analytic_spin import spin_free_grid, spins_tool
 from .driver import _limit_fixer
 from .fragments import ALL_COMPONENTS
 from .plugin import GridSolutions, Solutions, SweepPlugin
@@ -96,11 +97,9 @@ __all__ = [
     "MIN_JOINT_STEP",
     "POLISH_ABOVE",
     "POSE_BOUND",
-    "SPIN_JOINT_TOL",
     "SsikPlugin",
     "analytic_arm",
     "missing_extra_hint",
-    "spins_tool",
     "ssik_available",
 ]
 
@@ -115,35 +114,6 @@ FRAGMENT_POINTS = ALL_COMPONENTS
 FRAGMENT_RADIUS = 0.15
 #: Pose task: the refinement's joint step is the q7 grid step, but at least this [rad].
 MIN_JOINT_STEP = 1e-3
-#: Axis task: the last joint only spins the tool when its column of the task Jacobian
-#: stays below this at seeded random configurations (exactly 0 up to rounding) [m / rad].
-SPIN_JOINT_TOL = 1e-12
-#: Configurations :func:`spins_tool` checks.
-SPIN_JOINT_CHECKS = 4
-
-
-def spins_tool(task: Task) -> bool:
-    """True when an axis task does not depend on the robot's last joint.
-
-    That is so when the last joint's axis is the tool axis line (the tool
-    point on it, the tool axis along it): turning the joint only spins the
-    tool about its axis. Checked on the task Jacobian's last column at
-    :data:`SPIN_JOINT_CHECKS` seeded random in-limit configurations.
-
-    Args:
-        task: an axis task.
-
-    Returns:
-        Whether every checked column is below :data:`SPIN_JOINT_TOL`.
-    """
-    robot = task.robot
-    lo = np.maximum(robot.lower, -math.pi)
-    hi = np.minimum(robot.upper, math.pi)
-    rng = np.random.default_rng(0)
-    for q in rng.uniform(lo, hi, size=(SPIN_JOINT_CHECKS, robot.nq)):
-        if np.abs(task.jacobian(q)[:, -1]).max() > SPIN_JOINT_TOL:
-            return False
-    return True
 
 
 def _shoulder_dual(q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -188,7 +158,7 @@ class SsikPlugin(SweepPlugin):
     #: A complete finder for the pose task (its q7 axis holds every fold and limit
     #: crossing, :mod:`.analytic_limits`; checked against CA and frankik on seeded
     #: targets), and for axis tasks whose tool axis is the last joint's axis
-    #: (:func:`spins_tool`; decided per task by :meth:`bind`).
+    #: (:func:`~.analytic_spin.spins_tool`; decided per task by :meth:`bind`).
     complete_task_kinds = ("pose", "axis")
     n_joints = 7
     #: As a finder: the t axis is exact at any N; N = 150 keeps joint steps ≤ 0.042 rad.
@@ -227,7 +197,7 @@ class _BoundSweep(SweepPlugin):
     """The ssik sweep of one task (pose: t; axis: t over its circle × q7, or spin × t).
 
     Attributes:
-        spin_free: an axis task the last joint does not move (:func:`spins_tool`):
+        spin_free: an axis task the last joint does not move (:func:`~.analytic_spin.spins_tool`):
             swept as (t over the full circle at spin 0) × the last joint's range.
         free_joints: joints whose limits the t axis ignores (the last joint when
             ``spin_free``: there t stands for the spin, and the grid's own q7
@@ -520,49 +490,8 @@ class _BoundSweep(SweepPlugin):
         return GridSolutions(shape, np.zeros((0, q.shape[0]), bool), cells, q[cells], valid[cells])
 
     def _spin_free_grid(self, axes) -> GridSolutions:
-        """(t values) × (q7 values): joints 1–6 of each slot at t, the last joint from q7.
-
-        The slots are computed and checked once per t (at q7 = t, spin 0); every
-        q7 column holds the same joints 1–6, because the task does not depend on
-        the last joint (:func:`spins_tool`). The first and last columns are
-        checked by FK too (and, should one fail there, every column).
-        """
-        u, q7 = (np.asarray(a, dtype=float) for a in axes)
-        base = self._on_axis(u)
-        if base is None:
-            base = self._evaluate(self._u_charts, u)
-        ok = self._accept(base)  # (M, 8): wrapped, inside joints 1-6's limits, FK-checked
-        rows = np.flatnonzero(ok.any(axis=1))
-        q = np.repeat(base[rows, None], q7.size, axis=1)  # (R, K, 8, 7)
-        q[..., self.joint] = q7[None, :, None]
-        valid = np.repeat(ok[rows, None], q7.size, axis=1)
-        ends = [0, q7.size - 1]
-        before = int(valid[:, ends].sum())
-        self._drop_failing(q, valid, ends)
-        if int(valid[:, ends].sum()) < before:  # not expected: then check every column
-            self._drop_failing(q, valid, list(range(q7.size)))
-        cells = (rows[:, None] * q7.size + np.arange(q7.size)).ravel()
-        shape = (u.size, q7.size)
-        return GridSolutions(
-            shape,
-            np.zeros((0, u.size * q7.size), bool),
-            cells,
-            q.reshape(-1, N_SLOTS, 7),
-            valid.reshape(-1, N_SLOTS),
-        )
-
-    def _drop_failing(self, q, valid, columns: list[int]) -> None:
-        """Invalidate the points of ``q[:, columns]`` whose task error exceeds ACCEPT_ERROR.
-
-        Args:
-            q: shape (R, K, 8, 7), a spin-free block (rows × q7 columns × slots).
-            valid: shape (R, K, 8), updated in place.
-            columns: the q7 columns checked by FK.
-        """
-        sub = valid[:, columns]
-        idx = np.nonzero(sub)
-        sub[idx] = self.btask.errors(q[:, columns][idx]) <= ACCEPT_ERROR
-        valid[:, columns] = sub
+        """The (t, q7) block of a spin-free axis task (:func:`.analytic_spin.spin_free_grid`)."""
+        return spin_free_grid(self, axes, ACCEPT_ERROR)
 
     def _on_axis(self, t: NDArray[np.float64]) -> NDArray[np.float64] | None:
         """The slots :meth:`_pose_axis` computed at values ``t`` (a copy), or None."""
