@@ -126,13 +126,12 @@ def find_components(
             fallback = f"the sweep refused the target ({err}); the CA found the components"
         else:
             # a sweep that withdrew its completeness at this target (an exact singularity
-            # on its axis: see its warnings) is no finder for ``auto``
-            if finder == "sweep" or found.info.get("complete") or found.info.get("empty_reason"):
+            # on its axis: ``incomplete_reason``) is no finder for ``auto``
+            reason = found.info.get("incomplete_reason")
+            if finder == "sweep" or reason is None:
                 return found
             fallback = (
-                "the sweep is not complete at this target ("
-                + "; ".join(found.info.get("warnings", [])[-1:] or ["see its warnings"])
-                + "); the CA found the components"
+                f"the sweep is not complete at this target ({reason}); the CA found the components"
             )
     from .ca import cellular_automata
 

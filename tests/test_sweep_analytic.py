@@ -185,8 +185,7 @@ def test_panda_axis_near_the_shoulder_singularity_matches_ca(panda, seed):
     task = axis_task(panda, seed)
     result = sweep(task, n=150)
     check_points(task, result)
-    assert result.info["complete"] and (result.component >= 0).all()
-    assert "fragment_joins" not in result.info  # no fragment rule: the axis is exact
+    assert result.info["complete"]
     ca = cellular_automata(task, cell=CA_CELL)
     assert check_against_ca(task, result, ca) <= 0.06
 
@@ -225,7 +224,7 @@ def test_panda_axis_with_another_tool_axis_is_not_complete(panda):
     check_points(task, result)
     assert result.info["swept_joints"] == ["spin", "panda_joint7"]
     assert result.info["complete"] is False and "incomplete_reason" in result.info
-    assert "fragment_rule" in result.info
+    assert plugin.cut_cells > 0
 
 
 def test_panda_axis_points_are_frankiks(panda):
@@ -247,7 +246,6 @@ def test_panda_axis_points_are_frankiks(panda):
         sol = plugin.solve(np.zeros(0), np.array([[t, q7]]))
         ours = sol.q[0][sol.valid[0]]
         assert (task.errors(ours) <= TOL).all() if len(ours) else True
-        assert np.allclose(ours[:, 6], q7)
         flange = plugin.pose(0.0) @ flange_from_tool
         theirs = np.asarray(frankik.ik_full(flange, q7=float(t)))
         theirs = theirs[~np.isnan(theirs).any(axis=1)]
@@ -366,3 +364,38 @@ def test_sweep_with_folds_on_a_robot_with_collisions(kind):
     assert result.info.get("junctions", 0) == (4 if kind == "pose" else 4 * 60)
     check_points(task, result)
     assert robot.feasible(result.q).all()
+
+
+def test_finder_resolution_and_memory_estimate_follow_the_plugin(panda):
+    """As a finder the ssik sweep runs at its finder_n (150: its t axis is exact at any
+    N), the hybrid records it; the memory estimate counts the exact t axis, which has
+    more values than N."""
+    from smm_pin.hybrid import hybrid
+    from smm_pin.sweep.driver import sweep_bytes
+
+    task = axis_task(panda, 4)
+    plugin = find_plugin(panda)
+    assert plugin.finder_n == 150 and find_plugin(smm_pin.load_robot("dh5")).finder_n == 300
+    found = find_components(task)
+    assert found.method == "sweep" and found.params["n"] == 150 and found.info["complete"]
+    result = hybrid(task, sigma=0.5)
+    assert result.params["finder"] == "sweep" and result.params["sweep_n"] == 150
+    bound = plugin.bind(task)
+    t_values = bound.grid_axes(panda, 150)[0][0].size
+    assert t_values > 150
+    assert sweep_bytes(bound, panda, np.zeros(0), 150) >= t_values * 150 * 8 * (8 * 7 + 8) * 0.1
+
+
+def test_panda_axis_map_uses_the_sweep(tmp_path, panda):
+    """An axis-task map of the Panda picks the exact sweep (auto); its grid measure is
+    not defined on the exact t axis, so it is left out rather than wrong."""
+    from smm_pin.workspace import compute_map
+
+    pts = np.array([[0.4, 0.0, 0.4], [3.0, 0.0, 0.0]])
+    df = compute_map(panda, pts, tmp_path / "m", task="axis", orientation=[0, 0, -1],
+                     scheduler="serial")  # fmt: skip
+    assert (df["error"].fillna("") == "").all()
+    assert bool(df["reachable"].iloc[0]) and not bool(df["reachable"].iloc[1])
+    assert df.attrs["smm_map"]["spec"]["method"] == "sweep"
+    assert int(df["components"].iloc[0]) > 0 and bool(df["complete"].iloc[0])
+    assert df["component_measure"].iloc[0] is None

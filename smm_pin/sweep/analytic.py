@@ -165,7 +165,7 @@ class SsikPlugin(SweepPlugin):
     finder_n = 150
 
     def completeness_bound(self, kind: str) -> str:
-        """The pose task's bound is its q7 axis (:mod:`.analytic_limits`), not the grid."""
+        """The bounds behind pose and (spin-free) axis sweeps: their exact t axis."""
         return {"pose": POSE_BOUND, "axis": AXIS_BOUND}.get(
             kind, SweepPlugin.completeness_bound(self, kind)
         )
@@ -235,6 +235,8 @@ class _BoundSweep(SweepPlugin):
         self.complete_task_kinds = ("pose", "axis") if self.spin_free else ("pose",)
         self.unresolved_jumps = 0
         self._axes: dict = {}  # (first, last, N) of the uniform grid: its exact t axis
+        self._fold_groups: dict[float, tuple] = {}  # spin-free: t of each fold -> slot pairs
+        self._ribs: dict = {}  # spin-free: (t of a fold, count) -> its rib at spin 0
         if task.kind == "pose":
             self.base_pose = task.placement.homogeneous
         else:
@@ -252,6 +254,17 @@ class _BoundSweep(SweepPlugin):
     def is_complete_finder(self, kind: str) -> bool:
         """As the kinds say, unless the t axis holds a jump no refinement resolved."""
         return kind in self.complete_task_kinds and not self.unresolved_jumps
+
+    def incomplete_reason(self, kind: str) -> str | None:
+        """Why a kind this plugin is complete for is not complete at this target."""
+        if kind not in self.complete_task_kinds or not self.unresolved_jumps:
+            return None
+        k = self.unresolved_jumps
+        return (
+            f"{k} place{'s' if k > 1 else ''} on the t axis hold{'' if k > 1 else 's'} a jump "
+            "no refinement resolves (an exact singularity such as the shoulder's q2 = 0), "
+            "so the sweep is not a complete finder at this target"
+        )
 
     def completeness_bound(self, kind: str) -> str:
         """The pose (or spin-free axis) task's bound is its t axis, not the grid."""
@@ -275,7 +288,10 @@ class _BoundSweep(SweepPlugin):
         Spin over [−π, π], both ends included; q7 over its range, N values.
         """
         t, closed = self.t_axis(n)
-        self.polished = self.dropped = self.cut_cells = 0  # per grid (not the coarse estimate's)
+        # per grid, not the memory estimate's coarse one: counters, and junctions (the
+        # (spin, t) grid adds its rows' as it solves them)
+        self.polished = self.dropped = self.cut_cells = 0
+        self._junctions = []
         if self.task.kind == "pose":
             return [self._pose_axis(t)], [closed]
         if self.spin_free:
@@ -295,11 +311,12 @@ class _BoundSweep(SweepPlugin):
         return [np.linspace(-math.pi, math.pi, n), t], [True, closed]
 
     def _pose_axis(self, grid: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Pose task: the uniform grid plus every fold, limit crossing and refinement value.
+        """The exact t axis of pose and spin-free axis tasks (at spin 0).
 
+        The uniform grid plus every fold, limit crossing and refinement value.
         See :func:`~.analytic_limits.pose_axis`: between consecutive values every
         joint of every slot moves by at most the grid step; the slots on the axis
-        are kept for :meth:`solve_grid`.
+        are kept for :meth:`solve_grid`, and the axis per grid (memoised).
         """
         key = (float(grid[0]), float(grid[-1]), int(grid.size))
         if key not in self._axes:  # the memory estimate and the sweep ask for the same N
@@ -463,7 +480,11 @@ class _BoundSweep(SweepPlugin):
         return Solutions(q, valid, np.zeros((params.shape[0], 0)))
 
     def solve_grid(self, target, axes, out=None) -> GridSolutions:
-        """Rows of the grid, one pose (and its fold junctions) per row."""
+        """Rows of the grid: the exact t axis, (t, q7) blocks, or spun poses.
+
+        Pose: the exact t axis; spin-free axis: (t, q7) blocks; (spin, t) axis:
+        one spun pose and its fold junctions per row.
+        """
         if self.spin_free:
             return self._spin_free_grid(axes)
         t = np.asarray(axes[-1], dtype=float)
@@ -567,8 +588,6 @@ class _BoundSweep(SweepPlugin):
             out.append(f"{self.dropped} closed-form points near folds failed FK polishing, dropped")
         if self.unresolved_jumps:
             out.append(
-                f"{self.unresolved_jumps} places on the t axis hold a jump no refinement "
-                "resolves (an exact singularity such as the shoulder's q2 = 0): the branches "
-                "are not glued there, so the sweep is not a complete finder here"
+                self.incomplete_reason(self.task.kind) + ": the branches are not glued there"
             )
         return out

@@ -92,7 +92,7 @@ def _refine(plugin, manifold, t, q, max_step: float):
     lt, rt, lq, rq = t[left], t[right], q[left], q[right]
     new_t, new_q = [], []
     stuck = []  # midpoints of steps that need a split but may not have one
-    for level in range(MAX_HALVINGS):
+    for _ in range(MAX_HALVINGS):  # a cap: MIN_STEP stops halving first
         if lt.size == 0:
             break
         mt = 0.5 * (lt + rt)
@@ -101,7 +101,7 @@ def _refine(plugin, manifold, t, q, max_step: float):
         move = np.nan_to_num(np.abs(2.0 * half), nan=0.0).max(axis=(1, 2))
         bend = np.nan_to_num(np.abs(wrap_to_pi(mq - (lq + half))), nan=0.0).max(axis=(1, 2))
         split = np.maximum(move, bend) > max_step
-        narrow = split & ((rt - lt) < MIN_STEP) if level < MAX_HALVINGS - 1 else split
+        narrow = split & ((rt - lt) < MIN_STEP)
         if narrow.any():  # a jump: no halving resolves it
             stuck.append(mt[narrow])
             split &= ~narrow

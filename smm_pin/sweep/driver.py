@@ -564,7 +564,7 @@ def sweep(
     )
     if not complete_kind:
         proven = [k for k in plug.task_kinds if plug.is_complete_finder(k)]
-        info["incomplete_reason"] = (
+        info["incomplete_reason"] = plug.incomplete_reason(task.kind) or (
             f"sweep plugin {plug.name} is not proven a complete finder for {task.kind} "
             f"tasks (only for: {', '.join(proven) or 'none'}); use smm ca or hybrid"
         )

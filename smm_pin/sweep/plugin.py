@@ -201,6 +201,15 @@ class SweepPlugin(ABC):
         kinds = self.task_kinds if self.complete_task_kinds is None else self.complete_task_kinds
         return kind in kinds
 
+    def incomplete_reason(self, kind: str) -> str | None:
+        """Why the sweep is no complete finder for ``kind`` at this target, if it says.
+
+        A bound plugin may withdraw completeness at one target (ssik: an exact
+        singularity on its axis); None (the default) lets the driver say the
+        plugin is not proven a complete finder for the kind.
+        """
+        return None
+
     def completeness_bound(self, kind: str) -> str:
         """The bound behind ``complete`` for a task of this kind (``info["complete_bound"]``).
 

@@ -50,7 +50,7 @@ METHODS = ("auto", "ca", "hybrid", "sweep")
 DEFAULT_PARAMS: dict[str, dict] = {
     "sweep": {"n": 300, "cluster": "grid"},
     "ca": {"cell": 0.1, "seeds": 1024, "seed": 0, "max_cells": 500_000},
-    "hybrid": {"finder": "auto", "sweep_n": None, "ca_cell": 0.1},
+    "hybrid": {"finder": "auto", "sweep_n": 300, "ca_cell": 0.1},
 }
 _ALLOWED = {
     "sweep": ("n", "cluster", "refine", "noise_fraction", "eps", "check"),
@@ -64,7 +64,8 @@ _ALLOWED = {
 MEASURES: dict[str, str | None] = {
     "sweep": "grid measure: points × the swept-joint grid cell [rad^r] (the area of the "
     "component's projection on the swept joints, summed over branches; the duplicated "
-    "±π row of a full-turn axis is counted, as in the point count)",
+    "±π row of a full-turn axis is counted, as in the point count; not measured where the "
+    "grid is not N uniform values of joints, as on ssik's exact t axis)",
     "hybrid": "atlas chart domains: the sum of the chart polygons' areas (r = 2) or "
     "interval lengths (r = 1) in tangent coordinates [rad^r]; not measured for r ≥ 3",
     "ca": None,
@@ -204,8 +205,13 @@ def _components(result: ManifoldSet) -> tuple[np.ndarray, np.ndarray]:
 def _measure(result: ManifoldSet, robot, labels, sizes) -> list[float] | None:
     """Per-component measure of :data:`MEASURES`, or None."""
     if result.method == "sweep":
-        swept = [robot.joint_names.index(j) for j in result.info.get("swept_joints", [])]
+        names = result.info.get("swept_joints", [])
         n = int(result.params["n"])
+        # only a uniform grid over joint ranges has one cell size: not ssik's exact t axis
+        # (more values than N) nor its spin coordinates
+        if result.info.get("grid") != [n] * len(names) or not set(names) <= set(robot.joint_names):
+            return None
+        swept = [robot.joint_names.index(j) for j in names]
         cell = math.prod((robot.upper[j] - robot.lower[j]) / (n - 1) for j in swept)
         return [float(s * cell) for s in sizes]
     verts = result.arrays.get("chart_vertices")
