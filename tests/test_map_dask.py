@@ -151,14 +151,21 @@ def test_map_on_a_separately_started_cluster(cluster, reference, tmp_path):
 
 def test_sigint_and_driver_kill_then_resume(cluster, reference, tmp_path):
     address, tmp, _ = cluster
-    out = tmp_path / "m"
-    proc = _smm_map(address, out, tmp)
-    try:
-        _wait_chunks(out, 3, proc)
-        proc.send_signal(signal.SIGINT)  # Ctrl-C
-        assert proc.wait(TIMEOUT) == 130
-    finally:
-        _stop(proc)
+    for attempt in range(3):
+        out = tmp_path / f"m{attempt}"
+        proc = _smm_map(address, out, tmp)
+        try:
+            _wait_chunks(out, 3, proc)
+            proc.send_signal(signal.SIGINT)  # Ctrl-C
+            code = proc.wait(TIMEOUT)
+        finally:
+            _stop(proc)
+        if code == 130:
+            break
+        # the map ran to its end before the interrupt landed (seen once on a fresh CI
+        # venv): allowed only then, and the interrupt must land on a later attempt
+        assert code == 0 and len(read_map(out)) == len(reference)
+    assert code == 130
     partial = read_map(out)
     assert 3 <= len(partial) < len(reference)  # interrupted for real
     assert partial["target_id"].is_unique
