@@ -20,7 +20,7 @@ For each seeded random reachable target (``random_reachable(panda, seed)`` of
 
 and for every target: the largest task error of the sweep's points (Pinocchio
 FK), whether all are inside the limits, the components matched one to one with
-the CA's (:func:`smm_pin.matching.match_components`), and the coverage both
+the CA's (:func:`smm_pin.components.matching.match_components`), and the coverage both
 ways [rad]: from each CA representative (and reference point) to the nearest
 sweep point, and from each sweep point to the nearest CA representative.
 Prints one line per target and a summary; needs the test extra (frankik).
@@ -39,10 +39,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from reference import brute_force_reference, panda_pose_reference, random_reachable
 
 import smm_pin
-from smm_pin.bench import machine
+from smm_pin.bench.runner import machine
 from smm_pin.ca import cellular_automata
-from smm_pin.matching import match_components
-from smm_pin.neighbors import coverage_distance
+from smm_pin.components.matching import match_components
+from smm_pin.components.neighbors import coverage_distance
 from smm_pin.sweep import sweep
 
 

@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/bench_atlas.py [--repeat 5] [--case atlas-dh5 ...] [--json]
 
-For each case (the ``smm bench`` cases of :mod:`smm_pin.atlas.bench`) it runs
+For each case (the ``smm bench`` cases of :mod:`smm_pin.bench.atlas`) it runs
 the work ``repeat`` times and reports the median wall time, the median CPU time
 of the process, charts, charts per second, the median split (projection,
 tangent spaces, neighbour search, clipping, other) and the number of Pinocchio
@@ -19,14 +19,14 @@ import json
 import statistics
 import time
 
-from smm_pin.bench import cases, machine
+from smm_pin.bench.runner import cases, machine
 
 SPLIT = ("projection", "tangent", "search", "clipping")
 
 
 def count_kinematics(work) -> int:
     """Pinocchio kinematics passes (``Robot.frame_jacobian`` / ``frame_placement``) in one run."""
-    from smm_pin.robot import Robot
+    from smm_pin.kinematics.robot import Robot
 
     calls = [0]
     orig_j, orig_p = Robot.frame_jacobian, Robot.frame_placement

@@ -20,10 +20,10 @@ import time
 
 import numpy as np
 
-from smm_pin.bench import machine
+from smm_pin.bench.ca import PAPER_SECONDS, dh5_task
+from smm_pin.bench.runner import machine
 from smm_pin.ca import CellGrid, cellular_automata
-from smm_pin.ca.bench import PAPER_SECONDS, dh5_task
-from smm_pin.neighbors import coverage_distance
+from smm_pin.components.neighbors import coverage_distance
 from smm_pin.sweep import sweep
 
 

@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/bench_collision_direct.py [--repeat 5] [--json]
 
-On the Panda with self-collision and the table box (:data:`smm_pin.atlas.bench.PANDA_TABLE`),
+On the Panda with self-collision and the table box (:data:`smm_pin.bench.atlas.PANDA_TABLE`),
 seeded random in-limit configurations; per block size M, the median over ``repeat``
 runs of the time per configuration of
 
@@ -25,8 +25,8 @@ import time
 
 import numpy as np
 
-from smm_pin.atlas.bench import panda_axis_task
-from smm_pin.bench import machine
+from smm_pin.bench.atlas import panda_axis_task
+from smm_pin.bench.runner import machine
 
 
 def main() -> None:

@@ -6,7 +6,7 @@ Usage::
 
 Runs the ``smm bench`` cases ``hybrid-panda-axis`` (no collisions) and
 ``hybrid-panda-axis-table`` (self-collision + the table box,
-:data:`smm_pin.atlas.bench.PANDA_TABLE`) alternately, ``repeat`` times each, so
+:data:`smm_pin.bench.atlas.PANDA_TABLE`) alternately, ``repeat`` times each, so
 both see the same machine load, and reports per case the median wall and CPU time, the
 median finder and atlas times, and — for the collision case — the median time
 spent in :meth:`CollisionModel.is_free` and :meth:`CollisionModel.distance`
@@ -28,7 +28,7 @@ import os
 import statistics
 import time
 
-from smm_pin.bench import cases, machine
+from smm_pin.bench.runner import cases, machine
 
 
 class CheckerClock:

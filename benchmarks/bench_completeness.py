@@ -34,7 +34,7 @@ from reference import (
 )
 
 import smm_pin
-from smm_pin.bench import machine
+from smm_pin.bench.runner import machine
 from smm_pin.ca import cellular_automata
 
 #: family → (robot loader, default cell side [rad])

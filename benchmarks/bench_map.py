@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 import smm_pin
-from smm_pin.bench import machine
+from smm_pin.bench.runner import machine
 from smm_pin.workspace import compute_map, grid_targets, half_plane
 from smm_pin.workspace.engine import open_client
 

@@ -25,7 +25,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 
 import smm_pin
-from smm_pin.neighbors import WrappedKDTree
+from smm_pin.components.neighbors import WrappedKDTree
 from smm_pin.sweep import sweep
 
 

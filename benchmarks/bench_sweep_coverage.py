@@ -4,7 +4,7 @@
 
 Coverage figure: the largest wrap-around joint-space distance [rad] from a dense
 reference set on the manifold to the nearest point of a sweep (a one-sided
-Hausdorff distance, :func:`smm_pin.neighbors.coverage_distance`); also its 99th
+Hausdorff distance, :func:`smm_pin.components.neighbors.coverage_distance`); also its 99th
 percentile and mean. The reference (:func:`smm_pin.sweep.refine.reference_set`)
 is every branch at 20,000 random (off-grid) (q4, q5) pairs, plus a sweep at
 N = 301 refined along its folds to a quarter of its grid step, so it samples
@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 import smm_pin
-from smm_pin.neighbors import WrappedKDTree
+from smm_pin.components.neighbors import WrappedKDTree
 from smm_pin.sweep import Dh5Plugin, sweep
 from smm_pin.sweep.refine import coverage, reference_set
 

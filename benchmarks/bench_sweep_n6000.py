@@ -24,7 +24,7 @@ CHILD = r"""
 import json, resource, sys, time
 import smm_pin
 from smm_pin.sweep import sweep
-import smm_pin.cluster  # imported up front: timings exclude imports
+import smm_pin.components.clustering  # imported up front: timings exclude imports
 n, cluster = int(sys.argv[1]), sys.argv[2]
 task = smm_pin.PositionTask(smm_pin.load_robot("dh5"), [0.2, 0.0, 0.3])
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

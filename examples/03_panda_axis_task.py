@@ -16,7 +16,7 @@ import numpy as np
 import smm_pin
 from smm_pin.atlas import all_components
 from smm_pin.ca import cellular_automata
-from smm_pin.hybrid import sweep_applies
+from smm_pin.finder import sweep_applies
 
 robot = smm_pin.load_robot("panda")  # fingers locked
 q_ready = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])

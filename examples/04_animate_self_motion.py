@@ -12,7 +12,7 @@ http://127.0.0.1 instead.
 import numpy as np
 
 import smm_pin
-from smm_pin.path import self_motion_path
+from smm_pin.motion.path import self_motion_path
 from smm_pin.sweep import sweep
 from smm_pin.viz.html import write_animation_html
 

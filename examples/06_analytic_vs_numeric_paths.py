@@ -19,7 +19,7 @@ import numpy as np
 
 import smm_pin
 from smm_pin.atlas import all_components
-from smm_pin.path_compare import compare_paths
+from smm_pin.motion.path_compare import compare_paths
 from smm_pin.sweep import find_plugin, sweep
 from smm_pin.viz.compare_html import write_comparison_html
 

@@ -25,7 +25,7 @@ from PIL import Image
 
 import smm_pin
 from smm_pin.atlas import all_components
-from smm_pin.path import self_motion_path
+from smm_pin.motion.path import self_motion_path
 from smm_pin.sweep import sweep
 from smm_pin.viz.html import write_animation_html
 from smm_pin.viz.plot import plot_manifolds

@@ -15,11 +15,11 @@ __version__ = "0.1.0"
 
 #: Public name → the submodule that defines it.
 _LAZY: dict[str, str] = {
-    "AxisTask": "tasks",
-    "BatchKinematics": "batch_kinematics",
-    "BatchTask": "batch_kinematics",
+    "AxisTask": "kinematics.tasks",
+    "BatchKinematics": "kinematics.batch",
+    "BatchTask": "kinematics.batch_task",
     "CollisionModel": "collision",
-    "DHRow": "dh",
+    "DHRow": "kinematics.dh",
     "Dh5Plugin": "sweep",
     "FrameNotFound": "exceptions",
     "InvalidParameter": "exceptions",
@@ -29,13 +29,13 @@ _LAZY: dict[str, str] = {
     "NoPluginForRobot": "exceptions",
     "NotRedundant": "exceptions",
     "Obstacle": "collision",
-    "PathComparison": "path_compare",
+    "PathComparison": "motion.path_compare",
     "PathNotFound": "exceptions",
-    "PoseTask": "tasks",
-    "PositionTask": "tasks",
-    "Projection": "newton",
+    "PoseTask": "kinematics.tasks",
+    "PositionTask": "kinematics.tasks",
+    "Projection": "kinematics.newton",
     "ResultFileError": "exceptions",
-    "Robot": "robot",
+    "Robot": "kinematics.robot",
     "RobotFileNotFound": "exceptions",
     "Scene": "collision",
     "SceneError": "exceptions",
@@ -43,30 +43,30 @@ _LAZY: dict[str, str] = {
     "SmmError": "exceptions",
     "SsikPlugin": "sweep",
     "SweepPlugin": "sweep",
-    "Task": "tasks",
+    "Task": "kinematics.tasks",
     "UnknownRobot": "exceptions",
     "UnsupportedJoint": "exceptions",
     "all_components": "atlas",
     "build_atlas": "atlas",
     "cellular_automata": "ca",
-    "compare_paths": "path_compare",
-    "dh_to_urdf": "dh",
-    "dh_transform": "dh",
+    "compare_paths": "motion.path_compare",
+    "dh_to_urdf": "kinematics.dh",
+    "dh_transform": "kinematics.dh",
     "find_plugin": "sweep",
-    "known_robots": "robot",
-    "load_dh_table": "dh",
-    "load_robot": "robot",
+    "known_robots": "kinematics.catalog",
+    "load_dh_table": "kinematics.dh",
+    "load_robot": "kinematics.catalog",
     "load_scene": "collision",
-    "make_task": "tasks",
+    "make_task": "kinematics.tasks",
     "plugins": "sweep",
-    "project": "newton",
+    "project": "kinematics.newton",
     "register_plugin": "sweep",
-    "self_motion_path": "path",
-    "task_from_dict": "tasks",
-    "wrap": "angles",
-    "wrap_to_pi": "angles",
-    "wrapped_delta": "angles",
-    "wrapped_distance": "angles",
+    "self_motion_path": "motion.path",
+    "task_from_dict": "kinematics.tasks",
+    "wrap": "kinematics.angles",
+    "wrap_to_pi": "kinematics.angles",
+    "wrapped_delta": "kinematics.angles",
+    "wrapped_distance": "kinematics.angles",
 }
 
 __all__ = [
@@ -141,12 +141,9 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
-    from .angles import wrap, wrap_to_pi, wrapped_delta, wrapped_distance
     from .atlas import all_components, build_atlas
-    from .batch_kinematics import BatchKinematics, BatchTask
     from .ca import cellular_automata
     from .collision import CollisionModel, Obstacle, Scene, load_scene
-    from .dh import DHRow, dh_to_urdf, dh_transform, load_dh_table
     from .exceptions import (
         FrameNotFound,
         InvalidParameter,
@@ -163,10 +160,15 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
         UnknownRobot,
         UnsupportedJoint,
     )
+    from .kinematics.angles import wrap, wrap_to_pi, wrapped_delta, wrapped_distance
+    from .kinematics.batch import BatchKinematics
+    from .kinematics.batch_task import BatchTask
+    from .kinematics.catalog import known_robots, load_robot
+    from .kinematics.dh import DHRow, dh_to_urdf, dh_transform, load_dh_table
+    from .kinematics.newton import Projection, project
+    from .kinematics.robot import Robot
+    from .kinematics.tasks import AxisTask, PoseTask, PositionTask, Task, make_task, task_from_dict
     from .manifold import ManifoldSet
-    from .newton import Projection, project
-    from .path import self_motion_path
-    from .path_compare import PathComparison, compare_paths
-    from .robot import Robot, known_robots, load_robot
+    from .motion.path import self_motion_path
+    from .motion.path_compare import PathComparison, compare_paths
     from .sweep import Dh5Plugin, SsikPlugin, SweepPlugin, find_plugin, plugins, register_plugin
-    from .tasks import AxisTask, PoseTask, PositionTask, Task, make_task, task_from_dict

@@ -2,7 +2,7 @@
 
 :func:`compare_methods` runs each method ``repeat`` times (median wall time),
 matches every result's components against a reference
-(:func:`smm_pin.matching.match_components`: the sweep when it applies, else
+(:func:`smm_pin.components.matching.match_components`: the sweep when it applies, else
 the cellular automaton), and collects points, components, coverage of each
 method by the reference and of the reference by it, and the largest residual.
 Disagreements — a component one method has and another lacks, and, with a
@@ -24,10 +24,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .components.matching import ComponentMatch, match_components
 from .exceptions import InvalidParameter
+from .kinematics.tasks import Task
 from .manifold import ManifoldSet
-from .matching import ComponentMatch, match_components
-from .tasks import Task
 
 __all__ = [
     "COMPLETENESS_FIELDS",
@@ -81,7 +81,8 @@ def default_methods(
     """
     from .atlas import all_components
     from .ca import cellular_automata
-    from .hybrid import hybrid, sweep_applies
+    from .finder import sweep_applies
+    from .hybrid import hybrid
 
     methods: dict[str, Runner] = {}
     # the sweep is the reference only where it is a complete finder; else CA is

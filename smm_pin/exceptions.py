@@ -27,6 +27,7 @@ __all__ = [
     "SmmError",
     "UnknownRobot",
     "UnsupportedJoint",
+    "format_bytes",
     "plain",
 ]
 
@@ -140,12 +141,19 @@ class InvalidParameter(SmmError, ValueError):
         self.valid = valid
 
 
+def format_bytes(n: float) -> str:
+    """``n`` bytes in the largest binary unit that keeps it ≥ 1 (``3.2 GiB``)."""
+    n = float(n)
+    for unit, size in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if abs(n) >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
 class MemoryBudgetExceeded(SmmError, MemoryError):
     """Work whose estimated memory exceeds the budget (see :mod:`smm_pin.validation`)."""
 
     def __init__(self, what: str, needed: float, budget: float, hint: str = "") -> None:
-        from .validation import format_bytes  # local: validation imports this module
-
         advice = f"{hint}; " if hint else ""
         super().__init__(
             f"{what} needs about {format_bytes(needed)}, over the memory budget of "

@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .components.union_find import unique_values
 from .exceptions import InvalidParameter, OutputFileError, ResultFileError, SmmError
-from .labeling import unique_values
 
 __all__ = ["ManifoldSet", "atomic_write", "check_output_path"]
 
@@ -222,7 +222,7 @@ class ManifoldSet:
         Raises:
             InvalidParameter: ``info["collisions"]`` is not such a dictionary.
         """
-        from .robot import load_robot
+        from .kinematics.catalog import load_robot
 
         robot = load_robot(
             self.robot, frame=self.task.get("frame"), locked_joints=self.locked_joints
@@ -236,7 +236,7 @@ class ManifoldSet:
 
     def load_task(self, robot=None):  # -> Task
         """Rebuild the task (on ``robot``, or on :meth:`load_robot`)."""
-        from .tasks import task_from_dict
+        from .kinematics.tasks import task_from_dict
 
         return task_from_dict(robot if robot is not None else self.load_robot(), self.task)
 

@@ -22,7 +22,7 @@ import re
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import InvalidParameter, MemoryBudgetExceeded
+from .exceptions import InvalidParameter, MemoryBudgetExceeded, format_bytes
 
 __all__ = [
     "DEFAULT_MEMORY_BUDGET",
@@ -64,15 +64,6 @@ def memory_budget() -> int:
     """The memory budget [bytes]: ``SMM_MEMORY_BUDGET`` if set, else 8 GiB."""
     text = os.environ.get(MEMORY_BUDGET_ENV, "").strip()
     return parse_bytes(text) if text else DEFAULT_MEMORY_BUDGET
-
-
-def format_bytes(n: float) -> str:
-    """``n`` bytes in the largest binary unit that keeps it ≥ 1 (``3.2 GiB``)."""
-    n = float(n)
-    for unit, size in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
-        if abs(n) >= size:
-            return f"{n / size:.3g} {unit}"
-    return f"{n:.0f} B"
 
 
 def check_memory(what: str, nbytes: float, hint: str = "") -> None:

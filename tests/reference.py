@@ -10,7 +10,7 @@ Two kinds, neither computed by a method of the package:
   resolution.
 - :func:`brute_force_reference` — brute force. A dense seeded (stratified)
   sample of the joint box is projected onto the manifold by pseudo-inverse
-  Newton (:func:`smm_pin.batch_kinematics.newton_project`: projection, not a
+  Newton (:func:`smm_pin.kinematics.batch_task.newton_project`: projection, not a
   method), the converged in-limit points are joined when within a stated
   radius (wrap-around distances), and the connected components are counted.
 - :func:`dh5_axis_reference` — the dh5 base-axis target [0, 0, 0.5]: brute force
@@ -32,9 +32,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 import smm_pin
-from smm_pin.batch_kinematics import BatchTask, newton_project
 from smm_pin.ca.seeding import stratified_sample
-from smm_pin.neighbors import WrappedKDTree
+from smm_pin.components.neighbors import WrappedKDTree
+from smm_pin.kinematics.batch_task import BatchTask, newton_project
 
 __all__ = [
     "ARM4_URDF",

@@ -9,10 +9,10 @@ import pytest
 
 import smm_pin
 from smm_pin.atlas import all_components, build_atlas, tangent_space
-from smm_pin.atlas.bench import DH5_LARGEST_SEED
+from smm_pin.bench.atlas import DH5_LARGEST_SEED
+from smm_pin.components.neighbors import coverage_distance
 from smm_pin.exceptions import InvalidParameter, SingularConfiguration
 from smm_pin.manifold import ManifoldSet
-from smm_pin.neighbors import coverage_distance
 
 from helpers import PAPER_TARGET, assert_finite
 

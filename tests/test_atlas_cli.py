@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from smm_pin.atlas.bench import DH5_LARGEST_SEED
+from smm_pin.bench.atlas import DH5_LARGEST_SEED
 from smm_pin.cli.main import main
 from smm_pin.manifold import ManifoldSet
 

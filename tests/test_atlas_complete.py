@@ -24,14 +24,15 @@ from reference import (
 )
 
 import smm_pin
-from smm_pin.angles import wrap_to_pi
 from smm_pin.atlas import all_components, build_atlas
 from smm_pin.atlas.seeds import CLAMPED_TOL, LIMIT_CLAMP, first_good_seed, project_seed
 from smm_pin.cli.main import main
+from smm_pin.components.neighbors import WrappedKDTree
 from smm_pin.exceptions import InvalidParameter, InvalidTarget, SingularConfiguration
-from smm_pin.hybrid import find_components, hybrid
+from smm_pin.finder import find_components
+from smm_pin.hybrid import hybrid
+from smm_pin.kinematics.angles import wrap_to_pi
 from smm_pin.manifold import ManifoldSet
-from smm_pin.neighbors import WrappedKDTree
 
 #: Task tolerance every returned configuration meets [m / rad].
 TOL = 1e-9

@@ -10,8 +10,8 @@ import pytest
 
 import smm_pin
 from smm_pin.atlas import all_components, build_atlas
-from smm_pin.atlas.bench import PANDA_READY, panda_axis_task
 from smm_pin.atlas.cuts import DEFAULT_ALPHA_MIN
+from smm_pin.bench.atlas import PANDA_READY, panda_axis_task
 
 from helpers import assert_finite
 
@@ -84,7 +84,7 @@ def test_panda_axis_all_components_are_disjoint():
     for a in res.labels:
         for b in res.labels:
             if a < b:
-                d = smm_pin.neighbors.coverage_distance(
+                d = smm_pin.components.neighbors.coverage_distance(
                     res.component_points(a), res.component_points(b), robot.periodic
                 )
                 assert d.min() > 2 * 0.6
@@ -171,5 +171,5 @@ def test_limit_floor_still_covers_the_limit_faces():
     gap = np.minimum(ca.q - robot.lower, robot.upper - ca.q)[:, bounded].min(axis=1)
     on_limit = ca.q[gap <= 1e-9]
     assert on_limit.shape[0] > 10
-    d = smm_pin.neighbors.coverage_distance(on_limit, res.q, robot.periodic)
+    d = smm_pin.components.neighbors.coverage_distance(on_limit, res.q, robot.periodic)
     assert d.max() <= 0.3  # σ

@@ -7,15 +7,10 @@ import pinocchio as pin
 import pytest
 
 import smm_pin
-from smm_pin.batch_kinematics import (
-    BatchKinematics,
-    BatchTask,
-    batch_log3,
-    batch_task,
-    newton_project,
-)
 from smm_pin.exceptions import InvalidParameter
-from smm_pin.newton import project
+from smm_pin.kinematics.batch import BatchKinematics
+from smm_pin.kinematics.batch_task import BatchTask, batch_log3, batch_task, newton_project
+from smm_pin.kinematics.newton import project
 
 from helpers import assert_finite, finite_difference_jacobian
 

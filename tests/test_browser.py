@@ -24,7 +24,7 @@ from PIL import Image
 from test_viz_data import dh5_set, panda_page
 
 from smm_pin.exceptions import InvalidParameter
-from smm_pin.path import self_motion_path
+from smm_pin.motion.path import self_motion_path
 from smm_pin.viz.html import write_animation_html
 from smm_pin.viz.server import LoopbackViewer
 
@@ -138,7 +138,7 @@ def dump_dom(page: Path, fragment: str) -> str:
 def test_side_by_side_page_plays_both_paths(tmp_path):
     """``smm animate BOTH.npz --html``: the arm, the green ghost, the counter, both lengths."""
     from smm_pin.atlas import all_components
-    from smm_pin.path_compare import compare_paths
+    from smm_pin.motion.path_compare import compare_paths
     from smm_pin.sweep import sweep
     from smm_pin.viz.compare_html import write_comparison_html
 

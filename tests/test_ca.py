@@ -12,13 +12,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import smm_pin
-from smm_pin.batch_kinematics import BatchTask, newton_project
+from smm_pin.bench.ca import PANDA_READY, panda_axis_task
 from smm_pin.ca import CellGrid, cellular_automata, miss_probability, stratified_sample
-from smm_pin.ca.bench import PANDA_READY, panda_axis_task
 from smm_pin.ca.keyset import KeyMap
 from smm_pin.cli.main import main
+from smm_pin.components.neighbors import WrappedKDTree, coverage_distance
 from smm_pin.exceptions import InvalidParameter
-from smm_pin.neighbors import WrappedKDTree, coverage_distance
+from smm_pin.kinematics.batch_task import BatchTask, newton_project
 from smm_pin.sweep import sweep
 
 DH5_CELL = 0.1
@@ -267,7 +267,7 @@ def test_cli_json_and_errors(capsys, tmp_path):
 
 
 def test_bench_cases_registered():
-    from smm_pin.bench import cases
+    from smm_pin.bench.runner import cases
 
     names = cases()
     assert {"ca-dh5", "ca-dh5-coarse", "ca-panda-axis"} <= set(names)

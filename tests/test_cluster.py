@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from sklearn.base import clone
 
-from smm_pin.cluster import TorusDBSCAN, grid_components, relabel
+from smm_pin.components.clustering import TorusDBSCAN, grid_components, relabel
 from smm_pin.exceptions import InvalidParameter
 
 

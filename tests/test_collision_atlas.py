@@ -26,15 +26,15 @@ from reference import (
 
 import smm_pin
 from smm_pin.atlas import all_components, build_atlas
-from smm_pin.atlas.bench import PANDA_READY
 from smm_pin.atlas.collide import COLLISION_RESOLUTION
 from smm_pin.atlas.seeds import first_good_seed, project_seed, random_seeds
+from smm_pin.bench.atlas import PANDA_READY
 from smm_pin.collision import scene_from_dict
+from smm_pin.components.neighbors import WrappedKDTree
 from smm_pin.exceptions import InvalidParameter, PathNotFound
 from smm_pin.hybrid import hybrid
-from smm_pin.neighbors import WrappedKDTree
-from smm_pin.path import self_motion_path
-from smm_pin.robot import ROBOTS_DIR, _erd_share
+from smm_pin.kinematics.catalog import ROBOTS_DIR, _erd_share
+from smm_pin.motion.path import self_motion_path
 
 #: Task tolerance every returned configuration meets [m / rad].
 TOL = 1e-9

@@ -18,7 +18,7 @@ from smm_pin.atlas.cover import free_points
 from smm_pin.ca import cellular_automata
 from smm_pin.collision.direct import DIRECT_MAX
 from smm_pin.exceptions import InvalidParameter
-from smm_pin.hybrid import find_components
+from smm_pin.finder import find_components
 
 GRAZE = 1e-4  # [m] coal's collision and distance queries may disagree closer than this
 

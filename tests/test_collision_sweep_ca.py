@@ -29,12 +29,12 @@ import smm_pin
 from smm_pin.ca import cellular_automata
 from smm_pin.collision import scene_from_dict
 from smm_pin.compare import colliding_points, compare_methods
-from smm_pin.grid_graph import grid_components
+from smm_pin.components.grid_graph import grid_components
+from smm_pin.components.neighbors import WrappedKDTree
 from smm_pin.manifold import ManifoldSet
-from smm_pin.neighbors import WrappedKDTree
 from smm_pin.sweep import find_plugin, sweep
 from smm_pin.sweep.collisions import junction_collisions
-from smm_pin.sweep.driver import run_grid
+from smm_pin.sweep.grid import run_grid
 from smm_pin.sweep.refine import rib_keep
 
 TARGET = (0.2, 0.0, 0.3)

@@ -20,8 +20,8 @@ import smm_pin
 from smm_pin.ca import cellular_automata
 from smm_pin.cli.main import main
 from smm_pin.compare import compare_results
+from smm_pin.components.neighbors import WrappedKDTree
 from smm_pin.exceptions import InvalidTarget
-from smm_pin.neighbors import WrappedKDTree
 from smm_pin.sweep import sweep
 from smm_pin.sweep.dh5 import NEAR_AXIS_FACTOR
 
@@ -143,7 +143,7 @@ def test_ca_top_up_round_size():
 
 def test_ca_top_up_round_still_meets_the_rule():
     """Panda axis task (the atlas bench): the second round tops up, the rule still holds."""
-    from smm_pin.atlas.bench import panda_axis_task
+    from smm_pin.bench.atlas import panda_axis_task
     from smm_pin.ca.seeding import limit_face_sample, stratified_sample
 
     ca = cellular_automata(panda_axis_task(), cell=0.2, seeds=1024)

@@ -1,7 +1,7 @@
 import numpy as np
 
-from smm_pin.dh import dh_to_urdf, dh_transform, load_dh_table
-from smm_pin.robot import ROBOTS_DIR
+from smm_pin.kinematics.catalog import ROBOTS_DIR
+from smm_pin.kinematics.dh import dh_to_urdf, dh_transform, load_dh_table
 
 from helpers import assert_finite
 

@@ -7,7 +7,8 @@ import pytest
 
 import smm_pin
 from smm_pin.cli.main import main
-from smm_pin.hybrid import find_components, hybrid, sweep_applies
+from smm_pin.finder import find_components, sweep_applies
+from smm_pin.hybrid import hybrid
 
 Q_READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 
@@ -35,7 +36,7 @@ def test_finder_choice(paper_task, panda_axis, panda_x_axis, monkeypatch):
     pose = smm_pin.PoseTask(panda_axis.robot, panda_axis.robot.frame_placement(Q_READY))
     assert sweep_applies(pose, complete=False) and sweep_applies(pose)
     assert not sweep_applies(smm_pin.PositionTask(panda_axis.robot, [0.3, 0.0, 0.5]))
-    monkeypatch.setattr("smm_pin.sweep.analytic_arms.ssik_available", lambda: False)
+    monkeypatch.setattr("smm_pin.sweep.ssik.arms.ssik_available", lambda: False)
     assert not sweep_applies(smm_pin.AxisTask(smm_pin.load_robot("panda"), [0.3, 0, 0.5, 0, 0, -1]))
     with pytest.raises(smm_pin.InvalidParameter, match="finder"):
         find_components(paper_task, "dbscan")
@@ -83,7 +84,7 @@ def test_hybrid_cli_json(capsys, tmp_path):
 
 
 def test_compare_cli_without_plugin_runs_atlas_and_ca(capsys, tmp_path, monkeypatch):
-    monkeypatch.setattr("smm_pin.sweep.analytic_arms.ssik_available", lambda: False)
+    monkeypatch.setattr("smm_pin.sweep.ssik.arms.ssik_available", lambda: False)
     target = ["0.307", "0", "0.487", "0", "0", "-1"]
     report = tmp_path / "r.md"
     code = main(

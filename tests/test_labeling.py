@@ -5,7 +5,7 @@ import pytest
 from scipy import ndimage, sparse
 from scipy.sparse.csgraph import connected_components
 
-from smm_pin.labeling import graph_components, label_grid, unique_rows, unique_values
+from smm_pin.components.union_find import graph_components, label_grid, unique_rows, unique_values
 
 
 @pytest.mark.parametrize(

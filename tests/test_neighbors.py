@@ -1,7 +1,7 @@
 import numpy as np
 
-from smm_pin.angles import wrapped_distance
-from smm_pin.neighbors import WrappedKDTree, coverage_distance
+from smm_pin.components.neighbors import WrappedKDTree, coverage_distance
+from smm_pin.kinematics.angles import wrapped_distance
 
 
 def test_tree_matches_brute_force_with_mixed_coordinates(rng):

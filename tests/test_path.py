@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from test_viz_data import dh5_set, panda_curve
 
+from smm_pin.components.neighbors import WrappedKDTree
 from smm_pin.exceptions import InvalidParameter, PathNotFound
 from smm_pin.manifold import ManifoldSet
-from smm_pin.neighbors import WrappedKDTree
-from smm_pin.path import DEFAULT_STEP, PathGraph, densify, self_motion_path
+from smm_pin.motion.path import DEFAULT_STEP, PathGraph, densify, self_motion_path
 
 from helpers import assert_finite
 
@@ -231,7 +231,7 @@ def test_path_on_an_atlas_curve_of_the_panda():
 
 
 def test_reversed_segments_are_reused_correctly(dh5):
-    from smm_pin.path import _Builder
+    from smm_pin.motion.path import _Builder
 
     task = dh5.load_task()
     pts = dh5.component_points(0)

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 import smm_pin
-from smm_pin.angles import wrapped_distance
 from smm_pin.atlas import all_components
 from smm_pin.cli.main import main
+from smm_pin.components.neighbors import coverage_distance
 from smm_pin.hybrid import hybrid
-from smm_pin.neighbors import coverage_distance
-from smm_pin.path_compare import compare_paths, frechet_distance, hausdorff_distance
+from smm_pin.kinematics.angles import wrapped_distance
+from smm_pin.motion.path_compare import compare_paths, frechet_distance, hausdorff_distance
 from smm_pin.sweep import sweep
 from smm_pin.viz.compare_html import comparison_html, resample_indices
 

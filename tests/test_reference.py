@@ -14,7 +14,7 @@ from reference import (
 )
 
 import smm_pin
-from smm_pin.neighbors import WrappedKDTree
+from smm_pin.components.neighbors import WrappedKDTree
 
 frankik = pytest.importorskip("frankik")
 

@@ -182,9 +182,9 @@ def test_public_names_resolve_lazily():
 
 def test_cli_constants_match_the_library():
     from smm_pin.cli import animate, common, hybrid, path, plot
-    from smm_pin.hybrid import FINDERS
-    from smm_pin.path import DEFAULT_STEP
-    from smm_pin.tasks import TASK_KINDS
+    from smm_pin.finder import FINDERS
+    from smm_pin.kinematics.tasks import TASK_KINDS
+    from smm_pin.motion.path import DEFAULT_STEP
     from smm_pin.viz.plot import DEFAULT_MAX_POINTS
     from smm_pin.viz.server import DEFAULT_HOST
 
@@ -195,7 +195,7 @@ def test_cli_constants_match_the_library():
     assert animate.DEFAULT_HOST == DEFAULT_HOST
     from smm_pin.atlas import build, cuts
     from smm_pin.cli import atlas
-    from smm_pin.unseen import DEFAULT_UNSEEN_BOUND
+    from smm_pin.components.unseen import DEFAULT_UNSEEN_BOUND
 
     assert atlas.SEEDINGS == build.SEEDINGS and atlas.DEFAULT_CA_CELL == build.DEFAULT_CA_CELL
     assert atlas.DEFAULT_ALPHA_MIN == cuts.DEFAULT_ALPHA_MIN and atlas.FINDERS == FINDERS

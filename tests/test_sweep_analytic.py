@@ -15,14 +15,14 @@ import pytest
 from reference import ISSUE_POSE, brute_force_reference, panda_pose_reference, random_reachable
 
 import smm_pin
-from smm_pin.angles import wrap_to_pi as wrap
 from smm_pin.ca import cellular_automata
 from smm_pin.cli.main import main
-from smm_pin.hybrid import find_components
-from smm_pin.matching import match_components
-from smm_pin.neighbors import coverage_distance
+from smm_pin.components.matching import match_components
+from smm_pin.components.neighbors import coverage_distance
+from smm_pin.finder import find_components
+from smm_pin.kinematics.angles import wrap_to_pi as wrap
 from smm_pin.sweep import find_plugin, sweep
-from smm_pin.sweep.analytic_spin import spins_tool
+from smm_pin.sweep.ssik.spin import spins_tool
 
 pytest.importorskip("ssik")
 
@@ -269,7 +269,7 @@ def test_fold_junctions_glue_branches(panda):
 
 
 def test_without_the_extra_sweep_says_how_to_get_it(monkeypatch, capsys, panda):
-    monkeypatch.setattr("smm_pin.sweep.analytic_arms.ssik_available", lambda: False)
+    monkeypatch.setattr("smm_pin.sweep.ssik.arms.ssik_available", lambda: False)
     robot = smm_pin.load_robot("panda")  # a new robot object: no cached match
     task = random_pose_task(robot, 1)
     with pytest.raises(smm_pin.NoPluginForRobot, match=r"smm_pin\[analytic\]"):
@@ -316,7 +316,7 @@ def test_fragments_join_transitively_and_all_components_mode():
 def test_axis_rotation_puts_the_direction_in_its_column(axis):
     """The spun pose of an axis task has the tool axis in the asked column (the x and
     y tool axes used to land in the wrong column, so their sweeps found nothing)."""
-    from smm_pin.sweep.analytic import _axis_rotation
+    from smm_pin.sweep.ssik.plugin import _axis_rotation
 
     d = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
     rot = _axis_rotation(d, axis)
@@ -371,7 +371,7 @@ def test_finder_resolution_and_memory_estimate_follow_the_plugin(panda):
     N), the hybrid records it; the memory estimate counts the exact t axis, which has
     more values than N."""
     from smm_pin.hybrid import hybrid
-    from smm_pin.sweep.driver import sweep_bytes
+    from smm_pin.sweep.grid import sweep_bytes
 
     task = axis_task(panda, 4)
     plugin = find_plugin(panda)

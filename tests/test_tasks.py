@@ -19,7 +19,7 @@ TARGETS = {
 @pytest.mark.parametrize("kind", ["position", "pose", "axis"])
 def test_jacobian_matches_finite_differences(robot_name, kind, rng):
     robot = smm_pin.load_robot(robot_name)
-    if robot.nq <= smm_pin.tasks.TASK_KINDS[kind].dim:
+    if robot.nq <= smm_pin.kinematics.tasks.TASK_KINDS[kind].dim:
         with pytest.raises(NotRedundant):
             make_task(robot, kind, TARGETS[kind])
         return

@@ -1,7 +1,7 @@
 import pytest
 
 from smm_pin import InvalidParameter
-from smm_pin.unseen import completeness_summary, good_turing_unseen
+from smm_pin.components.unseen import completeness_summary, good_turing_unseen
 
 
 def test_good_turing_counts_singletons():

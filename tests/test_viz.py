@@ -17,7 +17,7 @@ from test_viz_data import dh5_set, panda_page
 import smm_pin
 from smm_pin.exceptions import InvalidParameter
 from smm_pin.manifold import ManifoldSet
-from smm_pin.path import self_motion_path
+from smm_pin.motion.path import self_motion_path
 from smm_pin.viz.html import animation_commands, animation_html, write_animation_html
 from smm_pin.viz.plot import axis_indices, display_subsample, plot_manifolds, wrap_breaks
 from smm_pin.viz.scene import RobotScene, color_int

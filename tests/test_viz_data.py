@@ -18,9 +18,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 import smm_pin
+from smm_pin.components.neighbors import WrappedKDTree
+from smm_pin.kinematics.newton import project
 from smm_pin.manifold import ManifoldSet
-from smm_pin.neighbors import WrappedKDTree
-from smm_pin.newton import project
 
 PAPER_TARGET = (0.2, 0.0, 0.3)
 
@@ -96,7 +96,7 @@ def panda_curve() -> ManifoldSet:
 @functools.cache
 def panda_page() -> tuple[ManifoldSet, str]:
     """A path on the Panda curve and its standalone page (meshes embedded)."""
-    from smm_pin.path import self_motion_path
+    from smm_pin.motion.path import self_motion_path
     from smm_pin.viz.html import animation_html
 
     path = self_motion_path(panda_curve(), step=0.1)

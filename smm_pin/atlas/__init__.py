@@ -2,7 +2,7 @@
 
 Henderson's multiple-parameter continuation as interpreted by Jaillet & Porta
 (paper §4, with the typos corrected in DESIGN.md), built on Pinocchio through
-:mod:`smm_pin.tasks` and :func:`smm_pin.newton.project`.
+:mod:`smm_pin.kinematics.tasks` and :func:`smm_pin.kinematics.newton.project`.
 
 Entry points:
 
@@ -53,7 +53,7 @@ Modules: :mod:`~smm_pin.atlas.chart` (charts, φ and φ⁻¹),
 :mod:`~smm_pin.atlas.cuts` (why charts were cut: limit, singularity, step floor),
 :mod:`~smm_pin.atlas.seeds` (seeding), :mod:`~smm_pin.atlas.cover` (covering a
 finder's components, checked), :mod:`~smm_pin.atlas.build` (entry points),
-:mod:`~smm_pin.atlas.bench` (``smm bench`` cases).
+:mod:`~smm_pin.bench.atlas` (``smm bench`` cases).
 """
 
 from .atlas import AtlasBuilder

@@ -44,11 +44,11 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ..angles import wrap_to_pi, wrapped_delta
 from ..exceptions import InvalidParameter
+from ..kinematics.angles import wrap_to_pi, wrapped_delta
+from ..kinematics.newton import project
+from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
-from ..newton import project
-from ..tasks import Task
 from .chart import (
     Chart,
     MemoTask,

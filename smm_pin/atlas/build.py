@@ -10,10 +10,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..collision.record import record_collisions
+from ..components.unseen import DEFAULT_UNSEEN_BOUND
 from ..exceptions import InvalidParameter
+from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
-from ..tasks import Task
-from ..unseen import DEFAULT_UNSEEN_BOUND
 from ..validation import check_int, check_vector
 from .atlas import AtlasBuilder
 from .collide import COLLISION_RESOLUTION
@@ -162,7 +162,7 @@ def _random_seeding(builder, task, rng, *, starts, max_starts, bound, tol) -> di
     As in the CA, the bound counts as met only with at least ⌈3 / bound⌉ hits
     (U resolves only 1 / hits).
     """
-    from ..unseen import completeness_summary, good_turing_unseen
+    from ..components.unseen import completeness_summary, good_turing_unseen
 
     min_hits = math.ceil(3.0 / bound)
     hit_charts: list[int] = []
@@ -222,7 +222,7 @@ def all_components(
 
     Seeding (``seeding``):
 
-    - ``"finder"`` (default): a complete finder (:func:`smm_pin.hybrid.find_components`:
+    - ``"finder"`` (default): a complete finder (:func:`smm_pin.finder.find_components`:
       the sweep where a plugin applies, else the cellular automaton) gives points on
       every component; each is seeded, and finder points not covered by a chart
       seed new atlases until covered (:func:`smm_pin.atlas.cover.cover_components`).
@@ -231,7 +231,7 @@ def all_components(
       when the finder is complete, every finder point is covered and finder and
       atlas agree (``info["disagreements"]`` empty), within the chart budget.
     - ``"random"``: Newton projections of random starts, in batches of ``starts``,
-      until the Good–Turing unseen mass (:mod:`smm_pin.unseen`) is at most
+      until the Good–Turing unseen mass (:mod:`smm_pin.components.unseen`) is at most
       ``unseen_bound`` with at least ⌈3 / ``unseen_bound``⌉ hits, or
       ``max_starts`` are spent; ``info`` has the
       per-component hit counts, the estimate and ``unseen_bound_met``.
@@ -318,7 +318,7 @@ def all_components(
     else:
         found = finder_result
         if found is None:
-            from ..hybrid import find_components
+            from ..finder import find_components
 
             choice = "ca" if (finder == "auto" and not use_sweep) else finder
             found = find_components(

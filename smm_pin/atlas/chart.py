@@ -5,7 +5,7 @@ A chart C_c has a centre q_c on the manifold, an orthonormal tangent basis
 domain P_c (:mod:`smm_pin.atlas.polytope`) in its tangent coordinates.
 
 - φ_c(r) (:func:`chart_point`): the Newton projection
-  (:func:`smm_pin.newton.project`, pseudo-inverse steps, eq. 14) of
+  (:func:`smm_pin.kinematics.newton.project`, pseudo-inverse steps, eq. 14) of
   q̂ = q_c + Φ_c r;
 - φ_c⁻¹(q) (:func:`chart_coordinates`): Φ_cᵀ (q ⊖ q_c), the difference taken
   with wrap-around on periodic joints.
@@ -20,9 +20,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import lapack
 
-from ..angles import wrapped_delta
-from ..newton import Projection, project
-from ..tasks import Task
+from ..kinematics.angles import wrapped_delta
+from ..kinematics.newton import Projection, project
+from ..kinematics.tasks import Task
 from .polytope import ChartDomain
 
 __all__ = [
@@ -61,7 +61,7 @@ class Chart:
 class MemoTask:
     """A task proxy that remembers the last residual and Jacobian it computed.
 
-    :func:`smm_pin.newton.project` ends on a kinematics pass at the converged
+    :func:`smm_pin.kinematics.newton.project` ends on a kinematics pass at the converged
     point, then asks for ``error`` there; the atlas then needs the Jacobian at
     the same point for the new tangent basis. The proxy answers both from that
     last pass (when the configuration is bit-for-bit the same), saving two
@@ -220,7 +220,7 @@ def chart_point(
             q_c + Φ_c r [rad] (condition C1 would reject it anyway).
 
     Returns:
-        The :class:`~smm_pin.newton.Projection`; its ``distance`` is
+        The :class:`~smm_pin.kinematics.newton.Projection`; its ``distance`` is
         ‖q_i ⊖ (q_c + Φ_c r)‖, the quantity of condition C1.
     """
     q_hat = centre + basis @ np.asarray(coords, dtype=float)

@@ -1,7 +1,7 @@
 """Covering a complete finder's components with charts, and checking the cover.
 
 A *finder* (the analytic sweep or the cellular automaton,
-:func:`smm_pin.hybrid.find_components`) gives points on every component. The
+:func:`smm_pin.finder.find_components`) gives points on every component. The
 atlas must cover all of them:
 
 1. one seed per component, largest first: the best-conditioned of a few of its
@@ -38,10 +38,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..angles import wrapped_delta
+from ..components.neighbors import WrappedKDTree
+from ..kinematics.angles import wrapped_delta
+from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
-from ..neighbors import WrappedKDTree
-from ..tasks import Task
 from .chart import tangent_space
 from .seeds import first_good_seed
 

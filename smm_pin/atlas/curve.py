@@ -26,9 +26,9 @@ import time
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..angles import wrapped_delta
+from ..kinematics.angles import wrapped_delta
+from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
-from ..tasks import Task
 from .atlas import COUNTERS, TIMERS, check_parameters, limit_fraction
 from .chart import MemoTask, chart_point, tangent_space
 from .collide import COLLISION_RESOLUTION, CollisionGuard, step_boundary

@@ -2,7 +2,7 @@
 
 An atlas adds charts one by one and asks, for each new chart, which centres
 lie within a radius. Rebuilding a k-d tree per chart would cost O(K log K)
-each time; :class:`ChartIndex` keeps a :class:`~smm_pin.neighbors.WrappedKDTree`
+each time; :class:`ChartIndex` keeps a :class:`~smm_pin.components.neighbors.WrappedKDTree`
 over the older centres and a short buffer of recent ones scanned with NumPy,
 and rebuilds the tree when the buffer outgrows a fraction of it (amortised
 O(log K) per chart).
@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..angles import wrap_to_pi, wrapped_delta
-from ..neighbors import WrappedKDTree
+from ..components.neighbors import WrappedKDTree
+from ..kinematics.angles import wrap_to_pi, wrapped_delta
 
 __all__ = ["ChartIndex"]
 

@@ -6,7 +6,7 @@
 - :func:`first_good_seed`: the first of several candidate points of one
   component that makes a valid seed (a bad candidate is skipped, never fatal);
 - :func:`random_seeds`: Newton projections (damped steps; batched,
-  :func:`smm_pin.batch_kinematics.newton_project`, for position, pose and axis
+  :func:`smm_pin.kinematics.batch_task.newton_project`, for position, pose and axis
   tasks) from uniform random starts in the joint box, kept when they converge
   inside the limits (clamped as above) away from singularities.
 
@@ -22,8 +22,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidParameter, SingularConfiguration, SmmError
-from ..newton import project
-from ..tasks import AxisTask, PoseTask, PositionTask, Task
+from ..kinematics.newton import project
+from ..kinematics.tasks import AxisTask, PoseTask, PositionTask, Task
 from .chart import tangent_space
 from .collide import CollisionGuard
 
@@ -170,7 +170,7 @@ def random_seeds(
         ``(q, error)`` pairs, on the manifold, inside limits, not singular, and
         collision-free when the robot has a collision model.
     """
-    from ..batch_kinematics import BatchTask, newton_project
+    from ..kinematics.batch_task import BatchTask, newton_project
 
     robot = task.robot
     starts = robot.random_configurations(int(count), rng)

@@ -59,7 +59,7 @@ manifold, resolved to about a cell (:data:`COLLISION_BOUND`).
 
 Seeds come from :mod:`smm_pin.ca.seeding` (stratified box sample and joint-limit
 faces, projected), in rounds until the Good–Turing unseen mass of the seed
-hits is below a bound (:mod:`smm_pin.unseen`). Singular components — sets on
+hits is below a bound (:mod:`smm_pin.components.unseen`). Singular components — sets on
 which J is rank-deficient everywhere, like dh5's isolated circle at
 [0, 0, 0.5] — are occupied like any other (Newton converges onto them, only
 more slowly) and flagged ``singular`` with their numerical rank.
@@ -74,11 +74,11 @@ import time
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..batch_kinematics import BatchTask
+from ..components.unseen import DEFAULT_UNSEEN_BOUND, completeness_summary
 from ..exceptions import InvalidParameter
+from ..kinematics.batch_task import BatchTask
+from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
-from ..tasks import Task
-from ..unseen import DEFAULT_UNSEEN_BOUND, completeness_summary
 from ..validation import check_memory
 from .faces import face_starts, face_tests, tangent_projectors
 from .grid import CellGrid
@@ -162,7 +162,7 @@ def top_up_size(summary: dict, min_hits: int, hits: int, samples: int, seeds: in
     recomputed; a new singleton makes the round after it full again).
 
     Args:
-        summary: :func:`~smm_pin.unseen.completeness_summary` of the hits so far.
+        summary: :func:`~smm_pin.components.unseen.completeness_summary` of the hits so far.
         min_hits: hits the bound needs, ⌈3 / bound⌉.
         hits: converged samples so far.
         samples: samples drawn so far (box and limit faces).

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..batch_kinematics import BatchTask, newton_project
+from ..kinematics.batch_task import BatchTask, newton_project
 from .grid import CellGrid
 
 __all__ = ["face_starts", "face_tests", "tangent_projectors"]

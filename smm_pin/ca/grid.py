@@ -17,7 +17,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from ..exceptions import InvalidParameter
-from ..robot import Robot
+from ..kinematics.robot import Robot
 
 __all__ = ["CellGrid"]
 

@@ -4,7 +4,7 @@ Sampling: the joint box is cut into k_1 × … × k_n strata (k_i proportional t
 the range of coordinate i, ∏ k_i ≈ the requested count S) and one point is
 drawn uniformly in every stratum (a jittered grid). Each point is projected
 onto the manifold by the damped, box-clipped batched Newton projection
-(:func:`smm_pin.batch_kinematics.newton_project`); every converged projection
+(:func:`smm_pin.kinematics.batch_task.newton_project`); every converged projection
 seeds the cell it lands in.
 
 Miss probability: let the *basin* of a component be the set of box points
@@ -27,7 +27,7 @@ projected with their face coordinate held fixed (:func:`project_seeds`
 ``fixed``).
 
 Rounds and stopping: the automaton draws rounds of samples until the
-Good–Turing unseen mass of the seed hits (:mod:`smm_pin.unseen`) is below
+Good–Turing unseen mass of the seed hits (:mod:`smm_pin.components.unseen`) is below
 its bound; the estimate is over the mixture of the box and face samples.
 """
 
@@ -39,9 +39,9 @@ from itertools import pairwise
 import numpy as np
 from numpy.typing import NDArray
 
-from ..batch_kinematics import BLOCK_ROWS, BatchProjection, BatchTask, newton_project
 from ..exceptions import InvalidParameter
-from ..robot import Robot
+from ..kinematics.batch_task import BLOCK_ROWS, BatchProjection, BatchTask, newton_project
+from ..kinematics.robot import Robot
 
 __all__ = ["limit_face_sample", "miss_probability", "project_seeds", "stratified_sample"]
 

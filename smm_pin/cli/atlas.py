@@ -21,7 +21,8 @@ from .common import (
 #: Defaults and choices of the atlas options, kept here so that building the parser
 #: imports neither the atlas nor SciPy (a test checks they equal the library's:
 #: ``smm_pin.atlas.build.SEEDINGS`` / ``DEFAULT_CA_CELL``, ``smm_pin.atlas.cuts.
-#: DEFAULT_ALPHA_MIN``, ``smm_pin.hybrid.FINDERS``, ``smm_pin.unseen.DEFAULT_UNSEEN_BOUND``,
+#: DEFAULT_ALPHA_MIN``, ``smm_pin.finder.FINDERS``,
+#: ``smm_pin.components.unseen.DEFAULT_UNSEEN_BOUND``,
 #: ``smm_pin.atlas.collide.COLLISION_RESOLUTION``).
 SEEDINGS = ("finder", "random")
 DEFAULT_CA_CELL = 0.2

@@ -20,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the selected cases and print a table (or JSON)."""
-    from ..bench import cases, machine, run_case
+    from ..bench.runner import cases, machine, run_case
 
     known = cases()
     if args.list:

@@ -11,9 +11,9 @@ from typing import TYPE_CHECKING, Any
 from ..exceptions import InvalidParameter
 
 if TYPE_CHECKING:  # the modules below import Pinocchio: loaded when a command runs
+    from ..kinematics.robot import Robot
+    from ..kinematics.tasks import Task
     from ..manifold import ManifoldSet
-    from ..robot import Robot
-    from ..tasks import Task
 
 __all__ = [
     "DEFAULT_ROBOT",
@@ -35,7 +35,7 @@ __all__ = [
     "robot_name",
 ]
 
-#: Task kinds ``--task`` offers (the keys of :data:`smm_pin.tasks.TASK_KINDS`, kept
+#: Task kinds ``--task`` offers (the keys of :data:`smm_pin.kinematics.tasks.TASK_KINDS`, kept
 #: here so that building the parser does not import Pinocchio; a test checks both agree).
 TASK_CHOICES = ("axis", "pose", "position")
 #: The robot of commands whose ROBOT is optional (``smm sweep``, ``smm compare``).
@@ -219,7 +219,7 @@ def load_robot_from_args(args: argparse.Namespace, *, collisions: bool = False) 
     A collision model is built when ``--scene``, ``--clearance``, ``--srdf`` or
     ``--no-self-collision`` is given, or ``collisions`` is True (``smm info --collisions``).
     """
-    from ..robot import load_robot
+    from ..kinematics.catalog import load_robot
 
     settings = collision_settings(args)
     if settings is None and not collisions:
@@ -239,7 +239,7 @@ def load_robot_from_args(args: argparse.Namespace, *, collisions: bool = False) 
 
 def build_task(robot: Robot, args: argparse.Namespace) -> Task:
     """Build the task of ``--task`` / ``--target`` / ``--frame`` / ``--tool-axis``."""
-    from ..tasks import TASK_KINDS, make_task
+    from ..kinematics.tasks import TASK_KINDS, make_task
 
     target: Any = args.target
     if target is None:

@@ -58,7 +58,7 @@ def add_compare_args(p: argparse.ArgumentParser) -> None:
 
 def report_markdown(comparison: Comparison, title: str) -> str:
     """A Markdown report: machine, the table, matches, disagreements."""
-    from ..bench import machine
+    from ..bench.runner import machine
 
     info = machine()
     lines = [
@@ -97,7 +97,7 @@ def run_comparison(args: argparse.Namespace) -> tuple[Comparison, str]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the comparison; exit 1 when the methods disagree."""
-    from ..bench import machine
+    from ..bench.runner import machine
     from ..manifold import atomic_write, check_output_path
 
     if args.report:  # refuse a report path that cannot be written before computing

@@ -34,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the demo; exit 1 if the methods disagree."""
     from ..manifold import check_output_path
-    from ..path import self_motion_path
+    from ..motion.path import self_motion_path
     from ..viz.html import write_animation_html
     from ..viz.plot import plot_manifolds
 

@@ -1,8 +1,8 @@
 """``smm path F.npz [--compare G.npz] [--component K] [--from Q --to Q] [--step S] --out P.npz``.
 
-A continuous self-motion on one component of a result (see :mod:`smm_pin.path`).
+A continuous self-motion on one component of a result (see :mod:`smm_pin.motion.path`).
 With ``--compare G.npz`` (a result of the same task, e.g. an atlas beside a
-sweep) the same path is taken on both and compared (:mod:`smm_pin.path_compare`):
+sweep) the same path is taken on both and compared (:mod:`smm_pin.motion.path_compare`):
 per path its length, largest step, largest task error and time, and the
 discrete Fréchet and Hausdorff distances between them; ``--out`` then writes
 both paths in one file for ``smm animate --html``.
@@ -18,7 +18,7 @@ from .common import add_output_args, finish, positive_float, positive_int
 if TYPE_CHECKING:
     from ..manifold import ManifoldSet
 
-#: Default ``--step`` [rad] (= :data:`smm_pin.path.DEFAULT_STEP`, kept here so that
+#: Default ``--step`` [rad] (= :data:`smm_pin.motion.path.DEFAULT_STEP`, kept here so that
 #: building the parser does not import SciPy; a test checks both agree).
 DEFAULT_STEP = 0.05
 
@@ -66,7 +66,7 @@ def add_path_args(p: argparse.ArgumentParser) -> None:
 
 def compute_path(args: argparse.Namespace, result: ManifoldSet) -> ManifoldSet:
     """Run :func:`self_motion_path` with the parsed options."""
-    from ..path import self_motion_path
+    from ..motion.path import self_motion_path
 
     return self_motion_path(
         result,
@@ -113,7 +113,7 @@ def _compare(args: argparse.Namespace, result: ManifoldSet) -> int:
     from pathlib import Path
 
     from ..manifold import ManifoldSet
-    from ..path_compare import compare_paths
+    from ..motion.path_compare import compare_paths
     from .common import emit
 
     other = ManifoldSet.load(args.compare)

@@ -48,7 +48,7 @@ class DirectPairs:
     """Collision and distance queries of one configuration at a time.
 
     Args:
-        robot: the :class:`~smm_pin.robot.Robot` (its Pinocchio model).
+        robot: the :class:`~smm_pin.kinematics.robot.Robot` (its Pinocchio model).
         geometry_model: the Pinocchio ``GeometryModel`` of the collision model.
         pairs: checked pairs, index array (P, 2).
         mesh_pair: per pair, True when both geometries are meshes (P,).

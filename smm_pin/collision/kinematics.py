@@ -1,7 +1,7 @@
 """World placements of every joint of a robot, for a block of configurations.
 
 The collision check needs every link's placement (not one tool frame as
-:class:`smm_pin.batch_kinematics.BatchKinematics` computes), for many
+:class:`smm_pin.kinematics.batch.BatchKinematics` computes), for many
 configurations at once. ``oMi[k] = oMi[parent(k)] · M_k · exp(q_k S_k)``,
 with ``M_k`` the joint's constant placement and ``S_k`` its axis, vectorised
 over the block. As in ``BatchKinematics``, each joint frame is re-oriented so

@@ -121,7 +121,7 @@ class CollisionModel:
         checked against each other. Robot–obstacle pairs are always checked.
 
         Args:
-            robot: the :class:`~smm_pin.robot.Robot`.
+            robot: the :class:`~smm_pin.kinematics.robot.Robot`.
             scene: a scene file (YAML), a :class:`~smm_pin.collision.scene.Scene`, or None.
             srdf: an SRDF file whose disabled pairs replace the robot's own.
             self_collision: check robot–robot pairs (False: obstacles only).

@@ -17,7 +17,7 @@ Every method's result computed with a collision model on the robot
 
 Without a collision model nothing is added.
 
-A finder used inside the hybrid or the atlas (:func:`smm_pin.hybrid.find_components`)
+A finder used inside the hybrid or the atlas (:func:`smm_pin.finder.find_components`)
 needs no clearance: its points only seed and check the atlas, whose own result
 records it. There :func:`record_checked_free` stands in: it records the model
 (``info["collisions"]``, ``info["collision_pairs"]``) and ``info["points_free"]``
@@ -50,7 +50,7 @@ def record_collisions(
 
     Args:
         result: a method's result; its points ``q`` (P, n) are configurations of ``robot``.
-        robot: the robot the result was computed on (:class:`~smm_pin.robot.Robot`).
+        robot: the robot the result was computed on (:class:`~smm_pin.kinematics.robot.Robot`).
         known: the clearance [m] and closest pair, each (K,) with K ≤ P, of the first
             K points, already computed by the same model (``CollisionModel.check``);
             only the other points are computed. None: all of them.

@@ -10,7 +10,6 @@
   is installed (``pip install 'smm_pin[analytic]'``).
 """
 
-from .analytic import SsikPlugin
 from .dh5 import Dh5Plugin
 from .driver import sweep
 from .plugin import (
@@ -22,6 +21,7 @@ from .plugin import (
     register_plugin,
     unregister_plugin,
 )
+from .ssik.plugin import SsikPlugin
 
 register_plugin(Dh5Plugin())
 register_plugin(SsikPlugin())

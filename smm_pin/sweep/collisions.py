@@ -1,6 +1,6 @@
 """The sweep with a collision model: which solutions are kept, and what is reported.
 
-With ``robot.collisions`` set (:func:`smm_pin.robot.load_robot` with ``collisions=True``
+With ``robot.collisions`` set (:func:`smm_pin.load_robot` with ``collisions=True``
 or a ``scene``), the sweep keeps a closed-form solution only when it is within the
 joint limits *and* collision-free (:meth:`CollisionModel.is_free`: every checked pair
 farther apart than the model's clearance [m]). Grid clustering then splits

@@ -48,14 +48,14 @@ def absorb_fragments(
         radius: largest distance from a fragment to a component it joins [rad].
 
     Returns:
-        New labels (sizes descending, as :func:`smm_pin.labels.relabel`) and the
+        New labels (sizes descending, as :func:`smm_pin.components.labels.relabel`) and the
         number of joins (components before less components after).
     """
     from scipy.sparse import coo_matrix  # SciPy loads only here (the paper sweep needs none)
     from scipy.sparse.csgraph import connected_components
 
-    from ..labels import relabel
-    from ..neighbors import WrappedKDTree
+    from ..components.labels import relabel
+    from ..components.neighbors import WrappedKDTree
 
     q = np.asarray(q, dtype=float)
     labels = np.asarray(labels, dtype=np.int64).copy()

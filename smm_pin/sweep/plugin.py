@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 from ..exceptions import InvalidParameter
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..robot import Robot
+    from ..kinematics.robot import Robot
 
 __all__ = [
     "GridSolutions",
@@ -262,7 +262,7 @@ class SweepPlugin(ABC):
 
         Args:
             target: the task target.
-            grid: the raw sweep (:class:`~smm_pin.sweep.driver.SweepGrid`).
+            grid: the raw sweep (:class:`~smm_pin.sweep.grid.SweepGrid`).
             spacing: target joint-space spacing [rad].
 
         Returns:

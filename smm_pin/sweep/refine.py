@@ -29,7 +29,7 @@ grid leaves gaps up to one grid step (the manifold is sampled on the grid only).
 Coverage (:func:`coverage`): the largest wrap-around joint-space distance from
 a dense reference set on the manifold to the nearest point of a sweep, i.e. the
 one-sided Hausdorff distance ``max_r min_s ‖r − s‖`` [rad] computed with
-:func:`smm_pin.neighbors.coverage_distance`; :func:`reference_set` builds the
+:func:`smm_pin.components.neighbors.coverage_distance`; :func:`reference_set` builds the
 reference from random (non-grid) swept values plus a finely refined sweep.
 """
 
@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from ..neighbors import coverage_distance
+from ..components.neighbors import coverage_distance
 from .collisions import collision_filter
 from .plugin import SweepPlugin
 
@@ -163,7 +163,7 @@ def refine_folds(
         plugin: the sweep's plugin.
         robot: the robot (periodic flags, limits).
         target: the task target.
-        grid: the raw sweep (:class:`~smm_pin.sweep.driver.SweepGrid`).
+        grid: the raw sweep (:class:`~smm_pin.sweep.grid.SweepGrid`).
         spacing: target joint-space spacing of rib points [rad]; default the grid step.
         junction_points: points per junction circle; default 2π / spacing.
 
@@ -356,7 +356,7 @@ def reference_set(
     Returns:
         Configurations, shape (R, n_joints).
     """
-    from .driver import run_grid
+    from .grid import run_grid
 
     rng = np.random.default_rng(seed)
     lo = np.array([robot.lower[j] for j in plugin.swept])

@@ -22,8 +22,8 @@ from .scene import box, cylinder, mesh_object, sphere
 
 if TYPE_CHECKING:
     from ..collision import CollisionModel, Obstacle, Scene
+    from ..kinematics.robot import Robot
     from ..manifold import ManifoldSet
-    from ..robot import Robot
 
 __all__ = [
     "CLEAR_AT",

@@ -1,7 +1,7 @@
 """The side-by-side page: two self-motion paths of one task played together.
 
 ``smm animate BOTH.npz --html`` on a file written by ``smm path A --compare B
---out BOTH.npz`` (:meth:`smm_pin.path_compare.PathComparison.to_manifold_set`)
+--out BOTH.npz`` (:meth:`smm_pin.motion.path_compare.PathComparison.to_manifold_set`)
 draws path A's arm in its own colours and path B's arm as a translucent green
 ghost on the same base, so where the two motions differ the ghost separates
 from the arm. Both paths are resampled to one frame count (frame k of the page
@@ -20,18 +20,10 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import InvalidParameter
+from ..kinematics.robot import Robot
 from ..manifold import ManifoldSet, atomic_write
-from ..robot import Robot
-from .html import (
-    ROOT,
-    _f32,
-    _pose_clip,
-    _set_object,
-    _set_transform,
-    _target_position,
-    animation_commands,
-    standalone_html,
-)
+from .commands import f32, pose_clip, set_object, set_transform, target_position
+from .html import ROOT, animation_commands, standalone_html
 from .scene import RobotScene
 
 __all__ = ["COMPARE_RGBA", "comparison_html", "resample_indices", "write_comparison_html"]
@@ -106,13 +98,13 @@ def _ghost_arm(robot: Robot, frames: NDArray[np.float64], fps: float) -> tuple[l
         pin.updateGeometryPlacements(robot.model, robot.data, gm, gd)
         for k, (i, _) in enumerate(objs):
             placements[f, k] = gd.oMg[i].homogeneous
-    times = _f32(np.arange(len(frames), dtype=float))
+    times = f32(np.arange(len(frames), dtype=float))
     cmds, anims = [], []
     for k, (i, obj) in enumerate(objs):
         node = f"{ROOT}/compare/{k}_{gm.geometryObjects[i].name}"
-        cmds.append(_set_object(node, obj))
-        cmds.append(_set_transform(node, placements[0, k]))
-        anims.append(_pose_clip(node, placements[:, k], times, fps))
+        cmds.append(set_object(node, obj))
+        cmds.append(set_transform(node, placements[0, k]))
+        anims.append(pose_clip(node, placements[:, k], times, fps))
     return cmds, anims
 
 
@@ -141,7 +133,7 @@ def comparison_html(
     closed = bool(both.info.get("closed", False))
     scene = RobotScene(robot)
     cmds = animation_commands(
-        robot, qa, target=_target_position(both.task), fps=fps, closed=closed, scene=scene
+        robot, qa, target=target_position(both.task), fps=fps, closed=closed, scene=scene
     )
     if n > 1:
         extra, anims = _ghost_arm(robot, qb, fps)

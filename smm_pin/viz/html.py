@@ -40,17 +40,25 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 import umsgpack
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidParameter
+from ..kinematics.robot import Robot
 from ..manifold import ManifoldSet, atomic_write
-from ..robot import Robot
 
 if TYPE_CHECKING:
     from ..collision import Scene
 from .collision import clearance_colors, clearance_of, collision_model_of, obstacle_objects
+from .commands import (
+    f32,
+    pose_clip,
+    set_object,
+    set_property,
+    set_transform,
+    target_position,
+    translation,
+)
 from .scene import RobotScene, line_segments, sphere
 
 __all__ = [
@@ -61,7 +69,6 @@ __all__ = [
     "write_animation_html",
 ]
 
-_EXT_FLOAT32 = 0x17
 _LOOP_REPEAT = 2201  # THREE.LoopRepeat
 _LOOP_PINGPONG = 2202  # THREE.LoopPingPong
 ROOT = "/meshcat"
@@ -81,72 +88,6 @@ def meshcat_js() -> str:
         raise InvalidParameter("meshcat", None, "the installed meshcat package")
     base = Path(next(iter(spec.submodule_search_locations)))
     return (base / "viewer" / "dist" / "main.min.js").read_text(encoding="utf-8")
-
-
-def _f32(values: ArrayLike) -> umsgpack.Ext:
-    return umsgpack.Ext(_EXT_FLOAT32, np.ascontiguousarray(values, dtype=np.float32).tobytes())
-
-
-def _set_object(path: str, obj: dict) -> dict:
-    return {"type": "set_object", "path": path, "object": obj}
-
-
-def _set_transform(path: str, matrix: NDArray[np.float64]) -> dict:
-    return {
-        "type": "set_transform",
-        "path": path,
-        "matrix": _f32(np.asarray(matrix, dtype=float).T.reshape(-1)),
-    }
-
-
-def _set_property(path: str, prop: str, value: object) -> dict:
-    return {"type": "set_property", "path": path, "property": prop, "value": value}
-
-
-def _quaternions(rotations: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotation matrices (F, 3, 3) → quaternions (F, 4) as x, y, z, w, sign-continuous."""
-    out = np.array([pin.Quaternion(np.asarray(r)).coeffs() for r in rotations])
-    for i in range(1, len(out)):
-        if np.dot(out[i], out[i - 1]) < 0:
-            out[i] = -out[i]
-    return out
-
-
-def _pose_clip(path: str, placements: NDArray[np.float64], times: umsgpack.Ext, fps: float) -> dict:
-    """One node's animation clip: position and quaternion tracks.
-
-    Args:
-        path: the Meshcat node.
-        placements: its placement at each frame, shape (F, 4, 4).
-        times: the frame times, packed by :func:`_f32`.
-        fps: frames per second.
-    """
-    return {
-        "path": path,
-        "clip": {
-            "fps": float(fps),
-            "name": "default",
-            "tracks": [
-                {
-                    "name": ".position",
-                    "type": "vector3",
-                    "times": times,
-                    "values": _f32(placements[:, :3, 3].reshape(-1)),
-                },
-                {
-                    "name": ".quaternion",
-                    "type": "quaternion",
-                    "times": times,
-                    "values": _f32(_quaternions(placements[:, :3, :3]).reshape(-1)),
-                },
-            ],
-        },
-    }
-
-
-def _target_position(task: dict) -> NDArray[np.float64] | None:
-    target = task.get("target") or []
-    return np.asarray(target[:3], dtype=float) if len(target) >= 3 else None
 
 
 def animation_commands(
@@ -192,12 +133,12 @@ def animation_commands(
     placements = scene.placements(frames)
     cmds: list[dict] = []
     for v in scene.visuals:
-        cmds.append(_set_object(f"{ROOT}/robot/{v.name}", v.object))
+        cmds.append(set_object(f"{ROOT}/robot/{v.name}", v.object))
     for k, v in enumerate(scene.visuals):
-        cmds.append(_set_transform(f"{ROOT}/robot/{v.name}", placements[0, k]))
+        cmds.append(set_transform(f"{ROOT}/robot/{v.name}", placements[0, k]))
     for name, obj, pose in obstacle_objects(obstacles) if obstacles is not None else ():
-        cmds.append(_set_object(f"{ROOT}/obstacles/{name}", obj))
-        cmds.append(_set_transform(f"{ROOT}/obstacles/{name}", pose))
+        cmds.append(set_object(f"{ROOT}/obstacles/{name}", obj))
+        cmds.append(set_transform(f"{ROOT}/obstacles/{name}", pose))
 
     joints = scene.joint_positions(frames)
     pts = np.concatenate([placements[:, :, :3, 3].reshape(-1, 3), joints.reshape(-1, 3)])
@@ -209,8 +150,8 @@ def animation_commands(
     extent = float(max(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)), 0.1))
 
     if target is not None:
-        cmds.append(_set_object(f"{ROOT}/target", sphere(0.045 * extent, TARGET_RGBA)))
-        cmds.append(_set_transform(f"{ROOT}/target", _translation(target)))
+        cmds.append(set_object(f"{ROOT}/target", sphere(0.045 * extent, TARGET_RGBA)))
+        cmds.append(set_transform(f"{ROOT}/target", translation(target)))
 
     if ghosts and len(frames) > 1:
         picks = np.unique(np.linspace(0, len(frames) - 1, ghosts, endpoint=not closed).astype(int))
@@ -218,12 +159,12 @@ def animation_commands(
         for g, f in enumerate(picks):
             for v in copies:
                 k = next(i for i, w in enumerate(scene.visuals) if w.index == v.index)
-                cmds.append(_set_object(f"{ROOT}/ghosts/{g}/{v.name}", v.object))
-                cmds.append(_set_transform(f"{ROOT}/ghosts/{g}/{v.name}", placements[f, k]))
+                cmds.append(set_object(f"{ROOT}/ghosts/{g}/{v.name}", v.object))
+                cmds.append(set_transform(f"{ROOT}/ghosts/{g}/{v.name}", placements[f, k]))
             chain = joints[f]
             seg = np.repeat(chain, 2, axis=0)[1:-1]
             cmds.append(
-                _set_object(
+                set_object(
                     f"{ROOT}/ghosts/{g}/skeleton", line_segments(seg, (*GHOST_RGBA[:3], 0.6))
                 )
             )
@@ -237,22 +178,22 @@ def animation_commands(
     az = np.deg2rad(40.0)
     turn = np.eye(4)
     turn[:2, :2] = [[np.cos(az), np.sin(az)], [-np.sin(az), np.cos(az)]]
-    place = turn @ _translation(-centre)
+    place = turn @ translation(-centre)
     for node in (ROOT, "/Grid", "/Axes"):
-        cmds.append(_set_transform(node, place))
-    cmds.append(_set_property("/Grid", "visible", False))  # its far edge reads as a false horizon
+        cmds.append(set_transform(node, place))
+    cmds.append(set_property("/Grid", "visible", False))  # its far edge reads as a false horizon
     radius = float(max(np.max(np.linalg.norm(pts - centre, axis=1)), 0.05))
     el = np.deg2rad(25.0)
     eye = 1.7 * radius * np.array([np.cos(el), np.sin(el), 0.0])
     cmds.append(
-        _set_property("/Cameras/default/rotated/<object>", "position", [float(v) for v in eye])
+        set_property("/Cameras/default/rotated/<object>", "position", [float(v) for v in eye])
     )
 
     if len(frames) > 1:
-        times = _f32(np.arange(len(frames), dtype=float))
+        times = f32(np.arange(len(frames), dtype=float))
         anims = []
         for k, v in enumerate(scene.visuals):
-            anims.append(_pose_clip(f"{ROOT}/robot/{v.name}", placements[:, k], times, fps))
+            anims.append(pose_clip(f"{ROOT}/robot/{v.name}", placements[:, k], times, fps))
         if clearance is not None:
             anims += _clearance_clips(scene, clearance, times, fps)
         cmds.append(
@@ -283,16 +224,10 @@ def _clearance_clips(
         c = materials[0]["color"]
         rgb = np.array([(c >> 16) & 255, (c >> 8) & 255, c & 255]) / 255.0
         track = {"name": ".material.color", "type": "color", "times": times}
-        track["values"] = _f32(clearance_colors(clearance, rgb).reshape(-1))
+        track["values"] = f32(clearance_colors(clearance, rgb).reshape(-1))
         clip = {"fps": float(fps), "name": "default", "tracks": [track]}
         clips.append({"path": f"{ROOT}/robot/{v.name}/<object>", "clip": clip})
     return clips
-
-
-def _translation(p: ArrayLike) -> NDArray[np.float64]:
-    m = np.eye(4)
-    m[:3, 3] = np.asarray(p, dtype=float)
-    return m
 
 
 _PAGE = """<!DOCTYPE html>
@@ -441,7 +376,7 @@ def animation_html(
     """The standalone page animating a self-motion path.
 
     Args:
-        path: a path result (:func:`smm_pin.path.self_motion_path`) or any
+        path: a path result (:func:`smm_pin.motion.path.self_motion_path`) or any
             manifold set whose ``q`` rows are in motion order.
         robot: the robot (loaded from ``path`` when None). Obstacles are drawn and
             the arm coloured by clearance when it has a collision model (then its
@@ -457,7 +392,7 @@ def animation_html(
     explicit = robot is not None and robot.collisions is not None  # the caller's own model
     robot = robot if robot is not None else path.load_robot()
     closed = bool(path.info.get("closed", True))
-    target = _target_position(path.task)
+    target = target_position(path.task)
     model = collision_model_of(path, robot)
     if explicit and path.points:
         clearance = model.distance(path.q)[0]

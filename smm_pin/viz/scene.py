@@ -26,7 +26,7 @@ import umsgpack
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidParameter, MalformedUrdf
-from ..robot import Robot
+from ..kinematics.robot import Robot
 
 __all__ = [
     "RobotScene",

@@ -148,7 +148,7 @@ def make_spec(
 
 @functools.lru_cache(maxsize=8)
 def _robot(key: str):
-    from ..robot import load_robot
+    from ..kinematics.catalog import load_robot
 
     d = json.loads(key)
     robot = load_robot(d["robot"], frame=d["frame"], locked_joints=d["locked_joints"])
@@ -165,7 +165,7 @@ def _load_robot(spec: dict):
 
 
 def _task(robot, spec: dict, point):
-    from ..tasks import make_task
+    from ..kinematics.tasks import make_task
 
     numbers = [float(v) for v in point] + list(spec["orientation"] or [])
     options = {"tool_axis": spec["tool_axis"]} if spec["task"] == "axis" else {}

@@ -82,8 +82,8 @@ def _resolve_method(method: str, robot, task: str, frame: str | None, probe) -> 
         raise InvalidParameter("method", method, f"one of {', '.join(METHODS)}")
     if method not in ("auto", "sweep"):
         return method
-    from ..hybrid import sweep_applies
-    from ..tasks import make_task
+    from ..finder import sweep_applies
+    from ..kinematics.tasks import make_task
 
     applies = sweep_applies(make_task(robot, task, probe, frame))
     if method == "sweep" and not applies:
@@ -194,7 +194,7 @@ def compute_map(
 
     Args:
         robot: robot source (``dh5``, an example-robot-data name, a URDF path) or
-            a :class:`~smm_pin.robot.Robot` (its ``source`` and locked joints are used:
+            a :class:`~smm_pin.kinematics.robot.Robot` (its ``source`` and locked joints are used:
             workers load it again).
         targets: :class:`Targets` (:func:`grid_targets`, :func:`load_targets`) or
             positions (T, 3) [m].
@@ -210,7 +210,7 @@ def compute_map(
         tool_axis: the axis task's tool axis.
         collisions: collision settings (``scene``, ``srdf``, ``self_collision``,
             ``clearance``, as :meth:`~smm_pin.collision.CollisionModel.to_dict`), or None:
-            the robot's own model when a :class:`~smm_pin.robot.Robot` with one is given,
+            the robot's own model when a :class:`~smm_pin.kinematics.robot.Robot` with one is given,
             else no collision checks. With collisions the half-plane shortcut is off (the
             base and the obstacles do not turn with joint 1).
         symmetry: ``auto`` (half-plane when :func:`symmetry_reason` allows),
@@ -232,7 +232,8 @@ def compute_map(
         WorkerSetupError: the cluster's workers cannot import smm_pin.
     """
     from .. import __version__
-    from ..robot import Robot, load_robot
+    from ..kinematics.catalog import load_robot
+    from ..kinematics.robot import Robot
 
     say = log or (lambda line: print(line, file=sys.stderr))
     if not isinstance(targets, Targets):

@@ -98,7 +98,7 @@ def map_html(df, robot=None, *, unreachable: bool = False, point_size: float | N
 
     spec = df.attrs.get("smm_map", {}).get("spec", {})
     if robot is None:
-        from ..robot import load_robot
+        from ..kinematics.catalog import load_robot
 
         if "robot" not in spec:
             raise InvalidParameter("map", "no metadata", "a map read with read_map(MAP_DIR)")

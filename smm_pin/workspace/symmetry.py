@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..robot import Robot
+from ..kinematics.robot import Robot
 
 __all__ = ["HALF_PLANE_TOL", "half_plane", "symmetry_reason"]
 

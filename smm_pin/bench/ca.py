@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..bench import benchmark
+from .runner import benchmark
 
 __all__ = ["PANDA_READY", "PAPER_SECONDS", "PAPER_TARGET", "dh5_task", "panda_axis_task"]
 
@@ -29,16 +29,16 @@ PANDA_READY = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 
 def dh5_task():
     """Position task of dh5 at the paper's target [0.2, 0, 0.3] m."""
-    from ..robot import load_robot
-    from ..tasks import PositionTask
+    from ..kinematics.catalog import load_robot
+    from ..kinematics.tasks import PositionTask
 
     return PositionTask(load_robot("dh5"), PAPER_TARGET)
 
 
 def panda_axis_task():
     """Axis task of the panda: tool-centre point and tool z axis at :data:`PANDA_READY`."""
-    from ..robot import load_robot
-    from ..tasks import AxisTask
+    from ..kinematics.catalog import load_robot
+    from ..kinematics.tasks import AxisTask
 
     robot = load_robot("panda")
     placement = robot.frame_placement(np.array(PANDA_READY))
@@ -59,7 +59,7 @@ def _report(result) -> dict:
 
 
 def _case(make_task, cell: float):
-    from .automaton import cellular_automata
+    from ..ca.automaton import cellular_automata
 
     task = make_task()
 

@@ -7,7 +7,7 @@ point and tool axis, m = 5) does not depend on it. Its manifold is then a
 product: the curve set of joints 1–6 — every solution of one spun pose, the
 last joint running over its whole circle and standing for the spin — times
 the last joint's range. :func:`spins_tool` recognises the case; the sweep
-(:class:`smm_pin.sweep.analytic.SsikPlugin`) then takes the pose task's
+(:class:`smm_pin.sweep.ssik.plugin.SsikPlugin`) then takes the pose task's
 exact axis of ``t`` over the full circle, at spin 0, with the last joint's
 limits not applied to ``t``, and :func:`spin_free_grid` lays each in-limit
 slot at each ``t`` into N columns of last-joint values inside its limits.
@@ -24,10 +24,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .plugin import GridSolutions
+from ..plugin import GridSolutions
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..tasks import Task
+    from ...kinematics.tasks import Task
 
 __all__ = ["SPIN_JOINT_CHECKS", "SPIN_JOINT_TOL", "spin_free_grid", "spins_tool"]
 
@@ -109,7 +109,7 @@ def _drop_failing(btask, q, valid, columns: list[int], tol: float) -> None:
     """Invalidate the points of ``q[:, columns]`` whose task error exceeds ``tol``.
 
     Args:
-        btask: the batched task (:class:`~smm_pin.batch_kinematics.BatchTask`).
+        btask: the batched task (:class:`~smm_pin.kinematics.batch_task.BatchTask`).
         q: shape (R, K, B, n), a block (rows × columns × slots).
         valid: shape (R, K, B), updated in place.
         columns: the columns checked by FK.

@@ -12,7 +12,7 @@ dh5's self-collision pairs too.
 
 from __future__ import annotations
 
-from ..bench import benchmark
+from .runner import benchmark
 
 __all__: list[str] = []
 
@@ -22,8 +22,8 @@ BALL = {"name": "ball", "shape": "sphere", "radius": 0.05, "xyz": [0.0, 0.0, 0.2
 
 
 def _task(**collisions):
-    from ..robot import load_robot
-    from ..tasks import PositionTask
+    from ..kinematics.catalog import load_robot
+    from ..kinematics.tasks import PositionTask
 
     return PositionTask(load_robot("dh5", **collisions), PAPER_TARGET)
 
@@ -36,7 +36,7 @@ def _ball_task(self_collision: bool):
 
 
 def _case(task=None, **options):
-    from . import sweep
+    from ..sweep import sweep
 
     task = task if task is not None else _task()
     sweep(task, **options)  # warm-up: imports, plugin look-up

@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import InvalidParameter, InvalidTarget, NotRedundant
+from ..exceptions import InvalidParameter, InvalidTarget, NotRedundant
 from .robot import Robot
 
 __all__ = [

@@ -39,7 +39,7 @@ configuration is outside the limits glues nothing.
 
 Accuracy: ssik closes FK to ~1e-13 away from folds and to ~1e-7 at a fold
 (a double root). Every point is checked with the batched twin of Pinocchio's
-FK (:class:`~smm_pin.batch_kinematics.BatchTask`); points above
+FK (:class:`~smm_pin.kinematics.batch_task.BatchTask`); points above
 :data:`POLISH_ABOVE` are polished by Newton projection and dropped unless they
 reach :data:`ACCEPT_ERROR`. So every configuration returned satisfies the task
 to ≤ 1e-10 (m / rad).
@@ -59,16 +59,19 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..angles import wrap_to_pi
-from ..exceptions import InvalidParameter
-from .analytic_arms import (
+from ...exceptions import InvalidParameter
+from ...kinematics.angles import wrap_to_pi
+from ..fragments import ALL_COMPONENTS
+from ..grid import limit_fixer
+from ..plugin import GridSolutions, Solutions, SweepPlugin
+from .arms import (
     INSTALL_HINT,
     AnalyticArm,
     analytic_arm,
     missing_extra_hint,
     ssik_available,
 )
-from .analytic_gaps import (
+from .gaps import (
     FOLD_TOL,
     MAX_RIB,
     N_SLOTS,
@@ -76,15 +79,12 @@ from .analytic_gaps import (
     fold_points,
     gap_points,
 )
-from .analytic_limits import pose_axis
-from .analytic_spin import spin_free_grid, spins_tool
-from .driver import _limit_fixer
-from .fragments import ALL_COMPONENTS
-from .plugin import GridSolutions, Solutions, SweepPlugin
+from .limits import pose_axis
+from .spin import spin_free_grid, spins_tool
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..robot import Robot
-    from ..tasks import Task
+    from ...kinematics.robot import Robot
+    from ...kinematics.tasks import Task
 
 __all__ = [
     "ACCEPT_ERROR",
@@ -217,7 +217,7 @@ class _BoundSweep(SweepPlugin):
     n_branches = N_SLOTS
 
     def __init__(self, arm: AnalyticArm, task: Task) -> None:
-        from ..batch_kinematics import batch_task
+        from ...kinematics.batch_task import batch_task
 
         self.arm = arm
         self.task = task
@@ -231,7 +231,7 @@ class _BoundSweep(SweepPlugin):
             task.kind == "axis" and self.joint == task.robot.nq - 1 and spins_tool(task)
         )
         self.free_joints: tuple[int, ...] = (self.joint,) if self.spin_free else ()
-        self.within = _limit_fixer(task.robot, skip=self.free_joints)
+        self.within = limit_fixer(task.robot, skip=self.free_joints)
         self.complete_task_kinds = ("pose", "axis") if self.spin_free else ("pose",)
         self.unresolved_jumps = 0
         self._axes: dict = {}  # (first, last, N) of the uniform grid: its exact t axis
@@ -440,7 +440,7 @@ class _BoundSweep(SweepPlugin):
         the joint's limits) is moved inside them for the projection, which would
         clip it there, and put back after: the task does not depend on it.
         """
-        from ..batch_kinematics import newton_project
+        from ...kinematics.batch_task import newton_project
 
         start = flat[rows].copy()
         free = list(self.free_joints)

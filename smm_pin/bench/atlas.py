@@ -36,8 +36,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..bench import benchmark
 from ..exceptions import InvalidParameter
+from .runner import benchmark
 
 __all__ = [
     "DH5_LARGEST_SEED",
@@ -80,8 +80,8 @@ def panda_axis_task(*, table: bool = False):
     Args:
         table: with collisions: self-collision and the :data:`PANDA_TABLE` box.
     """
-    from ..robot import load_robot
-    from ..tasks import AxisTask
+    from ..kinematics.catalog import load_robot
+    from ..kinematics.tasks import AxisTask
 
     if not isinstance(table, bool):
         raise InvalidParameter("table", table, "True or False")
@@ -97,8 +97,8 @@ def panda_axis_task(*, table: bool = False):
 
 
 def _dh5_task():
-    from ..robot import load_robot
-    from ..tasks import PositionTask
+    from ..kinematics.catalog import load_robot
+    from ..kinematics.tasks import PositionTask
 
     return PositionTask(load_robot("dh5"), PAPER_TARGET)
 
@@ -121,8 +121,8 @@ def _report(result) -> dict:
 
 
 def _case(make_task, all_components: bool, **options):
-    from .build import all_components as run_all
-    from .build import build_atlas
+    from ..atlas.build import all_components as run_all
+    from ..atlas.build import build_atlas
 
     task = make_task()
     if all_components:

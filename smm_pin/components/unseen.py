@@ -26,7 +26,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .exceptions import InvalidParameter
+from ..exceptions import InvalidParameter
 
 __all__ = ["DEFAULT_UNSEEN_BOUND", "completeness_summary", "good_turing_unseen"]
 

@@ -1,7 +1,7 @@
 """``smm bench`` cases of the analytic (ssik) sweep of the Panda, beside CA and hybrid.
 
 The Panda (fingers locked) at the tool pose of its "ready" configuration
-(:data:`smm_pin.atlas.bench.PANDA_READY`):
+(:data:`smm_pin.bench.atlas.PANDA_READY`):
 
 - ``analytic-panda-pose``: pose task, every component, sweep of q7 at
   N = :data:`POSE_N` (its axis holds every fold and limit crossing, refined
@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..bench import benchmark
+from .runner import benchmark
 
 __all__ = ["AXIS_N", "POSE_N", "REFERENCE_SAMPLES", "panda_tasks", "reference_points"]
 
@@ -38,8 +38,8 @@ REFERENCE_SAMPLES = 100_000
 
 def panda_tasks():
     """The Panda's pose and axis tasks at the tool pose of the ready configuration."""
-    from ..atlas.bench import PANDA_READY, panda_axis_task
-    from ..tasks import PoseTask
+    from ..kinematics.tasks import PoseTask
+    from .atlas import PANDA_READY, panda_axis_task
 
     axis = panda_axis_task()
     pose = PoseTask(axis.robot, axis.robot.frame_placement(np.array(PANDA_READY)))
@@ -52,7 +52,7 @@ def reference_points(task, samples: int = REFERENCE_SAMPLES, seed: int = 0) -> n
     Returns:
         Configurations (R, 7) satisfying the task to 1e-10, inside the limits.
     """
-    from .analytic import SsikPlugin
+    from ..sweep.ssik.plugin import SsikPlugin
 
     plugin = SsikPlugin().bind(task)
     rng = np.random.default_rng(seed)
@@ -76,9 +76,9 @@ def _skip():
 
 
 def _sweep_case(kind: str, n: int, refine: bool):
-    from ..neighbors import coverage_distance
-    from . import sweep
-    from .analytic import ssik_available
+    from ..components.neighbors import coverage_distance
+    from ..sweep import sweep
+    from ..sweep.ssik.plugin import ssik_available
 
     if not ssik_available():
         return _skip()
@@ -105,7 +105,7 @@ def _sweep_case(kind: str, n: int, refine: bool):
 
 
 def _other_case(kind: str, method: str):
-    from .analytic import ssik_available
+    from ..sweep.ssik.plugin import ssik_available
 
     if not ssik_available():
         return _skip()

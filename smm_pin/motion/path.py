@@ -3,10 +3,10 @@
 A path follows neighbours on one component of a :class:`~smm_pin.manifold.ManifoldSet`
 — the result's own graph when it stores one (the atlas's chart adjacency, the
 sweep's grid), otherwise a k-nearest-neighbour graph built with
-:class:`~smm_pin.neighbors.WrappedKDTree` — along the shortest route in joint
+:class:`~smm_pin.components.neighbors.WrappedKDTree` — along the shortest route in joint
 space (Dijkstra, wrap-around distances), then densified: every edge is split
 by bisection, each new configuration re-projected onto the manifold with
-:func:`smm_pin.newton.project`, until consecutive configurations are at most
+:func:`smm_pin.kinematics.newton.project`, until consecutive configurations are at most
 ``step`` apart (wrap-around Euclidean distance in joint space [rad]). An edge
 that cannot be densified (a projection fails, leaves the joint limits, or
 lands on another sheet, so that bisection stops shrinking the gaps) is removed
@@ -46,15 +46,15 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix, csr_matrix, diags
 from scipy.sparse.csgraph import dijkstra
 
-from .angles import wrapped_delta
-from .atlas.collide import CollisionGuard
-from .collision.record import record_collisions
-from .exceptions import InvalidParameter, PathNotFound
-from .manifold import ManifoldSet
-from .neighbors import WrappedKDTree
-from .newton import project
-from .tasks import Task
-from .validation import check_int, check_memory
+from ..atlas.collide import CollisionGuard
+from ..collision.record import record_collisions
+from ..components.neighbors import WrappedKDTree
+from ..exceptions import InvalidParameter, PathNotFound
+from ..kinematics.angles import wrapped_delta
+from ..kinematics.newton import project
+from ..kinematics.tasks import Task
+from ..manifold import ManifoldSet
+from ..validation import check_int, check_memory
 
 __all__ = [
     "DEFAULT_STEP",
@@ -223,7 +223,7 @@ def densify(
     """Configurations on the manifold from ``a`` to ``b``, consecutive ones ≤ ``step`` apart.
 
     The segment is bisected: the wrap-around midpoint is projected onto the
-    manifold (:func:`smm_pin.newton.project`) and each half refined until it is
+    manifold (:func:`smm_pin.kinematics.newton.project`) and each half refined until it is
     at most ``step`` long. A half that does not shrink below 3/4 of its parent
     (the projection jumped elsewhere), a projection that fails, a
     configuration outside the joint limits, or one in collision (when the

@@ -3,7 +3,7 @@
 :class:`WrappedKDTree` is a SciPy ``cKDTree`` on the product of circles
 (periodic joints) and lines (bounded joints): periodic coordinates are shifted
 to [0, 2π) and given a box size of 2π, bounded ones an unbounded box, so every
-query measures the same distance as :func:`smm_pin.angles.wrapped_distance`.
+query measures the same distance as :func:`smm_pin.kinematics.angles.wrapped_distance`.
 Every method uses it: atlas chart look-ups, clustering, path graphs, coverage.
 """
 
@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from .angles import TWO_PI
+from ..kinematics.angles import TWO_PI
 
 __all__ = ["WrappedKDTree", "coverage_distance"]
 

@@ -1,7 +1,7 @@
 """Compare self-motion paths of two results of one task: analytic against numeric.
 
 :func:`compare_paths` takes two results of the same task (say a sweep and an
-atlas), computes the path on each with :func:`smm_pin.path.self_motion_path`
+atlas), computes the path on each with :func:`smm_pin.motion.path.self_motion_path`
 — between the same two configurations, or the loop through the same start —
 and measures, per path (:func:`path_figures`): its length in joint space, the
 largest joint step, the largest task error (Pinocchio FK, every frame) and the
@@ -29,12 +29,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .angles import wrapped_delta
-from .exceptions import InvalidParameter, PathNotFound
-from .manifold import ManifoldSet
-from .neighbors import WrappedKDTree, coverage_distance
+from ..components.neighbors import WrappedKDTree, coverage_distance
+from ..exceptions import InvalidParameter, PathNotFound
+from ..kinematics.angles import wrapped_delta
+from ..kinematics.tasks import Task
+from ..manifold import ManifoldSet
 from .path import DEFAULT_STEP, self_motion_path
-from .tasks import Task
 
 __all__ = [
     "COMPARE_METHOD",
@@ -107,7 +107,7 @@ def path_figures(path: ManifoldSet, task: Task) -> dict:
     """Length, largest step, largest task error and time of one path.
 
     Args:
-        path: a path result (:func:`smm_pin.path.self_motion_path`).
+        path: a path result (:func:`smm_pin.motion.path.self_motion_path`).
         task: its task (every frame's error is evaluated again with Pinocchio).
 
     Returns:

@@ -30,10 +30,10 @@ __all__ = [
 
 #: Modules that register benchmark cases when imported.
 CASE_MODULES: tuple[str, ...] = (
-    "smm_pin.sweep.bench",
-    "smm_pin.sweep.analytic_bench",
-    "smm_pin.atlas.bench",
-    "smm_pin.ca.bench",
+    "smm_pin.bench.sweep",
+    "smm_pin.bench.ssik",
+    "smm_pin.bench.atlas",
+    "smm_pin.bench.ca",
 )
 
 Setup = Callable[[], "tuple[Callable[[], object], Callable[[object], dict] | None]"]

@@ -9,7 +9,7 @@ dropped.
 
 Coverage of A by B, per matched pair, is the largest wrap-around distance from
 a point of A's component to the nearest point of B's (a one-sided Hausdorff
-distance, :func:`smm_pin.neighbors.coverage_distance`) [rad].
+distance, :func:`smm_pin.components.neighbors.coverage_distance`) [rad].
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .manifold import ManifoldSet
+from ..manifold import ManifoldSet
 from .neighbors import WrappedKDTree, coverage_distance
 
 __all__ = ["ComponentMatch", "MAX_MATCH_POINTS", "match_components"]

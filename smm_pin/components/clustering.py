@@ -4,10 +4,10 @@ Two ways, both giving labels 0, 1, … ordered by component size (largest
 first; ties by first point), and −1 for noise:
 
 - :class:`TorusDBSCAN`: scikit-learn's DBSCAN (as in the paper) on a sparse
-  radius-neighbour graph built with :class:`~smm_pin.neighbors.WrappedKDTree`,
+  radius-neighbour graph built with :class:`~smm_pin.components.neighbors.WrappedKDTree`,
   so distances wrap on periodic coordinates (a manifold crossing ±π is one
   cluster). Quadratic-ish in density, for up to a few million points.
-- :func:`grid_components` (defined in :mod:`smm_pin.grid_graph`, which does not
+- :func:`grid_components` (defined in :mod:`smm_pin.components.grid_graph`, which does not
   import scikit-learn, re-exported here): the connectivity of the sweep's own grid. Each IK
   branch b over the grid of swept joints is a set of valid cells; its
   face-connected regions ("sheets") are nodes of a small graph. Sheets are
@@ -31,12 +31,12 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from sklearn.base import BaseEstimator, ClusterMixin
 
-from .angles import wrapped_distance
-from .exceptions import InvalidParameter
+from ..exceptions import InvalidParameter
+from ..kinematics.angles import wrapped_distance
+from ..validation import check_memory
 from .grid_graph import GridComponents, grid_components
 from .labels import check_min_points, relabel
 from .neighbors import WrappedKDTree
-from .validation import check_memory
 
 __all__ = ["GridComponents", "SKLEARN_MAX_PAIRS", "TorusDBSCAN", "grid_components", "relabel"]
 
@@ -70,7 +70,7 @@ def _check_pair_memory(tree: WrappedKDTree, mapped: np.ndarray, eps: float, algo
 class TorusDBSCAN(ClusterMixin, BaseEstimator):
     """DBSCAN with wrap-around distances on periodic coordinates.
 
-    Neighbourhoods come from :class:`~smm_pin.neighbors.WrappedKDTree`. Two
+    Neighbourhoods come from :class:`~smm_pin.components.neighbors.WrappedKDTree`. Two
     exact implementations of the same definition (core points have at least
     ``min_samples`` points, themselves included, within ``eps``; clusters are
     the core points connected by steps ≤ ``eps``, plus the border points within

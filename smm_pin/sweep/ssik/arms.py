@@ -17,10 +17,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .plugin import MATCH_TOL
+from ..plugin import MATCH_TOL
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..robot import Robot
+    from ...kinematics.robot import Robot
 
 __all__ = [
     "AnalyticArm",

@@ -33,8 +33,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ..angles import wrap_to_pi
-from .analytic_gaps import eval_slots
+from ...kinematics.angles import wrap_to_pi
+from .gaps import eval_slots
 
 __all__ = [
     "LIMIT_BISECTIONS",

@@ -1,6 +1,6 @@
 """Gaps of the analytic (ssik) sweep: branch ends between grid values, and links through limits.
 
-Helpers of :class:`smm_pin.sweep.analytic.SsikPlugin`'s per-task plugin (passed
+Helpers of :class:`smm_pin.sweep.ssik.plugin.SsikPlugin`'s per-task plugin (passed
 as ``plugin``):
 
 - :func:`gap_points` (``refine=True``, pose task): points that close the gaps
@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ..angles import wrap_to_pi
+from ...kinematics.angles import wrap_to_pi
 
 __all__ = [
     "BISECTIONS",

@@ -9,7 +9,7 @@ joined, and (iii) at junctions the plugin names (dh5: a' = 0). Linear in the
 number of cells, usable at N = 6000. No scikit-learn here, so a sweep with
 grid clustering never imports it.
 
-Labels follow :mod:`smm_pin.labels` (size order, noise rule).
+Labels follow :mod:`smm_pin.components.labels` (size order, noise rule).
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import InvalidParameter
-from .labeling import SMALL_GRID_CELLS, graph_components, label_grid, unique_rows, unique_values
+from ..exceptions import InvalidParameter
 from .labels import check_min_points, order_by_size
+from .union_find import SMALL_GRID_CELLS, graph_components, label_grid, unique_rows, unique_values
 
 __all__ = ["GridComponents", "grid_components"]
 
@@ -104,7 +104,7 @@ def _cells_near(
 
 
 def _scipy_label(mask: NDArray[np.bool_]) -> tuple[NDArray[np.int32], int]:
-    """:func:`~smm_pin.labeling.label_grid` by ``scipy.ndimage`` (faster on large grids)."""
+    """:func:`~smm_pin.components.union_find.label_grid` by ``scipy.ndimage`` (faster, large)."""
     from scipy import ndimage
 
     lab = np.zeros(mask.shape, dtype=np.int32)

@@ -18,7 +18,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterator, Sequence
 
-from .exceptions import MalformedUrdf
+from ..exceptions import MalformedUrdf
 
 __all__ = ["captured_stderr", "rewrite_urdf"]
 

@@ -1,11 +1,11 @@
 """Connected components in NumPy alone: face-connected regions of a grid, components of a graph.
 
-The sweep's grid clustering (:mod:`smm_pin.grid_graph`) needs two things:
+The sweep's grid clustering (:mod:`smm_pin.components.grid_graph`) needs two things:
 the face-connected regions of a boolean grid (``scipy.ndimage.label`` with the
 cross-shaped structure) and the components of a small graph
 (``scipy.sparse.csgraph.connected_components``). Importing those SciPy modules
 costs about 0.3 s of CPU, longer than the paper's case computes (≈ 10 ms), so
-for grids up to :data:`SMALL_GRID_CELLS` cells :mod:`smm_pin.grid_graph` uses
+for grids up to :data:`SMALL_GRID_CELLS` cells :mod:`smm_pin.components.grid_graph` uses
 the functions here instead, and the same labels come out (tested against SciPy).
 
 Method: runs of true cells along the last axis are the first regions; runs

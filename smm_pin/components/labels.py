@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import InvalidParameter
+from ..exceptions import InvalidParameter
 
 __all__ = ["check_min_points", "order_by_size", "relabel"]
 
