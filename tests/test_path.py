@@ -9,7 +9,8 @@ from test_viz_data import dh5_set, panda_curve
 from smm_pin.components.neighbors import WrappedKDTree
 from smm_pin.exceptions import InvalidParameter, PathNotFound
 from smm_pin.manifold import ManifoldSet
-from smm_pin.motion.path import DEFAULT_STEP, PathGraph, densify, self_motion_path
+from smm_pin.motion.graph import PathGraph, densify
+from smm_pin.motion.path import DEFAULT_STEP, self_motion_path
 
 from helpers import assert_finite
 
