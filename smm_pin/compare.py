@@ -51,7 +51,7 @@ PAPER_TABLE2: dict[str, tuple[float, float | None]] = {
 
 #: The paper's target (Table 2) [m].
 PAPER_TARGET = (0.2, 0.0, 0.3)
-#: The completeness fields (DESIGN.md) copied from each result's ``info`` into its row.
+#: The completeness fields (docs/formats.md) copied from each result's ``info`` into its row.
 COMPLETENESS_FIELDS = (
     "complete",
     "component_hits",

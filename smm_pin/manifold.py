@@ -193,7 +193,7 @@ class ManifoldSet:
         return list(self.task.get("target", []))
 
     def summary(self) -> dict:
-        """The JSON summary of DESIGN.md: method, robot, target, counts, timing, residual."""
+        """The JSON summary (docs/formats.md): method, robot, target, counts, timing, residual."""
         return {
             "method": self.method,
             "robot": self.robot,

@@ -2,7 +2,7 @@
 
 On the paper's target and two others (one with two manifolds, one with one;
 targets whose manifolds are well apart — (0.5, 0, 0.2) has two that come
-within 0.03 rad, below the CA and atlas resolutions, see the README),
+within 0.03 rad, below the CA and atlas resolutions, see docs/limits.md),
 the sweep (N = 300), the cellular automaton, the atlas seeded by random starts
 only, and the hybrid must report the same number of components, matched one to
 one, with stated coverage tolerances (wrap-around distances, rad):

@@ -242,6 +242,16 @@ def test_nothing_points_outside_the_repository():
             assert (ROOT / path).resolve().is_relative_to(ROOT) and (ROOT / path).is_file()
 
 
+def test_docstrings_point_inside_the_repository():
+    """The API reference renders the docstrings: they must not send readers away either."""
+    offenders = [
+        p.relative_to(ROOT).as_posix()
+        for p in PACKAGE.rglob("*.py")
+        if "DESIGN.md" in (text := p.read_text(encoding="utf-8")) or "../shared" in text
+    ]
+    assert not offenders, f"modules that refer to files outside the repository: {offenders}"
+
+
 def test_readme_names_the_docs_build_command():
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     assert "mkdocs build --strict" in text

@@ -1,7 +1,7 @@
 """Continuation on any URDF robot: atlases of charts (r ≥ 2) and traced curves (r = 1).
 
 Henderson's multiple-parameter continuation as interpreted by Jaillet & Porta
-(paper §4, with the typos corrected in DESIGN.md), built on Pinocchio through
+(paper §4, with its typos corrected: docs/methods/atlas.md), built on Pinocchio through
 :mod:`smm_pin.kinematics.tasks` and :func:`smm_pin.kinematics.newton.project`.
 
 Entry points:

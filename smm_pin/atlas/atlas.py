@@ -104,7 +104,7 @@ def check_parameters(
         raise InvalidParameter("max_charts", max_charts, "an integer ≥ 1")
     if max_charts < 1:
         raise InvalidParameter("max_charts", max_charts, "an integer ≥ 1")
-    # Ranges that keep the method meaningful (README "Limits and budgets"):
+    # Ranges that keep the method meaningful (docs/limits.md, "Budgets"):
     # σ ≤ π/2: neighbours are searched within 2σ; at 2σ ≥ π (half a turn) every chart
     # neighbours every other across the wrap and the domains stop describing the manifold.
     if sigma > math.pi / 2:

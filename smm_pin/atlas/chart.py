@@ -182,7 +182,7 @@ def principal_cosine(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
     """Cosine of the largest principal angle between span(a) and span(b), both (n, r).
 
     The smallest singular value of aᵀb (condition C2 of the paper, as corrected
-    in DESIGN.md); closed forms for r ≤ 2.
+    in docs/methods/atlas.md); closed forms for r ≤ 2.
     """
     m = a.T @ b
     r = m.shape[0]

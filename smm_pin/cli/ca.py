@@ -2,7 +2,7 @@
 
 The grid search of Wu, Zhao & Xie (2023): every self-motion manifold inside the
 joint box, on any URDF robot, one representative per occupied cell. The
-summary (DESIGN.md) adds ``cells``, ``cells_visited``, ``cells_occupied``,
+summary (docs/formats.md) adds ``cells``, ``cells_visited``, ``cells_occupied``,
 ``cells_per_second``, the grid and the seeding figures, and the completeness
 fields: ``complete``, ``component_hits``, ``samples``, ``unseen_mass``,
 ``unseen_bound``, ``seed_rounds``, ``component_singular``, ``component_rank``,

@@ -1,7 +1,8 @@
 """``smm sweep [ROBOT] --target X Y Z [--n N] [--cluster grid|dbscan|none] [--refine]``.
 
 The analytic sweep (paper §3) for a robot with a closed-form plugin. Output as
-DESIGN.md: the summary (``--json``: one object on stdout) and ``--out F.npz``.
+every method's (docs/formats.md): the summary (``--json``: one object on stdout)
+and ``--out F.npz``.
 An unreachable target is not an error: zero points, exit 0, and the reason in
 ``empty_reason``. A target on the base axis, or a robot no plugin models, is
 bad input (exit 2, one line). ROBOT defaults to dh5; ``--robot NAME`` is the

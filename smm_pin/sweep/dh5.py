@@ -1,6 +1,6 @@
 """Closed-form IK of the paper's 5-DOF arm (``dh5``) for the sweep: q4, q5 swept.
 
-With the corrected equations of DESIGN.md (paper §2): for given (q4, q5),
+With the paper's equations, typos corrected (paper §2; docs/methods/sweep.md): for given (q4, q5),
 
     a' = 1 + cos q4 + cos(q4+q5),   b' = sin q4 + sin(q4+q5)
     A  = ±√(16(x²+y²) − b'²)                  (eq. 10, the 4 inside the root)

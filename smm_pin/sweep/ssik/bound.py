@@ -409,7 +409,7 @@ class BoundSweep(SweepPlugin):
             cut = self._cut_limit_crossings(
                 q.reshape(*shape, N_SLOTS, 7), valid.reshape(*shape, N_SLOTS), axes
             )
-            valid &= ~cut.reshape(-1, N_SLOTS)  # both cells dropped (see the README)
+            valid &= ~cut.reshape(-1, N_SLOTS)  # both cells dropped (docs/methods/sweep.md, bounds)
         cells = np.flatnonzero(valid.any(axis=1))
         return GridSolutions(shape, np.zeros((0, q.shape[0]), bool), cells, q[cells], valid[cells])
 
