@@ -43,6 +43,7 @@ nav:
       - Workspace maps: maps.md
       - Self-motion paths: paths.md
       - Tool-path planning: plan.md
+      - "smm plan: inputs and outputs": plan-cli.md
       - Topology of a component: topology.md
       - Command line: cli.md
       - File formats: formats.md

@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import ast
 import contextlib
 import importlib
 import io
@@ -131,6 +132,75 @@ def test_architecture_lists_every_top_level_module_and_no_other():
         f"docs/architecture.md '## Top-level modules' does not match smm_pin/*.py: "
         f"add {missing}, remove {extra}"
     )
+
+
+def _floors() -> dict[str, int]:
+    """Folder (``x/``, ``x/y/``) or top-level module (``x.py``) → its floor on the page."""
+    page = (DOCS / "architecture.md").read_text(encoding="utf-8")
+    items = re.findall(
+        r"^(\d+)\. (.*?)(?=^\d+\. |^\S|\Z)", _section(page, "The floors, lowest first"), re.M | re.S
+    )
+    floors: dict[str, int] = {}
+    for number, text in items:
+        for name in re.findall(r"`([\w/]+/|\w+\.py)`", text):
+            if (PACKAGE / name).exists():
+                floors.setdefault(name, int(number))
+    return floors
+
+
+def _unit(module: str, floors: dict[str, int]) -> str | None:
+    """The floor unit of a dotted module name (its longest listed folder, or its file)."""
+    parts = module.split(".")[1:]
+    for i in range(len(parts), 0, -1):
+        folder = "/".join(parts[:i]) + "/"
+        if folder in floors:
+            return folder
+    name = parts[0] + ".py" if parts else "__init__.py"
+    return name if name in floors else None
+
+
+def _import_time_imports(path: Path) -> list[str]:
+    """smm_pin modules that ``path`` imports at import time (module level, not TYPE_CHECKING)."""
+    module = ".".join(path.relative_to(ROOT).with_suffix("").parts)
+    package = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
+    package = package.removesuffix(".__init__")
+    found = []
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:  # module level only
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+            found.append(".".join(base + ([node.module] if node.module else [])))
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("smm_pin"):
+            found.append(node.module)
+        elif isinstance(node, ast.Import):
+            found += [a.name for a in node.names if a.name.startswith("smm_pin")]
+    return found
+
+
+def test_architecture_floors_are_the_import_order():
+    """At import time a module imports only from its own floor or the floors below."""
+    floors = _floors()
+    placed = set(floors)
+    expected = (_package_folders() - {"robots/"}) | {
+        p.name for p in PACKAGE.glob("*.py") if p.name not in ("__init__.py", "__main__.py")
+    }
+    # nested folders may sit on their parent's floor
+    unplaced = sorted(
+        name for name in expected - placed if not any(name.startswith(f) for f in placed)
+    )
+    assert not unplaced, f"docs/architecture.md: no floor for {unplaced}"
+    upward = []
+    for path in PACKAGE.rglob("*.py"):
+        if path.name == "__main__.py" or path == PACKAGE / "__init__.py":
+            continue
+        here = _unit(".".join(path.relative_to(ROOT).with_suffix("").parts), floors)
+        for target in _import_time_imports(path):
+            there = _unit(target, floors)
+            if here and there and floors[there] > floors[here]:
+                upward.append(
+                    f"{path.relative_to(PACKAGE)} (floor {floors[here]}) imports "
+                    f"{target} (floor {floors[there]})"
+                )
+    assert not upward, "imports against the floors of docs/architecture.md:\n" + "\n".join(upward)
 
 
 # -- every Python example the docs show runs ----------------------------------------------
