@@ -13,6 +13,7 @@ theme:
   font: false # no web fonts: the site loads nothing from outside the repository's build
   features:
     - navigation.sections
+    - navigation.indexes
     - navigation.top
     - content.code.copy
   palette:
