@@ -16,7 +16,8 @@ the ball, a candidate r = α σ v/‖v‖ is mapped to q_i = φ_c(r) and accepte
 
 otherwise α ← β α (for a limit violation, at once to the fraction of the
 step that stays inside, and then only down to the limit floor
-:data:`LIMIT_ALPHA_MIN` = 0.1) until α < α_min (the step floor, default 0.01), where
+:data:`~smm_pin.atlas.parameters.LIMIT_ALPHA_MIN` = 0.1) until α < α_min (the step
+floor, default 0.01), where
 the chart's domain is cut by the half-space v̂·x ≤ α σ: the chart meets a
 boundary and stops there. A colliding q_i is handled as a limit violation:
 the collision boundary is located by bisection along the step (to
@@ -44,7 +45,6 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ..exceptions import InvalidParameter
 from ..kinematics.angles import wrap_to_pi, wrapped_delta
 from ..kinematics.newton import project
 from ..kinematics.tasks import Task
@@ -59,68 +59,13 @@ from .chart import (
 )
 from .collide import COLLISION_RESOLUTION, CollisionGuard, step_boundary
 from .cuts import DEFAULT_ALPHA_MIN, CutLog
+from .parameters import COUNTERS, LIMIT_ALPHA_MIN, TIMERS, check_parameters
 from .polytope import ChartDomain, Polygon, make_domain
 
-__all__ = ["AtlasBuilder", "LIMIT_ALPHA_MIN", "check_parameters", "limit_fraction"]
+__all__ = ["AtlasBuilder", "limit_fraction"]
 
-#: Step floor of a direction that has met a joint limit (the floor before issue 10):
-#: the chart is cut at the limit's linear estimate instead of stepping ever closer to
-#: it (the part of the ball between the centre and the limit is < 0.1 σ deep).
-LIMIT_ALPHA_MIN = 0.1
 #: Newton step budget of φ_c (as :func:`~smm_pin.atlas.chart.chart_point`).
 _CHART_MAX_ITER = 20
-
-
-#: Events counted by the builders (reported in ``info``).
-COUNTERS = (
-    "projections",
-    "newton_failures",
-    "c1_failures",
-    "c2_failures",
-    "limit_failures",
-    "collision_failures",
-    "seed_collisions",
-    "singular",
-    "boundary_cuts",
-)
-#: Stages timed by the builders [s] (reported in ``info`` as ``seconds_<stage>``).
-TIMERS = ("projection", "tangent", "search", "clipping")
-
-
-def check_parameters(
-    *, sigma: float, epsilon: float, theta: float, beta: float, alpha_min: float, max_charts: int
-) -> None:
-    """Validate the continuation parameters; raises :class:`InvalidParameter`."""
-    for name, v in (("sigma", sigma), ("epsilon", epsilon)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise InvalidParameter(name, v, "a finite number > 0 [rad]")
-    if not (isinstance(theta, (int, float)) and 0 < theta < math.pi / 2):
-        raise InvalidParameter("theta", theta, "an angle in (0, π/2) [rad]")
-    if not (isinstance(beta, (int, float)) and 0 < beta < 1):
-        raise InvalidParameter("beta", beta, "a factor in (0, 1)")
-    if not (isinstance(alpha_min, (int, float)) and 0 < alpha_min < 1):
-        raise InvalidParameter("alpha_min", alpha_min, "a factor in (0, 1)")
-    if isinstance(max_charts, bool) or not isinstance(max_charts, (int, np.integer)):
-        raise InvalidParameter("max_charts", max_charts, "an integer ≥ 1")
-    if max_charts < 1:
-        raise InvalidParameter("max_charts", max_charts, "an integer ≥ 1")
-    # Ranges that keep the method meaningful (README "Limits and budgets"):
-    # σ ≤ π/2: neighbours are searched within 2σ; at 2σ ≥ π (half a turn) every chart
-    # neighbours every other across the wrap and the domains stop describing the manifold.
-    if sigma > math.pi / 2:
-        raise InvalidParameter("sigma", sigma, "a chart radius in (0, π/2] [rad]")
-    # ε ≤ σ: C1 accepts a projected point within ε of the tangent step of length σ; with
-    # ε > σ it accepts points behind the chart centre, and the step no longer advances.
-    if epsilon > sigma:
-        raise InvalidParameter("epsilon", epsilon, f"a C1 tolerance in (0, σ = {sigma:g}] [rad]")
-    # θ above the tangent turn C1 allows over the smallest step: C1 accepts curvature up
-    # to κ = 2ε/σ², which turns the tangent by κ·α_min·σ = 2·α_min·ε/σ over a step of
-    # α_min·σ; a smaller θ rejects steps C1 accepts at every length and the atlas stalls.
-    theta_min = 2.0 * alpha_min * epsilon / sigma
-    if theta <= theta_min:
-        raise InvalidParameter(
-            "theta", theta, f"an angle in ({theta_min:.3g}, π/2) [rad] (> 2·α_min·ε/σ)"
-        )
 
 
 def limit_fraction(

@@ -29,11 +29,12 @@ from numpy.typing import ArrayLike, NDArray
 from ..kinematics.angles import wrapped_delta
 from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
-from .atlas import COUNTERS, TIMERS, check_parameters, limit_fraction
+from .atlas import limit_fraction
 from .chart import MemoTask, chart_point, tangent_space
 from .collide import COLLISION_RESOLUTION, CollisionGuard, step_boundary
 from .cuts import DEFAULT_ALPHA_MIN, CutLog
 from .index import ChartIndex
+from .parameters import COUNTERS, TIMERS, check_parameters
 
 __all__ = ["CurveBuilder"]
 

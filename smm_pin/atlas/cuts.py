@@ -7,7 +7,7 @@ a chart. A cut has one of four causes:
 
 - ``limit``: a step left the joint box (condition C3): the step shrinks at
   once to the fraction that stays inside, and on down to the limit floor
-  (:data:`smm_pin.atlas.atlas.LIMIT_ALPHA_MIN` = 0.1, the old α_min; the
+  (:data:`smm_pin.atlas.parameters.LIMIT_ALPHA_MIN` = 0.1, the old α_min; the
   :class:`~smm_pin.atlas.atlas.AtlasBuilder` only), then the chart is cut at
   the limit's linear estimate;
 - ``singular``: a step landed where the task Jacobian lost rank;
