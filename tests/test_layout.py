@@ -145,4 +145,4 @@ def test_modules_are_near_the_size_guide():
         str(path.relative_to(PACKAGE)): len(path.read_text(encoding="utf-8").splitlines())
         for path, _ in _modules().values()
     }
-    assert {p: n for p, n in sizes.items() if n > 560} == {}
+    assert {p: n for p, n in sizes.items() if n > 520} == {}
