@@ -134,6 +134,26 @@ def test_architecture_lists_every_top_level_module_and_no_other():
     )
 
 
+def test_architecture_move_table_names_files_that_exist():
+    """Where the modules moved: every new path exists, a module moved whole is gone."""
+    page = (DOCS / "architecture.md").read_text(encoding="utf-8")
+    rows = re.findall(
+        r"^\| (.+?) \| (.+?) \|$", _section(page, "Where the modules moved (issue 21)"), re.M
+    )
+    rows = [(before, now) for before, now in rows if before not in ("before", "---")]
+    assert len(rows) >= 20
+    path = re.compile(r"`(smm_pin/[\w/]+\.py)`")
+    for before, now in rows:
+        new = path.findall(now)
+        assert new and all((ROOT / p).is_file() for p in new), now
+        old = path.findall(before)
+        assert len(old) == 1, before
+        if before == f"`{old[0]}`":  # the whole module moved: the old file is gone
+            assert not (ROOT / old[0]).exists(), f"{old[0]} still exists"
+        else:  # a part moved out of a module that stays
+            assert (ROOT / old[0]).is_file(), f"{old[0]} does not exist"
+
+
 def _floors() -> dict[str, int]:
     """Folder (``x/``, ``x/y/``) or top-level module (``x.py``) → its floor on the page."""
     page = (DOCS / "architecture.md").read_text(encoding="utf-8")
