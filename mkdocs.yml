@@ -7,6 +7,11 @@ site_description: Self-motion manifolds of redundant robots, on any URDF robot t
 docs_dir: docs
 site_dir: site
 strict: true
+# docs/hooks/ holds build code, not pages.
+exclude_docs: |
+  hooks/
+hooks:
+  - docs/hooks/sphinx_roles.py
 
 theme:
   name: material
