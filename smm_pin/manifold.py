@@ -17,104 +17,20 @@ File format (``.npz``, loads with ``numpy.load(allow_pickle=False)``):
 from __future__ import annotations
 
 import json
-import os
-import signal
-import tempfile
-import threading
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .components.union_find import unique_values
-from .exceptions import InvalidParameter, OutputFileError, ResultFileError, SmmError
+from .exceptions import InvalidParameter, ResultFileError, SmmError
+from .files import atomic_write, check_output_path  # re-exported (their former home)
 
 __all__ = ["ManifoldSet", "atomic_write", "check_output_path"]
 
 _RESERVED = ("q", "component", "meta")
-
-
-def check_output_path(path: str | Path) -> Path:
-    """Refuse, before any work, an output path that cannot be written.
-
-    Args:
-        path: the file to be written.
-
-    Returns:
-        The path.
-
-    Raises:
-        OutputFileError: ``path`` is a folder, its folder does not exist or is not writable.
-    """
-    path = Path(path)
-    if path.is_dir():
-        raise OutputFileError(str(path), "it is a folder; give a file name")
-    parent = path.resolve().parent
-    if not parent.is_dir():
-        raise OutputFileError(str(path), f"folder {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputFileError(str(path), f"folder {str(parent)!r} is not writable")
-    return path
-
-
-class _Terminated(SystemExit):
-    """SIGTERM arrived while a file was being written (exit status 128 + 15)."""
-
-
-def _on_sigterm(signum: int, frame: object) -> None:
-    raise _Terminated(128 + signal.SIGTERM)
-
-
-def atomic_write(path: str | Path, write: Any) -> Path:
-    """Write a file atomically: ``write(tmp_path)`` then rename over ``path``.
-
-    The temporary file is removed on any failure, on Ctrl-C and on SIGTERM
-    (while writing, in the main thread, SIGTERM's default action is replaced by
-    an exception that unwinds through the cleanup; the process then exits with
-    status 143 as it would have).
-
-    Args:
-        path: destination.
-        write: a callable that writes the whole file to the path it is given.
-
-    Returns:
-        The destination path, with the usual permissions (0666 less the umask;
-        ``mkstemp`` would leave 0600). On failure the destination is left untouched.
-
-    Raises:
-        OutputFileError: the path cannot be written (a folder, no such folder,
-            read-only, disk full, …).
-    """
-    path = check_output_path(path)
-    parent = path.resolve().parent
-    guard = (
-        threading.current_thread() is threading.main_thread()
-        and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
-    )
-    if guard:
-        signal.signal(signal.SIGTERM, _on_sigterm)
-    tmp = None
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
-        os.close(fd)
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException as err:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
-        if isinstance(err, OSError) and not isinstance(err, SmmError):
-            raise OutputFileError(str(path), err.strerror or str(err)) from err
-        raise
-    finally:
-        if guard:
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    return path
 
 
 @dataclass

@@ -45,7 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ghosts", type=int, default=0, help="translucent poses along the path (0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_collision_args(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, file_outputs=("html",))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from typing import TYPE_CHECKING, Any
 
@@ -24,9 +25,11 @@ __all__ = [
     "add_robot_args",
     "add_task_args",
     "build_task",
+    "check_outputs",
     "collision_settings",
     "emit",
     "finish",
+    "input_files",
     "load_robot_from_args",
     "nonnegative_float",
     "nonnegative_int",
@@ -171,6 +174,66 @@ def add_output_args(parser: argparse.ArgumentParser) -> None:
     """``--out`` and ``--json``."""
     parser.add_argument("--out", default=None, metavar="F.npz", help="write the result file")
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    parser.set_defaults(file_outputs=("out",))
+
+
+#: Namespace entries that are never paths a command reads.
+_NOT_INPUTS = frozenset({"command", "func", "notes", "file_outputs"})
+#: Files of a folder given as input that the command reads (a map folder's chunks and spec).
+_MAP_FILE_SUFFIXES = (".parquet", ".json")
+
+
+def input_files(args: argparse.Namespace) -> list[str]:
+    """Every file the command line names that is not one of its outputs: its inputs.
+
+    Outputs are the options listed in ``args.file_outputs`` (set by each subcommand's
+    parser). An option value or positional argument that names an existing regular file
+    counts (the robot's URDF, ``--scene``, ``--srdf``, result files, …); a folder counts
+    with the map files directly inside it (``*.parquet`` chunks and ``*.json`` specs of a
+    map folder ``smm plot`` reads; a figure written there earlier may be replaced).
+    :func:`smm_pin.files.atomic_write` refuses to write over any of them.
+    """
+    skip = _NOT_INPUTS | set(getattr(args, "file_outputs", ()))
+    found: list[str] = []
+    for key, value in vars(args).items():
+        if key in skip:
+            continue
+        values = value if isinstance(value, list | tuple) else [value]
+        for v in values:
+            if not isinstance(v, str) or not v:
+                continue
+            if os.path.isfile(v):
+                found.append(v)
+            elif os.path.isdir(v):
+                with os.scandir(v) as entries:
+                    found += [
+                        e.path
+                        for e in entries
+                        if e.is_file() and e.name.endswith(_MAP_FILE_SUFFIXES)
+                    ]
+    return found
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse, before any work, output files :func:`~smm_pin.files.atomic_write` would refuse.
+
+    The outputs are the options named in ``args.file_outputs``; the inputs are
+    :func:`input_files`. Called by :func:`smm_pin.cli.main.main` for every command.
+
+    Raises:
+        OutputFileError: a folder, device, FIFO, socket, one of the inputs, or a path
+            whose folder is missing or read-only.
+    """
+    from ..files import check_output_path
+
+    names = getattr(args, "file_outputs", ())
+    given = [getattr(args, n, None) for n in names]
+    if not any(given):
+        return
+    inputs = input_files(args)
+    for value in given:
+        if value:
+            check_output_path(value, inputs=inputs)
 
 
 def robot_name(args: argparse.Namespace) -> str:
@@ -277,6 +340,7 @@ def finish(result: ManifoldSet, args: argparse.Namespace, lines: list[str] | Non
     """Save ``result`` when ``--out`` is given, then print its summary. Returns 0."""
     summary = result.summary()
     if getattr(args, "out", None):
+        check_outputs(args)  # the inputs, again, just before the write
         result.save(args.out)
         summary["out"] = str(args.out)
     if lines is None:

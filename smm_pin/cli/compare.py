@@ -22,6 +22,7 @@ from .common import (
     add_task_args,
     build_task,
     emit,
+    input_files,
     load_robot_from_args,
     positive_float,
     positive_int,
@@ -39,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_compare_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--report", default=None, metavar="OUT.md", help="write a Markdown report")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, file_outputs=("report",))
 
 
 def add_compare_args(p: argparse.ArgumentParser) -> None:
@@ -98,14 +99,16 @@ def run_comparison(args: argparse.Namespace) -> tuple[Comparison, str]:
 def run(args: argparse.Namespace) -> int:
     """Run the comparison; exit 1 when the methods disagree."""
     from ..bench.runner import machine
-    from ..manifold import atomic_write, check_output_path
+    from ..files import atomic_write
 
-    if args.report:  # refuse a report path that cannot be written before computing
-        check_output_path(args.report)
     comparison, title = run_comparison(args)
     text = report_markdown(comparison, title)
     if args.report:
-        atomic_write(args.report, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+
+        def write(tmp: str) -> None:
+            Path(tmp).write_text(text, encoding="utf-8")
+
+        atomic_write(args.report, write, inputs=input_files(args))
     summary = {"title": title, "machine": machine(), **comparison.to_dict()}
     if args.report:
         summary["report"] = args.report

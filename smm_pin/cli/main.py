@@ -22,6 +22,7 @@ import sys
 from collections.abc import Sequence
 
 from ..exceptions import SmmError
+from .common import check_outputs
 
 __all__ = ["COMMANDS", "NEGATIVE_NUMBER", "OneLineParser", "build_parser", "main"]
 
@@ -90,6 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.notes = []  # deprecation notes, printed after a successful run
     try:
+        check_outputs(args)  # refuse a device, FIFO, folder or input as output before any work
         code = int(args.func(args) or 0)
         for note in args.notes:
             sys.stderr.write(note + "\n")

@@ -53,7 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_collision_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, file_outputs=("out",))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -20,8 +20,9 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import InvalidParameter
+from ..files import atomic_write
 from ..kinematics.robot import Robot
-from ..manifold import ManifoldSet, atomic_write
+from ..manifold import ManifoldSet
 from .commands import f32, pose_clip, set_object, set_transform, target_position
 from .html import ROOT, animation_commands, standalone_html
 from .scene import RobotScene

@@ -44,8 +44,9 @@ import umsgpack
 from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidParameter
+from ..files import atomic_write
 from ..kinematics.robot import Robot
-from ..manifold import ManifoldSet, atomic_write
+from ..manifold import ManifoldSet
 
 if TYPE_CHECKING:
     from ..collision import Scene

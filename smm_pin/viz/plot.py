@@ -23,7 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InvalidParameter, SmmError
-from ..manifold import ManifoldSet, atomic_write, check_output_path
+from ..files import atomic_write, check_output_path
+from ..manifold import ManifoldSet
 
 __all__ = [
     "COLOR_CHOICES",

@@ -17,7 +17,7 @@ import numpy as np
 import umsgpack
 
 from ..exceptions import InvalidParameter
-from ..manifold import atomic_write
+from ..files import atomic_write
 
 __all__ = ["map_colours", "map_html", "write_map_html"]
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import InvalidParameter
-from ..manifold import atomic_write
+from ..files import atomic_write
 
 __all__ = ["AXES", "map_sizes", "plot_map"]
 

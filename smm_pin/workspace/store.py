@@ -8,7 +8,7 @@ Layout of a map directory::
       part-000001.parquet  …
 
 Every file is written to a hidden temporary name and renamed into place
-(:func:`smm_pin.manifold.atomic_write`), so a chunk is either whole or absent:
+(:func:`smm_pin.files.atomic_write`), so a chunk is either whole or absent:
 an interrupted run (Ctrl-C, a killed worker or driver) leaves only whole
 chunks, and the temporaries (names starting with ``.``) are ignored by
 readers — pyarrow and pandas skip ``.`` and ``_`` files when they read the
@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import InvalidParameter, ResultFileError
-from ..manifold import atomic_write
+from ..files import atomic_write
 
 __all__ = ["COLUMNS", "MapStore", "read_map", "read_map_meta"]
 
