@@ -28,8 +28,18 @@ def test_panda_fingers_locked(panda):
 
 
 def test_lock_nothing_keeps_fingers():
-    robot = load_robot("panda", locked_joints=[])
-    assert robot.nq == 9
+    # the z1's gripper joint does not move its tool frame: unlocked, it is named, not
+    # silently counted as one more free direction of every manifold
+    with pytest.raises(
+        smm_pin.InvalidParameter, match=r"do not move 'gripperStator'.*jointGripper"
+    ):
+        load_robot("z1", locked_joints=[])
+    # on the moving jaw's frame every joint moves the tool: locking nothing keeps them all
+    assert load_robot("z1", locked_joints=[], frame="gripperMover").nq == 7
+    # the Panda's second finger mimics the first (<mimic>), which smm_pin does not model:
+    # unlocked, it would be a ninth independent joint of a robot that does not exist
+    with pytest.raises(MalformedUrdf, match="'panda_finger_joint2' mimics"):
+        load_robot("panda", locked_joints=[])
 
 
 def test_ur5_full_turn_joints_are_periodic(ur5):

@@ -42,8 +42,56 @@ from numpy.typing import NDArray
 from ..exceptions import InvalidParameter
 from ..kinematics.batch_task import BLOCK_ROWS, BatchProjection, BatchTask, newton_project
 from ..kinematics.robot import Robot
+from ..validation import check_memory
 
-__all__ = ["limit_face_sample", "miss_probability", "project_seeds", "stratified_sample"]
+__all__ = [
+    "limit_face_sample",
+    "miss_probability",
+    "project_seeds",
+    "strata_counts",
+    "stratified_sample",
+]
+
+_SEEDS_HINT = "use fewer seeds (--seeds)"
+
+
+def strata_counts(span: NDArray[np.float64], count: int) -> NDArray[np.int64]:
+    """Strata per coordinate, k_i ∝ span_i, with ∏ k_i within a factor 1.5 of ``count``.
+
+    A coordinate whose share would be below one stratum (a range of 1e-12 beside ranges
+    of 2π) gets exactly one, and the others share ``count`` among themselves: the
+    proportional scale is computed over the coordinates left, until none falls below one
+    (so ∏ k_i never grows with a tiny range; it stays within [S / 1.5, 1.5 S] or is the
+    nearest the integer steps allow).
+
+    Args:
+        span: ranges upper − lower per coordinate (n,), all > 0 [rad / m].
+        count: the number of points wanted S ≥ 1.
+
+    Returns:
+        k (n,), int64, every entry ≥ 1.
+    """
+    n = span.size
+    free = np.ones(n, dtype=bool)
+    scale = 0.0
+    while free.any():
+        scale = math.exp((math.log(count) - float(np.sum(np.log(span[free])))) / free.sum())
+        small = free & (span * scale < 1.0)
+        if not small.any():
+            break
+        free &= ~small
+    k = np.ones(n, dtype=np.int64)
+    k[free] = np.maximum(1, np.round(span[free] * scale)).astype(np.int64)
+
+    def total() -> int:
+        return math.prod(int(v) for v in k)
+
+    # adjust the strata counts until ∏ k is not above 1.5 S nor below S / 1.5
+    while total() > 1.5 * count and k.max() > 1:
+        k[int(np.argmax(np.where(k > 1, k / span, -np.inf)))] -= 1
+    while total() < count / 1.5:
+        k[int(np.argmin(k / span))] += 1
+    return k
 
 
 def stratified_sample(robot: Robot, count: int, rng: np.random.Generator) -> NDArray[np.float64]:
@@ -60,15 +108,12 @@ def stratified_sample(robot: Robot, count: int, rng: np.random.Generator) -> NDA
     """
     if count < 1:
         raise InvalidParameter("seeds", count, "an integer >= 1")
-    span = robot.upper - robot.lower
-    n = robot.nq
-    scale = (count / float(np.prod(span))) ** (1.0 / n)
-    k = np.maximum(1, np.round(span * scale)).astype(int)
-    # adjust the largest strata counts until ∏ k is not above 1.5 S nor below S / 1.5
-    while np.prod(k) > 1.5 * count and k.max() > 1:
-        k[int(np.argmax(k / span))] -= 1
-    while np.prod(k) < count / 1.5:
-        k[int(np.argmin(k / span))] += 1
+    span = np.asarray(robot.upper - robot.lower, dtype=float)
+    k = strata_counts(span, count)
+    total = math.prod(int(v) for v in k)
+    check_memory(  # the corner indices, their jitter and the points (float64 / int64)
+        f"a stratified sample of {total:,} points", 4.0 * total * span.size * 8, _SEEDS_HINT
+    )
     grids = np.meshgrid(*[np.arange(int(v)) for v in k], indexing="ij")
     corner = np.stack([g.ravel() for g in grids], axis=1)
     pts = robot.lower + (corner + rng.random(corner.shape)) * (span / k)

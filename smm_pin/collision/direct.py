@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ..kinematics.pin_data import new_data
 from .bounds import bounding_capsule, segment_box_distance, segment_distance
 from .exact import SCREEN_MARGIN
 
@@ -60,7 +61,7 @@ class DirectPairs:
 
         self._pin = pin
         self._model = robot.model
-        self._data = robot.model.createData()
+        self._data = new_data(robot.model)
         self._gm = geometry_model
         self._gd = pin.GeometryData(geometry_model)
         objs = geometry_model.geometryObjects

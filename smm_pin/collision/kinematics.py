@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import UnsupportedJoint
+from ..kinematics.pin_data import new_data
 
 __all__ = ["JointPlacements"]
 
@@ -44,7 +45,7 @@ class JointPlacements:
     def __init__(self, model: object) -> None:
         import pinocchio as pin
 
-        data = model.createData()  # type: ignore[attr-defined]
+        data = new_data(model)  # type: ignore[arg-type]
         pin.forwardKinematics(model, data, pin.neutral(model))
         self.njoints = int(model.njoints)  # type: ignore[attr-defined]
         self.basis = np.broadcast_to(np.eye(3), (self.njoints, 3, 3)).copy()

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidParameter, SceneError
+from ..kinematics.geometry import build_geometry
 from .direct import DIRECT_MAX, DirectPairs
 from .exact import CoalPairs
 from .kinematics import JointPlacements
@@ -133,6 +134,7 @@ class CollisionModel:
         Raises:
             InvalidParameter: a bad clearance, self_collision or SRDF.
             SceneError: a bad scene, or an obstacle named like a robot geometry.
+            MalformedUrdf: a collision mesh that is missing or cannot be read.
         """
         import pinocchio as pin
 
@@ -146,12 +148,7 @@ class CollisionModel:
         ):
             raise InvalidParameter("clearance", clearance, "a finite distance ≥ 0 [m]")
         scene_obj = None if scene is None else load_scene(scene)
-        gm = pin.buildGeomFromUrdfString(
-            robot.model,  # type: ignore[attr-defined]
-            robot.urdf,  # type: ignore[attr-defined]
-            pin.COLLISION,
-            package_dirs=list(robot.package_dirs),  # type: ignore[attr-defined]
-        )
+        gm = build_geometry(robot, "collision")  # type: ignore[arg-type]
         names = {o.name for o in gm.geometryObjects}
         is_obstacle = [False] * gm.ngeoms
         for ob in scene_obj.obstacles if scene_obj else ():

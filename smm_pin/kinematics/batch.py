@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidParameter, UnsupportedJoint
+from .pin_data import new_data
 from .robot import Robot
 
 __all__ = ["BatchKinematics"]
@@ -107,7 +108,7 @@ class BatchKinematics:
         self.robot = robot
         self.frame = frame or robot.default_frame
         self.nq = robot.nq
-        data = model.createData()
+        data = new_data(model)
         pin.forwardKinematics(model, data, pin.neutral(model))
         parent, rot, trans, axis, prismatic, iq = [], [], [], [], [], []
         for k in range(1, model.njoints):

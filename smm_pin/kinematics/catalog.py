@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 from ..exceptions import InvalidParameter, MalformedUrdf, RobotFileNotFound, UnknownRobot
 from .robot import Robot
+from .urdf import XACRO_HINT
 
 if TYPE_CHECKING:  # the collision package is imported when a model is asked for
     from ..collision import Scene
@@ -189,6 +190,8 @@ def _load(
             loaded.srdf = str(folder / spec.srdf)
         return loaded
     path = Path(key).expanduser()
+    if path.suffix.lower() == ".xacro":  # macros, not a URDF: xacro expands them
+        raise MalformedUrdf(key, XACRO_HINT)
     if path.suffix.lower() in (".urdf", ".xml") or path.exists():
         if not path.is_file():
             raise RobotFileNotFound(key)

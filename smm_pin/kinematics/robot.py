@@ -30,6 +30,8 @@ from ..exceptions import (
     UnsupportedJoint,
 )
 from .angles import wrap, wrap_to_pi, wrapped_delta
+from .pin_data import new_data
+from .tree import check_task_frame, default_tool_frame
 from .urdf import captured_stderr, rewrite_urdf
 
 if TYPE_CHECKING:  # the collision package is imported when a model is asked for
@@ -49,7 +51,8 @@ class Robot:
     Attributes:
         name: robot name (``dh5``, an example-robot-data name, or the URDF's).
         model: the Pinocchio model (locked joints removed), nq == nv == n.
-        data: Pinocchio data for ``model``.
+        data: Pinocchio data for ``model`` (created on first use, within the memory
+            budget: :mod:`smm_pin.kinematics.pin_data`).
         urdf: the URDF text the model was built from (continuous joints rewritten).
         package_dirs: folders that resolve ``package://`` mesh URIs.
         default_frame: the tool frame tasks use when none is given.
@@ -113,7 +116,7 @@ class Robot:
             raise MalformedUrdf(
                 source, f"nq={self.model.nq}, nv={self.model.nv}: need nq == nv > 0"
             )
-        self.data = self.model.createData()
+        self._data: pin.Data | None = None  # created on first use (pin_data.new_data)
         self.srdf: str | None = None
         self.collisions: CollisionModel | None = None
         self.name = name
@@ -149,9 +152,10 @@ class Robot:
                 self._frame_ids.setdefault(f.name, i)
                 if f.type == pin.FrameType.BODY:
                     self._frame_ids[f.name] = i
-        if default_frame is None:
-            default_frame = self.frames[-1]
+        if default_frame is None:  # the chain's tip, or refused on a branched tree
+            default_frame = default_tool_frame(self.model)
         self.default_frame = self._check_frame(default_frame)
+        check_task_frame(self.model, self._frame_ids[self.default_frame])
 
     # -- construction -------------------------------------------------------------
     @classmethod
@@ -167,7 +171,8 @@ class Robot:
 
         Args:
             urdf: the URDF document.
-            frame: default tool frame (the model's last frame when None).
+            frame: default tool frame (a chain's tip when None; a branched tree needs one:
+                :mod:`smm_pin.kinematics.tree`).
             locked_joints: joints to lock at their neutral value (clipped to limits).
             package_dirs: folders that resolve ``package://`` URIs of meshes.
 
@@ -185,6 +190,13 @@ class Robot:
         )
 
     # -- shape ----------------------------------------------------------------------
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio data for :attr:`model`, created on first use within the memory budget."""
+        if self._data is None:
+            self._data = new_data(self.model)
+        return self._data
+
     @property
     def nq(self) -> int:
         """Number of joint coordinates n."""

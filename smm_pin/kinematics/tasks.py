@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidParameter, InvalidTarget, NotRedundant
 from .robot import Robot
+from .tree import check_task_frame
 
 __all__ = [
     "AxisTask",
@@ -92,6 +93,7 @@ class Task(ABC):
         self.robot = robot
         self.frame = robot.default_frame if frame is None else frame
         self._fid = robot.frame_id(self.frame)
+        check_task_frame(robot.model, self._fid)  # every joint moves it (tree.py)
         if robot.nq <= self.dim:
             raise NotRedundant(robot.name, robot.nq, self.kind, self.dim)
 

@@ -1,9 +1,25 @@
 """URDF text before Pinocchio: checks, continuous joints on the circle, quiet parsing.
 
-:func:`rewrite_urdf` checks every movable joint (lower limit ≤ upper limit, a
-non-zero axis of three finite numbers) and rewrites ``continuous`` joints as
+:func:`rewrite_urdf` checks the description and rewrites ``continuous`` joints as
 revolute joints on [−π, π] (one coordinate instead of Pinocchio's cos/sin
-pair). :func:`captured_stderr` keeps the URDF parser's console messages (urdfdom
+pair). The rules (each broken one is a :class:`~smm_pin.exceptions.MalformedUrdf`
+naming the joint or link):
+
+- the URDF is a tree: no two joints or links share a name, no link is the child of
+  two joints (a closed chain);
+- a joint axis is three finite numbers, not all zero;
+- a ``revolute`` or ``prismatic`` joint has a ``<limit>`` (the URDF spec requires one;
+  a free rotation is a ``continuous`` joint) with lower < upper (missing ``lower`` /
+  ``upper`` attributes are 0, as the spec says); a joint with lower == upper cannot
+  move: it is refused unless locked (make it ``fixed``, or lock it);
+- a ``<mimic>`` joint follows another joint, which smm_pin does not model: it is
+  refused unless both it and the joint it mimics are locked (each then rests at its
+  reference value); a mimic naming a joint the URDF does not have is refused;
+- xacro (``xacro:`` elements, ``${…}`` or ``$(…)`` substitutions; a ``.xacro`` file
+  name, in :func:`~smm_pin.kinematics.catalog.load_robot`) is refused with a hint to
+  run ``xacro`` first.
+
+:func:`captured_stderr` keeps the URDF parser's console messages (urdfdom
 prints them on file descriptor 2) off the terminal, so a malformed URDF is one
 line on the command line.
 """
@@ -20,7 +36,14 @@ from collections.abc import Callable, Iterator, Sequence
 
 from ..exceptions import MalformedUrdf
 
-__all__ = ["captured_stderr", "rewrite_urdf"]
+__all__ = ["XACRO_HINT", "captured_stderr", "rewrite_urdf"]
+
+#: The message for a xacro file (URDF macros, not a URDF).
+XACRO_HINT = (
+    "it is a xacro file (URDF with macros): expand it first, "
+    "e.g. `xacro robot.urdf.xacro > robot.urdf`, and give the .urdf"
+)
+_XACRO_NS = "{http://www.ros.org/wiki/xacro}"
 
 
 def rewrite_urdf(
@@ -44,8 +67,11 @@ def rewrite_urdf(
         root = ET.fromstring(xml)
     except ET.ParseError as err:
         raise MalformedUrdf(source, f"not well-formed XML ({err})") from err
+    if any(_is_xacro(e) for e in root.iter()):
+        raise MalformedUrdf(source, XACRO_HINT)
     if root.tag != "robot":
         raise MalformedUrdf(source, f"root element is <{root.tag}>, expected <robot>")
+    _check_tree(root, source)
     links = {link.get("name", "") for link in root.iter("link")}
     joint_names = {j.get("name", "") for j in root.iter("joint")}
     kinds: dict[str, str] = {}
@@ -57,8 +83,9 @@ def rewrite_urdf(
             continue
         kinds[name] = kind
         _check_axis(joint, name, source)
+        _check_mimic(joint, name, joint_names, locked, source)
         if kind in ("revolute", "prismatic"):
-            _check_limits(joint, name, source)
+            _check_limits(joint, name, kind, name in locked, source)
         if name in locked and name in links:
             new = f"{name}_joint"
             while new in joint_names or new in links:
@@ -73,6 +100,13 @@ def rewrite_urdf(
             limit.set("lower", repr(-math.pi))
             limit.set("upper", repr(math.pi))
     return ET.tostring(root, encoding="unicode"), kinds, renamed
+
+
+def _is_xacro(element: ET.Element) -> bool:
+    """A xacro element (``xacro:…``) or a ``${…}`` / ``$(…)`` substitution in an attribute."""
+    if str(element.tag).startswith(_XACRO_NS):
+        return True
+    return any("${" in v or "$(" in v for v in element.attrib.values())
 
 
 def _numbers(text: str | None, count: int) -> list[float] | None:
@@ -98,10 +132,60 @@ def _check_axis(joint: ET.Element, name: str, source: str) -> None:
         )
 
 
-def _check_limits(joint: ET.Element, name: str, source: str) -> None:
+def _check_tree(root: ET.Element, source: str) -> None:
+    """Unique joint and link names; every link the child of at most one joint."""
+    for tag in ("link", "joint"):
+        seen: set[str] = set()
+        for e in root.findall(tag):
+            name = e.get("name", "")
+            if name in seen:
+                raise MalformedUrdf(source, f"two {tag}s are named {name!r}; names must differ")
+            seen.add(name)
+    parent_of: dict[str, str] = {}
+    for joint in root.findall("joint"):
+        child = joint.find("child")
+        if child is None or joint.find("parent") is None:
+            continue
+        link, name = child.get("link", ""), joint.get("name", "")
+        if link in parent_of:
+            raise MalformedUrdf(
+                source,
+                f"link {link!r} is the child of joints {parent_of[link]!r} and {name!r}: "
+                "a closed chain; a URDF must be a tree (each link has one parent joint)",
+            )
+        parent_of[link] = name
+
+
+def _check_mimic(
+    joint: ET.Element, name: str, joints: set[str], locked: Sequence[str], source: str
+) -> None:
+    """A ``<mimic>`` joint: refused unless it and its leader are both locked."""
+    mimic = joint.find("mimic")
+    if mimic is None:
+        return
+    leader = mimic.get("joint", "")
+    if leader not in joints:
+        raise MalformedUrdf(
+            source, f"joint {name!r} mimics {leader!r}, which is not a joint of this URDF"
+        )
+    if name not in locked or leader not in locked:
+        raise MalformedUrdf(
+            source,
+            f"joint {name!r} mimics {leader!r} (<mimic>): coupled joints are not modelled; "
+            f"lock both (--lock {leader} {name} …, locked_joints=[...]) or remove the <mimic>",
+        )
+
+
+def _check_limits(joint: ET.Element, name: str, kind: str, locked: bool, source: str) -> None:
     limit = joint.find("limit")
     if limit is None:
-        return
+        if locked:
+            return
+        raise MalformedUrdf(
+            source,
+            f"{kind} joint {name!r} has no <limit>: the URDF spec requires lower and upper "
+            'limits for revolute and prismatic joints (a free rotation is type="continuous")',
+        )
     lo, hi = limit.get("lower"), limit.get("upper")
     bounds = _numbers(f"{lo or 0} {hi or 0}", 2)
     if bounds is None:
@@ -109,6 +193,12 @@ def _check_limits(joint: ET.Element, name: str, source: str) -> None:
     if bounds[0] > bounds[1]:
         raise MalformedUrdf(
             source, f"joint {name!r} has lower limit {bounds[0]:g} > upper limit {bounds[1]:g}"
+        )
+    if bounds[0] == bounds[1] and not locked:
+        raise MalformedUrdf(
+            source,
+            f"joint {name!r} has lower limit == upper limit ({bounds[0]:g}): it cannot move; "
+            f"make it fixed or lock it (--lock {name})",
         )
 
 

@@ -25,7 +25,8 @@ import pinocchio as pin
 import umsgpack
 from numpy.typing import ArrayLike, NDArray
 
-from ..exceptions import InvalidParameter, MalformedUrdf
+from ..exceptions import InvalidParameter
+from ..kinematics.geometry import build_geometry
 from ..kinematics.robot import Robot
 
 __all__ = [
@@ -236,13 +237,7 @@ class RobotScene:
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
-        try:
-            self.geometry_model = pin.buildGeomFromUrdfString(
-                robot.model, robot.urdf, pin.VISUAL, package_dirs=list(robot.package_dirs)
-            )
-        except (RuntimeError, ValueError) as err:
-            msg = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-            raise MalformedUrdf(robot.source, f"visual geometry: {msg}") from err
+        self.geometry_model = build_geometry(robot, "visual")
         self.geometry_data = pin.GeometryData(self.geometry_model)
         self.visuals: list[Visual] = []
         for i, g in enumerate(self.geometry_model.geometryObjects):
