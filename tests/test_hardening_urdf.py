@@ -180,7 +180,8 @@ def test_fixed_frame_of_a_urdf_is_refused(capsys, write):
         '<child link="camera"/><origin xyz="0.3 0 0"/></joint>'
     )
     path = write(robot_xml(chain(4), ["l0", "l1", "l2", "l3", "l4"], body))
-    one_line(capsys, "info", path, "--frame", "camera", needle="no joint moves 'camera'")
+    argv = ["ca", path, "--target", "0", "0", "0.5", "--frame", "camera"]
+    one_line(capsys, *argv, needle="no joint moves 'camera'")
     assert load_robot(path).default_frame == "l4"  # a chain: its tip
 
 
@@ -193,7 +194,8 @@ def test_branched_tree_default_frame_is_refused_with_its_tips(capsys, write):
 def test_joints_off_the_tool_chain_are_refused_then_locked(capsys, write, dh5):
     path = write(branched())
     needle = ["3 joint(s) do not move 'left_tip'", "--lock right1 right2 right3"]
-    one_line(capsys, "info", path, "--frame", "left_tip", needle=needle)
+    argv = ["atlas", path, "--frame", "left_tip", "--target", "0", "0.2", "0.9"]
+    one_line(capsys, *argv, needle=needle)
     robot = load_robot(path, frame="left_tip", locked_joints=["right1", "right2", "right3"])
     assert robot.joint_names == ["torso", "left1", "left2", "left3"]
     # the task on it has the dimension the arm has: 4 joints − 3 = 1 (not 4)

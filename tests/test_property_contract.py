@@ -183,3 +183,74 @@ def test_load_robot_refuses_bad_names():
         except SmmError:
             continue
         raise AssertionError(f"load_robot({bad!r}) did not raise")
+
+
+@st.composite
+def urdf_trees(draw):
+    """A random tree: branches, mimic joints, fixed-only frames, sometimes a loop or a twin.
+
+    Returns the URDF text, the joints to lock, and the names of the mimic joints.
+    """
+    n = draw(st.integers(1, 6))
+    kinds = st.sampled_from(["revolute", "revolute", "continuous", "prismatic"])
+    lines = ['<robot name="tree"><link name="l0"/>']
+    joints, mimics = [], []
+    for i in range(1, n + 1):
+        parent = draw(mostly(st.just(i - 1), st.integers(0, i - 1), odds=2))  # branches
+        lo, hi = sorted(draw(st.tuples(st.floats(-3, 3), st.floats(-3, 3))))
+        hi = draw(mostly(st.just(hi + 0.1), st.just(lo), odds=8))  # lower == upper, rarely
+        limit = f'<limit lower="{lo!r}" upper="{hi!r}" effort="1" velocity="1"/>'
+        limit = draw(mostly(st.just(limit), st.just(""), odds=8))  # no <limit>, rarely
+        mimic = ""
+        if joints and draw(mostly(st.just(False), st.just(True), odds=4)):
+            leader = draw(mostly(st.sampled_from(joints), st.just("ghost"), odds=4))
+            mimic = f'<mimic joint="{leader}" multiplier="1"/>'
+            mimics.append(f"j{i}")
+        axis = draw(st.sampled_from(["1 0 0", "0 1 0", "0 0 1", "0.6 0.8 0"]))
+        child = draw(mostly(st.just(f"l{i}"), st.sampled_from(["l0", "l1"]), odds=24))  # loops
+        lines.append(
+            f'<link name="l{i}"/><joint name="j{i}" type="{draw(kinds)}">'
+            f'<parent link="l{parent}"/><child link="{child}"/><origin xyz="0 0.05 0.2"/>'
+            f'<axis xyz="{axis}"/>{limit}{mimic}</joint>'
+        )
+        joints.append(f"j{i}")
+    for k in range(draw(st.integers(0, 2))):  # frames fixed to the base or to a link
+        at = draw(st.integers(0, n))
+        lines.append(
+            f'<link name="f{k}"/><joint name="fix{k}" type="fixed"><parent link="l{at}"/>'
+            f'<child link="f{k}"/><origin xyz="0.1 0 0"/></joint>'
+        )
+    lines.append("</robot>")
+    locked = draw(st.lists(st.sampled_from(joints), unique=True, max_size=max(0, n - 1)))
+    return "".join(lines), locked, mimics
+
+
+@settings(SETTINGS, max_examples=30)
+@given(urdf_trees(), st.integers(0, 20))
+def test_urdf_tree_contract(case, pick):
+    """A tree loads as a robot every joint of which moves its tool, with no free mimic
+    joint and no joint stuck at lower == upper, or is refused with an SmmError; a task on
+    any frame is built only when every joint moves that frame."""
+    text, locked, mimics = case
+    try:
+        robot = Robot.from_urdf_string(text, locked_joints=locked)
+    except SmmError as err:
+        event(type(err).__name__)
+        return
+    event("robot")
+    model = robot.model
+    assert not set(mimics) & set(robot.joint_names)  # a mimic joint is never free
+    assert np.all(robot.lower < robot.upper)
+    tool = model.frames[robot.frame_id()]
+    assert set(model.supports[tool.parentJoint]) == set(range(model.njoints))
+    frame = robot.frames[pick % len(robot.frames)]
+    target = robot.frame_position(robot.reference_configuration(), frame)
+    try:
+        PositionTask(robot, target, frame=frame)
+    except SmmError as err:
+        event(f"task: {type(err).__name__}")
+        moved = set(model.supports[model.frames[robot.frame_id(frame)].parentJoint])
+        assert moved != set(range(model.njoints)) or robot.nq <= 3
+        return
+    moved = set(model.supports[model.frames[robot.frame_id(frame)].parentJoint])
+    assert moved == set(range(model.njoints))  # every joint moves the task frame

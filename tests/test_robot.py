@@ -28,14 +28,14 @@ def test_panda_fingers_locked(panda):
 
 
 def test_lock_nothing_keeps_fingers():
-    # the z1's gripper joint does not move its tool frame: unlocked, it is named, not
-    # silently counted as one more free direction of every manifold
-    with pytest.raises(
-        smm_pin.InvalidParameter, match=r"do not move 'gripperStator'.*jointGripper"
-    ):
-        load_robot("z1", locked_joints=[])
-    # on the moving jaw's frame every joint moves the tool: locking nothing keeps them all
-    assert load_robot("z1", locked_joints=[], frame="gripperMover").nq == 7
+    # the z1's gripper joint does not move its tool frame: unlocked, it is kept, but a task
+    # on the tool names it rather than count it as one more free direction of every manifold
+    z1 = load_robot("z1", locked_joints=[])
+    assert z1.nq == 7
+    target = z1.frame_position(z1.reference_configuration())
+    with pytest.raises(smm_pin.InvalidParameter, match=r"move 'gripperStator'.*jointGripper"):
+        smm_pin.PositionTask(z1, target)
+    smm_pin.PositionTask(z1, target, frame="gripperMover")  # every joint moves the jaw
     # the Panda's second finger mimics the first (<mimic>), which smm_pin does not model:
     # unlocked, it would be a ninth independent joint of a robot that does not exist
     with pytest.raises(MalformedUrdf, match="'panda_finger_joint2' mimics"):

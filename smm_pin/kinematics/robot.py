@@ -31,7 +31,7 @@ from ..exceptions import (
 )
 from .angles import wrap, wrap_to_pi, wrapped_delta
 from .pin_data import new_data
-from .tree import check_task_frame, default_tool_frame
+from .tree import default_tool_frame
 from .urdf import captured_stderr, rewrite_urdf
 
 if TYPE_CHECKING:  # the collision package is imported when a model is asked for
@@ -155,7 +155,6 @@ class Robot:
         if default_frame is None:  # the chain's tip, or refused on a branched tree
             default_frame = default_tool_frame(self.model)
         self.default_frame = self._check_frame(default_frame)
-        check_task_frame(self.model, self._frame_ids[self.default_frame])
 
     # -- construction -------------------------------------------------------------
     @classmethod

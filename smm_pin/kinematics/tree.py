@@ -2,7 +2,8 @@
 
 Rules (each refusal an :class:`~smm_pin.exceptions.InvalidParameter` naming the frame):
 
-- a **task frame** must be moved by *every* movable joint of the model. A frame that no
+- a **task frame** (checked when a task is built: kinematics of any frame stay
+  available) must be moved by *every* movable joint of the model. A frame that no
   joint moves (``universe``, a link fixed to the base) has no self-motion to compute; a
   joint off the frame's support chain (the other arm of a branched tree, the joints past
   a mid-chain frame) would only add a free direction to every manifold, so it is refused
