@@ -34,7 +34,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterator, Sequence
 
-from ..exceptions import MalformedUrdf
+from ..exceptions import InvalidParameter, MalformedUrdf
 
 __all__ = ["XACRO_HINT", "captured_stderr", "rewrite_urdf"]
 
@@ -60,8 +60,9 @@ def rewrite_urdf(
         renamed locked joints (user name → name in the rewritten URDF).
 
     Raises:
-        MalformedUrdf: not XML, not a robot, a joint with lower limit > upper
-            limit, or a joint axis that is zero or not three finite numbers.
+        MalformedUrdf: not XML, not a robot, xacro, or a broken rule of the module's list
+            (names, closed chains, axes, limits, mimic joints).
+        InvalidParameter: a locked joint the URDF does not have (among its movable joints).
     """
     try:
         root = ET.fromstring(xml)
@@ -76,14 +77,15 @@ def rewrite_urdf(
     joint_names = {j.get("name", "") for j in root.iter("joint")}
     kinds: dict[str, str] = {}
     renamed: dict[str, str] = {}
+    movable: list[tuple[ET.Element, str]] = []
     for joint in root.iter("joint"):
         kind = joint.get("type", "")
         name = joint.get("name", "")
         if kind == "fixed" or joint.find("parent") is None:  # skip transmission joints
             continue
         kinds[name] = kind
+        movable.append((joint, name))
         _check_axis(joint, name, source)
-        _check_mimic(joint, name, joint_names, locked, source)
         if kind in ("revolute", "prismatic"):
             _check_limits(joint, name, kind, name in locked, source)
         if name in locked and name in links:
@@ -99,6 +101,11 @@ def rewrite_urdf(
                 limit = ET.SubElement(joint, "limit", effort="0", velocity="0")
             limit.set("lower", repr(-math.pi))
             limit.set("upper", repr(math.pi))
+    unknown = [j for j in locked if j not in kinds]  # before the mimic rule, which locks
+    if unknown:
+        raise InvalidParameter("locked joint", unknown[0], f"one of {list(kinds)}")
+    for joint, name in movable:
+        _check_mimic(joint, name, joint_names, locked, source)
     return ET.tostring(root, encoding="unicode"), kinds, renamed
 
 
