@@ -119,8 +119,8 @@ def load_robot(
         robot: ``dh5``, an example-robot-data name (see :func:`known_robots`),
             a path to a ``.urdf`` file, or an already loaded :class:`Robot`
             (returned as is).
-        frame: default tool frame (the robot's known tool frame, or the URDF's
-            last frame, when None).
+        frame: default tool frame (the robot's known tool frame, or a chain's tip,
+            when None; a branched tree needs one: :mod:`smm_pin.kinematics.tree`).
         locked_joints: joints to lock; None uses the robot's defaults (panda's
             fingers, grippers), an empty list locks none.
         collisions: build :attr:`Robot.collisions` (see
@@ -137,7 +137,8 @@ def load_robot(
     Raises:
         UnknownRobot: a name that is neither known nor an existing path.
         RobotFileNotFound: a path ending in ``.urdf`` that does not exist.
-        MalformedUrdf: a file that is not a usable URDF.
+        MalformedUrdf: a file that is not a usable URDF (a ``.xacro`` file, broken
+            limits, mimic or closed chains: :mod:`smm_pin.kinematics.urdf`; a bad mesh).
         FrameNotFound: an unknown tool frame.
         SceneError: a bad scene file.
         InvalidParameter: a bad collision option.
