@@ -110,6 +110,16 @@ def check_output_path(path: str | Path, *, inputs: Iterable[str | Path] = ()) ->
     return Path(path)
 
 
+def _mode_for(real: Path) -> int:
+    """Permissions of the new file: the replaced file's, else 0666 less the umask."""
+    try:
+        return stat.S_IMODE(os.stat(real).st_mode)
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
 class _Terminated(SystemExit):
     """SIGTERM arrived while a file was being written (exit status 128 + 15)."""
 
@@ -134,8 +144,9 @@ def atomic_write(
         inputs: files the command reads; the destination may not be one of them.
 
     Returns:
-        The destination path as given, with the usual permissions (0666 less the umask;
-        ``mkstemp`` would leave 0600). On failure the destination is left untouched.
+        The destination path as given. A replaced file keeps its permissions; a new one
+        gets the usual 0666 less the umask (``mkstemp`` would leave 0600). On failure
+        the destination is left untouched.
 
     Raises:
         OutputFileError: the path may not or cannot be written (a folder, device, FIFO,
@@ -154,9 +165,7 @@ def atomic_write(
         fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".tmp", dir=real.parent)
         os.close(fd)
         write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        os.chmod(tmp, _mode_for(real))
         resolve_output(path, inputs=inputs)  # the destination may have changed meanwhile
         os.replace(tmp, real)
     except BaseException as err:

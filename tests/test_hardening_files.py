@@ -214,3 +214,6 @@ def test_api_save_refuses_a_device_and_an_input(here):
     umask = os.umask(0)
     os.umask(umask)
     assert stat.S_IMODE(os.stat(out).st_mode) == 0o666 & ~umask
+    os.chmod(out, 0o600)  # a replaced file keeps its permissions
+    res.save(out)
+    assert stat.S_IMODE(os.stat(out).st_mode) == 0o600
