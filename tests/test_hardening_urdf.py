@@ -9,7 +9,8 @@ stratified seeding (a tiny joint range).
 
 from __future__ import annotations
 
-import resource
+import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -20,7 +21,7 @@ import pytest
 from smm_pin import PositionTask, Robot, cellular_automata, load_robot
 from smm_pin.ca.seeding import strata_counts
 from smm_pin.cli.main import main
-from smm_pin.exceptions import InvalidParameter, MalformedUrdf, MemoryBudgetExceeded
+from smm_pin.exceptions import InvalidParameter, MalformedUrdf
 from smm_pin.kinematics.pin_data import data_bytes
 
 LIMIT = '<limit lower="-2" upper="2" effort="1" velocity="1"/>'
@@ -269,26 +270,36 @@ def test_xacro_is_refused_with_a_hint(capsys, write):
 
 
 # -- a long chain --------------------------------------------------------------------------------
-def test_long_chain_info_is_small_and_data_is_budgeted(tmp_path, monkeypatch):
-    path = tmp_path / "chain300.urdf"
-    path.write_text(robot_xml(chain(300, z=0.01)))
+def test_long_chain_info_is_small_and_data_is_budgeted(tmp_path):
+    if not os.path.exists("/proc/self/status"):
+        pytest.skip("needs /proc (VmHWM, the peak resident set of this process image)")
+    long, mid = tmp_path / "chain300.urdf", tmp_path / "chain150.urdf"
+    long.write_text(robot_xml(chain(300, z=0.01)))
+    mid.write_text(robot_xml(chain(150, z=0.01)))
+    # a fresh process: ru_maxrss would carry the test runner's peak across exec, VmHWM not
     code = textwrap.dedent(
         f"""
-        import resource, sys
+        import json, os, sys
         from smm_pin.cli.main import main
-        code = main(["info", {str(path)!r}, "--json"])
-        sys.stderr.write(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))
-        sys.exit(code)
+
+        def peak_mib():
+            with open("/proc/self/status") as fh:
+                line = next(ln for ln in fh if ln.startswith("VmHWM:"))
+            return int(line.split()[1]) / 1024
+
+        info = main(["info", {str(long)!r}, "--json"])
+        after_info = peak_mib()
+        os.environ["SMM_MEMORY_BUDGET"] = "64M"  # data_bytes(150) is about 300 MiB
+        ca = main(["ca", {str(mid)!r}, "--target", "0", "0", "1", "--seeds", "16"])
+        sys.stderr.write(json.dumps([info, after_info, ca, peak_mib()]) + "\\n")
         """
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    peak_mib = int(proc.stderr.strip().splitlines()[-1]) / 1024  # ru_maxrss is in KiB on Linux
-    assert peak_mib < 400, peak_mib  # was 1.8 GB: Pinocchio's Data (64 n³ bytes) is not built
+    lines = proc.stderr.strip().splitlines()
+    info, after_info, ca, after_ca = json.loads(lines[-1])
+    assert info == 0 and json.loads(proc.stdout.splitlines()[0])["nq"] == 300
+    assert after_info < 400, after_info  # was 1.8 GB: Pinocchio's Data (64 n³ B) not built
+    assert ca == 2 and len(lines) == 2, lines  # one line: the budget, before allocating
+    assert "memory budget" in lines[0] and "Pinocchio's data" in lines[0] and "150" in lines[0]
+    assert after_ca < 400, after_ca
     assert data_bytes(300) > 1.5 * 2**30
-    robot = Robot.from_urdf_string(robot_xml(chain(150, z=0.01)))
-    monkeypatch.setenv("SMM_MEMORY_BUDGET", "64M")  # data_bytes(150) ≈ 300 MiB
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    with pytest.raises(MemoryBudgetExceeded, match="Pinocchio's data.*150 joints"):
-        robot.frame_position(np.zeros(150))
-    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 100 * 1024
