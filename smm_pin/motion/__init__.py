@@ -1,0 +1,1 @@
+"""Motion on self-motion manifolds: tool-path planning over every component (:mod:`.plan`)."""
