@@ -31,6 +31,7 @@ _LAZY: dict[str, str] = {
     "Obstacle": "collision",
     "PathComparison": "path_compare",
     "PathNotFound": "exceptions",
+    "PlanResult": "motion.plan",
     "PoseTask": "tasks",
     "PositionTask": "tasks",
     "Projection": "newton",
@@ -58,6 +59,7 @@ _LAZY: dict[str, str] = {
     "load_robot": "robot",
     "load_scene": "collision",
     "make_task": "tasks",
+    "plan": "motion.plan",
     "plugins": "sweep",
     "project": "newton",
     "register_plugin": "sweep",
@@ -86,6 +88,7 @@ __all__ = [
     "Obstacle",
     "PathComparison",
     "PathNotFound",
+    "PlanResult",
     "PoseTask",
     "PositionTask",
     "Projection",
@@ -114,6 +117,7 @@ __all__ = [
     "load_robot",
     "load_scene",
     "make_task",
+    "plan",
     "plugins",
     "project",
     "register_plugin",
@@ -164,6 +168,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
         UnsupportedJoint,
     )
     from .manifold import ManifoldSet
+    from .motion.plan import PlanResult, plan
     from .newton import Projection, project
     from .path import self_motion_path
     from .path_compare import PathComparison, compare_paths

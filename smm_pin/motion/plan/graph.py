@@ -1,0 +1,252 @@
+"""The layered graph: consecutive waypoints' samples joined where the step bound allows.
+
+Layer k holds the samples of waypoint k (:mod:`.samples`). An edge joins sample i
+of layer k to sample j of layer k + 1 when the largest joint change between them,
+wrap-aware on periodic joints, is ≤ ``max_step`` (a Chebyshev ball, found with a
+k-d tree whose periodic axes wrap, as :class:`smm_pin.neighbors.WrappedKDTree`
+does; both layers share one coordinate map). Its weight is the step's cost,
+‖diag(w) · wrap(q_j − q_i)‖₂ (w: the per-joint weights, ones by default).
+
+Collisions are checked lazily (as a lazy PRM does): the dynamic program runs on
+edges whose two ends are collision-free (the finders return free samples), then
+only the edges of its optimum are checked along the straight joint segment at
+``collision_resolution``; colliding edges are removed and the program rerun until
+its optimum is free (:func:`edge_is_free`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from ...angles import TWO_PI, wrapped_delta
+
+__all__ = [
+    "Edges",
+    "component_changes",
+    "cross_pairs",
+    "edge_is_free",
+    "layer_edges",
+    "nearest_step",
+]
+
+#: Neighbours asked for first per sample (more for the samples that have more).
+FIRST_K = 32
+#: Slack on the step bound for the floating-point re-check of the tree's pairs [rad].
+STEP_SLACK = 1e-12
+
+
+@dataclass
+class Edges:
+    """Edges from layer k (``src``) to layer k + 1 (``dst``), sorted by ``dst``.
+
+    Attributes:
+        src: source sample indices, (E,) int64.
+        dst: destination sample indices, (E,) int64, non-decreasing.
+        w: step costs, (E,) float64.
+        n_src: samples in layer k.
+        n_dst: samples in layer k + 1.
+    """
+
+    src: NDArray[np.int64]
+    dst: NDArray[np.int64]
+    w: NDArray[np.float64]
+    n_src: int
+    n_dst: int
+
+    @property
+    def size(self) -> int:
+        """Number of edges E."""
+        return int(self.src.size)
+
+    def remove(self, mask: NDArray[np.bool_]) -> None:
+        """Drop the edges where ``mask`` (E,) is True (order kept)."""
+        keep = ~mask
+        self.src, self.dst, self.w = self.src[keep], self.dst[keep], self.w[keep]
+
+
+def _box(
+    periodic: NDArray[np.bool_], lower: NDArray[np.float64], upper: NDArray[np.float64], r: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Offset and box size of the shared k-d tree map (periodic axes wrap at 2π)."""
+    offset = np.where(periodic, math.pi, -lower + r)
+    # bounded axes: twice the range plus margins, so the tree's wrapping never shortens them
+    box = np.where(periodic, TWO_PI, 2.0 * (upper - lower) + 4.0 * r + 1.0)
+    return offset, box
+
+
+def _map(q: NDArray[np.float64], offset: NDArray, box: NDArray, periodic: NDArray) -> NDArray:
+    x = q + offset
+    x[:, periodic] = np.mod(x[:, periodic], TWO_PI)
+    x[:, periodic] = np.where(x[:, periodic] >= TWO_PI, 0.0, x[:, periodic])
+    return np.clip(x, 0.0, np.nextafter(box, 0.0))
+
+
+def cross_pairs(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    periodic: NDArray[np.bool_],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    r: float,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """Pairs (i, j) with the largest wrap-aware coordinate difference |b_j − a_i|∞ ≤ r.
+
+    Args:
+        a: points (A, n) inside the joint box.
+        b: points (B, n) inside the joint box.
+        periodic: mask (n,).
+        lower: lower joint limits (n,).
+        upper: upper joint limits (n,).
+        r: the radius [rad / m].
+
+    Returns:
+        Index arrays i (into a) and j (into b), same length E, and the differences
+        wrap(b_j − a_i), shape (E, n).
+    """
+    if a.shape[0] == 0 or b.shape[0] == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, np.zeros((0, a.shape[1]))
+    offset, box = _box(periodic, lower, upper, r)
+    tb = cKDTree(_map(b, offset, box, periodic), boxsize=box)
+    xa = _map(a, offset, box, periodic)
+    radius = r * (1.0 + 1e-9)
+    rows = np.arange(a.shape[0])
+    found_i, found_j = [], []
+    k = FIRST_K
+    while rows.size:  # k nearest within r; rows whose k-th is within r are asked again, 4k
+        k = min(k, b.shape[0])
+        d, j = tb.query(xa[rows], k=k, distance_upper_bound=radius, p=np.inf)
+        d, j = d.reshape(rows.size, k), j.reshape(rows.size, k)
+        full = np.isfinite(d[:, -1]) & (k < b.shape[0])
+        done = ~full
+        hit = np.isfinite(d[done])
+        found_i.append(np.broadcast_to(rows[done][:, None], hit.shape)[hit])
+        found_j.append(j[done][hit])
+        rows = rows[full]
+        k *= 4
+    i = np.concatenate(found_i).astype(np.int64)
+    j = np.concatenate(found_j).astype(np.int64)
+    # exact re-check in the joints' own coordinates (the tree's map rounds)
+    delta = _wrapped_difference(b[j], a[i], periodic)
+    ok = np.abs(delta).max(axis=1) <= r + STEP_SLACK
+    return i[ok], j[ok], delta[ok]
+
+
+def _wrapped_difference(b: NDArray, a: NDArray, periodic: NDArray[np.bool_]) -> NDArray:
+    """The difference b − a, periodic coordinates in [−π, π), for wrapped a, b (one shift)."""
+    d = b - a
+    for c in np.flatnonzero(periodic):  # |d| < 2π: one conditional shift, no modulo
+        col = d[:, c]
+        col[col >= np.pi] -= TWO_PI
+        col[col < -np.pi] += TWO_PI
+    return d
+
+
+def nearest_step(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    periodic: NDArray[np.bool_],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+) -> float:
+    """The smallest largest-joint change from any of ``a`` to any of ``b`` (wrap-aware).
+
+    Args:
+        a: points (A, n), A ≥ 1.
+        b: points (B, n), B ≥ 1.
+        periodic: mask (n,).
+        lower: lower joint limits (n,).
+        upper: upper joint limits (n,).
+
+    Returns:
+        min over i, j of |wrap(b_j − a_i)|∞ [rad / m].
+    """
+    offset, box = _box(periodic, lower, upper, 0.0)
+    tb = cKDTree(_map(b, offset, box, periodic), boxsize=box)
+    d, _ = tb.query(_map(a, offset, box, periodic), p=np.inf)
+    return float(np.min(d))
+
+
+def layer_edges(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    periodic: NDArray[np.bool_],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    max_step: float,
+    weights: NDArray[np.float64],
+) -> Edges:
+    """Edges between two layers within the step bound, with their costs, sorted by ``dst``.
+
+    Args:
+        a: layer k samples (A, n).
+        b: layer k + 1 samples (B, n).
+        periodic: mask (n,).
+        lower: lower joint limits (n,).
+        upper: upper joint limits (n,).
+        max_step: the step bound [rad / m].
+        weights: per-joint cost weights (n,).
+
+    Returns:
+        The :class:`Edges`.
+    """
+    i, j, delta = cross_pairs(a, b, periodic, lower, upper, max_step)
+    order = np.argsort(j, kind="stable")
+    w = np.sqrt(np.einsum("ij,ij->i", delta * weights, delta * weights))
+    return Edges(
+        src=i[order], dst=j[order], w=w[order], n_src=int(a.shape[0]), n_dst=int(b.shape[0])
+    )
+
+
+def edge_is_free(
+    robot: object, qa: NDArray[np.float64], qb: NDArray[np.float64], resolution: float
+) -> bool:
+    """True when the straight joint segment qa → qb is free at ``resolution`` [rad].
+
+    Checks the points qa + t · wrap(qb − qa) at spacing ≤ ``resolution`` (largest joint
+    change), ends included, with the robot's collision model (``robot.feasible``).
+    """
+    d = wrapped_delta(qb, qa, robot.periodic)  # type: ignore[attr-defined]
+    steps = max(1, math.ceil(float(np.abs(d).max()) / resolution))
+    t = np.linspace(0.0, 1.0, steps + 1)[:, None]
+    return bool(np.all(robot.feasible(robot.wrap(qa + t * d))))  # type: ignore[attr-defined]
+
+
+def component_changes(
+    labels: list[NDArray[np.int64]], edges: list[Edges], nodes: NDArray[np.int64]
+) -> list[int]:
+    """Waypoints where the plan enters a component other than its own's continuation.
+
+    The continuation of component c of layer k is the component of layer k + 1 that
+    receives most of the graph's edges leaving c. The plan (``nodes``: one sample
+    index per layer) changes component at k + 1 when the component of its sample
+    there is not the continuation of the component it left.
+
+    Args:
+        labels: component label of every sample, per layer.
+        edges: the edges between consecutive layers (len(labels) − 1 of them; a cyclic
+            plan's closing edges last, when given).
+        nodes: the plan's sample per layer.
+
+    Returns:
+        Sorted waypoint indices (modulo the layer count for a closing edge).
+    """
+    out = []
+    k_layers = len(labels)
+    for k, e in enumerate(edges):
+        k1 = (k + 1) % k_layers
+        c = labels[k][nodes[k]]
+        c_next = labels[k1][nodes[k1]]
+        leaving = labels[k][e.src] == c
+        if not leaving.any():
+            continue
+        targets = labels[k1][e.dst[leaving]]
+        values, counts = np.unique(targets, return_counts=True)
+        if values[int(np.argmax(counts))] != c_next:
+            out.append(k1)
+    return sorted(out)
