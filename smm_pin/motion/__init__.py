@@ -1,1 +1,9 @@
-"""Motion on self-motion manifolds: tool-path planning over every component (:mod:`.plan`)."""
+"""Motions that use the manifolds: self-motion paths, their comparison, tool-path plans.
+
+- :mod:`.graph` — the neighbour graph a path runs on, and densification on the manifold.
+- :mod:`.path` — a shortest self-motion between two configurations, or a closed loop.
+- :mod:`.path_compare` — two paths (say, analytic and numeric) side by side.
+- :mod:`.plan` — a least-cost joint path along a tool path over every component.
+
+Nothing is imported here: import the module you need.
+"""

@@ -26,10 +26,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ...batch_kinematics import batch_task, newton_project
 from ...exceptions import InvalidParameter
-from ...newton import project
-from ...tasks import AxisTask, Task, make_task
+from ...kinematics.batch_task import batch_task, newton_project
+from ...kinematics.newton import project
+from ...kinematics.tasks import AxisTask, Task, make_task
 from .dp import DPResult, relax
 from .graph import Edges, nearest_step
 from .samples import WaypointSamples
@@ -245,7 +245,7 @@ def diagnose(
     where = f"waypoint {dead} ({', '.join(f'{v:.6g}' for v in task.target_numbers())})"
     if layers[dead].size == 0:
         if robot.collisions is not None:
-            from ...hybrid import find_components
+            from ...finder import find_components
 
             bare = copy.copy(robot)
             bare.collisions = None

@@ -3,7 +3,7 @@
 Layer k holds the samples of waypoint k (:mod:`.samples`). An edge joins sample i
 of layer k to sample j of layer k + 1 when the largest joint change between them,
 wrap-aware on periodic joints, is ≤ ``max_step`` (a Chebyshev ball, found with a
-k-d tree whose periodic axes wrap, as :class:`smm_pin.neighbors.WrappedKDTree`
+k-d tree whose periodic axes wrap, as :class:`smm_pin.components.neighbors.WrappedKDTree`
 does; both layers share one coordinate map). Its weight is the step's cost,
 ‖diag(w) · wrap(q_j − q_i)‖₂ (w: the per-joint weights, ones by default).
 
@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from ...angles import TWO_PI, wrapped_delta
+from ...kinematics.angles import TWO_PI, wrapped_delta
 
 __all__ = [
     "Edges",

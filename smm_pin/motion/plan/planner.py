@@ -19,8 +19,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...exceptions import InvalidParameter
-from ...robot import Robot, load_robot
-from ...tasks import TASK_KINDS, Task, make_task
+from ...kinematics.catalog import load_robot
+from ...kinematics.robot import Robot
+from ...kinematics.tasks import TASK_KINDS, Task, make_task
 from .checks import check_plan, diagnose, midpoints, prepare_start
 from .dp import DPResult, cyclic_route, open_route
 from .graph import Edges, component_changes, edge_is_free, layer_edges
@@ -152,7 +153,7 @@ def plan(
         scene: obstacles (a scene file or :class:`~smm_pin.collision.Scene`): the robot
             is loaded with a collision model (self-collision included).
         tool_axis: the tool axis of an ``axis`` task (``x``, ``y`` or ``z``).
-        finder: ``auto``, ``sweep`` or ``ca`` (:func:`smm_pin.hybrid.find_components`).
+        finder: ``auto``, ``sweep`` or ``ca`` (:func:`smm_pin.finder.find_components`).
         sweep_n: sweep points per swept joint (None: the plugin's ``finder_n``, at
             least 2π / resolution + 1).
         ca_cell: CA cell side [rad] (None: ``resolution``).

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ...newton import project
-from ...tasks import Task
+from ...kinematics.newton import project
+from ...kinematics.tasks import Task
 
 __all__ = ["Refinement", "path_cost", "refine_path"]
 

@@ -1,6 +1,6 @@
 """Per-waypoint samples of the whole self-motion set, thinned to a joint-space resolution.
 
-At each waypoint a *complete finder* (:func:`smm_pin.hybrid.find_components`: the
+At each waypoint a *complete finder* (:func:`smm_pin.finder.find_components`: the
 analytic sweep where a plugin is a complete finder for the task — dh5 position,
 the ssik arms' pose — else the cellular automaton) returns points on every
 component of the self-motion set inside the joint box (and in free space when the
@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ...tasks import Task
+from ...kinematics.tasks import Task
 
 __all__ = ["WaypointSamples", "sample_waypoint", "thin"]
 
@@ -105,7 +105,7 @@ def sample_waypoint(
     Args:
         task: the waypoint's task.
         resolution: voxel side of the thinning [rad / m].
-        finder: ``auto``, ``sweep`` or ``ca`` (:func:`smm_pin.hybrid.find_components`).
+        finder: ``auto``, ``sweep`` or ``ca`` (:func:`smm_pin.finder.find_components`).
         sweep_n: sweep points per swept joint (None: the plugin's ``finder_n``, and at
             least enough for a grid step ≤ ``resolution``).
         ca_cell: CA cell side [rad] (None: ``resolution``).
@@ -113,7 +113,7 @@ def sample_waypoint(
     Returns:
         The :class:`WaypointSamples`.
     """
-    from ...hybrid import find_components, sweep_applies
+    from ...finder import find_components, sweep_applies
 
     t0 = time.perf_counter()
     robot = task.robot
