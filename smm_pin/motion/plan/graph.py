@@ -35,7 +35,7 @@ __all__ = [
 ]
 
 #: Neighbours asked for first per sample (more for the samples that have more).
-FIRST_K = 32
+FIRST_K = 16
 #: Slack on the step bound for the floating-point re-check of the tree's pairs [rad].
 STEP_SLACK = 1e-12
 
@@ -105,32 +105,36 @@ def cross_pairs(
         r: the radius [rad / m].
 
     Returns:
-        Index arrays i (into a) and j (into b), same length E, and the differences
-        wrap(b_j − a_i), shape (E, n).
+        Index arrays i (into a) and j (into b, non-decreasing), same length E, and the
+        differences wrap(b_j − a_i), shape (E, n).
     """
     if a.shape[0] == 0 or b.shape[0] == 0:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty, np.zeros((0, a.shape[1]))
     offset, box = _box(periodic, lower, upper, r)
-    tb = cKDTree(_map(b, offset, box, periodic), boxsize=box)
-    xa = _map(a, offset, box, periodic)
+    # the tree holds a; b asks: the pairs come grouped by j, in order (no sort needed)
+    tree = cKDTree(_map(a, offset, box, periodic), boxsize=box)
+    xb = _map(b, offset, box, periodic)
     radius = r * (1.0 + 1e-9)
-    rows = np.arange(a.shape[0])
+    rows = np.arange(b.shape[0])
     found_i, found_j = [], []
     k = FIRST_K
     while rows.size:  # k nearest within r; rows whose k-th is within r are asked again, 4k
-        k = min(k, b.shape[0])
-        d, j = tb.query(xa[rows], k=k, distance_upper_bound=radius, p=np.inf)
-        d, j = d.reshape(rows.size, k), j.reshape(rows.size, k)
-        full = np.isfinite(d[:, -1]) & (k < b.shape[0])
+        k = min(k, a.shape[0])
+        d, i = tree.query(xb[rows], k=k, distance_upper_bound=radius, p=np.inf)
+        d, i = d.reshape(rows.size, k), i.reshape(rows.size, k)
+        full = np.isfinite(d[:, -1]) & (k < a.shape[0])
         done = ~full
         hit = np.isfinite(d[done])
-        found_i.append(np.broadcast_to(rows[done][:, None], hit.shape)[hit])
-        found_j.append(j[done][hit])
+        found_j.append(np.broadcast_to(rows[done][:, None], hit.shape)[hit])
+        found_i.append(i[done][hit])
         rows = rows[full]
         k *= 4
     i = np.concatenate(found_i).astype(np.int64)
     j = np.concatenate(found_j).astype(np.int64)
+    if len(found_j) > 1:  # rows asked again came last: back in order of j
+        order = np.argsort(j, kind="stable")
+        i, j = i[order], j[order]
     # exact re-check in the joints' own coordinates (the tree's map rounds)
     delta = _wrapped_difference(b[j], a[i], periodic)
     ok = np.abs(delta).max(axis=1) <= r + STEP_SLACK
@@ -196,11 +200,9 @@ def layer_edges(
         The :class:`Edges`.
     """
     i, j, delta = cross_pairs(a, b, periodic, lower, upper, max_step)
-    order = np.argsort(j, kind="stable")
-    w = np.sqrt(np.einsum("ij,ij->i", delta * weights, delta * weights))
-    return Edges(
-        src=i[order], dst=j[order], w=w[order], n_src=int(a.shape[0]), n_dst=int(b.shape[0])
-    )
+    delta *= weights
+    w = np.sqrt(np.einsum("ij,ij->i", delta, delta))
+    return Edges(src=i, dst=j, w=w, n_src=int(a.shape[0]), n_dst=int(b.shape[0]))
 
 
 def edge_is_free(
