@@ -29,7 +29,17 @@ from smm_pin.sweep import Solutions, SweepPlugin
 H, L2, L3, L4 = 0.3, 0.5, 0.4, 0.3
 
 
-def arm_urdf(limits: tuple[float, float, float] = (2.8, 2.8, 2.8), lower=None) -> str:
+def _cylinder(length: float, radius: float = 0.02) -> str:
+    """A link's collision cylinder along its x axis, from 0 to ``length``."""
+    return (
+        f'<collision><origin xyz="{length / 2} 0 0" rpy="0 1.5707963267948966 0"/>'
+        f'<geometry><cylinder radius="{radius}" length="{length}"/></geometry></collision>'
+    )
+
+
+def arm_urdf(
+    limits: tuple[float, float, float] = (2.8, 2.8, 2.8), lower=None, geometry: bool = False
+) -> str:
     lo = [-v for v in limits] if lower is None else list(lower)
     joints = [
         f'<joint name="yaw" type="continuous"><parent link="base"/><child link="l1"/>'
@@ -49,7 +59,10 @@ def arm_urdf(limits: tuple[float, float, float] = (2.8, 2.8, 2.8), lower=None) -
         f'<joint name="tool" type="fixed"><parent link="l4"/><child link="ee"/>'
         f'<origin xyz="{L4} 0 0"/></joint>'
     )
-    links = "".join(f'<link name="{n}"/>' for n in ("base", "l1", "l2", "l3", "l4", "ee"))
+    body = {"l2": _cylinder(L2), "l3": _cylinder(L3), "l4": _cylinder(L4)} if geometry else {}
+    links = "".join(
+        f'<link name="{n}">{body.get(n, "")}</link>' for n in ("base", "l1", "l2", "l3", "l4", "ee")
+    )
     return f'<robot name="yaw3r">{links}{"".join(joints)}</robot>'
 
 

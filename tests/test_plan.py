@@ -191,6 +191,41 @@ def test_needed_jump_near_the_base_axis(arm):
     assert result.info["needed_step"] > MAX_STEP
 
 
+def test_obstacle_is_avoided_on_and_between_waypoints():
+    from smm_pin.collision import scene_from_dict
+
+    wp = LINE[3:10]
+    arm = Robot.from_urdf_string(ref.arm_urdf(geometry=True), frame="ee")
+    free = plan(arm, "position", wp, max_step=MAX_STEP)
+    assert free.feasible
+    # a ball on the free plan's elbow (joint 4's origin) at the middle waypoint
+    k = len(wp) // 2
+    elbow = arm.frame_placement(free.q[k], "l4").translation
+    scene = scene_from_dict(
+        {
+            "obstacles": [
+                {"name": "ball", "shape": "sphere", "radius": 0.05, "pose": [*elbow, 0, 0, 0]}
+            ]
+        }
+    )
+    result = plan(arm, "position", wp, max_step=MAX_STEP, scene=scene)
+    cost = assert_valid(arm, result, wp)
+    collided = smm_pin_load(arm, scene)
+    assert not collided.feasible(free.q[k])  # the free plan hits the ball
+    # every configuration and 20 points along every step are free
+    for qa, qb in zip(result.q[:-1], result.q[1:], strict=True):
+        t = np.linspace(0.0, 1.0, 21)[:, None]
+        assert np.all(collided.feasible(collided.wrap(qa + t * ref.wrap(qb - qa))))
+    assert cost >= free.cost - 1e-9
+    assert result.info["finder"] == ["sweep"]
+
+
+def smm_pin_load(arm, scene):
+    from smm_pin import load_robot
+
+    return load_robot(arm, scene=scene)
+
+
 def test_bad_input_is_refused(arm):
     with pytest.raises(InvalidParameter, match="length"):
         plan(arm, "position", LINE, cost="time")

@@ -357,6 +357,13 @@ def plan(
             f"optimum (cyclic: {max_cyclic_starts} starts evaluated, bound not closed); "
             "refined to a local optimum of the continuous cost from it"
         )
+    incomplete = [k for k, s in enumerate(layers) if not s.complete]
+    if incomplete:
+        shown = ", ".join(str(k) for k in incomplete[:10]) + (" …" if len(incomplete) > 10 else "")
+        optimality += (
+            f"; the finder's completeness bound did not hold at waypoint(s) {shown} "
+            "(see info['finder_notes']): there the samples may miss a component"
+        )
     errors = np.array([t.error(q) for t, q in zip(tasks, q_plan, strict=True)])
     return PlanResult(
         feasible=True,

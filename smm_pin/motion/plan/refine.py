@@ -117,14 +117,13 @@ class _Path:
         """True when q_new may replace q[k]: on the task, in limits, steps and segments ok."""
         if not bool(self.robot.within_limits(q_new)):
             return False
+        near = self.neighbours(k)
+        if any(np.abs(self.robot.delta(q_new, q[j])).max() > self.max_step for j in near):
+            return False
         if self.robot.collisions is not None and not bool(self.robot.feasible(q_new)):
             return False
-        for j in self.neighbours(k):
-            d = np.abs(self.robot.delta(q_new, q[j])).max()
-            if d > self.max_step:
-                return False
-            if self.segment_free is not None and not self.segment_free(q[j], q_new):
-                return False
+        if self.segment_free is not None:
+            return all(self.segment_free(q[j], q_new) for j in near)
         return True
 
     def project(self, k: int, q0: NDArray[np.float64]) -> NDArray[np.float64] | None:

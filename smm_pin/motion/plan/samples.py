@@ -131,17 +131,17 @@ def sample_waypoint(
     )
     q = robot.wrap(found.q) if found.points else np.zeros((0, robot.nq))
     keep = thin(q, found.component, resolution, robot.periodic, robot.lower)
-    notes = {
-        k: found.info[k]
-        for k in ("finder_fallback", "incomplete_reason", "empty_reason")
-        if found.info.get(k)
-    }
+    complete = bool(found.info.get("complete", False))
+    wanted = ("finder_fallback", "empty_reason")
+    if not complete:  # why the finder's bound did not hold
+        wanted += ("incomplete_reason", "complete_bound", "noise_components")
+    notes = {k: found.info[k] for k in wanted if found.info.get(k)}
     return WaypointSamples(
         q=q[keep],
         component=found.component[keep],
         n_components=found.n_components,
         finder=found.method,
-        complete=bool(found.info.get("complete", False)),
+        complete=complete,
         found=found.points,
         seconds=time.perf_counter() - t0,
         info=notes,
