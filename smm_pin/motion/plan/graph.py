@@ -45,15 +45,15 @@ class Edges:
     """Edges from layer k (``src``) to layer k + 1 (``dst``), sorted by ``dst``.
 
     Attributes:
-        src: source sample indices, (E,) int64.
-        dst: destination sample indices, (E,) int64, non-decreasing.
+        src: source sample indices, (E,) int32.
+        dst: destination sample indices, (E,) int32, non-decreasing.
         w: step costs, (E,) float64.
         n_src: samples in layer k.
         n_dst: samples in layer k + 1.
     """
 
-    src: NDArray[np.int64]
-    dst: NDArray[np.int64]
+    src: NDArray[np.int32]
+    dst: NDArray[np.int32]
     w: NDArray[np.float64]
     n_src: int
     n_dst: int
@@ -93,7 +93,8 @@ def cross_pairs(
     lower: NDArray[np.float64],
     upper: NDArray[np.float64],
     r: float,
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    workers: int = 1,
+) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float64]]:
     """Pairs (i, j) with the largest wrap-aware coordinate difference |b_j − a_i|∞ ≤ r.
 
     Args:
@@ -103,13 +104,14 @@ def cross_pairs(
         lower: lower joint limits (n,).
         upper: upper joint limits (n,).
         r: the radius [rad / m].
+        workers: threads of the k-d tree queries (−1: every core).
 
     Returns:
         Index arrays i (into a) and j (into b, non-decreasing), same length E, and the
         differences wrap(b_j − a_i), shape (E, n).
     """
     if a.shape[0] == 0 or b.shape[0] == 0:
-        empty = np.zeros(0, dtype=np.int64)
+        empty = np.zeros(0, dtype=np.int32)
         return empty, empty, np.zeros((0, a.shape[1]))
     offset, box = _box(periodic, lower, upper, r)
     # the tree holds a; b asks: the pairs come grouped by j, in order (no sort needed)
@@ -121,7 +123,7 @@ def cross_pairs(
     k = FIRST_K
     while rows.size:  # k nearest within r; rows whose k-th is within r are asked again, 4k
         k = min(k, a.shape[0])
-        d, i = tree.query(xb[rows], k=k, distance_upper_bound=radius, p=np.inf)
+        d, i = tree.query(xb[rows], k=k, distance_upper_bound=radius, p=np.inf, workers=workers)
         d, i = d.reshape(rows.size, k), i.reshape(rows.size, k)
         full = np.isfinite(d[:, -1]) & (k < a.shape[0])
         done = ~full
@@ -130,8 +132,8 @@ def cross_pairs(
         found_i.append(i[done][hit])
         rows = rows[full]
         k *= 4
-    i = np.concatenate(found_i).astype(np.int64)
-    j = np.concatenate(found_j).astype(np.int64)
+    i = np.concatenate(found_i).astype(np.int32)  # int32: half the memory of long paths
+    j = np.concatenate(found_j).astype(np.int32)
     if len(found_j) > 1:  # rows asked again came last: back in order of j
         order = np.argsort(j, kind="stable")
         i, j = i[order], j[order]
@@ -184,6 +186,7 @@ def layer_edges(
     upper: NDArray[np.float64],
     max_step: float,
     weights: NDArray[np.float64],
+    workers: int = 1,
 ) -> Edges:
     """Edges between two layers within the step bound, with their costs, sorted by ``dst``.
 
@@ -195,11 +198,12 @@ def layer_edges(
         upper: upper joint limits (n,).
         max_step: the step bound [rad / m].
         weights: per-joint cost weights (n,).
+        workers: threads of the k-d tree queries (−1: every core).
 
     Returns:
         The :class:`Edges`.
     """
-    i, j, delta = cross_pairs(a, b, periodic, lower, upper, max_step)
+    i, j, delta = cross_pairs(a, b, periodic, lower, upper, max_step, workers)
     delta *= weights
     w = np.sqrt(np.einsum("ij,ij->i", delta, delta))
     return Edges(src=i, dst=j, w=w, n_src=int(a.shape[0]), n_dst=int(b.shape[0]))

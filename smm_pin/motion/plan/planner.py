@@ -122,6 +122,7 @@ def plan(
     refine: bool = True,
     max_cyclic_starts: int = 4096,
     collision_resolution: float = 0.02,
+    workers: int = 1,
 ) -> PlanResult:
     """Plan a least-cost joint path along a tool path over every self-motion component.
 
@@ -161,6 +162,8 @@ def plan(
         max_cyclic_starts: cyclic paths: the most starts evaluated exactly.
         collision_resolution: with collisions, spacing of the checks along every step
             (largest joint change) [rad].
+        workers: threads of the graph's neighbour queries (−1: every core; 1: one, the
+            default on a shared machine).
 
     Returns:
         The :class:`PlanResult`.
@@ -184,6 +187,8 @@ def plan(
     coll_res = _check_number(
         "collision_resolution", collision_resolution, "a finite spacing > 0 [rad]"
     )
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers == 0 or workers < -1:
+        raise InvalidParameter("workers", workers, "an integer ≥ 1, or −1 for every core")
     if isinstance(max_cyclic_starts, bool) or not isinstance(max_cyclic_starts, int):
         raise InvalidParameter("max_cyclic_starts", max_cyclic_starts, "an integer ≥ 1")
     if max_cyclic_starts < 1:
@@ -221,7 +226,9 @@ def plan(
     k_layers = len(layers)
     pairs = [(k, (k + 1) % k_layers) for k in range(k_layers if cyclic else k_layers - 1)]
     edges = [
-        layer_edges(layers[a].q, layers[b].q, rob.periodic, rob.lower, rob.upper, max_step, w)
+        layer_edges(
+            layers[a].q, layers[b].q, rob.periodic, rob.lower, rob.upper, max_step, w, workers
+        )
         for a, b in pairs
     ]
     t_dp = time.perf_counter()
