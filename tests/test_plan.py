@@ -191,6 +191,23 @@ def test_needed_jump_near_the_base_axis(arm):
     assert result.info["needed_step"] > MAX_STEP
 
 
+def test_joint_limit_that_ends_every_route_is_named():
+    # the shoulder held within ±0.3 rad: rising, the tool leaves what the limits allow
+    arm = Robot.from_urdf_string(
+        ref.arm_urdf(limits=(0.3, 2.8, 2.8), lower=(-0.3, -2.8, -2.8)), frame="ee"
+    )
+    wp = line([0.7, 0.1, 0.5], [0.7, 0.1, 1.3], 41)
+    lay = ref.layers(wp, 720, arm.lower, arm.upper)
+    first_empty = next(k for k, layer in enumerate(lay) if len(layer[0]) == 0)
+    grid, dead = ref.dp_open(lay, MAX_STEP)
+    assert not np.isfinite(grid) and dead == first_empty
+    result = plan(arm, "position", wp, max_step=MAX_STEP)
+    assert not result.feasible
+    assert result.info["infeasible_waypoint"] == first_empty
+    assert result.info["infeasible_kind"] == "limit"
+    assert "outside the joint limits" in result.infeasible_reason
+
+
 def test_obstacle_is_avoided_on_and_between_waypoints():
     from smm_pin.collision import scene_from_dict
 
