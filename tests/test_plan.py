@@ -100,6 +100,7 @@ def test_open_line_matches_the_reference(arm):
     assert abs(cost - best) <= 0.02 * best, (cost, best)
     assert result.info["finder"] == ["sweep"]
     assert result.optimality.startswith("grid cost exact over the sample graph")
+    assert result.resolution == MAX_STEP / 2  # the default for a one-dimensional self-motion
     # between waypoints: the joint midpoint's tool error, measured here, is the reported one
     mids = []
     for k in range(len(LINE) - 1):

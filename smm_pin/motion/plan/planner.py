@@ -150,7 +150,9 @@ def plan(
             the task, moving it by about that much; the move is ``info["start_moved"]``).
         cost: ``length``: Σ ‖diag(weights) · wrap(q[k+1] − q[k])‖₂ [rad].
         weights: per-joint cost weights (n,) ≥ 0 (None: ones).
-        resolution: joint-space voxel side of the samples [rad] (None: max_step / 2).
+        resolution: joint-space voxel side of the samples [rad] (None: max_step / 2 for
+            a one-dimensional self-motion, max_step for r ≥ 2, where samples grow as
+            resolution^−r).
         scene: obstacles (a scene file or :class:`~smm_pin.collision.Scene`): the robot
             is loaded with a collision model (self-collision included).
         tool_axis: the tool axis of an ``axis`` task (``x``, ``y`` or ``z``).
@@ -182,8 +184,8 @@ def plan(
     if not isinstance(refine, bool):
         raise InvalidParameter("refine", refine, "True or False")
     max_step = _check_number("max_step", max_step, "a finite step > 0 [rad / m]")
-    res = max_step / 2 if resolution is None else resolution
-    res = _check_number("resolution", res, "a finite voxel side > 0 [rad]")
+    if resolution is not None:
+        resolution = _check_number("resolution", resolution, "a finite voxel side > 0 [rad]")
     coll_res = _check_number(
         "collision_resolution", collision_resolution, "a finite spacing > 0 [rad]"
     )
@@ -199,6 +201,10 @@ def plan(
     options = {"tool_axis": tool_axis} if task_kind == "axis" else {}
     tasks: list[Task] = [make_task(rob, task_kind, t, frame, **options) for t in wp]
     q_start, start_moved = prepare_start(tasks[0], start)
+    if resolution is not None:
+        res = resolution
+    else:  # samples grow as resolution^−r: a coarser default for r ≥ 2 (see docs/plan.md)
+        res = max_step / 2 if tasks[0].redundancy == 1 else max_step
 
     # 1. samples
     t_samples = time.perf_counter()
