@@ -154,6 +154,20 @@ def test_cyclic_circle_returns_to_its_start(arm):
     assert "branch and bound" in result.optimality
 
 
+def test_cyclic_from_a_fixed_start(arm):
+    wp = circle(20)
+    lay = ref.layers(wp, REF_M, arm.lower, arm.upper)
+    start = lay[0][0][0]
+    fixed = [(lay[0][0][:1], lay[0][1][:1], lay[0][2][:1]), *lay[1:]]
+    _, nodes = ref.dp_cyclic(fixed, MAX_STEP)
+    best, _ = ref.refine(
+        wp, fixed, nodes, MAX_STEP, arm.lower, arm.upper, cyclic=True, fixed_first=True
+    )
+    result = plan(arm, "position", wp, max_step=MAX_STEP, cyclic=True, start=start)
+    cost = assert_valid(arm, result, wp, cyclic=True, start=arm.wrap(start))
+    assert abs(cost - best) <= 0.02 * best, (cost, best)
+
+
 def test_ca_finder_matches_the_reference(arm):
     wp = LINE[:5]
     result = plan(arm, "position", wp, max_step=MAX_STEP, finder="ca")
