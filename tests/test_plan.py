@@ -387,3 +387,18 @@ def test_edges_wrap_around_pi():
     e = layer_edges(a, b, periodic, lower, upper, 0.1, np.ones(2))
     assert e.dst.tolist() == [0]
     assert e.w[0] == pytest.approx(np.hypot(0.05, 0.04))
+
+
+def test_component_change_is_reported_where_the_plan_leaves_its_continuation():
+    from smm_pin.motion.plan.graph import component_changes
+
+    labels = [np.array([0, 0, 1, 1]), np.array([0, 0, 1, 1]), np.array([0, 1])]
+    # layer 0 → 1: component 0 continues as 0, component 1 as 1, one cross edge 1 → 0;
+    # layer 1 → 2: both components flow into layer 2's component 0, except one edge
+    e01 = Edges(np.array([0, 1, 2, 0, 2, 3]), np.array([0, 1, 1, 2, 3, 3]), np.ones(6), 4, 4)
+    order = np.argsort(e01.dst, kind="stable")
+    e01 = Edges(e01.src[order], e01.dst[order], e01.w[order], 4, 4)
+    e12 = Edges(np.array([0, 1, 2, 3, 3]), np.array([0, 0, 0, 0, 1]), np.ones(5), 4, 2)
+    assert component_changes(labels, [e01, e12], np.array([0, 0, 0])) == []
+    assert component_changes(labels, [e01, e12], np.array([2, 1, 0])) == [1]
+    assert component_changes(labels, [e01, e12], np.array([3, 3, 1])) == [2]
