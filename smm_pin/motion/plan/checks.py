@@ -41,6 +41,7 @@ __all__ = [
     "check_plan",
     "diagnose",
     "midpoints",
+    "polish",
     "prepare_start",
 ]
 
@@ -102,6 +103,23 @@ def prepare_start(task: Task, start: ArrayLike | None) -> tuple[NDArray | None, 
             "start", q.tolist(), f"a configuration on waypoint 0 (its task error is {err:.6g})"
         )
     return proj.q, proj.distance
+
+
+def polish(tasks: list[Task], q: NDArray[np.float64], fixed_first: bool) -> NDArray[np.float64]:
+    """Newton-project configurations whose task error exceeds PLAN_TOL / 10 (moves ~1e-10).
+
+    A finder's points carry its own residual (the sweeps' closed forms ~1e-15, ssik's a
+    little more near singularities); a projection that does not converge, or moves
+    more than 1e-6, leaves the point as it was (the checks then decide).
+    """
+    out = q.copy()
+    for k, task in enumerate(tasks):
+        if (k == 0 and fixed_first) or task.error(out[k]) <= PLAN_TOL / 10:
+            continue
+        proj = project(task, out[k], tol=1e-13)
+        if proj.converged and proj.distance <= 1e-6:
+            out[k] = proj.q
+    return out
 
 
 def _steps(robot: object, q: NDArray, cyclic: bool) -> NDArray:

@@ -22,7 +22,7 @@ from ...exceptions import InvalidParameter
 from ...kinematics.catalog import load_robot
 from ...kinematics.robot import Robot
 from ...kinematics.tasks import TASK_KINDS, Task, make_task
-from .checks import check_plan, diagnose, midpoints, prepare_start
+from .checks import check_plan, diagnose, midpoints, polish, prepare_start
 from .dp import DPResult, cyclic_route, open_route
 from .graph import Edges, component_changes, edge_is_free, layer_edges
 from .refine import path_cost, refine_path
@@ -317,6 +317,7 @@ def plan(
         return infeasible(reason, extra)
 
     q_grid = np.array([layers[k].q[route.nodes[k]] for k in range(k_layers)])
+    q_grid = polish(tasks, q_grid, fixed_first=q_start is not None)
     grid_cost = path_cost(rob, q_grid, w, cyclic)
 
     def segment_free(qa: NDArray, qb: NDArray) -> bool:
