@@ -402,3 +402,11 @@ def test_component_change_is_reported_where_the_plan_leaves_its_continuation():
     assert component_changes(labels, [e01, e12], np.array([0, 0, 0])) == []
     assert component_changes(labels, [e01, e12], np.array([2, 1, 0])) == [1]
     assert component_changes(labels, [e01, e12], np.array([3, 3, 1])) == [2]
+
+
+def test_a_graph_over_the_memory_budget_is_refused(arm, monkeypatch):
+    from smm_pin.exceptions import MemoryBudgetExceeded
+
+    monkeypatch.setenv("SMM_MEMORY_BUDGET", "64K")
+    with pytest.raises(MemoryBudgetExceeded, match="coarser resolution"):
+        plan(arm, "position", LINE, max_step=MAX_STEP)

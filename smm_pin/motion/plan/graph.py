@@ -24,9 +24,12 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from ...kinematics.angles import TWO_PI, wrapped_delta
+from ...validation import check_memory
 
 __all__ = [
+    "EDGE_BYTES",
     "Edges",
+    "build_graph",
     "component_changes",
     "cross_pairs",
     "edge_is_free",
@@ -207,6 +210,63 @@ def layer_edges(
     delta *= weights
     w = np.sqrt(np.einsum("ij,ij->i", delta, delta))
     return Edges(src=i, dst=j, w=w, n_src=int(a.shape[0]), n_dst=int(b.shape[0]))
+
+
+#: Bytes one edge holds (two int32 indices, one float64 cost).
+EDGE_BYTES = 16
+
+
+def build_graph(
+    samples: list[NDArray[np.float64]],
+    pairs: list[tuple[int, int]],
+    robot: object,
+    max_step: float,
+    weights: NDArray[np.float64],
+    workers: int = 1,
+) -> list[Edges]:
+    """The edges of every consecutive pair of layers, within the memory budget.
+
+    After each layer the memory of the whole graph is estimated from the edges so far
+    (their mean per step times the steps, :data:`EDGE_BYTES` each, plus the largest
+    layer's temporaries) and refused when over :func:`smm_pin.validation.memory_budget`.
+
+    Args:
+        samples: the samples of each layer, (P_k, n) each.
+        pairs: the (k, k + 1) layer pairs to join (the closing pair last on a cyclic path).
+        robot: the robot (periodic mask and joint limits).
+        max_step: the step bound [rad / m].
+        weights: per-joint cost weights (n,).
+        workers: threads of the neighbour queries.
+
+    Returns:
+        One :class:`Edges` per pair.
+
+    Raises:
+        MemoryBudgetExceeded: the graph would not fit.
+    """
+    out: list[Edges] = []
+    for a, b in pairs:
+        out.append(
+            layer_edges(
+                samples[a],
+                samples[b],
+                robot.periodic,  # type: ignore[attr-defined]
+                robot.lower,  # type: ignore[attr-defined]
+                robot.upper,  # type: ignore[attr-defined]
+                max_step,
+                weights,
+                workers,
+            )
+        )
+        total = sum(e.size for e in out) / len(out) * len(pairs) * EDGE_BYTES
+        widest = max(e.size for e in out) * (EDGE_BYTES + 8 * samples[a].shape[1] * 2)
+        check_memory(
+            f"a plan graph of {len(pairs)} steps (~{sum(e.size for e in out) // len(out):,} "
+            "edges a step)",
+            total + widest,
+            "use a coarser resolution or fewer waypoints",
+        )
+    return out
 
 
 def edge_is_free(

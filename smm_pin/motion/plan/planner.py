@@ -24,7 +24,7 @@ from ...kinematics.robot import Robot
 from ...kinematics.tasks import TASK_KINDS, Task, make_task
 from .checks import check_plan, diagnose, midpoints, polish, prepare_start
 from .dp import DPResult, cyclic_route, open_route
-from .graph import Edges, component_changes, edge_is_free, layer_edges
+from .graph import Edges, build_graph, component_changes, edge_is_free
 from .refine import path_cost, refine_path
 from .result import PlanResult
 from .samples import WaypointSamples, sample_waypoint
@@ -173,6 +173,7 @@ def plan(
     Raises:
         InvalidParameter: a bad option, waypoint array, weights or start.
         InvalidTarget: a waypoint the task kind cannot take.
+        MemoryBudgetExceeded: the sample graph would not fit in the memory budget.
     """
     t0 = time.perf_counter()
     if task_kind not in TASK_KINDS:
@@ -231,12 +232,7 @@ def plan(
     # 2. graph
     k_layers = len(layers)
     pairs = [(k, (k + 1) % k_layers) for k in range(k_layers if cyclic else k_layers - 1)]
-    edges = [
-        layer_edges(
-            layers[a].q, layers[b].q, rob.periodic, rob.lower, rob.upper, max_step, w, workers
-        )
-        for a, b in pairs
-    ]
+    edges = build_graph([s.q for s in layers], pairs, rob, max_step, w, workers)
     t_dp = time.perf_counter()
 
     # 3. dynamic program, with lazy collision checks of the route's edges
