@@ -113,16 +113,16 @@ def sample_waypoint(
     Returns:
         The :class:`WaypointSamples`.
     """
-    from ...finder import find_components, sweep_applies
+    from ...finder import find_components
+    from ...sweep import find_plugin
 
     t0 = time.perf_counter()
     robot = task.robot
-    if sweep_n is None and finder in ("auto", "sweep") and sweep_applies(task, complete=False):
-        from ...sweep import find_plugin
-
+    if sweep_n is None and finder in ("auto", "sweep"):
+        # the plugin's N without binding it to the task (find_components binds it)
         plugin = find_plugin(robot, task.frame)
-        base = plugin.finder_n if plugin is not None else 300
-        sweep_n = max(base, math.ceil(2.0 * math.pi / resolution) + 1)
+        if plugin is not None and task.kind in plugin.task_kinds:
+            sweep_n = max(plugin.finder_n, math.ceil(2.0 * math.pi / resolution) + 1)
     found = find_components(
         task,
         finder,
