@@ -252,6 +252,27 @@ def test_obstacle_is_avoided_on_and_between_waypoints():
     assert result.info["finder"] == ["sweep"]
 
 
+def test_waypoint_blocked_by_an_obstacle_is_named():
+    from smm_pin.collision import scene_from_dict
+
+    arm = Robot.from_urdf_string(ref.arm_urdf(geometry=True), frame="ee")
+    centre, radius = LINE[6], 0.05
+    # the tool tip ends the last link's cylinder: a target inside the ball collides always
+    inside = np.linalg.norm(LINE - centre, axis=1) < radius
+    first = int(np.argmax(inside))
+    scene = scene_from_dict(
+        {
+            "obstacles": [
+                {"name": "ball", "shape": "sphere", "radius": radius, "pose": [*centre, 0, 0, 0]}
+            ]
+        }
+    )
+    result = plan(arm, "position", LINE, max_step=MAX_STEP, scene=scene)
+    assert not result.feasible
+    assert result.info["infeasible_waypoint"] == first
+    assert result.info["infeasible_kind"] == "collision"
+
+
 def smm_pin_load(arm, scene):
     from smm_pin import load_robot
 
