@@ -431,3 +431,27 @@ def test_a_graph_over_the_memory_budget_is_refused(arm, monkeypatch):
     monkeypatch.setenv("SMM_MEMORY_BUDGET", "64K")
     with pytest.raises(MemoryBudgetExceeded, match="coarser resolution"):
         plan(arm, "position", LINE, max_step=MAX_STEP)
+
+
+def test_panda_pose_path_keeps_every_bound(panda):
+    import pinocchio as pin
+
+    ready = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    placement = panda.frame_placement(ready)
+    rpy = pin.rpy.matrixToRpy(placement.rotation)
+    xyz = placement.translation + np.linspace(0.0, 0.04, 6)[:, None] * np.array([0, 1.0, 0])
+    wp = np.column_stack([xyz, np.tile(rpy, (6, 1))])
+    result = plan(panda, "pose", wp, max_step=MAX_STEP)
+    assert result.feasible, result.infeasible_reason
+    for q, target in zip(result.q, wp, strict=True):
+        got = panda.frame_placement(q)
+        want = pin.SE3(pin.rpy.rpyToMatrix(*target[3:]), target[:3])
+        assert np.linalg.norm(pin.log6(want.actInv(got)).vector) <= 1e-9
+    assert np.all(result.q >= panda.lower) and np.all(result.q <= panda.upper)
+    assert np.abs(np.diff(result.q, axis=0)).max() <= MAX_STEP + 1e-9
+    assert result.info["finder"] == ["sweep"]
+    assert result.midpoint_error < 1e-4  # 8 mm between waypoints, orientation fixed
+    grid = plan(panda, "pose", wp, max_step=MAX_STEP, refine=False)
+    assert grid.cost == pytest.approx(grid.grid_cost, rel=1e-12)
+    assert grid.grid_cost == pytest.approx(result.grid_cost, rel=1e-12)
+    assert result.cost <= grid.cost + 1e-12
