@@ -455,3 +455,28 @@ def test_panda_pose_path_keeps_every_bound(panda):
     assert grid.cost == pytest.approx(grid.grid_cost, rel=1e-12)
     assert grid.grid_cost == pytest.approx(result.grid_cost, rel=1e-12)
     assert result.cost <= grid.cost + 1e-12
+
+
+def test_neighbour_pairs_equal_brute_force():
+    from smm_pin.motion.plan.graph import cross_pairs
+
+    rng = np.random.default_rng(11)
+    periodic = np.array([True, False, True, False])
+    lower = np.array([-np.pi, -1.0, -np.pi, 0.0])
+    upper = np.array([np.pi, 1.0, np.pi, 0.5])
+    # clustered points: many neighbours per point, so the k-nearest rounds are exercised
+    centres = rng.uniform(lower, upper, size=(5, 4))
+    a = np.clip(centres[rng.integers(0, 5, 600)] + rng.normal(0, 0.1, (600, 4)), lower, upper)
+    b = np.clip(centres[rng.integers(0, 5, 500)] + rng.normal(0, 0.1, (500, 4)), lower, upper)
+    a[:, periodic] = ref.wrap(a[:, periodic])
+    b[:, periodic] = ref.wrap(b[:, periodic])
+    r = 0.15
+    i, j, delta = cross_pairs(a, b, periodic, lower, upper, r)
+    d = b[None, :, :] - a[:, None, :]
+    d[..., periodic] = ref.wrap(d[..., periodic])
+    truth = np.argwhere(np.abs(d).max(axis=2) <= r)
+    got = np.column_stack([i, j])
+    assert sorted(map(tuple, got.tolist())) == sorted(map(tuple, truth.tolist()))
+    assert np.all(np.diff(j) >= 0)
+    assert np.allclose(np.abs(delta), np.abs(d[i, j]), atol=1e-12)
+    assert np.bincount(j).max() > 16  # some rows needed a second round

@@ -122,7 +122,7 @@ def cross_pairs(
     xb = _map(b, offset, box, periodic)
     radius = r * (1.0 + 1e-9)
     rows = np.arange(b.shape[0])
-    found_i, found_j = [], []
+    found_i, found_j, found_d = [], [], []
     k = FIRST_K
     while rows.size:  # k nearest within r; rows whose k-th is within r are asked again, 4k
         k = min(k, a.shape[0])
@@ -133,26 +133,35 @@ def cross_pairs(
         hit = np.isfinite(d[done])
         found_j.append(np.broadcast_to(rows[done][:, None], hit.shape)[hit])
         found_i.append(i[done][hit])
+        found_d.append(d[done][hit])
         rows = rows[full]
         k *= 4
     i = np.concatenate(found_i).astype(np.int32)  # int32: half the memory of long paths
     j = np.concatenate(found_j).astype(np.int32)
+    dist = np.concatenate(found_d)
     if len(found_j) > 1:  # rows asked again came last: back in order of j
         order = np.argsort(j, kind="stable")
-        i, j = i[order], j[order]
-    # exact re-check in the joints' own coordinates (the tree's map rounds)
+        i, j, dist = i[order], j[order], dist[order]
     delta = _wrapped_difference(b[j], a[i], periodic)
-    ok = np.abs(delta).max(axis=1) <= r + STEP_SLACK
-    return i[ok], j[ok], delta[ok]
+    # exact re-check in the joints' own coordinates where the tree's map could round
+    # across the bound (its distances agree with them to ~1e-15)
+    near = np.flatnonzero(dist > r - 1e-9)
+    if near.size:
+        bad = near[np.abs(delta[near]).max(axis=1) > r + STEP_SLACK]
+        if bad.size:
+            ok = np.ones(i.size, dtype=bool)
+            ok[bad] = False
+            return i[ok], j[ok], delta[ok]
+    return i, j, delta
 
 
 def _wrapped_difference(b: NDArray, a: NDArray, periodic: NDArray[np.bool_]) -> NDArray:
-    """The difference b − a, periodic coordinates in [−π, π), for wrapped a, b (one shift)."""
+    """The difference b − a, periodic coordinates shifted into [−π, π] (nearest turn)."""
     d = b - a
-    for c in np.flatnonzero(periodic):  # |d| < 2π: one conditional shift, no modulo
-        col = d[:, c]
-        col[col >= np.pi] -= TWO_PI
-        col[col < -np.pi] += TWO_PI
+    if periodic.all():
+        d -= TWO_PI * np.rint(d / TWO_PI)
+    elif periodic.any():
+        d[:, periodic] -= TWO_PI * np.rint(d[:, periodic] / TWO_PI)
     return d
 
 
