@@ -480,3 +480,13 @@ def test_neighbour_pairs_equal_brute_force():
     assert np.all(np.diff(j) >= 0)
     assert np.allclose(np.abs(delta), np.abs(d[i, j]), atol=1e-12)
     assert np.bincount(j).max() > 16  # some rows needed a second round
+
+
+def test_sparse_whole_path_step_matches_the_dense_one(arm, monkeypatch):
+    import smm_pin.motion.plan.refine as refine_module
+
+    dense = plan(arm, "position", LINE, max_step=MAX_STEP)
+    monkeypatch.setattr(refine_module, "DENSE_UNKNOWNS", 0)  # as a long path would
+    sparse = plan(arm, "position", LINE, max_step=MAX_STEP)
+    assert_valid(arm, sparse, LINE)
+    assert sparse.cost == pytest.approx(dense.cost, rel=1e-6)

@@ -10,7 +10,8 @@ scheme for sums of norms) in the manifolds' tangent spaces:
 - at each q_k a tangent basis Φ_k (the null space of the task Jacobian, SVD);
 - the weights ω_k = 1 / ‖diag(w) Δ_k‖ turn L into a quadratic
   Σ ω_k ‖diag(w) (Δ_k + Φ_{k+1} y_{k+1} − Φ_k y_k)‖², minimised over all y at once
-  (one linear least-squares solve; a fixed start keeps y_0 = 0);
+  (one linear least-squares solve, dense up to :data:`DENSE_UNKNOWNS` unknowns, sparse
+  normal equations beyond; a fixed start keeps y_0 = 0);
 - the step q_k + α Φ_k y_k is projected back onto waypoint k's task by Newton
   (:func:`smm_pin.newton.project`), and accepted only when every bound still holds
   (task ≤ tol, joint limits, every step ≤ ``max_step``, collision-free segments when
@@ -36,7 +37,7 @@ from numpy.typing import NDArray
 from ...kinematics.newton import project
 from ...kinematics.tasks import Task
 
-__all__ = ["Refinement", "path_cost", "refine_path"]
+__all__ = ["DENSE_UNKNOWNS", "Refinement", "path_cost", "refine_path"]
 
 
 @dataclass
@@ -143,22 +144,7 @@ def _global_step(path: _Path, fixed_first: bool) -> bool:
         total += bases[k].shape[1]
     if total == 0:
         return False
-    steps = path.steps(q)
-    n = q.shape[1]
-    w2 = path.weights
-    a = np.zeros((steps.shape[0] * n, total))
-    b = np.zeros(steps.shape[0] * n)
-    for s in range(steps.shape[0]):
-        k0, k1 = s, (s + 1) % path.k
-        omega = 1.0 / max(float(np.linalg.norm(steps[s] * w2)), 1e-9)
-        sw = np.sqrt(omega) * w2
-        rows = slice(s * n, (s + 1) * n)
-        b[rows] = -sw * steps[s]
-        if k1 in cols:
-            a[rows, cols[k1][0] : cols[k1][1]] += sw[:, None] * bases[k1]
-        if k0 in cols:
-            a[rows, cols[k0][0] : cols[k0][1]] -= sw[:, None] * bases[k0]
-    y = np.linalg.lstsq(a, b, rcond=None)[0]
+    y = _tangent_step(path, bases, cols, total)
     base_cost = path.cost(q)
     alpha = 1.0
     for _ in range(4):
@@ -178,6 +164,47 @@ def _global_step(path: _Path, fixed_first: bool) -> bool:
             return True
         alpha *= 0.5
     return False
+
+
+#: Tangent unknowns up to which the whole-path step is a dense least-squares solve (the
+#: minimum-norm solution); beyond, sparse normal equations with a tiny damping (long paths).
+DENSE_UNKNOWNS = 400
+
+
+def _tangent_step(
+    path: _Path, bases: list[NDArray[np.float64]], cols: dict, total: int
+) -> NDArray[np.float64]:
+    """The IRLS step y (tangent coordinates of every free waypoint), one linear solve."""
+    steps = path.steps(path.q)
+    n = path.q.shape[1]
+    w = path.weights
+    rows_i, cols_i, vals, b = [], [], [], np.zeros(steps.shape[0] * n)
+    for s in range(steps.shape[0]):
+        omega = 1.0 / max(float(np.linalg.norm(steps[s] * w)), 1e-9)
+        sw = np.sqrt(omega) * w
+        b[s * n : (s + 1) * n] = -sw * steps[s]
+        for k, sign in (((s + 1) % path.k, 1.0), (s, -1.0)):
+            if k in cols:
+                lo, hi = cols[k]
+                block = sign * sw[:, None] * bases[k]
+                rr, cc = np.meshgrid(
+                    np.arange(s * n, (s + 1) * n), np.arange(lo, hi), indexing="ij"
+                )
+                rows_i.append(rr.ravel())
+                cols_i.append(cc.ravel())
+                vals.append(block.ravel())
+    rows_a, cols_a, vals_a = (np.concatenate(x) for x in (rows_i, cols_i, vals))
+    if total <= DENSE_UNKNOWNS:
+        a = np.zeros((b.size, total))
+        np.add.at(a, (rows_a, cols_a), vals_a)
+        return np.linalg.lstsq(a, b, rcond=None)[0]
+    from scipy.sparse import coo_matrix, identity
+    from scipy.sparse.linalg import spsolve
+
+    a = coo_matrix((vals_a, (rows_a, cols_a)), shape=(b.size, total)).tocsr()
+    normal = (a.T @ a).tocsc()
+    damping = 1e-12 * max(float(normal.diagonal().mean()), 1e-300)
+    return np.asarray(spsolve(normal + damping * identity(total, format="csc"), a.T @ b))
 
 
 def _valid(path: _Path, q: NDArray[np.float64]) -> bool:
