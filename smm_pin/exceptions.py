@@ -25,6 +25,7 @@ __all__ = [
     "SceneError",
     "SingularConfiguration",
     "SmmError",
+    "ToolPathError",
     "UnknownRobot",
     "UnsupportedJoint",
     "plain",
@@ -234,4 +235,21 @@ class SceneError(SmmError, ValueError):
         super().__init__(f"bad scene: {what} {plain(value)}: valid is {valid}")
         self.what = what
         self.value = value
+        self.valid = valid
+
+
+class ToolPathError(SmmError, ValueError):
+    """A tool-path file (CSV) that is missing, unreadable, or not a valid tool path.
+
+    The message names the file, where in it the problem is (row and column, when
+    there is one; rows count from 1 at the header line) and what is valid.
+    """
+
+    def __init__(self, path: str, reason: str, where: str = "", valid: str = "") -> None:
+        at = f" ({where})" if where else ""
+        fix = f"; valid is {valid}" if valid else ""
+        super().__init__(f"bad tool path {path!r}{at}: {reason}{fix}")
+        self.path = path
+        self.reason = reason
+        self.where = where
         self.valid = valid
