@@ -315,7 +315,9 @@ class StepBounds:
             "velocity_limits": None
             if self.velocity is None
             else [None if not math.isfinite(v) else float(v) for v in self.velocity],
-            "smallest_bound_per_joint": self.bounds.min(axis=0).tolist() if self.bounds.size else [],
+            "smallest_bound_per_joint": self.bounds.min(axis=0).tolist()
+            if self.bounds.size
+            else [],
         }
 
 
