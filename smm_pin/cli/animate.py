@@ -1,6 +1,7 @@
 """``smm animate F.npz [--component K] (--html OUT.html | --serve)``: watch a self-motion.
 
-F.npz is a path file (``smm path``) or any result, from which a path is computed
+F.npz is a path file (``smm path``), a plan (``smm plan --out``: the arm plays the
+plan along its tool path, :mod:`smm_pin.viz.plan_html`) or any result, from which a path is computed
 first (same options as ``smm path``), or a path comparison (``smm path A --compare
 B --out F.npz``), whose two paths play side by side (:mod:`smm_pin.viz.compare_html`).
 ``--html`` writes a standalone page that plays in any browser with no server;
@@ -57,6 +58,8 @@ def run(args: argparse.Namespace) -> int:
     result = ManifoldSet.load(args.result)
     if result.method == "path-compare":
         return _run_comparison(args, result)
+    if result.method == "plan":
+        return _run_plan(args, result)
     path = result if result.method == "path" else compute_path(args, result)
     options: dict = {"fps": args.fps, "ghosts": args.ghosts}
     settings = collision_settings(args)
@@ -114,6 +117,41 @@ def _run_comparison(args: argparse.Namespace, both: ManifoldSet) -> int:
         emit(summary, args.json)
         return 0
     viewer = LoopbackViewer(comparison_html(both, fps=args.fps), host=args.host, port=args.port)
+    summary["url"] = viewer.url
+    emit(summary, args.json, None if args.json else [f"{k}: {v}" for k, v in summary.items()])
+    if not args.json:
+        print(f"viewer at {viewer.url} (bound to {viewer.host} only); Ctrl-C to stop", flush=True)
+    return _serve(viewer)
+
+
+def _run_plan(args: argparse.Namespace, plan: ManifoldSet) -> int:
+    """A plan: the arm along the tool path (:func:`smm_pin.viz.plan_html.plan_html`)."""
+    from ..viz.plan_html import plan_html, write_plan_html
+    from ..viz.server import LoopbackViewer
+
+    options: dict = {"fps": args.fps, "ghosts": args.ghosts}
+    settings = collision_settings(args)
+    if settings is not None:
+        from ..collision import CollisionModel
+
+        robot = plan.load_robot()
+        robot.collisions = CollisionModel.from_dict(robot, settings)
+        options["robot"] = robot
+    summary = {
+        "kind": "plan",
+        "frames": plan.points,
+        "feasible": bool(plan.info.get("feasible", plan.points > 0)),
+        "cost": plan.info.get("cost"),
+        "max_residual": plan.max_residual,
+        "duration_s": round(max(plan.points - 1, 0) / args.fps, 3),
+    }
+    if args.html:
+        written = write_plan_html(plan, args.html, **options)
+        summary["html"] = str(written)
+        summary["bytes"] = written.stat().st_size
+        emit(summary, args.json)
+        return 0
+    viewer = LoopbackViewer(plan_html(plan, **options), host=args.host, port=args.port)
     summary["url"] = viewer.url
     emit(summary, args.json, None if args.json else [f"{k}: {v}" for k, v in summary.items()])
     if not args.json:

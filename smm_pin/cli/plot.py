@@ -1,6 +1,8 @@
 """``smm plot F.npz [G.npz ...] --out FIG.png [--axes q4 q5 q1]``.
 
 3-D projections of results coloured by component (the paper's Fig. 6), side by side.
+A plan file (``smm plan --out``) is drawn as joint trajectories instead
+(:func:`smm_pin.viz.plan_plot.plot_plan`).
 """
 
 from __future__ import annotations
@@ -66,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
     from ..viz.plot import plot_manifolds
 
     results = [ManifoldSet.load(f) for f in args.results]
+    if any(r.method == "plan" for r in results):
+        return _plot_plan(args, results)
     panels = [results] if args.overlay else [[r] for r in results]
     summary = plot_manifolds(
         panels,
@@ -86,5 +90,30 @@ def run(args: argparse.Namespace) -> int:
         total = sum(panel["points"])
         note = "" if panel["drawn"] >= total else " (subsampled for display)"
         lines.append(f"{f}: {panel['drawn']:,} of {total:,} points drawn{note}")
+    emit(summary, args.json, lines)
+    return 0
+
+
+def _plot_plan(args: argparse.Namespace, results: list) -> int:
+    """One plan file: its joint trajectories, the baseline dashed."""
+    from ..exceptions import InvalidParameter
+    from ..viz.plan_plot import plot_plan
+
+    if len(results) != 1:
+        raise InvalidParameter(
+            "results", len(results), "one plan file alone (a plan is drawn as joint trajectories)"
+        )
+    summary = plot_plan(
+        results[0], args.out, size=tuple(args.size) if args.size else None, dpi=args.dpi
+    )
+    lines = [
+        f"wrote {summary['out']} ({summary['width']}×{summary['height']} px): "
+        f"{summary['joints']} joints over {summary['waypoints']} waypoints"
+        + (
+            f", baseline {summary['baseline_frames']} waypoints (dashed)"
+            if summary["baseline_frames"]
+            else ""
+        )
+    ]
     emit(summary, args.json, lines)
     return 0

@@ -105,7 +105,7 @@ class TrackerResult:
             "method": self.method,
             "finished": bool(self.finished),
             "length": float(self.length),
-            "waypoints_reached": int(len(self.q)),
+            "waypoints_reached": len(self.q),
             "failed_at": self.failed_at,
             "failure": self.failure,
             "max_step_taken": float(self.max_step_taken),

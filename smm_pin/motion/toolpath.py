@@ -13,8 +13,8 @@ plus an optional ``t`` column: the time of each waypoint [s], strictly increasin
 Column order is free, names are case-insensitive, spaces around names and numbers
 are ignored, blank lines and lines starting with ``#`` are skipped, and a UTF-8 byte
 order mark is accepted. Everything else is refused with a
-:class:`~smm_pin.exceptions.ToolPathError` naming the file, the row (the header is
-row 1) and column, and what is valid. Whether a waypoint is *reachable* is not the
+:class:`~smm_pin.exceptions.ToolPathError` naming the file, the row (lines of the
+file count from 1) and column, and what is valid. Whether a waypoint is *reachable* is not the
 reader's business: the planner answers that (``feasible: false``).
 
 Step bound (:func:`step_bounds`): the planner's ``max_step`` bounds the change of
@@ -149,10 +149,12 @@ def read_tool_path(path: str | Path, task: str | None = None) -> ToolPath:
     return parse_tool_path(text, source=name, task=task)
 
 
-def _header(fields: list[str], source: str, task: str | None) -> tuple[str, list[str]]:
+def _header(
+    fields: list[str], source: str, task: str | None, line: int = 1
+) -> tuple[str, list[str]]:
     """The task kind the header names, and the lower-case column names."""
     names = [f.strip().lower() for f in fields]
-    where = "row 1, the header"
+    where = f"row {line}, the header"
     for i, n in enumerate(names):
         if not n:
             raise ToolPathError(source, f"column {i + 1} has no name", where, _headers_help())
@@ -225,7 +227,7 @@ def parse_tool_path(text: str, *, source: str = "<text>", task: str | None = Non
     if not rows:
         raise ToolPathError(source, "the file is empty", valid=_headers_help())
     header_line, header = rows[0]
-    kind, names = _header(header, source, task)
+    kind, names = _header(header, source, task, header_line)
     body = rows[1:]
     if len(body) < 2:
         raise ToolPathError(
@@ -245,7 +247,10 @@ def parse_tool_path(text: str, *, source: str = "<text>", task: str | None = Non
                 v = float(field.strip())
             except ValueError:
                 raise ToolPathError(
-                    source, f"{field.strip()!r} is not a number", f"row {lineno}, column {names[c]}"
+                    source,
+                    f"{field.strip()!r} is not a number",
+                    f"row {lineno}, column {names[c]}",
+                    "a number",
                 ) from None
             if not math.isfinite(v):
                 raise ToolPathError(
