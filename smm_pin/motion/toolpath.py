@@ -196,8 +196,16 @@ def _header(
             )
         return task, names
     if not fits:
+        near = sorted(
+            (len(set(cols) - have), kind) for kind, cols in COLUMNS.items() if have < set(cols)
+        )
+        hint = ""
+        if near:
+            kind = near[0][1]
+            missing = [c for c in COLUMNS[kind] if c not in have]
+            hint = f" (missing column(s) {','.join(missing)} for a {kind} task)"
         raise ToolPathError(
-            source, f"columns {','.join(names)} fit no task kind", where, _headers_help()
+            source, f"columns {','.join(names)} fit no task kind{hint}", where, _headers_help()
         )
     return fits[0], names
 
