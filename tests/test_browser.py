@@ -280,3 +280,43 @@ def test_obstacles_drawn_and_arm_turns_red_near_contact(tmp_path):
     assert red(a) > 150, red(a)  # in contact: the arm is red
     assert red(b) < red(a) / 4, (red(a), red(b))  # clear: red only from the x axis line
     assert hue_mask(b, 15, 45).sum() > 150
+
+
+@pytest.mark.browser
+def test_plan_page_draws_the_tool_path_and_moves_the_arm(tmp_path):
+    """``smm animate PLAN.npz --html``: the arm plays the plan, the tool path is drawn in red."""
+    from test_plan_io import circle_waypoints, write_csv, yaw3r_urdf
+
+    import smm_pin
+    from smm_pin.cli.main import main
+    from smm_pin.motion.plan_file import load_plan
+    from smm_pin.viz.html import animation_commands, standalone_html
+
+    urdf = tmp_path / "yaw3r.urdf"
+    urdf.write_text(yaw3r_urdf())
+    robot = smm_pin.load_robot(str(urdf), frame="ee")
+    wp = circle_waypoints(robot, np.array([0.3, 0.5, 0.8, 0.6]), radius=0.12, k=40)
+    csv = write_csv(tmp_path / "circle.csv", wp)
+    out, page = tmp_path / "plan.npz", tmp_path / "plan.html"
+    argv = ["plan", str(urdf), "--frame", "ee", "--path", csv, "--cyclic", "--out", str(out)]
+    assert main(argv) == 0
+    assert main(["animate", str(out), "--html", str(page)]) == 0
+    plan = load_plan(out)
+    assert plan.points == len(wp)
+    half = plan.points // 2
+    a = screenshot(page, "frame=0,still", tmp_path / "a.png")
+    b = screenshot(page, f"frame={half},still", tmp_path / "b.png")
+    # the arm (orange links, hue ≈ 28°) is drawn and moves between the two waypoints
+    orange_a, orange_b = hue_mask(a, 15, 45), hue_mask(b, 15, 45)
+    assert orange_a.sum() > 200 and orange_b.sum() > 200, (orange_a.sum(), orange_b.sum())
+    assert np.logical_xor(orange_a, orange_b).sum() > 100
+    # the tool path: red pixels beyond those of the same arm page without it (its only red
+    # is the x axis line); Meshcat lines are one pixel wide, so the margin is modest
+    bare = tmp_path / "bare.html"
+    cmds = animation_commands(robot, plan.q, closed=True, frame_points=wp)
+    bare.write_text(standalone_html(cmds, meta={"fps": 30.0, "frames": plan.points}))
+    c = screenshot(bare, "frame=0,still", tmp_path / "c.png")
+    red = lambda img: (hue_mask(img, 0, 8) | hue_mask(img, 352, 360)).sum()  # noqa: E731
+    assert red(a) > max(2 * red(c), red(c) + 50), (red(a), red(c))
+    dom = dump_dom(page, "frame=3")
+    assert f"plan along {len(wp)} waypoints (cyclic)" in dom and "red: tool path" in dom
