@@ -44,6 +44,9 @@ _LAZY: dict[str, str] = {
     "SsikPlugin": "sweep",
     "SweepPlugin": "sweep",
     "Task": "tasks",
+    "ToolPath": "motion.toolpath",
+    "ToolPathError": "exceptions",
+    "TrackerResult": "motion.baseline",
     "UnknownRobot": "exceptions",
     "UnsupportedJoint": "exceptions",
     "all_components": "atlas",
@@ -60,6 +63,7 @@ _LAZY: dict[str, str] = {
     "make_task": "tasks",
     "plugins": "sweep",
     "project": "newton",
+    "read_tool_path": "motion.toolpath",
     "register_plugin": "sweep",
     "self_motion_path": "path",
     "task_from_dict": "tasks",
@@ -99,6 +103,9 @@ __all__ = [
     "SsikPlugin",
     "SweepPlugin",
     "Task",
+    "ToolPath",
+    "ToolPathError",
+    "TrackerResult",
     "UnknownRobot",
     "UnsupportedJoint",
     "__version__",
@@ -116,6 +123,7 @@ __all__ = [
     "make_task",
     "plugins",
     "project",
+    "read_tool_path",
     "register_plugin",
     "self_motion_path",
     "task_from_dict",
@@ -160,10 +168,13 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
         SceneError,
         SingularConfiguration,
         SmmError,
+        ToolPathError,
         UnknownRobot,
         UnsupportedJoint,
     )
     from .manifold import ManifoldSet
+    from .motion.baseline import TrackerResult
+    from .motion.toolpath import ToolPath, read_tool_path
     from .newton import Projection, project
     from .path import self_motion_path
     from .path_compare import PathComparison, compare_paths
