@@ -13,8 +13,8 @@ it and a plot of the joint trajectories.
 The same from the command line:
 
     smm plan plan_tool_path/yaw3r.urdf --frame ee --task position \
-        --path examples/paths/yaw3r_line.csv --start 0.117108744567 -0.703489305645 0.496006020565 0.997014443838 \
-        --out plan.npz
+        --path examples/paths/yaw3r_line.csv \
+        --start 0.117108744567 -0.703489305645 0.496006020565 0.997014443838 --out plan.npz
 """
 
 import math
