@@ -2,7 +2,7 @@
 
 What a user does today without self-motion manifolds: start somewhere on the first
 waypoint and, at each next waypoint, run pseudo-inverse Newton steps
-``q ← q − J(q)⁺ f(q)`` (the project's :func:`smm_pin.newton.project`, undamped, the
+``q ← q − J(q)⁺ f(q)`` (the project's :func:`smm_pin.kinematics.newton.project`, undamped, the
 least-norm correction) from the previous configuration until the task holds. The
 tracker never looks ahead and knows nothing of joint limits or other components, so
 it may
@@ -33,9 +33,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidParameter
-from ..newton import project
-from ..robot import Robot
-from ..tasks import make_task
+from ..kinematics.newton import project
+from ..kinematics.robot import Robot
+from ..kinematics.tasks import make_task
 
 __all__ = ["DRIFT_LOOPS", "TRACK_TOL", "TrackerResult", "track"]
 

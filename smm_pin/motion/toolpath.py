@@ -5,7 +5,7 @@ waypoint a row, comma-separated. The columns name the task kind:
 
 - ``x,y,z`` — a position task [m];
 - ``x,y,z,roll,pitch,yaw`` — a pose task [m, rad] (roll-pitch-yaw as
-  :class:`~smm_pin.tasks.PoseTask` reads them);
+  :class:`~smm_pin.kinematics.tasks.PoseTask` reads them);
 - ``x,y,z,dx,dy,dz`` — an axis task: position [m] and tool-axis direction (any
   non-zero length; it is normalised on reading);
 
@@ -59,7 +59,8 @@ COLUMNS: dict[str, tuple[str, ...]] = {
 TIME_COLUMN = "t"
 #: Largest tool-path file read [bytes] (10⁶ waypoints of pose rows fit easily).
 MAX_FILE_BYTES = 200_000_000
-#: Axis directions shorter than this are refused (as :class:`~smm_pin.tasks.AxisTask` does).
+#: Axis directions shorter than this are refused (as
+#: :class:`~smm_pin.kinematics.tasks.AxisTask` does).
 MIN_DIRECTION = 1e-9
 
 _KNOWN = sorted({c for cols in COLUMNS.values() for c in cols} | {TIME_COLUMN})
@@ -356,7 +357,7 @@ def step_bounds(
     """The bound of every step and joint: ``min(max_step, v_j · Δt_k)``.
 
     Args:
-        robot: the :class:`~smm_pin.robot.Robot` (its ``model.velocityLimit`` is read).
+        robot: the :class:`~smm_pin.kinematics.robot.Robot` (its ``model.velocityLimit`` is read).
         n_waypoints: K.
         max_step: the bound without times [rad / m], finite and > 0.
         times: waypoint times (K,) [s], strictly increasing, or None.

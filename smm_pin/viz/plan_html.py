@@ -19,8 +19,8 @@ import umsgpack
 from numpy.typing import NDArray
 
 from ..exceptions import InvalidParameter
+from ..kinematics.robot import Robot
 from ..manifold import ManifoldSet, atomic_write
-from ..robot import Robot
 from .collision import clearance_of, collision_model_of
 from .html import ROOT, animation_commands, standalone_html
 from .scene import line_segments, sphere

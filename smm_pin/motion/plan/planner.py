@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ...robot import Robot
+from ...kinematics.robot import Robot
 from .result import PlanResult
 
 __all__ = ["COSTS", "plan"]

@@ -1,53 +1,11 @@
-"""Analytic sweeps of real 7-DOF arms, backed by the closed-form IK library ssik.
+"""The ssik sweep of one task: :class:`BoundSweep`, what :meth:`SsikPlugin.bind` returns.
 
-A 7R arm holding a pose has a one-parameter self-motion. ssik (an optional
-extra: ``pip install 'smm_pin[analytic]'``) gives every closed-form branch of
-it as a *chart* ``q(t)`` over a redundancy coordinate ``t``: the last joint
-for the Franka Panda and FR3 (``seven_r.spherical_shoulder``), the elbow
-swivel angle for exactly-concurrent SRS arms (KUKA iiwa, …, ``seven_r.srs``).
-That is the paper's sweep, generalised:
-
-- **pose task** (r = 1): the axis is N uniform values of ``t`` plus every
-  chart-domain end (folds), every limit crossing of every slot (both sides,
-  by bisection) and the values a refinement adds until every joint moves at
-  most a grid step between neighbours (:func:`~.analytic_limits.pose_axis`);
-  every branch slot at every value is one point. So every in-limit piece is
-  sampled at both ends however narrow, and neighbours of a slot are joined
-  inside the limits: the sweep is a complete finder for pose tasks. Branch
-  slots are the chart labels' sign bits (elbow, shoulder, wrist: 8 slots);
-  charts of one slot on disjoint ``t`` intervals share it.
-- **axis task** (r = 2): where the tool axis is the last joint's axis line
-  (the Panda's tool z, :func:`~.analytic_spin.spins_tool`), the task does not
-  depend on that joint: the manifold is the *product* of a curve set (joints
-  1–6 of every solution of one spun pose, the last joint running over its
-  full circle and standing for the spin) and the last joint's range. The
-  sweep is then the pose task's exact axis over that circle (folds, limit
-  crossings, refinement; the last joint's limits do not apply to it) times N
-  values of the last joint: a complete finder with the pose task's bound
-  (:data:`AXIS_BOUND`). Otherwise the grid is (spin about the tool axis) ×
-  ``t``, each spin value solved as a pose; not a complete finder (strips
-  narrower than a cell come in pieces, joined by the fragment rule).
-
-Folds: where a chart's domain ends inside the range of ``t`` two branch slots
-meet (a double root of a subproblem). Each fold is found exactly from the
-chart domains of the pose (per spin row for the axis task), and handed to the
-driver as a *junction* (:meth:`SweepPlugin.junctions`) with the pair of slots
-that meet there, so the grid clustering glues them; ``refine=True`` adds a rib
-of points on both slots, spaced as ``t_fold ± D u²``. Joint limits split
-components as for every sweep (the driver's filter); a fold whose
-configuration is outside the limits glues nothing.
-
-Accuracy: ssik closes FK to ~1e-13 away from folds and to ~1e-7 at a fold
-(a double root). Every point is checked with the batched twin of Pinocchio's
-FK (:class:`~smm_pin.batch_kinematics.BatchTask`); points above
-:data:`POLISH_ABOVE` are polished by Newton projection and dropped unless they
-reach :data:`ACCEPT_ERROR`. So every configuration returned satisfies the task
-to ≤ 1e-10 (m / rad).
-
-Recognition is by kinematics: :meth:`SsikPlugin.matches` compares the robot's
-Pinocchio FK at its task frame with the FK of each chart-capable 7-DOF arm
-ssik ships (and of ``ssik.Manipulator.from_urdf`` on the robot's own URDF file),
-allowing one fixed tool transform between ssik's flange and the task frame.
+:class:`~smm_pin.sweep.ssik.plugin.SsikPlugin` is the registered entry; binding it
+to a pose or axis task gives a :class:`BoundSweep` that knows the task's target
+frame and sweeps the exact t axis (pose), the spin-free product grid or the spin
+× t grid (axis), with every fold and joint-limit crossing (:mod:`.limits`,
+:mod:`.gaps`, :mod:`.spin`). The bounds behind its ``complete`` are
+:data:`POSE_BOUND` and :data:`AXIS_BOUND`.
 """
 
 from __future__ import annotations
@@ -59,48 +17,37 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..angles import wrap_to_pi
-from ..exceptions import InvalidParameter
-from .analytic_arms import (
-    INSTALL_HINT,
+from ...kinematics.angles import wrap_to_pi
+from ..fragments import ALL_COMPONENTS
+from ..grid import limit_fixer
+from ..plugin import GridSolutions, Solutions, SweepPlugin
+from .arms import (
     AnalyticArm,
-    analytic_arm,
-    missing_extra_hint,
-    ssik_available,
 )
-from .analytic_gaps import (
-    FOLD_TOL,
+from .gaps import (
     MAX_RIB,
     N_SLOTS,
     cut_limit_crossings,
     fold_points,
     gap_points,
 )
-from .analytic_limits import pose_axis
-from .analytic_spin import spin_free_grid, spins_tool
-from .driver import _limit_fixer
-from .fragments import ALL_COMPONENTS
-from .plugin import GridSolutions, Solutions, SweepPlugin
+from .limits import pose_axis
+from .spin import spin_free_grid, spins_tool
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..robot import Robot
-    from ..tasks import Task
+    from ...kinematics.robot import Robot
+    from ...kinematics.tasks import Task
+
 
 __all__ = [
     "ACCEPT_ERROR",
     "AXIS_BOUND",
-    "AnalyticArm",
-    "FOLD_TOL",
+    "BoundSweep",
     "FRAGMENT_POINTS",
     "FRAGMENT_RADIUS",
-    "INSTALL_HINT",
     "MIN_JOINT_STEP",
     "POLISH_ABOVE",
     "POSE_BOUND",
-    "SsikPlugin",
-    "analytic_arm",
-    "missing_extra_hint",
-    "ssik_available",
 ]
 
 #: Points whose task error exceeds this are polished by Newton projection [m / rad].
@@ -149,51 +96,7 @@ AXIS_BOUND = (
 )
 
 
-class SsikPlugin(SweepPlugin):
-    """The registered entry for ssik's arms; :meth:`bind` gives the plugin for one task."""
-
-    name = "ssik"
-    description = "7-DOF arms solved in closed form by ssik (Panda, FR3, iiwa, …); pose, axis"
-    task_kinds = ("pose", "axis")
-    #: A complete finder for the pose task (its q7 axis holds every fold and limit
-    #: crossing, :mod:`.analytic_limits`; checked against CA and frankik on seeded
-    #: targets), and for axis tasks whose tool axis is the last joint's axis
-    #: (:func:`~.analytic_spin.spins_tool`; decided per task by :meth:`bind`).
-    complete_task_kinds = ("pose", "axis")
-    n_joints = 7
-    #: As a finder: the t axis is exact at any N; N = 150 keeps joint steps ≤ 0.042 rad.
-    finder_n = 150
-
-    def completeness_bound(self, kind: str) -> str:
-        """The bounds behind pose and (spin-free) axis sweeps: their exact t axis."""
-        return {"pose": POSE_BOUND, "axis": AXIS_BOUND}.get(
-            kind, SweepPlugin.completeness_bound(self, kind)
-        )
-
-    swept = (6,)
-    n_branches = N_SLOTS
-
-    def matches(self, robot: Robot, frame: str | None = None) -> bool:
-        """True when ssik is installed and one of its chart arms is the robot's kinematics."""
-        return analytic_arm(robot, frame) is not None
-
-    def forward(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Not available before :meth:`bind` (the task frame is not known)."""
-        raise InvalidParameter("ssik plugin", "unbound", "a plugin bound to a task (bind(task))")
-
-    def solve(self, target: NDArray[np.float64], params: NDArray[np.float64]) -> Solutions:
-        """Not available before :meth:`bind`."""
-        raise InvalidParameter("ssik plugin", "unbound", "a plugin bound to a task (bind(task))")
-
-    def bind(self, task: Task) -> SweepPlugin:
-        """The plugin for ``task``: a pose or axis sweep of the task's robot."""
-        arm = analytic_arm(task.robot, task.frame)
-        if arm is None:
-            raise InvalidParameter("robot", task.robot.source, "an arm ssik solves in closed form")
-        return _BoundSweep(arm, task)
-
-
-class _BoundSweep(SweepPlugin):
+class BoundSweep(SweepPlugin):
     """The ssik sweep of one task (pose: t; axis: t over its circle × q7, or spin × t).
 
     Attributes:
@@ -217,7 +120,7 @@ class _BoundSweep(SweepPlugin):
     n_branches = N_SLOTS
 
     def __init__(self, arm: AnalyticArm, task: Task) -> None:
-        from ..batch_kinematics import batch_task
+        from ...kinematics.batch_task import batch_task
 
         self.arm = arm
         self.task = task
@@ -231,7 +134,7 @@ class _BoundSweep(SweepPlugin):
             task.kind == "axis" and self.joint == task.robot.nq - 1 and spins_tool(task)
         )
         self.free_joints: tuple[int, ...] = (self.joint,) if self.spin_free else ()
-        self.within = _limit_fixer(task.robot, skip=self.free_joints)
+        self.within = limit_fixer(task.robot, skip=self.free_joints)
         self.complete_task_kinds = ("pose", "axis") if self.spin_free else ("pose",)
         self.unresolved_jumps = 0
         self._axes: dict = {}  # (first, last, N) of the uniform grid: its exact t axis
@@ -440,7 +343,7 @@ class _BoundSweep(SweepPlugin):
         the joint's limits) is moved inside them for the projection, which would
         clip it there, and put back after: the task does not depend on it.
         """
-        from ..batch_kinematics import newton_project
+        from ...kinematics.batch_task import newton_project
 
         start = flat[rows].copy()
         free = list(self.free_joints)
