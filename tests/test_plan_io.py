@@ -23,7 +23,8 @@ from smm_pin.exceptions import SmmError, ToolPathError
 from smm_pin.kinematics.newton import project
 from smm_pin.kinematics.tasks import TASK_KINDS
 from smm_pin.motion.baseline import DRIFT_LOOPS, track
-from smm_pin.motion.toolpath import COLUMNS, parse_tool_path, read_tool_path, step_bounds
+from smm_pin.motion.steps import step_bounds
+from smm_pin.motion.toolpath import COLUMNS, parse_tool_path, read_tool_path
 
 LINK = 0.35
 LIMIT = 1.7

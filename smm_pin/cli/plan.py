@@ -8,7 +8,7 @@ with ``feasible: false`` and ``infeasible_reason``; exit 2 with one line on bad 
 
 Step bound: ``--max-step`` bounds every joint's change between consecutive waypoints.
 When the CSV has a ``t`` column and the URDF gives velocity limits v_j, the bound of
-step k and joint j is min(max_step, v_j Δt_k) (:func:`smm_pin.motion.toolpath.step_bounds`).
+step k and joint j is min(max_step, v_j Δt_k) (:func:`smm_pin.motion.steps.step_bounds`).
 The planner takes one number, so the smallest of these bounds is what the plan (and the
 baseline, for a like-for-like comparison) obeys; ``step_bounds`` in the JSON says so.
 """
@@ -134,7 +134,8 @@ def run(args: argparse.Namespace) -> int:
     from ..motion.baseline import track
     from ..motion.plan import plan
     from ..motion.plan_file import plan_to_manifold_set
-    from ..motion.toolpath import read_tool_path, step_bounds
+    from ..motion.steps import step_bounds
+    from ..motion.toolpath import read_tool_path
     from .common import load_robot_from_args
 
     tool_path = read_tool_path(args.path, task=args.task)  # bad files: before any work

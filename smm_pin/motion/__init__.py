@@ -4,7 +4,8 @@
 - :mod:`.path` — a shortest self-motion between two configurations, or a closed loop.
 - :mod:`.path_compare` — two paths (say, analytic and numeric) side by side.
 - :mod:`.plan` — a least-cost motion along a tool path over every component (issue 22).
-- :mod:`.toolpath` — tool-path CSV files and the step bounds their times imply.
+- :mod:`.toolpath` — tool-path CSV files.
+- :mod:`.steps` — the step bounds (max_step, and velocity limits × the path's times).
 - :mod:`.baseline` — the local pseudo-inverse tracker a plan is compared with.
 - :mod:`.plan_file` — a plan as a result file (``PLAN.npz``).
 

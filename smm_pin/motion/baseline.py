@@ -201,7 +201,7 @@ def track(
         tool_axis: tool axis of an axis task.
         max_step: the step bound [rad / m]: a number, or per-step per-joint bounds
             (S, n) with S = K − 1 (K on a cyclic path) as
-            :func:`smm_pin.motion.toolpath.step_bounds` gives.
+            :func:`smm_pin.motion.steps.step_bounds` gives.
         cyclic: the path is closed (the last waypoint connects to the first).
         weights: per-joint cost weights (n,), ones when None.
         loops: loops run on a cyclic path (drift after each).
