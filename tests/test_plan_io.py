@@ -286,28 +286,63 @@ def test_cost_choices_match_the_planner():
 
 
 # -- smm plan with the planner (issue 22's core) -----------------------------------------------
+# The arm of tests/plan_reference.py (yaw + planar 3R, links 0.5, 0.4, tool 0.3) with its
+# sweep plugin, so that the planner samples each waypoint with the quick complete finder.
 
 
 @pytest.fixture(scope="module")
-def line_plan(tmp_path_factory, arm_file, arm):
+def ref_arm(tmp_path_factory):
+    """The reference arm with j2–j4 limited to ±1.5 rad, as a URDF file; plugin registered."""
+    import plan_reference as ref
+
+    from smm_pin.sweep import register_plugin, unregister_plugin
+
+    path = tmp_path_factory.mktemp("ref") / "yaw3r_ref.urdf"
+    path.write_text(ref.arm_urdf(limits=(1.5, 1.5, 1.5)))
+    free = path.with_name("yaw3r_free.urdf")
+    free.write_text(ref.arm_urdf())
+    plugin = register_plugin(ref.Yaw3RPlugin())
+    yield path, free
+    unregister_plugin(plugin.name)
+
+
+def ref_line(k: int = 18) -> np.ndarray:
+    """A straight tool line of 0.45 m (2.6 cm between waypoints)."""
+    a, b = np.array([1.0, 0.1, 0.6]), np.array([0.55, 0.1, 0.6])
+    return a + np.linspace(0.0, 1.0, k)[:, None] * (b - a)
+
+
+def ref_circle(k: int = 20) -> np.ndarray:
+    th = np.linspace(0.0, 2 * np.pi, k, endpoint=False)
+    return np.column_stack(
+        [0.65 + 0.12 * np.cos(th), 0.1 + 0.06 * np.sin(th), 0.8 + 0.12 * np.sin(th)]
+    )
+
+
+@pytest.fixture(scope="module")
+def line_plan(tmp_path_factory, ref_arm):
     """``smm plan`` on the tool line from a fixed start where the local tracker fails."""
+    urdf, _ = ref_arm
+    robot = smm_pin.load_robot(str(urdf), frame="ee")
     d = tmp_path_factory.mktemp("plan")
-    wp = line_waypoints()
-    start = project(smm_pin.PositionTask(arm, wp[0]), [0.1, -0.7, 0.5, 1.0], tol=1e-12).q
-    csv = write_csv(d / "line.csv", wp, times=0.05 * np.arange(len(wp)))
+    wp = ref_line()
+    first = smm_pin.PositionTask(robot, wp[0])
+    start = project(first, [0.1, 0.72, -0.39, -0.9], tol=1e-12).q
+    csv = write_csv(d / "line.csv", wp, times=0.2 * np.arange(len(wp)))
     out = d / "line.npz"
-    argv = ["plan", str(arm_file), "--frame", "ee", "--task", "position", "--path", csv]
+    argv = ["plan", str(urdf), "--frame", "ee", "--task", "position", "--path", csv]
     argv += ["--start", *[repr(float(v)) for v in start], "--out", str(out), "--json"]
     code = main(argv)
-    return code, out, wp, start, d
+    return code, out, wp, start, d, robot
 
 
-def test_plan_file_fields_and_the_fixed_start_where_the_tracker_fails(line_plan, arm):
-    code, out, wp, start, _ = line_plan
+def test_plan_file_fields_and_the_fixed_start_where_the_tracker_fails(line_plan):
+    code, out, wp, start, _, robot = line_plan
     assert code == 0 and out.is_file()
     with np.load(out, allow_pickle=False) as npz:  # a result file: no pickle
         assert {"q", "component", "meta", "waypoints", "tool_path", "times"} <= set(npz.files)
         q = npz["q"]
+        segments = npz["component"]
         meta = json.loads(str(npz["meta"]))
     info = meta["info"]
     for key in (
@@ -325,24 +360,29 @@ def test_plan_file_fields_and_the_fixed_start_where_the_tracker_fails(line_plan,
         assert key in info, key
     assert meta["method"] == "plan" and info["kind"] == "plan"
     assert info["waypoints"] == len(wp) and len(info["tool_path"]) == len(wp)
+    np.testing.assert_allclose(info["tool_path"], wp, atol=1e-12)
     # the plan: feasible, valid (task, start, step bound, limits), checked here
-    assert info["feasible"] is True and q.shape == (len(wp), 4)
-    assert _on_path(arm, wp, q) <= TOL
+    assert info["feasible"] is True, info["infeasible_reason"]
+    assert q.shape == (len(wp), 4) and segments.shape == (len(wp),)
+    assert _on_path(robot, wp, q) <= TOL
     np.testing.assert_allclose(q[0], start, atol=1e-9)
-    assert np.abs(arm.delta(q[1:], q[:-1])).max() <= info["max_step"] * (1 + 1e-9)
-    assert bool(np.all(arm.within_limits(q)))
-    length = float(np.linalg.norm(arm.delta(q[1:], q[:-1]), axis=1).sum())
+    assert np.abs(robot.delta(q[1:], q[:-1])).max() <= info["max_step"] * (1 + 1e-9)
+    assert bool(np.all(robot.within_limits(q)))
+    length = float(np.linalg.norm(robot.delta(q[1:], q[:-1]), axis=1).sum())
     assert info["cost"] == pytest.approx(length, rel=1e-9)
     # the tracker from the same start runs into a joint limit
     base = info["baseline"]
     assert base["finished"] is False and "joint limit" in base["failure"]
     assert base["start_source"] == "fixed" and base["failed_at"] >= 1
+    # the URDF's velocity limits (1 rad/s) × Δt (0.2 s) are looser than --max-step 0.1
+    assert meta["params"]["step_bounds"]["velocity_limited"] is False
+    assert info["max_step"] == 0.1
 
 
-def test_plan_text_output_shows_plan_and_baseline(capsys, line_plan, arm_file):
-    _, _, _, start, d = line_plan
-    csv = d / "line.csv"
-    argv = ["plan", arm_file, "--frame", "ee", "--path", csv]
+def test_plan_text_output_shows_plan_and_baseline(capsys, line_plan):
+    _, _, _, start, d, _ = line_plan
+    urdf = line_plan[5].source
+    argv = ["plan", urdf, "--frame", "ee", "--path", d / "line.csv", "--max-step", "0.1"]
     code, out, _ = run_cli(capsys, *argv, "--start", *[repr(float(v)) for v in start])
     assert code == 0
     assert "plan: feasible" in out and "baseline (local J⁺ tracker)" in out
@@ -352,7 +392,7 @@ def test_plan_text_output_shows_plan_and_baseline(capsys, line_plan, arm_file):
 def test_plot_and_animate_a_plan(capsys, line_plan):
     from PIL import Image
 
-    _, out, wp, _, d = line_plan
+    _, out, wp, _, d, _ = line_plan
     png = d / "joints.png"
     code, text, err = run_cli(capsys, "plot", out, "--out", png, "--json")
     assert code == 0, err
@@ -368,16 +408,18 @@ def test_plot_and_animate_a_plan(capsys, line_plan):
     assert "red: tool path" in page and zipfile.is_zipfile(out)
 
 
-def test_infeasible_plan_exits_0_and_has_nothing_to_draw(capsys, tmp_path, arm_file):
-    wp = line_waypoints(8)
-    wp[5] = [3.0, 0.1, 0.25]  # beyond the reach: waypoint 5 is unreachable
+def test_infeasible_plan_exits_0_and_has_nothing_to_draw(capsys, tmp_path, ref_arm):
+    wp = ref_line()
+    wp[10] = [3.0, 0.1, 0.6]  # beyond the reach of 1.2 m: waypoint 10 is unreachable
     csv = write_csv(tmp_path / "far.csv", wp)
     out = tmp_path / "far.npz"
-    argv = ["plan", arm_file, "--frame", "ee", "--path", csv, "--out", out, "--json"]
+    argv = ["plan", ref_arm[0], "--frame", "ee", "--path", csv, "--out", out, "--json"]
     code, text, err = run_cli(capsys, *argv)
     assert code == 0, err
     s = json.loads(text)
-    assert s["feasible"] is False and "5" in s["infeasible_reason"]
+    assert s["feasible"] is False and s["infeasible_reason"].startswith("waypoint 10 ")
+    assert s["components_per_waypoint"][10] == 0
+    assert s["baseline"]["finished"] is False and s["baseline"]["failed_at"] <= 10
     for cmd in (
         ["plot", out, "--out", tmp_path / "f.png"],
         ["animate", out, "--html", tmp_path / "f.html"],
@@ -386,28 +428,33 @@ def test_infeasible_plan_exits_0_and_has_nothing_to_draw(capsys, tmp_path, arm_f
         assert code == 2 and "infeasible" in err and len(err.strip().splitlines()) == 1
 
 
-def test_cyclic_plan_returns_exactly_and_the_tracker_drift_is_reported(
-    capsys, tmp_path, arm_file, arm
-):
-    q0 = np.array([0.3, 0.5, 0.8, 0.6])
-    wp = circle_waypoints(arm, q0, radius=0.1, k=40)
+def test_a_start_off_the_first_waypoint_exits_2(capsys, tmp_path, ref_arm):
+    csv = write_csv(tmp_path / "line.csv", ref_line(4))
+    argv = ["plan", ref_arm[0], "--frame", "ee", "--path", csv, "--start", "0", "0", "0", "0"]
+    code, _, err = run_cli(capsys, *argv)
+    assert code == 2 and "start" in err and len(err.strip().splitlines()) == 1
+
+
+def test_cyclic_plan_returns_exactly_and_the_tracker_drift_is_reported(capsys, tmp_path, ref_arm):
+    _, urdf = ref_arm
+    robot = smm_pin.load_robot(str(urdf), frame="ee")
+    wp = ref_circle()
     csv = write_csv(tmp_path / "circle.csv", wp)
     out = tmp_path / "circle.npz"
-    argv = ["plan", arm_file, "--frame", "ee", "--path", csv, "--cyclic", "--out", out, "--json"]
+    argv = ["plan", urdf, "--frame", "ee", "--path", csv, "--cyclic", "--out", out, "--json"]
     code, text, err = run_cli(capsys, *argv)
     assert code == 0, err
     s = json.loads(text)
     assert s["feasible"] is True and s["cyclic"] is True
     q = smm_pin.ManifoldSet.load(out).q
     # the closing step (last → first waypoint) obeys the bound and counts in the cost
-    steps = arm.delta(np.vstack([q[1:], q[:1]]), q)
+    steps = robot.delta(np.vstack([q[1:], q[:1]]), q)
     assert np.abs(steps).max() <= s["max_step"] * (1 + 1e-9)
     assert s["cost"] == pytest.approx(float(np.linalg.norm(steps, axis=1).sum()), rel=1e-9)
-    assert _on_path(arm, wp, q) <= TOL
+    assert _on_path(robot, wp, q) <= TOL
+    # the tracker from the plan's start finishes each loop but comes back elsewhere
     base = s["baseline"]
-    assert base["start_source"] == "plan" and base["cyclic"] is True
-    if base["finished"]:
-        assert base["drift_1"] is not None and base["drift_1"] > 0
-        assert base["loops_completed"] >= 1
-    else:
-        assert base["failure"]
+    assert base["start_source"] == "plan" and base["finished"] is True
+    np.testing.assert_allclose(base["start"], q[0], atol=1e-9)
+    assert base["loops_completed"] == DRIFT_LOOPS
+    assert base["drift_1"] > 1e-3 and base["drift_10"] > base["drift_1"]

@@ -215,10 +215,12 @@ def summary_lines(result: PlanResult, tracker: TrackerResult, summary: dict) -> 
     lines.append(bound)
     cpw = list(result.components_per_waypoint)
     if cpw:
-        lines.append(
-            f"components per waypoint: {min(cpw)}–{max(cpw)}"
-            + (f"; the plan changes component at waypoint(s) {list(result.component_changes)}")
-        )
+        changes = list(result.component_changes)
+        where = f"at waypoint(s) {changes}" if changes else "nowhere"
+        line = f"components per waypoint: {min(cpw)}–{max(cpw)}"
+        if result.feasible:
+            line += f"; the plan changes component {where}"
+        lines.append(line)
     if result.feasible:
         lines.append(
             f"plan: feasible, cost {_fmt(result.cost)} rad (grid {_fmt(result.grid_cost)} rad "
