@@ -1,8 +1,9 @@
 """Plan a motion along a tool path over every self-motion manifold, beside a local tracker.
 
 The arm: a yaw joint and a planar 3R arm (links 0.35 m, joints 2–4 limited to
-±1.7 rad), generated from its DH table. The tool path: a straight line of 0.6 m in
-56 waypoints (``paths/yaw3r_line.csv``). From a fixed start on the first waypoint the
+±1.7 rad), generated from its DH table. The tool path: a straight line of 0.4 m in
+20 waypoints, 0.1 s apart (``paths/yaw3r_line.csv``); the step bound is
+min(0.1 rad, URDF velocity limit × Δt) per joint. From a fixed start on the first waypoint the
 local pseudo-inverse tracker (what a user writes with Pinocchio) runs into a joint
 limit; the planner moves along the self-motion while it follows the line and finishes.
 Writes into the folder ``plan_tool_path/``: the URDF, the plan file, a page that plays
@@ -24,6 +25,7 @@ import smm_pin
 from smm_pin.motion.baseline import track
 from smm_pin.motion.plan import plan
 from smm_pin.motion.plan_file import plan_to_manifold_set
+from smm_pin.motion.steps import step_bounds
 from smm_pin.viz.plan_html import write_plan_html
 from smm_pin.viz.plan_plot import plot_plan
 
@@ -41,11 +43,12 @@ path = smm_pin.read_tool_path(HERE / "paths" / "yaw3r_line.csv", task="position"
 first = smm_pin.PositionTask(robot, path.waypoints[0])
 start = smm_pin.project(first, [0.1, -0.7, 0.5, 1.0], tol=1e-12).q  # on the first waypoint
 
-result = plan(robot, path.kind, path.waypoints, start=start, max_step=0.1)
-local = track(robot, path.kind, path.waypoints, start=start, start_source="fixed", max_step=0.1)
+bound = step_bounds(robot, path.n_waypoints, max_step=0.1, times=path.times).uniform
+result = plan(robot, path.kind, path.waypoints, start=start, max_step=bound)
+local = track(robot, path.kind, path.waypoints, start=start, start_source="fixed", max_step=bound)
 result.baseline = local.to_dict()
 
-print(f"{path.n_waypoints} waypoints, at most 0.1 rad per joint per waypoint")
+print(f"{path.n_waypoints} waypoints, at most {bound:.3g} rad per joint per waypoint")
 if result.feasible:
     print(f"plan: feasible, joint-path length {result.cost:.3f} rad")
 else:

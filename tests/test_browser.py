@@ -285,21 +285,28 @@ def test_obstacles_drawn_and_arm_turns_red_near_contact(tmp_path):
 @pytest.mark.browser
 def test_plan_page_draws_the_tool_path_and_moves_the_arm(tmp_path):
     """``smm animate PLAN.npz --html``: the arm plays the plan, the tool path is drawn in red."""
-    from test_plan_io import circle_waypoints, write_csv, yaw3r_urdf
+    import plan_reference as ref
+    from test_plan_io import ref_circle, ref_dh_urdf, write_csv
 
     import smm_pin
     from smm_pin.cli.main import main
     from smm_pin.motion.plan_file import load_plan
+    from smm_pin.sweep import register_plugin, unregister_plugin
     from smm_pin.viz.html import animation_commands, standalone_html
 
     urdf = tmp_path / "yaw3r.urdf"
-    urdf.write_text(yaw3r_urdf())
+    urdf.write_text(ref_dh_urdf())  # the reference arm, with visuals
     robot = smm_pin.load_robot(str(urdf), frame="ee")
-    wp = circle_waypoints(robot, np.array([0.3, 0.5, 0.8, 0.6]), radius=0.12, k=40)
+    assert ref.Yaw3RPlugin().matches(robot, "ee")
+    wp = ref_circle()
     csv = write_csv(tmp_path / "circle.csv", wp)
     out, page = tmp_path / "plan.npz", tmp_path / "plan.html"
     argv = ["plan", str(urdf), "--frame", "ee", "--path", csv, "--cyclic", "--out", str(out)]
-    assert main(argv) == 0
+    plugin = register_plugin(ref.Yaw3RPlugin())  # the arm's sweep: a quick complete finder
+    try:
+        assert main(argv) == 0
+    finally:
+        unregister_plugin(plugin.name)
     assert main(["animate", str(out), "--html", str(page)]) == 0
     plan = load_plan(out)
     assert plan.points == len(wp)

@@ -306,6 +306,13 @@ def ref_arm(tmp_path_factory):
     unregister_plugin(plugin.name)
 
 
+def ref_dh_urdf(limit: float = 2.8) -> str:
+    """The reference arm's kinematics from a DH table: the same FK, with drawn links."""
+    rows = [smm_pin.DHRow(a=0.0, alpha=math.pi / 2, d=0.3)]
+    rows += [smm_pin.DHRow(a=a, alpha=0.0, lower=-limit, upper=limit) for a in (0.5, 0.4, 0.3)]
+    return smm_pin.dh_to_urdf(rows, "yaw3r_dh")
+
+
 def ref_line(k: int = 18) -> np.ndarray:
     """A straight tool line of 0.45 m (2.6 cm between waypoints)."""
     a, b = np.array([1.0, 0.1, 0.6]), np.array([0.55, 0.1, 0.6])

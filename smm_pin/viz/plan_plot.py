@@ -117,7 +117,7 @@ def plot_plan(
         ax.set_xlabel("t [s]" if times is not None else "waypoint")
         ax.set_ylabel("joint value [rad / m]")
         cost = plan.info.get("cost")
-        title = f"{plan.robot}: plan along {k} waypoints" + (
+        title = f"{Path(plan.robot).name}: plan along {k} waypoints" + (
             f", cost {cost:.4g} rad" if isinstance(cost, int | float) else ""
         )
         b = plan.info.get("baseline") or {}
