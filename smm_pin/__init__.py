@@ -31,6 +31,7 @@ _LAZY: dict[str, str] = {
     "Obstacle": "collision",
     "PathComparison": "motion.path_compare",
     "PathNotFound": "exceptions",
+    "PlanResult": "motion.plan",
     "PoseTask": "kinematics.tasks",
     "PositionTask": "kinematics.tasks",
     "Projection": "kinematics.newton",
@@ -61,6 +62,7 @@ _LAZY: dict[str, str] = {
     "load_robot": "kinematics.catalog",
     "load_scene": "collision",
     "make_task": "kinematics.tasks",
+    "plan": "motion.plan",
     "plugins": "sweep",
     "project": "kinematics.newton",
     "read_tool_path": "motion.toolpath",
@@ -90,6 +92,7 @@ __all__ = [
     "Obstacle",
     "PathComparison",
     "PathNotFound",
+    "PlanResult",
     "PoseTask",
     "PositionTask",
     "Projection",
@@ -121,6 +124,7 @@ __all__ = [
     "load_robot",
     "load_scene",
     "make_task",
+    "plan",
     "plugins",
     "project",
     "read_tool_path",
@@ -181,5 +185,6 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .motion.baseline import TrackerResult
     from .motion.path import self_motion_path
     from .motion.path_compare import PathComparison, compare_paths
+    from .motion.plan import PlanResult, plan
     from .motion.toolpath import ToolPath, read_tool_path
     from .sweep import Dh5Plugin, SsikPlugin, SweepPlugin, find_plugin, plugins, register_plugin
