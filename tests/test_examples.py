@@ -16,6 +16,7 @@ CASES = {
     "05_sweep_plugin.py": "plugin for this robot: planar4r",
     "06_analytic_vs_numeric_paths.py": "wrote analytic_vs_numeric.html",
     "07_workspace_map.py": "wrote dh5_map.png and dh5_map.html",
+    "09_plan_tool_path.py": "wrote plan_tool_path/plan.npz",
 }
 
 
