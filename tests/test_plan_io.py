@@ -465,3 +465,30 @@ def test_cyclic_plan_returns_exactly_and_the_tracker_drift_is_reported(capsys, t
     np.testing.assert_allclose(base["start"], q[0], atol=1e-9)
     assert base["loops_completed"] == DRIFT_LOOPS
     assert base["drift_1"] > 1e-3 and base["drift_10"] > base["drift_1"]
+
+
+def test_a_scene_travels_with_the_plan_file(capsys, tmp_path, ref_arm):
+    """``--scene``: the plan keeps clear of the obstacle; the file and page carry the scene."""
+    from smm_pin.viz.collision import collision_model_of
+
+    urdf = tmp_path / "yaw3r_dh.urdf"  # the reference arm with collision cylinders
+    urdf.write_text(ref_dh_urdf())
+    scene = tmp_path / "scene.yaml"
+    ball = "{name: ball, shape: sphere, radius: 0.1, pose: [0.45, -0.25, 0.75, 0, 0, 0]}"
+    scene.write_text(f"obstacles:\n  - {ball}\n")
+    csv = write_csv(tmp_path / "circle.csv", ref_circle())
+    out = tmp_path / "circle.npz"
+    argv = ["plan", urdf, "--frame", "ee", "--path", csv, "--cyclic", "--scene", scene]
+    code, text, err = run_cli(capsys, *argv, "--no-self-collision", "--out", out, "--json")
+    assert code == 0, err
+    assert json.loads(text)["feasible"] is True
+    plan = smm_pin.ManifoldSet.load(out)
+    assert plan.info["collisions"]["scene"] == str(scene)
+    clearance = plan.arrays["clearance"]
+    assert clearance.shape == (plan.points,) and np.all(clearance > 0)
+    assert clearance.min() < 0.5  # the ball is near the arm, so the check is not vacuous
+    robot = plan.load_robot()  # rebuilt with the scene from the file
+    assert robot.collisions is not None and bool(np.all(robot.feasible(plan.q)))
+    assert collision_model_of(plan, robot) is not None  # the page draws the obstacles
+    code, _, err = run_cli(capsys, "animate", out, "--html", tmp_path / "p.html")
+    assert code == 0, err

@@ -193,6 +193,10 @@ def run(args: argparse.Namespace) -> int:
             baseline_q=tracker.q,
             params={"step_bounds": bounds.to_dict()},
         )
+        if robot.collisions is not None:  # the scene travels with the file (the page draws it)
+            from ..collision.record import record_collisions
+
+            record_collisions(plan_set, robot)
         plan_set.save(args.out)
         summary["out"] = str(args.out)
     emit(summary, args.json, summary_lines(result, tracker, summary))
