@@ -453,6 +453,20 @@ def test_cyclic_plan_returns_exactly_and_the_tracker_drift_is_reported(capsys, t
     assert code == 0, err
     s = json.loads(text)
     assert s["feasible"] is True and s["cyclic"] is True
+    for key in (
+        "cost",
+        "waypoints",
+        "max_step",
+        "resolution",
+        "components_per_waypoint",
+        "component_changes",
+        "seconds",
+        "infeasible_reason",
+        "step_bounds",
+    ):
+        assert key in s, key
+    assert s["waypoints"] == len(wp) and len(s["components_per_waypoint"]) == len(wp)
+    assert s["infeasible_reason"] is None and s["resolution"] > 0 and s["seconds"] > 0
     q = smm_pin.ManifoldSet.load(out).q
     # the closing step (last → first waypoint) obeys the bound and counts in the cost
     steps = robot.delta(np.vstack([q[1:], q[:1]]), q)
