@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import zipfile
 
@@ -275,7 +276,14 @@ def test_plan_cli_refuses_to_write_over_its_input(capsys, tmp_path, arm_file):
     assert code == 2 and "the command's input" in err and len(err.strip().splitlines()) == 1
     code, _, err = run_cli(capsys, "plan", arm_file, "--path", csv, "--out", tmp_path)
     assert code == 2 and "folder" in err
+    fifo, link = tmp_path / "fifo", tmp_path / "link.npz"
+    os.mkfifo(fifo)
+    link.symlink_to(tmp_path / "elsewhere.npz")
+    for out, needle in ((fifo, "not a regular file"), (link, "symbolic link")):
+        code, _, err = run_cli(capsys, "plan", arm_file, "--path", csv, "--out", out)
+        assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
     assert csv.read_text().startswith("x,y,z")  # untouched
+    assert not (tmp_path / "elsewhere.npz").exists()
 
 
 def test_cost_choices_match_the_planner():
