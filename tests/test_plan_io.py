@@ -514,3 +514,19 @@ def test_a_scene_travels_with_the_plan_file(capsys, tmp_path, ref_arm):
     assert collision_model_of(plan, robot) is not None  # the page draws the obstacles
     code, _, err = run_cli(capsys, "animate", out, "--html", tmp_path / "p.html")
     assert code == 0, err
+
+
+def test_where_the_tracker_finishes_the_plan_is_feasible_and_no_longer(ref_arm):
+    """A finished tracker run is a feasible route: the plan from its start must exist and
+    cost at most 2 % more (the planner's stated accuracy), here checked independently."""
+    from smm_pin.motion.plan import plan
+
+    robot = smm_pin.load_robot(str(ref_arm[0]), frame="ee")
+    wp = ref_line()
+    start = project(smm_pin.PositionTask(robot, wp[0]), [0.1, -0.265, 0.734, 0.517]).q
+    local = track(robot, "position", wp, start=start, max_step=0.1)
+    assert local.finished, local.failure  # the witness
+    result = plan(robot, "position", wp, max_step=0.1, start=start)
+    assert result.feasible, result.infeasible_reason
+    assert result.cost <= 1.02 * local.length, (result.cost, local.length)
+    assert _on_path(robot, wp, result.q) <= TOL
