@@ -100,6 +100,7 @@ def test_open_line_matches_the_reference(arm):
     assert abs(cost - best) <= 0.02 * best, (cost, best)
     assert result.info["finder"] == ["sweep"]
     assert result.optimality.startswith("grid cost exact over the sample graph")
+    assert result.resolution == MAX_STEP / 2  # the default for a one-dimensional self-motion
     # between waypoints: the joint midpoint's tool error, measured here, is the reported one
     mids = []
     for k in range(len(LINE) - 1):
@@ -151,6 +152,20 @@ def test_cyclic_circle_returns_to_its_start(arm):
     best, _ = ref.refine(wp, lay, nodes, MAX_STEP, arm.lower, arm.upper, cyclic=True)
     assert abs(cost - best) <= 0.02 * best, (cost, best)
     assert "branch and bound" in result.optimality
+
+
+def test_cyclic_from_a_fixed_start(arm):
+    wp = circle(20)
+    lay = ref.layers(wp, REF_M, arm.lower, arm.upper)
+    start = lay[0][0][0]
+    fixed = [(lay[0][0][:1], lay[0][1][:1], lay[0][2][:1]), *lay[1:]]
+    _, nodes = ref.dp_cyclic(fixed, MAX_STEP)
+    best, _ = ref.refine(
+        wp, fixed, nodes, MAX_STEP, arm.lower, arm.upper, cyclic=True, fixed_first=True
+    )
+    result = plan(arm, "position", wp, max_step=MAX_STEP, cyclic=True, start=start)
+    cost = assert_valid(arm, result, wp, cyclic=True, start=arm.wrap(start))
+    assert abs(cost - best) <= 0.02 * best, (cost, best)
 
 
 def test_ca_finder_matches_the_reference(arm):
@@ -372,3 +387,18 @@ def test_edges_wrap_around_pi():
     e = layer_edges(a, b, periodic, lower, upper, 0.1, np.ones(2))
     assert e.dst.tolist() == [0]
     assert e.w[0] == pytest.approx(np.hypot(0.05, 0.04))
+
+
+def test_component_change_is_reported_where_the_plan_leaves_its_continuation():
+    from smm_pin.motion.plan.graph import component_changes
+
+    labels = [np.array([0, 0, 1, 1]), np.array([0, 0, 1, 1]), np.array([0, 1])]
+    # layer 0 → 1: component 0 continues as 0, component 1 as 1, one cross edge 1 → 0;
+    # layer 1 → 2: both components flow into layer 2's component 0, except one edge
+    e01 = Edges(np.array([0, 1, 2, 0, 2, 3]), np.array([0, 1, 1, 2, 3, 3]), np.ones(6), 4, 4)
+    order = np.argsort(e01.dst, kind="stable")
+    e01 = Edges(e01.src[order], e01.dst[order], e01.w[order], 4, 4)
+    e12 = Edges(np.array([0, 1, 2, 3, 3]), np.array([0, 0, 0, 0, 1]), np.ones(5), 4, 2)
+    assert component_changes(labels, [e01, e12], np.array([0, 0, 0])) == []
+    assert component_changes(labels, [e01, e12], np.array([2, 1, 0])) == [1]
+    assert component_changes(labels, [e01, e12], np.array([3, 3, 1])) == [2]
