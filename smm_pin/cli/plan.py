@@ -19,7 +19,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .common import TASK_CHOICES, add_output_args, add_robot_args, emit, positive_float
+from .common import TASK_CHOICES, add_robot_args, emit, positive_float
 
 if TYPE_CHECKING:
     from ..motion.baseline import TrackerResult
@@ -94,7 +94,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="RAD",
         help="joint-space resolution of the per-waypoint samples [rad] (default: the planner's)",
     )
-    add_output_args(p)
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="PLAN.npz",
+        help="write the plan file (smm animate PLAN.npz --html, smm plot PLAN.npz)",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
 
 
