@@ -252,6 +252,27 @@ def test_obstacle_is_avoided_on_and_between_waypoints():
     assert result.info["finder"] == ["sweep"]
 
 
+def test_waypoint_blocked_by_an_obstacle_is_named():
+    from smm_pin.collision import scene_from_dict
+
+    arm = Robot.from_urdf_string(ref.arm_urdf(geometry=True), frame="ee")
+    centre, radius = LINE[6], 0.05
+    # the tool tip ends the last link's cylinder: a target inside the ball collides always
+    inside = np.linalg.norm(LINE - centre, axis=1) < radius
+    first = int(np.argmax(inside))
+    scene = scene_from_dict(
+        {
+            "obstacles": [
+                {"name": "ball", "shape": "sphere", "radius": radius, "pose": [*centre, 0, 0, 0]}
+            ]
+        }
+    )
+    result = plan(arm, "position", LINE, max_step=MAX_STEP, scene=scene)
+    assert not result.feasible
+    assert result.info["infeasible_waypoint"] == first
+    assert result.info["infeasible_kind"] == "collision"
+
+
 def smm_pin_load(arm, scene):
     from smm_pin import load_robot
 
@@ -402,3 +423,35 @@ def test_component_change_is_reported_where_the_plan_leaves_its_continuation():
     assert component_changes(labels, [e01, e12], np.array([0, 0, 0])) == []
     assert component_changes(labels, [e01, e12], np.array([2, 1, 0])) == [1]
     assert component_changes(labels, [e01, e12], np.array([3, 3, 1])) == [2]
+
+
+def test_a_graph_over_the_memory_budget_is_refused(arm, monkeypatch):
+    from smm_pin.exceptions import MemoryBudgetExceeded
+
+    monkeypatch.setenv("SMM_MEMORY_BUDGET", "64K")
+    with pytest.raises(MemoryBudgetExceeded, match="coarser resolution"):
+        plan(arm, "position", LINE, max_step=MAX_STEP)
+
+
+def test_panda_pose_path_keeps_every_bound(panda):
+    import pinocchio as pin
+
+    ready = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    placement = panda.frame_placement(ready)
+    rpy = pin.rpy.matrixToRpy(placement.rotation)
+    xyz = placement.translation + np.linspace(0.0, 0.04, 6)[:, None] * np.array([0, 1.0, 0])
+    wp = np.column_stack([xyz, np.tile(rpy, (6, 1))])
+    result = plan(panda, "pose", wp, max_step=MAX_STEP)
+    assert result.feasible, result.infeasible_reason
+    for q, target in zip(result.q, wp, strict=True):
+        got = panda.frame_placement(q)
+        want = pin.SE3(pin.rpy.rpyToMatrix(*target[3:]), target[:3])
+        assert np.linalg.norm(pin.log6(want.actInv(got)).vector) <= 1e-9
+    assert np.all(result.q >= panda.lower) and np.all(result.q <= panda.upper)
+    assert np.abs(np.diff(result.q, axis=0)).max() <= MAX_STEP + 1e-9
+    assert result.info["finder"] == ["sweep"]
+    assert result.midpoint_error < 1e-4  # 8 mm between waypoints, orientation fixed
+    grid = plan(panda, "pose", wp, max_step=MAX_STEP, refine=False)
+    assert grid.cost == pytest.approx(grid.grid_cost, rel=1e-12)
+    assert grid.grid_cost == pytest.approx(result.grid_cost, rel=1e-12)
+    assert result.cost <= grid.cost + 1e-12
