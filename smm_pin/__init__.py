@@ -45,6 +45,9 @@ _LAZY: dict[str, str] = {
     "SsikPlugin": "sweep",
     "SweepPlugin": "sweep",
     "Task": "kinematics.tasks",
+    "ToolPath": "motion.toolpath",
+    "ToolPathError": "exceptions",
+    "TrackerResult": "motion.baseline",
     "UnknownRobot": "exceptions",
     "UnsupportedJoint": "exceptions",
     "all_components": "atlas",
@@ -62,6 +65,7 @@ _LAZY: dict[str, str] = {
     "plan": "motion.plan",
     "plugins": "sweep",
     "project": "kinematics.newton",
+    "read_tool_path": "motion.toolpath",
     "register_plugin": "sweep",
     "self_motion_path": "motion.path",
     "task_from_dict": "kinematics.tasks",
@@ -102,6 +106,9 @@ __all__ = [
     "SsikPlugin",
     "SweepPlugin",
     "Task",
+    "ToolPath",
+    "ToolPathError",
+    "TrackerResult",
     "UnknownRobot",
     "UnsupportedJoint",
     "__version__",
@@ -120,6 +127,7 @@ __all__ = [
     "plan",
     "plugins",
     "project",
+    "read_tool_path",
     "register_plugin",
     "self_motion_path",
     "task_from_dict",
@@ -161,6 +169,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
         SceneError,
         SingularConfiguration,
         SmmError,
+        ToolPathError,
         UnknownRobot,
         UnsupportedJoint,
     )
@@ -173,7 +182,9 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .kinematics.robot import Robot
     from .kinematics.tasks import AxisTask, PoseTask, PositionTask, Task, make_task, task_from_dict
     from .manifold import ManifoldSet
+    from .motion.baseline import TrackerResult
     from .motion.path import self_motion_path
     from .motion.path_compare import PathComparison, compare_paths
     from .motion.plan import PlanResult, plan
+    from .motion.toolpath import ToolPath, read_tool_path
     from .sweep import Dh5Plugin, SsikPlugin, SweepPlugin, find_plugin, plugins, register_plugin

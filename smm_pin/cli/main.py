@@ -37,6 +37,7 @@ COMMANDS: tuple[str, ...] = (
     "compare",
     "map",
     "path",
+    "plan",
     "animate",
     "plot",
     "bench",
