@@ -10,7 +10,8 @@ samples, neighbour graphs, path frames) is estimated in bytes and refused with
 :class:`~smm_pin.exceptions.MemoryBudgetExceeded` when the estimate exceeds
 :func:`memory_budget`: 8 GiB by default, or the environment variable
 ``SMM_MEMORY_BUDGET`` (bytes, or a number with a K/M/G/T suffix, powers of
-1024: ``SMM_MEMORY_BUDGET=32G``).
+1024: ``SMM_MEMORY_BUDGET=32G``), at least :data:`MIN_MEMORY_BUDGET` (1 MiB: below
+it nothing fits, and ``1K`` is a unit typo for ``1G`` far more often than a wish).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from .exceptions import InvalidParameter, MemoryBudgetExceeded, format_bytes
 __all__ = [
     "DEFAULT_MEMORY_BUDGET",
     "MEMORY_BUDGET_ENV",
+    "MIN_MEMORY_BUDGET",
     "check_int",
     "check_memory",
     "check_number",
@@ -38,6 +40,8 @@ __all__ = [
 
 #: Default memory budget [bytes] (8 GiB).
 DEFAULT_MEMORY_BUDGET = 8 * 2**30
+#: The smallest budget accepted [bytes] (1 MiB).
+MIN_MEMORY_BUDGET = 2**20
 #: Environment variable that overrides the budget.
 MEMORY_BUDGET_ENV = "SMM_MEMORY_BUDGET"
 
@@ -49,13 +53,15 @@ def parse_bytes(text: str) -> int:
     """Bytes of a size such as ``8G``, ``512M``, ``1.5GiB`` or ``1000000``.
 
     Raises:
-        InvalidParameter: not a positive size.
+        InvalidParameter: not a size, or below :data:`MIN_MEMORY_BUDGET`.
     """
     m = _SIZE.match(str(text))
     value = float(m.group(1)) * _UNITS[m.group(2).upper()] if m else 0.0
-    if not (m and math.isfinite(value) and value >= 1):
+    if not (m and math.isfinite(value) and value >= MIN_MEMORY_BUDGET):
         raise InvalidParameter(
-            MEMORY_BUDGET_ENV, text, "a size in bytes ≥ 1, optionally with K, M, G or T (8G)"
+            MEMORY_BUDGET_ENV,
+            text,
+            "a size of at least 1M: bytes, or a number with K, M, G or T (8G)",
         )
     return int(value)
 

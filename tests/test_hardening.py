@@ -152,8 +152,8 @@ def test_path_work_bounds(capsys, here):
 
 
 def test_memory_budget_override(capsys, here, monkeypatch):
-    monkeypatch.setenv("SMM_MEMORY_BUDGET", "1K")
-    line = refused(capsys, here, "sweep", "--n", "100", needle="memory budget of 1 KiB")
+    monkeypatch.setenv("SMM_MEMORY_BUDGET", "1M")  # the smallest budget accepted
+    line = refused(capsys, here, "sweep", "--n", "400", needle="memory budget of 1 MiB")
     assert "SMM_MEMORY_BUDGET" in line
     monkeypatch.setenv("SMM_MEMORY_BUDGET", "lots")
     refused(capsys, here, "sweep", "--n", "100", needle="SMM_MEMORY_BUDGET 'lots'")

@@ -213,7 +213,8 @@ def test_rerun_resumes_and_refuses_other_parameters(sweep_map, tmp_path):
 
 
 def test_store_keeps_whole_chunks_only(tmp_path):
-    meta = {"spec": {"a": 1}, "targets": {}, "symmetry": {}}
+    spec = {"robot": "dh5", "task": "position", "method": "sweep"}
+    meta = {"spec": spec, "targets": {"count": 4}, "symmetry": {}}
     with MapStore(tmp_path / "m", meta) as store:
         store.write_chunk([{"target_id": 3, "x": 0.0, "y": 0.0, "z": 0.0, "error": "E: x"}])
         assert store.done_ids().tolist() == [3]

@@ -11,19 +11,37 @@ each ``run`` imports the methods it needs (``python -X importtime -m smm_pin
 info dh5`` shows what a command loads). Negative numbers in exponent form
 (``--target -2e-1 0 0.3``, FK output such as ``-2.7e-16``) are values, not
 options, in every subcommand (:class:`OneLineParser`).
+
+The environment cannot make a command crash (:func:`sane_streams`): SIGTERM
+unwinds like Ctrl-C (locks released, temporaries removed, local clusters
+closed; exit status 143); a closed stdout or stderr discards what would be
+printed; an output encoding that cannot show a character (``PYTHONIOENCODING=ascii``)
+prints it escaped (``\\xd7``); a ``MPLBACKEND`` that is not a Matplotlib backend
+is replaced by ``Agg`` (files only) with a note.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import re
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from ..exceptions import SmmError
 
-__all__ = ["COMMANDS", "NEGATIVE_NUMBER", "OneLineParser", "build_parser", "main"]
+__all__ = [
+    "COMMANDS",
+    "NEGATIVE_NUMBER",
+    "OneLineParser",
+    "Terminated",
+    "build_parser",
+    "main",
+    "sane_streams",
+]
 
 #: Subcommand modules, in help order.
 COMMANDS: tuple[str, ...] = (
@@ -42,6 +60,47 @@ COMMANDS: tuple[str, ...] = (
 )
 
 EXIT_BAD_INPUT = 2
+EXIT_TERMINATED = 128 + signal.SIGTERM
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: unwinds like Ctrl-C, so every cleanup a Ctrl-C runs runs too."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
+def sane_streams() -> list[str]:
+    """Make stdout/stderr and Matplotlib's backend safe to use; returns notes to print.
+
+    - a closed stream (``>&-``: Python sets it to None) becomes ``os.devnull``;
+    - a stream whose encoding cannot show a character escapes it (``backslashreplace``);
+    - a ``MPLBACKEND`` Matplotlib does not know is set to ``Agg`` (smm writes files).
+    """
+    for name in ("stdout", "stderr"):
+        stream = getattr(sys, name)
+        if stream is None:
+            setattr(sys, name, open(os.devnull, "w", encoding="utf-8"))  # noqa: SIM115
+        elif hasattr(stream, "reconfigure") and getattr(stream, "errors", "") == "strict":
+            try:
+                stream.reconfigure(errors="backslashreplace")
+            except (ValueError, OSError):  # a stream already closed, or detached
+                pass
+    notes = []
+    backend = os.environ.get("MPLBACKEND")
+    if backend and not backend.startswith("module://"):
+        del os.environ["MPLBACKEND"]  # matplotlib refuses a bad one at import: read it without
+        from matplotlib import rcsetup
+
+        try:
+            rcsetup.validate_backend(backend)
+        except ValueError:
+            os.environ["MPLBACKEND"] = "Agg"
+            notes.append(f"smm: note: MPLBACKEND {backend!r} is not a Matplotlib backend; using Agg")
+        else:
+            os.environ["MPLBACKEND"] = backend
+    return notes
 
 
 #: What reads as a negative number, not an option: ``-1``, ``-.5``, ``-2e-1``, ``-2.7E+16``,
@@ -86,9 +145,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``smm`` with ``argv`` (``sys.argv[1:]`` when None); returns the exit status."""
+    notes = sane_streams()
     parser = build_parser()
     args = parser.parse_args(argv)
-    args.notes = []  # deprecation notes, printed after a successful run
+    args.notes = notes  # deprecation notes, printed after a successful run
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
+    try:
+        return _run(args)
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         code = int(args.func(args) or 0)
         for note in args.notes:
@@ -104,6 +174,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f": {err.filename!r}" if getattr(err, "filename", None) else ""
         sys.stderr.write(f"smm {args.command}: error: {err.strerror or err}{where}\n")
         return EXIT_BAD_INPUT
+    except Terminated:
+        sys.stderr.write(f"smm {args.command}: terminated\n")
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         sys.stderr.write(f"smm {args.command}: interrupted\n")
         return 130

@@ -54,7 +54,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--scheduler", default=None, metavar="tcp://HOST:PORT",
         help="a running Dask scheduler (default: a local cluster on 127.0.0.1)",
     )  # fmt: skip
-    p.add_argument("--workers", type=positive_int, default=None, help="local cluster workers")
+    p.add_argument(
+        "--workers", type=positive_int, default=None,
+        help="local cluster workers (default: the CPU count; at most 2 per CPU)",
+    )  # fmt: skip
+    p.add_argument(
+        "--max-work", type=positive_float, default=None, metavar="SECONDS",
+        help="refuse a map whose estimated CPU time is over this (default 3600 s)",
+    )  # fmt: skip
     p.add_argument("--batch", type=positive_int, default=None, help="targets per Dask task")
     p.add_argument(
         "--symmetry", choices=("auto", "on", "off"), default="auto",
@@ -110,8 +117,15 @@ def run(args: argparse.Namespace) -> int:
     if args.task != "position" and orientation is None:
         flag = "--orientation R P Y" if args.task == "pose" else "--direction DX DY DZ"
         raise InvalidParameter(flag.split()[0], None, f"{flag}: a {args.task} map fixes it")
-    if args.method == "auto" and any(v is not None for v in (args.n, args.cell, args.seeds)):
-        raise InvalidParameter("--method", "auto", "sweep, ca or hybrid with --n/--cell/--seeds")
+    if args.method == "auto":
+        flag = next((f for f, v in (("--n", args.n), ("--cell", args.cell),
+                                    ("--seeds", args.seeds)) if v is not None), None)  # fmt: skip
+        if flag is not None:
+            value = {"--n": args.n, "--cell": args.cell, "--seeds": args.seeds}[flag]
+            raise InvalidParameter(
+                flag, value, "given with --method sweep (--n), ca (--cell, --seeds) or hybrid "
+                "(--n, --cell): auto picks the method, so it cannot take its parameters"
+            )  # fmt: skip
     progress = bool(args.progress) or (not args.no_progress and sys.stderr.isatty())
     df = compute_map(
         args.robot,
@@ -130,8 +144,10 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         batch_size=args.batch,
         progress=progress,
+        **({} if args.max_work is None else {"max_work_s": args.max_work}),
     )
     meta = df.attrs["smm_map"]
+    missed = df.attrs.get("not_computed", {"count": 0})
     ok = df["error"].isna()
     counts = df.loc[ok, "components"].value_counts().sort_index()
     computed = df["seconds"] > 0
@@ -151,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
         "seconds_per_computed_target": float(df.loc[computed, "seconds"].median())
         if computed.any()
         else 0.0,
+        "not_computed": int(missed["count"]),
     }
     lines = [
         f"map {summary['out']}: {summary['targets']} targets ({summary['computed']} computed), "
@@ -161,6 +178,13 @@ def run(args: argparse.Namespace) -> int:
         f"{summary['seconds_per_computed_target']:.3g} s per computed target",
     ]
     emit(summary, args.json, lines)
+    if missed["count"]:
+        raise InvalidParameter(
+            "environment",
+            str(missed["error"])[:200],
+            f"one where the targets can run: {missed['count']} targets were not computed "
+            "(nothing stored for them); fix it and rerun to compute them",
+        )
     return 0
 
 

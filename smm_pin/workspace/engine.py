@@ -19,12 +19,29 @@ process, atomically. Ctrl-C or a killed run loses only the batches in flight;
 rerunning the same call resumes. A batch whose worker dies repeatedly
 (``KilledWorker``) is split into single targets, and a target that kills its
 worker again is recorded with that error, so no target is retried forever.
+
+Before any work: ``SMM_MEMORY_BUDGET`` is read (a bad value is refused, not
+stored as every target's error), the scheduler address is checked
+(:func:`check_scheduler`: ``tcp://HOST:PORT`` or ``tls://HOST:PORT``, and a
+``tcp`` peer must answer like a Dask server within :data:`CONNECT_TIMEOUT_S`),
+local workers are bounded (:data:`MAX_LOCAL_WORKERS_PER_CPU`), and the work is
+estimated (:func:`estimate_work`, one line on the log) and refused over
+``max_work_s`` (:data:`MAX_WORK_S` by default). Errors that come from the
+environment rather than the target (:data:`~smm_pin.workspace.store.ENVIRONMENT_ERRORS`)
+are not stored: those targets stay to compute, and the returned map says how many
+(``df.attrs["not_computed"]``). A run that fails before its first chunk removes the
+folder (or metadata) it created.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import os
+import re
+import socket
+import struct
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -34,17 +51,24 @@ from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidParameter, SmmError
 from .compute import MEASURES, METHODS, compute_batch, make_spec
-from .store import COLUMNS, MapStore, read_map
+from .store import COLUMNS, MapStore, environmental, read_map
 from .symmetry import half_plane, symmetry_reason
 from .targets import Targets
 
 __all__ = [
     "BATCH_SIZES",
+    "CONNECT_TIMEOUT_S",
     "LOCAL_CLUSTER_CONFIG",
+    "MAX_LOCAL_WORKERS_PER_CPU",
+    "MAX_WORK_S",
+    "SECONDS_PER_TARGET",
     "SYMMETRY_MODES",
     "WorkerSetupError",
+    "check_scheduler",
     "compute_map",
+    "estimate_work",
     "open_client",
+    "robot_digest",
     "worker_environ",
 ]
 
@@ -64,6 +88,21 @@ LOCAL_CLUSTER_CONFIG = {
 WORKER_WAIT_S = 60.0
 #: ``symmetry`` choices: use the half-plane when it applies, always (error if not), never.
 SYMMETRY_MODES = ("auto", "off", "on")
+#: Local workers at most per CPU: each is one single-threaded process; past the cores they
+#: only add memory and start-up time (a bigger cluster: ``scheduler="tcp://…"``).
+MAX_LOCAL_WORKERS_PER_CPU = 2
+#: How long a connect to ``scheduler`` and its first answer may take [s].
+CONNECT_TIMEOUT_S = 10.0
+#: The largest first message a Dask server sends (its handshake, a few hundred bytes) [bytes].
+_HANDSHAKE_MAX = 1 << 20
+#: Prior CPU time of one target per method [s], medians over dh5 targets at the default
+#: parameters on this project's 2-core machine (sweep N = 300: 0.02 s, scaled by (N/300)²;
+#: CA cell 0.1 rad: 3 s, scaled by (0.1/cell)²; hybrid: 1.3 s). An estimate, not a promise.
+SECONDS_PER_TARGET = {"sweep": 0.02, "ca": 3.0, "hybrid": 1.3}
+#: Default work budget of a map: estimated CPU seconds above which it is refused
+#: (one hour of CPU; ``max_work_s`` / ``smm map --max-work`` raises it).
+MAX_WORK_S = 3600.0
+_ADDRESS = re.compile(r"^(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})$")
 
 
 class WorkerSetupError(SmmError, RuntimeError):
@@ -92,6 +131,79 @@ def _resolve_method(method: str, robot, task: str, frame: str | None, probe) -> 
 
         raise NoPluginForRobot(robot.source, plugins())
     return "sweep" if applies else "ca"
+
+
+def check_scheduler(scheduler: object) -> None:
+    """Refuse a scheduler that is not ``None``, ``"serial"``, a Client or ``tcp|tls://HOST:PORT``.
+
+    A ``tcp`` address is also probed: the peer must accept a connection and send
+    a first message of a plausible size within :data:`CONNECT_TIMEOUT_S` (a Dask
+    server sends its handshake as soon as it accepts), so a port that answers
+    with other bytes is refused before Dask reads a size from them.
+
+    Raises:
+        InvalidParameter: a malformed address, or a peer that is not a Dask server.
+    """
+    if scheduler is None or scheduler == "serial" or type(scheduler).__name__ == "Client":
+        return
+    valid = "tcp://HOST:PORT (a running Dask scheduler), or serial"
+    m = _ADDRESS.match(scheduler) if isinstance(scheduler, str) else None
+    if m is None or not 1 <= int(m.group(3)) <= 65535:
+        raise InvalidParameter("--scheduler", scheduler, valid)
+    if m.group(1) == "tcp":
+        _probe(m.group(2).strip("[]"), int(m.group(3)), scheduler)
+
+
+def _probe(host: str, port: int, address: str) -> None:
+    """Connect to a Dask scheduler's port and read the length of its first message."""
+    valid = "the address of a running Dask scheduler"
+    try:
+        with socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S) as sock:
+            sock.settimeout(CONNECT_TIMEOUT_S)
+            head = b""
+            while len(head) < 8:
+                more = sock.recv(8 - len(head))
+                if not more:
+                    break
+                head += more
+    except socket.timeout:
+        raise InvalidParameter(
+            "--scheduler", address, f"{valid} (no answer within {CONNECT_TIMEOUT_S:g} s)"
+        ) from None
+    except OSError as err:
+        raise InvalidParameter(
+            "--scheduler", address, f"{valid} ({err.strerror or err})"
+        ) from None
+    size = struct.unpack("<Q", head)[0] if len(head) == 8 else 0
+    if not 0 < size <= _HANDSHAKE_MAX:
+        raise InvalidParameter(
+            "--scheduler",
+            address,
+            f"{valid} (the peer answered {len(head)} bytes that are not a Dask handshake)",
+        )
+
+
+def robot_digest(robot) -> str:
+    """SHA-256 of what a map's rows depend on in the robot: URDF text, locked joints, frame."""
+    blob = json.dumps(
+        {
+            "urdf": robot.urdf,
+            "locked_joints": sorted(robot.locked_joints),
+            "frame": robot.default_frame,
+        },
+        sort_keys=True,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def estimate_work(method: str, params: dict, targets: int) -> float:
+    """Estimated CPU time of ``targets`` targets [s] (:data:`SECONDS_PER_TARGET`, scaled)."""
+    per = SECONDS_PER_TARGET[method]
+    if method == "sweep":
+        per *= (float(params.get("n", 300)) / 300.0) ** 2
+    elif method == "ca":
+        per *= (0.1 / float(params.get("cell", 0.1))) ** 2
+    return per * targets
 
 
 def _batches(items: list, size: int) -> list[list]:
@@ -134,12 +246,14 @@ def open_client(scheduler, workers: int | None, log: Callable[[str], None]):
     if isinstance(scheduler, Client):
         return scheduler, None, False
     if scheduler is not None:
+        check_scheduler(scheduler)
         try:
-            client = Client(str(scheduler), timeout="10s")
-        except OSError as err:
+            client = Client(str(scheduler), timeout=f"{CONNECT_TIMEOUT_S:g}s")
+        except (OSError, ValueError, TypeError, MemoryError) as err:
+            first = str(err).splitlines()[0][:200] if str(err) else type(err).__name__
             raise InvalidParameter(
-                "--scheduler", scheduler, f"the address of a running Dask scheduler ({err})"
-            ) from err
+                "--scheduler", scheduler, f"the address of a running Dask scheduler ({first})"
+            ) from None
         n = len(client.scheduler_info().get("workers", {}))
         log(f"scheduler {scheduler}: {n} workers; dashboard {client.dashboard_link}")
         return client, None, True
@@ -189,6 +303,7 @@ def compute_map(
     batch_size: int | None = None,
     progress: bool = False,
     log: Callable[[str], None] | None = None,
+    max_work_s: float | None = MAX_WORK_S,
 ):  # -> pandas.DataFrame
     """Compute (or resume) the workspace map of ``targets`` into the directory ``out``.
 
@@ -222,20 +337,27 @@ def compute_map(
             each worker would get fewer than two tasks).
         progress: progress bar on stderr.
         log: where one-line messages go (default: stderr).
+        max_work_s: refuse a run whose estimated CPU time (:func:`estimate_work`, for
+            the targets still to compute) exceeds this [s]; None: no limit.
 
     Returns:
         The map (``pandas.DataFrame``, sorted by ``target_id``, metadata in
-        ``df.attrs["smm_map"]``).
+        ``df.attrs["smm_map"]``; ``df.attrs["not_computed"]``: the count and first
+        message of targets the environment failed, not stored, computed by a rerun).
 
     Raises:
-        InvalidParameter: bad arguments, or ``out`` holds a different map.
+        InvalidParameter: bad arguments (a bad ``SMM_MEMORY_BUDGET``, scheduler or
+            worker count), work over ``max_work_s``, ``out`` holds a different map or
+            a map of another robot description.
         WorkerSetupError: the cluster's workers cannot import smm_pin.
     """
     from .. import __version__
     from ..kinematics.catalog import load_robot
     from ..kinematics.robot import Robot
+    from ..validation import memory_budget
 
     say = log or (lambda line: print(line, file=sys.stderr))
+    memory_budget()  # a bad SMM_MEMORY_BUDGET is refused here, not stored per target
     if not isinstance(targets, Targets):
         targets = Targets(targets, {"points": "given"})
     points = targets.points
@@ -248,6 +370,19 @@ def compute_map(
             raise InvalidParameter(name, value, "an integer >= 1 or None")
     if not isinstance(progress, bool):
         raise InvalidParameter("progress", progress, "True or False")
+    cpus = os.cpu_count() or 1
+    if workers is not None and workers > MAX_LOCAL_WORKERS_PER_CPU * cpus:
+        raise InvalidParameter(
+            "--workers",
+            workers,
+            f"at most {MAX_LOCAL_WORKERS_PER_CPU} per CPU ({MAX_LOCAL_WORKERS_PER_CPU * cpus} "
+            f"on these {cpus} CPUs; a bigger cluster: --scheduler tcp://HOST:PORT)",
+        )
+    if max_work_s is not None:
+        from ..validation import check_number
+
+        max_work_s = check_number("max_work_s", max_work_s, low=0, unit="s")
+    check_scheduler(scheduler)
     if isinstance(robot, Robot):
         if robot.source == "<string>":
             raise InvalidParameter(
@@ -310,24 +445,32 @@ def compute_map(
     meta = {
         "version": __version__,
         "spec": spec,
+        "robot": {
+            "sha256": robot_digest(robot_obj),
+            "hashed": "URDF text, locked joints, frame",
+        },
         "targets": {"count": len(targets), "sha256": targets.digest()},
         "targets_source": targets.spec,
         "symmetry": {"used": use, "reason": reason},
         "measure": MEASURES[method],
         "columns": COLUMNS,
     }
-    store = MapStore(out, meta)  # refuses a different map before anything is said
-    say(note)
+    # refuses a different map before anything is said; damaged chunks are reported
+    store = MapStore(out, meta, points=points, log=say)
+    failed: list[str] = []
     try:
-        done = set(store.done_ids().tolist())
-        pending = [
-            (k, [float(v) for v in reps[k]])
-            for k in range(len(members))
-            if members[k][0] not in done
-        ]
+        say(note)
+        has = np.zeros(len(targets), dtype=bool)
+        has[store.done_ids()] = True
+        sizes = np.array([len(m) for m in members])
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        # a circle is pending unless every target on it has a result
+        whole = np.logical_and.reduceat(has[np.concatenate(members)], starts)
+        pending = [(int(k), [float(v) for v in reps[k]]) for k in np.flatnonzero(~whole)]
         n_done = len(targets) - sum(len(members[k]) for k, _ in pending)
         if n_done:
             say(f"resuming: {n_done} of {len(targets)} targets already in {out}")
+        _estimate(method, spec["params"], len(pending), scheduler, workers, max_work_s, say)
         if pending:
             _run(
                 store,
@@ -342,10 +485,44 @@ def compute_map(
                 n_done,
                 len(targets),
                 say,
+                failed,
             )
+    except BaseException:
+        store.discard()  # nothing written: no folder (or metadata) left behind
+        raise
     finally:
         store.close()
-    return read_map(out)
+    df = read_map(out)
+    df.attrs["not_computed"] = {"count": len(failed), "error": failed[0] if failed else None}
+    if failed:
+        say(
+            f"{len(failed)} targets not computed: the environment failed them "
+            f"({failed[0][:200]}); nothing stored for them, a rerun computes them"
+        )
+    return df
+
+
+def _estimate(method, params, pending, scheduler, workers, max_work_s, say) -> None:
+    """Say the estimated work of the pending targets; refuse it over ``max_work_s``."""
+    cpu = estimate_work(method, params, pending)
+    if scheduler == "serial":
+        lanes: int | None = 1
+    elif scheduler is None:
+        lanes = workers or os.cpu_count() or 1
+    else:
+        lanes = None  # a remote cluster: its size is known only once connected
+    wall = f", ≈ {cpu / lanes:,.0f} s on {lanes} workers" if lanes else ""
+    say(
+        f"estimate: {pending:,} targets to compute × ≈ {cpu / max(pending, 1):.3g} s "
+        f"({method}) ≈ {cpu:,.0f} s of CPU{wall}"
+    )
+    if max_work_s is not None and cpu > max_work_s:
+        raise InvalidParameter(
+            "map work",
+            f"≈ {cpu:,.0f} s of CPU for {pending:,} targets",
+            f"at most {max_work_s:,.0f} s (fewer targets, or raise the budget: "
+            "--max-work SECONDS / max_work_s=)",
+        )
 
 
 def _rows(key: int, row: dict, members, points) -> list[dict]:
@@ -373,6 +550,7 @@ def _run(
     n_done,
     total,
     say,
+    failed,
 ) -> None:
     from tqdm import tqdm
 
@@ -393,8 +571,12 @@ def _run(
 
     def write(results) -> None:
         rows = [r for key, row in results for r in _rows(key, row, members, points)]
-        store.write_chunk(rows)
-        bar.update(len(rows))
+        bad = [r for r in rows if environmental(r.get("error"))]
+        failed.extend(r["error"] for r in bad)
+        rows = [r for r in rows if not environmental(r.get("error"))]
+        if rows:
+            store.write_chunk(rows)
+        bar.update(len(rows) + len(bad))
 
     try:
         if client is None:

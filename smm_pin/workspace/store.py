@@ -18,12 +18,25 @@ copied elsewhere still says what it is. A rerun compares its metadata with
 the stored one, refuses a different map, and computes only the targets no
 chunk holds. One run at a time writes a map (a lock file ``_smm_map.lock``
 holds the writer's process id; a stale lock of a dead process is taken over).
+
+Resume trusts nothing it did not check (:func:`check_chunk`): every chunk must
+read as Parquet, have exactly the map's columns and types, carry this map's
+identity in its schema metadata, and hold rows whose ``target_id`` is one of
+the map's targets (each once) at that target's position. A chunk that fails is
+moved aside to ``.damaged-part-….parquet`` (hidden: readers skip it; kept for
+inspection), said on the log, and its targets are computed again. Rows are keyed
+by ``target_id``: when two chunks hold the same target (a copied chunk, a
+recomputed target) the later chunk's row is the one read, so a duplicated chunk
+never adds rows. Rows whose error came from the environment (memory budget,
+a worker without the robot file; :data:`ENVIRONMENT_ERRORS`) are not results:
+resume computes those targets again.
 """
 
 from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -31,13 +44,48 @@ import numpy as np
 from ..exceptions import InvalidParameter, ResultFileError
 from ..manifold import atomic_write
 
-__all__ = ["COLUMNS", "MapStore", "read_map", "read_map_meta"]
+__all__ = [
+    "COLUMNS",
+    "ENVIRONMENT_ERRORS",
+    "MapStore",
+    "check_chunk",
+    "environmental",
+    "read_map",
+    "read_map_meta",
+]
 
 META_FILE = "_smm_map.json"
 LOCK_FILE = "_smm_map.lock"
 FORMAT = "smm_pin.map/1"
 #: Metadata entries a rerun must match.
 _IDENTITY = ("spec", "targets", "symmetry")
+
+#: Error types that say something about the machine, not the target: a row holding one is
+#: not a result (resume computes the target again). Memory: the budget (``SMM_MEMORY_BUDGET``)
+#: or the machine; files: a worker that cannot read the robot or a mesh; imports: a worker
+#: without smm_pin's dependencies.
+ENVIRONMENT_ERRORS = (
+    "MemoryBudgetExceeded",
+    "MemoryError",
+    "OSError",
+    "RobotFileNotFound",
+    "FileNotFoundError",
+    "PermissionError",
+    "ImportError",
+    "ModuleNotFoundError",
+)
+#: Where a damaged chunk is moved (``.damaged-`` + its name): hidden, so readers skip it.
+DAMAGED_PREFIX = ".damaged-"
+
+
+def environmental(error: object) -> bool:
+    """True when a row's ``error`` text names one of :data:`ENVIRONMENT_ERRORS`."""
+    if not isinstance(error, str):
+        return False
+    if error.startswith("InvalidParameter: invalid SMM_MEMORY_BUDGET"):  # a worker's setting
+        return True
+    return error.split(":", 1)[0].strip() in ENVIRONMENT_ERRORS
+
 
 #: Columns of a map: name → Arrow type name (``list<…>``: one value per component).
 COLUMNS: dict[str, str] = {
@@ -97,36 +145,110 @@ def read_map_meta(path: str | Path) -> dict:
         raise ResultFileError(str(path), f"not a workspace map directory (no {META_FILE})")
     try:
         meta = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as err:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as err:
         raise ResultFileError(str(p), f"unreadable metadata ({err})") from err
+    if not isinstance(meta, dict):
+        raise ResultFileError(
+            str(p), f"not a map's metadata (a JSON {type(meta).__name__}, expected an object)"
+        )
     if meta.get("format") != FORMAT:
         raise ResultFileError(str(p), f"format {meta.get('format')!r}, expected {FORMAT!r}")
+    spec, targets = meta.get("spec"), meta.get("targets")
+    if not (
+        isinstance(spec, dict)
+        and all(isinstance(spec.get(k), str) for k in ("robot", "task", "method"))
+        and isinstance(targets, dict)
+        and isinstance(targets.get("count"), int)
+        and not isinstance(targets.get("count"), bool)
+        and targets["count"] >= 0
+    ):
+        raise ResultFileError(
+            str(p), "not a map's metadata (needs spec.robot/task/method and targets.count)"
+        )
     return meta
 
 
 def _chunks(path: Path) -> list[Path]:
-    return sorted(path.glob("part-*.parquet"))
+    """The chunk files in write order (by their number, then name)."""
+    return sorted(path.glob("part-*.parquet"), key=lambda f: (_number(f), f.name))
+
+
+def check_chunk(path: str | Path, meta: dict, points=None):  # -> (pyarrow.Table | None, str)
+    """Read one chunk and check it belongs to the map of ``meta``.
+
+    Args:
+        path: the chunk file.
+        meta: the map's metadata (its ``spec``, ``targets`` and ``symmetry`` are the identity).
+        points: the map's target positions (T, 3) [m], or None (positions not checked).
+
+    Returns:
+        ``(table, "")`` for a good chunk, ``(None, reason)`` for a damaged or foreign one.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as err:
+        return None, f"not a readable Parquet file ({str(err).splitlines()[0][:120]})"
+    if not table.schema.remove_metadata().equals(_schema()):
+        return None, "not a map chunk (other columns or types)"
+    try:
+        own = json.loads((table.schema.metadata or {}).get(b"smm_map", b"null"))
+    except (ValueError, UnicodeDecodeError):
+        own = None
+    if not isinstance(own, dict) or any(own.get(k) != meta.get(k) for k in _IDENTITY):
+        return None, "a chunk of another map (its metadata differs)"
+    ids = table.column("target_id").to_numpy(zero_copy_only=False)
+    count = int((meta.get("targets") or {}).get("count", 0))
+    if table.column("target_id").null_count or np.any((ids < 0) | (ids >= count)):
+        return None, f"target ids outside 0 … {count - 1}"
+    if np.unique(ids).size != ids.size:
+        return None, "a target twice in one chunk"
+    if points is not None and ids.size:
+        xyz = np.stack(
+            [table.column(c).to_numpy(zero_copy_only=False) for c in "xyz"], axis=1
+        ).astype(float)
+        if not np.allclose(xyz, np.asarray(points, dtype=float)[ids], rtol=0, atol=1e-12):
+            return None, "rows at positions that are not their targets'"
+    return table, ""
+
+
+def _latest(table):  # -> pyarrow.Table
+    """Rows keyed by ``target_id``: the last row of each target (later chunks win)."""
+    ids = table.column("target_id").to_numpy(zero_copy_only=False)
+    if np.unique(ids).size == ids.size:
+        return table
+    last = ids.size - 1 - np.unique(ids[::-1], return_index=True)[1]
+    return table.take(np.sort(last))
 
 
 def read_map(path: str | Path):  # -> pandas.DataFrame
     """The rows of a map directory as a pandas DataFrame, sorted by ``target_id``.
 
     Nullable columns use pandas' nullable dtypes (``Int64``, ``boolean``,
-    ``string``); per-component columns hold one array per row. The metadata is
-    in ``df.attrs["smm_map"]``.
+    ``string``); per-component columns hold one array per row. One row per
+    target: a target held by several chunks reads from the last one. The
+    metadata is in ``df.attrs["smm_map"]``.
+
+    Raises:
+        ResultFileError: not a map directory, or a chunk that is damaged or of
+            another map (rerunning ``smm map`` on the folder sets it aside and
+            recomputes its targets).
     """
     import pandas as pd
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     meta = read_map_meta(path)
     tables = []
     for f in _chunks(Path(path)):
-        try:
-            tables.append(pq.read_table(f, schema=_schema()))
-        except (OSError, pa.ArrowException) as err:
-            raise ResultFileError(str(f), f"unreadable chunk ({err})") from err
-    table = pa.concat_tables(tables) if tables else _schema().empty_table()
+        table, why = check_chunk(f, meta)
+        if table is None:
+            raise ResultFileError(
+                str(f), f"{why}; rerun the same smm map on the folder to recompute it"
+            )
+        tables.append(table.replace_schema_metadata(None))
+    table = _latest(pa.concat_tables(tables)) if tables else _schema().empty_table()
     mapping = {
         pa.int64(): pd.Int64Dtype(),
         pa.int32(): pd.Int32Dtype(),
@@ -145,19 +267,38 @@ class MapStore:
     Args:
         path: the map directory (created when missing).
         meta: the run's metadata; ``spec``, ``targets`` and ``symmetry`` must
-            equal the stored ones when the directory holds a map.
+            equal the stored ones when the directory holds a map, and so must
+            ``robot.sha256`` (the robot description) when both record it.
+        points: the map's target positions (T, 3) [m]: chunks are checked against them.
+        log: where a damaged chunk is reported (default: nowhere).
 
     Raises:
         InvalidParameter: ``path`` is a file, a non-empty folder that is not a map,
-            a map of other parameters, or locked by a running process.
+            a map of other parameters or of another robot description, or locked by
+            a running process.
     """
 
-    def __init__(self, path: str | Path, meta: dict) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        meta: dict,
+        *,
+        points=None,
+        log: Callable[[str], None] | None = None,
+    ) -> None:
         self.path = Path(path)
         if self.path.exists() and not self.path.is_dir():
             raise InvalidParameter("--out", str(self.path), "a directory (MAP_DIR)")
+        self.created = not self.path.exists()
+        if self.created:  # remember what we made: discard() removes only that
+            missing = [self.path, *(p for p in self.path.parents if not p.exists())]
+            self._made = missing[::-1]
+        else:
+            self._made = []
         self.path.mkdir(parents=True, exist_ok=True)
         self.meta = {"format": FORMAT, **meta}
+        self._points = points
+        self._log = log or (lambda line: None)
         meta_path = self.path / META_FILE
         if meta_path.exists():
             self._check(read_map_meta(self.path))
@@ -166,16 +307,63 @@ class MapStore:
                 "--out", str(self.path), "an empty or new folder, or an existing map directory"
             )
         self._lock()
-        if not meta_path.exists():
+        self._wrote_meta = not meta_path.exists()
+        if self._wrote_meta:
             text = json.dumps(self.meta, indent=1, sort_keys=True)
             atomic_write(meta_path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
         for tmp in self.path.glob(".part-*.tmp"):  # left by a killed run (we hold the lock)
             tmp.unlink(missing_ok=True)
         self._schema = _schema(self.meta)
-        self._next = 1 + max((int(f.stem.split("-")[1]) for f in _chunks(self.path)), default=-1)
+        self._done = self._scan()
+        self._next = 1 + max((_number(f) for f in _chunks(self.path)), default=-1)
+
+    def _scan(self) -> np.ndarray:
+        """Check every chunk; set damaged ones aside; the ids of targets with a result."""
+        done = []
+        stored = read_map_meta(self.path)
+        for f in _chunks(self.path):
+            table, why = check_chunk(f, stored, self._points)
+            if table is None:
+                aside = f.with_name(DAMAGED_PREFIX + f.name)
+                os.replace(f, aside)
+                self._log(
+                    f"chunk {f.name} is damaged ({why}): moved aside to {aside.name}; "
+                    "its targets are computed again"
+                )
+                continue
+            ids = table.column("target_id").to_numpy(zero_copy_only=False)
+            errors = table.column("error").to_pylist()
+            done.append(ids[[not environmental(e) for e in errors]])
+        return np.unique(np.concatenate(done)) if done else np.zeros(0, dtype=np.int64)
+
+    def discard(self) -> None:
+        """Remove what this store created when no chunk was written (a run that never started).
+
+        A folder that existed before is left as it was found, apart from the metadata
+        file when this store wrote it; the lock is released in any case.
+        """
+        self.close()
+        if _chunks(self.path):
+            return
+        if self._wrote_meta:
+            (self.path / META_FILE).unlink(missing_ok=True)
+        for folder in reversed(self._made):
+            try:
+                folder.rmdir()  # only when empty
+            except OSError:
+                return
 
     def _check(self, old: dict) -> None:
         new = json.loads(json.dumps(self.meta))
+        was = (old.get("robot") or {}).get("sha256") if isinstance(old.get("robot"), dict) else None
+        now = (new.get("robot") or {}).get("sha256")
+        if was is not None and now is not None and was != now:
+            raise InvalidParameter(
+                "--out",
+                str(self.path),
+                "a new folder: the robot description changed since this map was started "
+                f"(URDF text, locked joints or frame: sha256 {was[:12]}… stored, {now[:12]}… now)",
+            )
         diff = [k for k in _IDENTITY if old.get(k) != new.get(k)]
         if diff:
             what = []
@@ -225,13 +413,11 @@ class MapStore:
         self.close()
 
     def done_ids(self) -> np.ndarray:
-        """Target ids held by the chunks written so far (sorted, int64)."""
-        import pyarrow.parquet as pq
+        """Ids of the targets with a result (sorted, int64): in a good chunk, no environment error.
 
-        ids = [
-            pq.read_table(f, columns=["target_id"]).column(0).to_numpy() for f in _chunks(self.path)
-        ]
-        return np.unique(np.concatenate(ids)) if ids else np.zeros(0, dtype=np.int64)
+        The chunks were checked when the store opened; chunks written since add their ids.
+        """
+        return self._done
 
     def write_chunk(self, rows: list[dict]) -> Path:
         """Write ``rows`` (dicts with the :data:`COLUMNS`) as the next chunk, atomically."""
@@ -239,9 +425,18 @@ class MapStore:
         import pyarrow.parquet as pq
 
         table = pa.Table.from_pylist(rows, schema=self._schema)
+        ids = [int(r["target_id"]) for r in rows if not environmental(r.get("error"))]
+        self._done = np.union1d(self._done, np.asarray(ids, dtype=np.int64))
         out = self.path / f"part-{self._next:06d}.parquet"
         self._next += 1
         return atomic_write(out, lambda tmp: pq.write_table(table, tmp))
+
+
+def _number(chunk: Path) -> int:
+    try:
+        return int(chunk.stem.split("-")[1])
+    except (IndexError, ValueError):
+        return -1
 
 
 def _alive(pid: int) -> bool:
