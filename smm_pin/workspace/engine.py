@@ -433,14 +433,14 @@ def compute_map(
     if use:
         group, reps = half_plane(points)
         order = np.argsort(group, kind="stable")  # ids ascending within each circle
-        members = np.split(order, np.cumsum(np.bincount(group, minlength=len(reps)))[:-1])
+        members = _Members(order, np.bincount(group, minlength=len(reps)))
         note = (
             f"symmetry: joint 1 turns the arm about the base z axis; computing {len(reps)} "
             f"(radius, z) targets on the half-plane for {len(targets)} targets"
         )
     else:
         reps = points
-        members = [np.array([i]) for i in range(len(targets))]
+        members = _Members(np.arange(len(targets)), np.ones(len(targets), dtype=np.int64))
         note = f"symmetry: not used ({reason if reason else 'symmetry=off'})"
     meta = {
         "version": __version__,
@@ -462,15 +462,14 @@ def compute_map(
         say(note)
         has = np.zeros(len(targets), dtype=bool)
         has[store.done_ids()] = True
-        sizes = np.array([len(m) for m in members])
-        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
         # a circle is pending unless every target on it has a result
-        whole = np.logical_and.reduceat(has[np.concatenate(members)], starts)
-        pending = [(int(k), [float(v) for v in reps[k]]) for k in np.flatnonzero(~whole)]
-        n_done = len(targets) - sum(len(members[k]) for k, _ in pending)
+        whole = np.logical_and.reduceat(has[members.order], members.starts)
+        keys = np.flatnonzero(~whole)
+        n_done = len(targets) - int(members.sizes[keys].sum())
         if n_done:
             say(f"resuming: {n_done} of {len(targets)} targets already in {out}")
-        _estimate(method, spec["params"], len(pending), scheduler, workers, max_work_s, say)
+        _estimate(method, spec["params"], len(keys), scheduler, workers, max_work_s, say)
+        pending = list(zip(keys.tolist(), np.asarray(reps)[keys].tolist(), strict=True))
         if pending:
             _run(
                 store,
@@ -500,6 +499,21 @@ def compute_map(
             f"({failed[0][:200]}); nothing stored for them, a rerun computes them"
         )
     return df
+
+
+class _Members:
+    """The targets each computed target stands for: circle ``k`` is ``order[starts[k]:…]``."""
+
+    def __init__(self, order: np.ndarray, sizes: np.ndarray) -> None:
+        self.order = order
+        self.sizes = np.asarray(sizes, dtype=np.int64)
+        self.starts = np.concatenate([[0], np.cumsum(self.sizes)[:-1]]).astype(np.int64)
+
+    def __len__(self) -> int:
+        return int(self.sizes.size)
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        return self.order[self.starts[k] : self.starts[k] + self.sizes[k]]
 
 
 def _estimate(method, params, pending, scheduler, workers, max_work_s, say) -> None:

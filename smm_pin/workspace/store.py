@@ -319,7 +319,7 @@ class MapStore:
 
     def _scan(self) -> np.ndarray:
         """Check every chunk; set damaged ones aside; the ids of targets with a result."""
-        done = []
+        ids_all, env_all = [], []
         stored = read_map_meta(self.path)
         for f in _chunks(self.path):
             table, why = check_chunk(f, stored, self._points)
@@ -331,10 +331,13 @@ class MapStore:
                     "its targets are computed again"
                 )
                 continue
-            ids = table.column("target_id").to_numpy(zero_copy_only=False)
-            errors = table.column("error").to_pylist()
-            done.append(ids[[not environmental(e) for e in errors]])
-        return np.unique(np.concatenate(done)) if done else np.zeros(0, dtype=np.int64)
+            ids_all.append(table.column("target_id").to_numpy(zero_copy_only=False))
+            env_all.append([environmental(e) for e in table.column("error").to_pylist()])
+        if not ids_all:
+            return np.zeros(0, dtype=np.int64)
+        ids, env = np.concatenate(ids_all), np.concatenate(env_all).astype(bool)
+        last = ids.size - 1 - np.unique(ids[::-1], return_index=True)[1]  # later chunks win
+        return np.sort(ids[last][~env[last]]).astype(np.int64)
 
     def discard(self) -> None:
         """Remove what this store created when no chunk was written (a run that never started).
@@ -425,8 +428,9 @@ class MapStore:
         import pyarrow.parquet as pq
 
         table = pa.Table.from_pylist(rows, schema=self._schema)
-        ids = [int(r["target_id"]) for r in rows if not environmental(r.get("error"))]
-        self._done = np.union1d(self._done, np.asarray(ids, dtype=np.int64))
+        ids = np.asarray([int(r["target_id"]) for r in rows], dtype=np.int64)
+        env = np.array([environmental(r.get("error")) for r in rows], dtype=bool)
+        self._done = np.union1d(np.setdiff1d(self._done, ids[env]), ids[~env])
         out = self.path / f"part-{self._next:06d}.parquet"
         self._next += 1
         return atomic_write(out, lambda tmp: pq.write_table(table, tmp))
