@@ -22,11 +22,26 @@ obstacles. Each obstacle is a mapping::
 Roll, pitch and yaw are URDF fixed-axis angles: R = Rz(yaw) · Ry(pitch) · Rx(roll).
 A missing pose means the identity. Bad files raise
 :class:`~smm_pin.exceptions.SceneError` naming the bad value and what is valid.
+
+Bounds (a scene describes a robot's cell, not the planet): positions within
+±:data:`MAX_COORDINATE` (1 km) of the base, sizes, radii and lengths at most
+:data:`MAX_COORDINATE`, angles within ±:data:`MAX_ANGLE`, mesh scale factors in
+[:data:`MIN_SCALE`, :data:`MAX_SCALE`], at most :func:`max_obstacles` obstacles
+(:data:`DEFAULT_MAX_OBSTACLES`, or the environment variable ``SMM_MAX_OBSTACLES``:
+each obstacle costs every method a distance test per configuration, ≈ 10 ms per
+obstacle per dh5 sweep here). The YAML is read by :class:`SceneLoader`: PyYAML's
+safe loader that refuses a mapping key given twice (``obstacles:`` twice would
+silently drop the first list), reads ``5e-2`` as a number as YAML 1.2 does
+(PyYAML's YAML 1.1 rules read it as a string), refuses nesting deeper than
+:data:`MAX_DEPTH` and more than :data:`MAX_NODES` nodes and aliases (an alias
+"bomb" is refused before any obstacle is built).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,10 +55,40 @@ from ..exceptions import SceneError
 if TYPE_CHECKING:
     import pinocchio as pin
 
-__all__ = ["Obstacle", "SHAPES", "Scene", "load_scene", "scene_from_dict"]
+__all__ = [
+    "DEFAULT_MAX_OBSTACLES",
+    "MAX_ANGLE",
+    "MAX_COORDINATE",
+    "MAX_DEPTH",
+    "MAX_NODES",
+    "MAX_OBSTACLES_ENV",
+    "MAX_SCALE",
+    "MIN_SCALE",
+    "Obstacle",
+    "SHAPES",
+    "Scene",
+    "load_scene",
+    "max_obstacles",
+    "scene_from_dict",
+    "scene_loader",
+]
 
 #: Obstacle shapes a scene file may use.
 SHAPES = ("box", "sphere", "cylinder", "capsule", "mesh")
+#: Largest |x|, |y|, |z| of a pose and largest size, radius or length [m].
+MAX_COORDINATE = 1e3
+#: Largest |roll|, |pitch|, |yaw| [rad].
+MAX_ANGLE = 1e3
+#: Mesh scale factors allowed (a mesh in µm to one in km units).
+MIN_SCALE, MAX_SCALE = 1e-6, 1e3
+#: Default most obstacles a scene may hold (override: ``SMM_MAX_OBSTACLES``).
+DEFAULT_MAX_OBSTACLES = 1000
+#: Environment variable overriding :data:`DEFAULT_MAX_OBSTACLES`.
+MAX_OBSTACLES_ENV = "SMM_MAX_OBSTACLES"
+#: Deepest YAML nesting read (a scene needs four levels).
+MAX_DEPTH = 32
+#: Most YAML nodes (aliases counted each time they are used) read from one scene file.
+MAX_NODES = 200_000
 
 _OBSTACLE_KEYS = {
     "name",
@@ -163,31 +208,86 @@ class Scene:
         return {"obstacles": [o.to_dict() for o in self.obstacles]}
 
 
-def _number(value: object, what: str, *, positive: bool = False) -> float:
+def _shown(value: object) -> object:
+    """A value for a message: itself, or a bounded summary when large or nested (aliases can
+    make a small file hold an exponentially large structure)."""
+    if isinstance(value, (list, tuple, dict)) and (
+        len(value) > 12 or any(isinstance(v, (list, tuple, dict)) for v in value)
+    ):
+        import reprlib
+
+        short = reprlib.Repr()
+        short.maxlevel, short.maxlist, short.maxdict = 2, 6, 4
+        return f"{type(value).__name__} of {len(value)}: {short.repr(value)}"
+    return value
+
+
+def max_obstacles() -> int:
+    """The most obstacles a scene may hold: ``SMM_MAX_OBSTACLES`` if set, else 1000.
+
+    Raises:
+        SceneError: ``SMM_MAX_OBSTACLES`` is not an integer ≥ 1.
+    """
+    text = os.environ.get(MAX_OBSTACLES_ENV, "").strip()
+    if not text:
+        return DEFAULT_MAX_OBSTACLES
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise SceneError(MAX_OBSTACLES_ENV, text, "an integer ≥ 1")
+    return value
+
+
+def _number(
+    value: object,
+    what: str,
+    *,
+    positive: bool = False,
+    bound: float = MAX_COORDINATE,
+    low: float | None = None,
+) -> float:
     ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if ok and math.isfinite(float(value)) and (not positive or float(value) > 0):
-        return float(value)
-    valid = "a finite number > 0" if positive else "a finite number"
-    raise SceneError(what, value, valid)
+    v = float(value) if ok else math.nan  # type: ignore[arg-type]
+    lo = low if low is not None else (0.0 if positive else -bound)
+    if ok and math.isfinite(v) and (v > lo if low is None and positive else v >= lo) and (
+        v <= bound
+    ):
+        return v
+    if low is not None:
+        valid = f"a number in [{low:g}, {bound:g}]"
+    elif positive:
+        valid = f"a number > 0 and ≤ {bound:g}"
+    else:
+        valid = f"a number in [-{bound:g}, {bound:g}]"
+    raise SceneError(what, _shown(value), valid)
 
 
-def _numbers(value: object, count: int, what: str, *, positive: bool = False) -> tuple:
+def _numbers(
+    value: object, count: int, what: str, *, positive: bool = False, **bounds: float
+) -> tuple:
     if not isinstance(value, (list, tuple)) or len(value) != count:
         extra = " > 0" if positive else ""
-        raise SceneError(what, value, f"a list of {count} finite numbers{extra}")
-    return tuple(_number(v, what, positive=positive) for v in value)
+        raise SceneError(what, _shown(value), f"a list of {count} finite numbers{extra}")
+    return tuple(_number(v, what, positive=positive, **bounds) for v in value)
 
 
 def _pose(entry: Mapping, where: str) -> tuple[float, ...]:
     if "pose" in entry:
         if "xyz" in entry or "rpy" in entry:
-            raise SceneError(f"{where} pose", entry["pose"], "either pose or xyz/rpy, not both")
+            raise SceneError(f"{where} pose", _shown(entry["pose"]), "either pose or xyz/rpy, not both")
         pose = entry["pose"]
         if isinstance(pose, (list, tuple)) and len(pose) == 3:
             pose = [*pose, 0.0, 0.0, 0.0]
-        return _numbers(pose, 6, f"{where} pose [x, y, z, roll, pitch, yaw]")
+        what = f"{where} pose [x, y, z, roll, pitch, yaw]"
+        if not isinstance(pose, (list, tuple)) or len(pose) != 6:
+            raise SceneError(what, _shown(pose), "a list of 6 finite numbers")
+        return _numbers(pose[:3], 3, what) + _numbers(pose[3:], 3, what, bound=MAX_ANGLE)
     xyz = _numbers(entry.get("xyz", [0.0, 0.0, 0.0]), 3, f"{where} xyz [x, y, z]")
-    rpy = _numbers(entry.get("rpy", [0.0, 0.0, 0.0]), 3, f"{where} rpy [roll, pitch, yaw]")
+    rpy = _numbers(
+        entry.get("rpy", [0.0, 0.0, 0.0]), 3, f"{where} rpy [roll, pitch, yaw]", bound=MAX_ANGLE
+    )
     return xyz + rpy
 
 
@@ -208,35 +308,36 @@ def _dimensions(entry: Mapping, shape: str, where: str, base: Path | None) -> tu
         return (radius, length), None
     file = need("file", "file: the path of a mesh file (STL, OBJ, DAE)")
     if not isinstance(file, str) or not file.strip():
-        raise SceneError(f"{where} file", file, "the path of a mesh file (STL, OBJ, DAE)")
+        raise SceneError(f"{where} file", _shown(file), "the path of a mesh file (STL, OBJ, DAE)")
     path = Path(file).expanduser()
     if not path.is_absolute() and base is not None:
         path = base / path
     if not path.is_file():
         raise SceneError(f"{where} mesh file", str(path), "an existing mesh file")
     scale = entry.get("scale", 1.0)
+    bounds = {"low": MIN_SCALE, "bound": MAX_SCALE}
     if isinstance(scale, (list, tuple)):
-        dims = _numbers(scale, 3, f"{where} scale", positive=True)
+        dims = _numbers(scale, 3, f"{where} scale", **bounds)
     else:
-        dims = (_number(scale, f"{where} scale", positive=True),) * 3
+        dims = (_number(scale, f"{where} scale", **bounds),) * 3
     return dims, str(path.resolve())
 
 
 def _obstacle(entry: object, index: int, base: Path | None) -> Obstacle:
     where = f"obstacle {index}"
     if not isinstance(entry, Mapping):
-        raise SceneError(where, entry, "a mapping with shape, its size and a pose")
+        raise SceneError(where, _shown(entry), "a mapping with shape, its size and a pose")
     name = entry.get("name", None)
     if name is not None:
         if not isinstance(name, str) or not name.strip():
-            raise SceneError(f"{where} name", name, "a non-empty string")
+            raise SceneError(f"{where} name", _shown(name), "a non-empty string")
         where = f"obstacle {name!r}"
     unknown = sorted(set(map(str, entry)) - _OBSTACLE_KEYS)
     if unknown:
         raise SceneError(f"{where} key", unknown[0], f"one of {', '.join(sorted(_OBSTACLE_KEYS))}")
     shape = entry.get("shape")
     if shape not in SHAPES:
-        raise SceneError(f"{where} shape", shape, f"one of {', '.join(SHAPES)}")
+        raise SceneError(f"{where} shape", _shown(shape), f"one of {', '.join(SHAPES)}")
     dims, file = _dimensions(entry, shape, where, base)
     return Obstacle(
         name=name if name is not None else f"{shape}{index}",
@@ -272,13 +373,78 @@ def scene_from_dict(data: object, *, path: str | None = None, base: Path | None 
     if entries is None:
         entries = []
     if not isinstance(entries, Sequence) or isinstance(entries, str):
-        raise SceneError(f"{where} obstacles", entries, "a list of obstacles")
+        raise SceneError(f"{where} obstacles", _shown(entries), "a list of obstacles")
+    most = max_obstacles()
+    if len(entries) > most:  # before any obstacle is built
+        raise SceneError(
+            f"{where} obstacles",
+            f"{len(entries):,} obstacles",
+            f"at most {most:,} (each costs every method a distance test per configuration; "
+            f"raise it with {MAX_OBSTACLES_ENV}=N)",
+        )
     obstacles = tuple(_obstacle(e, i, base) for i, e in enumerate(entries))
     names = [o.name for o in obstacles]
-    dup = sorted({n for n in names if names.count(n) > 1})
+    seen: set[str] = set()
+    dup = sorted({n for n in names if n in seen or seen.add(n)})  # type: ignore[func-returns-value]
     if dup:
         raise SceneError(f"{where} obstacle name", dup[0], "names unique within the scene")
     return Scene(obstacles=obstacles, path=path)
+
+
+#: YAML 1.2 floats (``5e-2``, ``1E3``, ``.5``): PyYAML's YAML 1.1 resolver needs a dot.
+_FLOAT_12 = re.compile(
+    r"""^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""",
+    re.X,
+)
+
+
+def scene_loader():  # -> type[yaml.SafeLoader]
+    """PyYAML's safe loader, strict: duplicate keys, YAML 1.2 floats, depth and size bounds."""
+    import yaml
+
+    class SceneLoader(yaml.SafeLoader):
+        """Safe loader that refuses what a scene file never needs (see the module docstring)."""
+
+        def __init__(self, stream: str) -> None:
+            super().__init__(stream)
+            self._depth = 0
+            self._nodes = 0
+
+        def compose_node(self, parent, index):  # type: ignore[no-untyped-def]
+            self._nodes += 1
+            if self._nodes > MAX_NODES:
+                raise yaml.YAMLError(f"more than {MAX_NODES:,} YAML nodes and aliases")
+            self._depth += 1
+            try:
+                if self._depth > MAX_DEPTH:
+                    raise yaml.YAMLError(f"nested deeper than {MAX_DEPTH} levels")
+                return super().compose_node(parent, index)
+            finally:
+                self._depth -= 1
+
+        def construct_mapping(self, node, deep=False):  # type: ignore[no-untyped-def]
+            seen = set()
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    fresh = key not in seen
+                    seen.add(key)
+                except TypeError:  # an unhashable key: the base class says so
+                    continue
+                if not fresh:
+                    mark = key_node.start_mark
+                    raise yaml.YAMLError(
+                        f"key {key!r} given twice (line {mark.line + 1}); each key once"
+                    )
+            return super().construct_mapping(node, deep=deep)
+
+    SceneLoader.add_implicit_resolver(
+        "tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789.")
+    )
+    return SceneLoader
 
 
 def load_scene(path: str | Path | Scene) -> Scene:
@@ -307,7 +473,10 @@ def load_scene(path: str | Path | Scene) -> Scene:
     except (OSError, UnicodeDecodeError) as err:
         raise SceneError("scene file", str(path), f"a readable text file ({err})") from err
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=scene_loader())  # noqa: S506 (a SafeLoader subclass)
+    except RecursionError as err:  # a node shape compose_node does not count
+        valid = f"YAML nested at most {MAX_DEPTH} levels deep"
+        raise SceneError("scene file", str(path), valid) from err
     except yaml.YAMLError as err:
         first = str(err).strip().splitlines()[0]
         raise SceneError("scene file", str(path), f"YAML ({first})") from err
