@@ -220,4 +220,4 @@ def test_a_cluster_without_workers_is_refused(tmp_path, monkeypatch):
     with LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address="127.0.0.1:0") as lc:
         with Client(lc) as client, pytest.raises(InvalidParameter, match="none joined"):
             compute_map("dh5", [[0.2, 0, 0.3]], tmp_path / "m", scheduler=client)
-    assert read_map(tmp_path / "m").empty  # the map is there, resumable, with no rows
+    assert not (tmp_path / "m").exists()  # nothing computed: no folder with only metadata
