@@ -217,7 +217,7 @@ def _shown(value: object) -> object:
         import reprlib
 
         short = reprlib.Repr()
-        short.maxlevel, short.maxlist, short.maxdict = 2, 6, 4
+        short.maxlevel, short.maxlist, short.maxdict = 2, 4, 4
         return f"{type(value).__name__} of {len(value)}: {short.repr(value)}"
     return value
 
