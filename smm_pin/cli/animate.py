@@ -13,12 +13,30 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from .common import add_collision_args, collision_settings, emit, positive_float
+from .common import add_collision_args, collision_settings, emit, positive_float, positive_int
 from .path import add_path_args, compute_path
 
 #: Default ``--host`` (= :data:`smm_pin.viz.server.DEFAULT_HOST`, kept here so that
 #: building the parser does not import the HTTP server; a test checks both agree).
 DEFAULT_HOST = "127.0.0.1"
+
+#: ``--fps`` range: a browser draws at most a few hundred frames a second, and below one
+#: frame a second an animation is a slide show (0 s or 6.8e11 s pages otherwise).
+FPS_RANGE = (1.0, 240.0)
+#: Default ``--max-frames``: a page's frame budget. A dh5 page costs ≈ 340 bytes a frame
+#: (20,000 frames ≈ 7 MB, 11 min at 30 fps); Panda's about twice that.
+MAX_PAGE_FRAMES = 20_000
+
+
+def _fps(text: str) -> float:
+    """Argparse type of ``--fps``: a number in :data:`FPS_RANGE`."""
+    value = positive_float(text)
+    if not FPS_RANGE[0] <= value <= FPS_RANGE[1]:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} must be between {FPS_RANGE[0]:g} and {FPS_RANGE[1]:g} frames per second"
+        )
+    return value
+
 
 if TYPE_CHECKING:  # annotations only: the CLI imports these inside run()
     from ..manifold import ManifoldSet
@@ -41,7 +59,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=DEFAULT_HOST,
         help="loopback address for --serve (default 127.0.0.1; others are refused)",
     )
-    p.add_argument("--fps", type=positive_float, default=30.0, help="frames per second (30)")
+    p.add_argument(
+        "--fps", type=_fps, default=30.0,
+        help=f"frames per second, {FPS_RANGE[0]:g} to {FPS_RANGE[1]:g} (30)",
+    )  # fmt: skip
+    p.add_argument(
+        "--max-frames", type=positive_int, default=MAX_PAGE_FRAMES, metavar="N",
+        help=f"refuse a page of more frames (default {MAX_PAGE_FRAMES:,}: ≈ 7 MB for dh5)",
+    )  # fmt: skip
     p.add_argument("--ghosts", type=int, default=0, help="translucent poses along the path (0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_collision_args(p)
@@ -57,7 +82,11 @@ def run(args: argparse.Namespace) -> int:
     result = ManifoldSet.load(args.result)
     if result.method == "path-compare":
         return _run_comparison(args, result)
-    path = result if result.method == "path" else compute_path(args, result)
+    if result.method == "path":
+        path = result
+    else:
+        path = compute_path(args, result, max_frames=args.max_frames)
+    _check_frames(path.points, args.max_frames)
     options: dict = {"fps": args.fps, "ghosts": args.ghosts}
     settings = collision_settings(args)
     if settings is not None:  # draw this scene and colour by clearance in it
@@ -87,6 +116,19 @@ def run(args: argparse.Namespace) -> int:
     return _serve(viewer)
 
 
+def _check_frames(frames: int, most: int) -> None:
+    """Refuse a page of more than ``most`` frames (``--max-frames``)."""
+    if frames > most:
+        from ..exceptions import InvalidParameter
+
+        raise InvalidParameter(
+            "--max-frames",
+            most,
+            f"at least the path's {frames:,} frames for this page (or a larger --step; "
+            f"a page costs ≈ 340 bytes a frame for dh5)",
+        )
+
+
 def _serve(viewer: LoopbackViewer) -> int:
     sys.stdout.flush()
     try:
@@ -101,6 +143,7 @@ def _run_comparison(args: argparse.Namespace, both: ManifoldSet) -> int:
     from ..viz.compare_html import comparison_html, write_comparison_html
     from ..viz.server import LoopbackViewer
 
+    _check_frames(len(both.arrays["frames_a"]) + len(both.arrays["frames_b"]), args.max_frames)
     summary = {
         "frames": [len(both.arrays["frames_a"]), len(both.arrays["frames_b"])],
         "names": list(both.params.get("names", [])),

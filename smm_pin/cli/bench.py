@@ -24,6 +24,10 @@ def run(args: argparse.Namespace) -> int:
 
     known = cases()
     if args.list:
+        if args.json:
+            listing = [{"case": n, "description": c.description} for n, c in known.items()]
+            emit({"cases": listing}, True)
+            return 0
         for name, case in known.items():
             print(f"{name:<28} {case.description}")
         return 0

@@ -51,7 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--max-cells",
         type=positive_int,
         default=2_000_000,
-        help="stop after this many occupied cells (default 2,000,000)",
+        help="stop after this many occupied cells; a search the cap stops is refused, its "
+        "components being fragments (default 2,000,000)",
     )
     p.add_argument(
         "--margin",
@@ -104,4 +105,15 @@ def run(args: argparse.Namespace) -> int:
         limit_share=args.limit_share,
         progress=progress,
     )
+    if result.info.get("max_cells_hit"):  # fragments of a grid search stopped early
+        from ..exceptions import InvalidParameter
+
+        raise InvalidParameter(
+            "--max-cells",
+            args.max_cells,
+            "a cap the search does not hit (it stopped at "
+            f"{result.info.get('cells_occupied', result.points):,} occupied cells: the "
+            "components are fragments, not manifolds; nothing written); raise --max-cells "
+            "or use a coarser --cell",
+        )
     return finish(result, args)

@@ -58,24 +58,51 @@ def add_path_args(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--neighbors",
-        type=positive_int,
+        type=_at_least_two,
         default=10,
-        help="k of the nearest-neighbour graph when the result stores none (default 10)",
+        help="k ≥ 2 of the nearest-neighbour graph when the result stores none (default 10)",
     )
 
 
-def compute_path(args: argparse.Namespace, result: ManifoldSet) -> ManifoldSet:
-    """Run :func:`self_motion_path` with the parsed options."""
+def _at_least_two(text: str) -> int:
+    """Argparse type of ``--neighbors``: a 1-NN graph has no loop (MIN_NEIGHBORS = 2)."""
+    value = positive_int(text)
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"{text!r} must be an integer ≥ 2 (a 1-NN graph has no loop)")
+    return value
+
+
+def compute_path(
+    args: argparse.Namespace, result: ManifoldSet, *, max_frames: int | None = None
+) -> ManifoldSet:
+    """Run :func:`self_motion_path` with the parsed options.
+
+    Args:
+        args: the parsed options.
+        result: the result to take the path on.
+        max_frames: the caller's frame budget (``smm animate``'s ``--max-frames``), or
+            None for the path module's own :data:`~smm_pin.motion.path.MAX_FRAMES`.
+    """
+    from ..exceptions import InvalidParameter
     from ..motion.path import self_motion_path
 
-    return self_motion_path(
-        result,
-        component=args.component,
-        start=args.start,
-        goal=args.goal,
-        step=args.step,
-        neighbors=args.neighbors,
-    )
+    options = {} if max_frames is None else {"max_frames": max_frames}
+    try:
+        return self_motion_path(
+            result,
+            component=args.component,
+            start=args.start,
+            goal=args.goal,
+            step=args.step,
+            neighbors=args.neighbors,
+            **options,
+        )
+    except InvalidParameter as err:
+        if err.name != "step" or max_frames is None:
+            raise
+        raise InvalidParameter(
+            "--step", err.value, f"{err.valid}; or raise --max-frames"
+        ) from None
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -54,12 +54,14 @@ from ..manifold import ManifoldSet
 from ..validation import check_int, check_memory
 from .graph import DEFAULT_STEP, KNN_BYTES_PER_EDGE, PathGraph, densify, result_edges
 
-__all__ = ["DEFAULT_STEP", "MAX_FRAMES", "SNAP_DISTANCE", "self_motion_path"]
+__all__ = ["DEFAULT_STEP", "MAX_FRAMES", "MIN_NEIGHBORS", "SNAP_DISTANCE", "self_motion_path"]
 
 #: Most frames a path may have (each is a Newton projection, ≈ 50 µs: about a minute).
 MAX_FRAMES = 1_000_000
 #: A start or goal must project onto the manifold within this distance [rad].
 SNAP_DISTANCE = 0.5
+#: Fewest neighbours of the k-NN graph: a 1-NN graph has no cycle, so no loop.
+MIN_NEIGHBORS = 2
 
 
 class _Builder:
@@ -71,6 +73,7 @@ class _Builder:
         self.step = step
         self.tol = tol
         self.max_repairs = max_repairs
+        self.max_frames = MAX_FRAMES
         self.repairs = 0
         self.nodes: dict[int, NDArray[np.float64]] = {}
         self.segments: dict[tuple[int, int], NDArray[np.float64]] = {}
@@ -145,15 +148,16 @@ class _Builder:
         )
 
     def _check_frames(self, nodes: list[int]) -> None:
-        """Refuse a route that would take more than :data:`MAX_FRAMES` frames at ``step``."""
+        """Refuse a route that would take more than ``max_frames`` frames at ``step``."""
         pts = self.graph.points[nodes]
         length = float(np.sum(self.task.robot.distance(pts[1:], pts[:-1])))
-        if length / self.step > MAX_FRAMES:
+        most = self.max_frames
+        if length / self.step > most:
             raise InvalidParameter(
                 "step",
                 self.step,
-                f"≥ {length / MAX_FRAMES:.3g} [rad] for this route of {length:.3g} rad "
-                f"(at most {MAX_FRAMES:,} frames, each projected onto the manifold)",
+                f"≥ {length / most:.3g} [rad] for this route of {length:.3g} rad "
+                f"(at most {most:,} frames, each projected onto the manifold)",
             )
 
 
@@ -212,6 +216,7 @@ def self_motion_path(
     step: float = DEFAULT_STEP,
     neighbors: int = 10,
     max_points: int = 200_000,
+    max_frames: int = MAX_FRAMES,
     max_repairs: int = 200,
     tol: float = 1e-12,
     task: Task | None = None,
@@ -231,6 +236,8 @@ def self_motion_path(
         goal: goal configuration (n,); needs ``start``.
         step: largest joint-space distance between consecutive frames [rad].
         neighbors: k of the k-NN graph (used when the result stores no graph).
+        max_frames: refuse a route of more frames than this at ``step`` (default
+            :data:`MAX_FRAMES`; ``smm animate`` passes its page budget).
         max_points: components with more points are subsampled (seeded) to this
             many graph nodes.
         max_repairs: how many failing graph edges may be removed before giving up.
@@ -252,8 +259,13 @@ def self_motion_path(
     t0 = time.perf_counter()
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
         raise InvalidParameter("step", step, "a finite number > 0 [rad]")
-    neighbors = check_int("neighbors", neighbors)
-    for name, v in (("max_points", max_points), ("max_repairs", max_repairs)):
+    # a 1-NN graph has no cycles: every "loop" on it is an edge walked there and back
+    neighbors = check_int("neighbors", neighbors, low=MIN_NEIGHBORS)
+    for name, v in (
+        ("max_points", max_points),
+        ("max_repairs", max_repairs),
+        ("max_frames", max_frames),
+    ):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise InvalidParameter(name, v, "an integer ≥ 1")
     if result.n_components == 0:
@@ -303,6 +315,7 @@ def self_motion_path(
         own = e[(e >= 0).all(axis=1)]
     graph = PathGraph(points, robot.periodic, own, neighbors=neighbors)
     builder = _Builder(task, graph, step, tol, max_repairs)
+    builder.max_frames = max_frames
 
     def attach(q: NDArray[np.float64], reverse: bool) -> tuple[int, NDArray[np.float64]]:
         """Nearest node whose segment to/from ``q`` densifies."""
@@ -364,6 +377,11 @@ def self_motion_path(
     if np.any(errors > 10 * tol) or np.any(gaps > step * (1 + 1e-9)):
         raise PathNotFound("a densified frame broke the tolerance")  # pragma: no cover
     arc = np.concatenate([[0.0], np.cumsum(gaps)])
+    if q_goal is None and not arc[-1] > 0:  # a loop that goes nowhere is no self-motion
+        raise PathNotFound(
+            f"the loop found has length 0 over {len(frames)} frames (duplicate points); "
+            "use more neighbors or another component"
+        )
     path = ManifoldSet(
         q=frames,
         component=np.full(len(frames), component, dtype=np.int64),
