@@ -153,16 +153,29 @@ def format_bytes(n: float) -> str:
 class MemoryBudgetExceeded(SmmError, MemoryError):
     """Work whose estimated memory exceeds the budget (see :mod:`smm_pin.validation`)."""
 
-    def __init__(self, what: str, needed: float, budget: float, hint: str = "") -> None:
-        advice = f"{hint}; " if hint else ""
-        super().__init__(
-            f"{what} needs about {format_bytes(needed)}, over the memory budget of "
-            f"{format_bytes(budget)}; {advice}raise the budget with SMM_MEMORY_BUDGET "
-            "(e.g. SMM_MEMORY_BUDGET=32G) if the machine has the memory"
-        )
+    def __init__(
+        self, what: str, needed: float, budget: float, hint: str = "", param: str | None = None
+    ) -> None:
         self.what = what
         self.needed = needed
         self.budget = budget
+        self.hint = hint
+        self.param = param
+        super().__init__(self.message(f"parameter {param}" if param else None))
+
+    def message(self, flag: str | None = None) -> str:
+        """The message with the hint naming ``flag`` (the command's own option for ``param``).
+
+        The command line names its own flag (``--n``, ``--sweep-n``) or none when it has
+        no option for the parameter; Python callers read the parameter's name.
+        """
+        hint = f"{self.hint} ({flag})" if self.hint and flag else self.hint
+        advice = f"{hint}; " if hint else ""
+        return (
+            f"{self.what} needs about {format_bytes(self.needed)}, over the memory budget of "
+            f"{format_bytes(self.budget)}; {advice}raise the budget with SMM_MEMORY_BUDGET "
+            "(e.g. SMM_MEMORY_BUDGET=32G) if the machine has the memory"
+        )
 
 
 class OutputFileError(SmmError, OSError):

@@ -220,13 +220,22 @@ class ManifoldSet:
         (:meth:`~smm_pin.collision.CollisionModel.from_dict`); without it the robot has none.
 
         Raises:
-            InvalidParameter: ``info["collisions"]`` is not such a dictionary.
+            InvalidParameter: ``info["collisions"]`` is not such a dictionary, or the
+                robot now has another joint count than the result's configurations (its
+                description changed since the result was computed).
         """
         from .kinematics.catalog import load_robot
 
         robot = load_robot(
             self.robot, frame=self.task.get("frame"), locked_joints=self.locked_joints
         )
+        if robot.nq != self.q.shape[1]:
+            raise InvalidParameter(
+                "result's robot",
+                self.robot,
+                f"a robot with the result's {self.q.shape[1]} joints (it now has {robot.nq}: "
+                "its description changed since the result was computed; compute it again)",
+            )
         saved = self.info.get("collisions")
         if saved is not None:
             from .collision import CollisionModel

@@ -72,20 +72,22 @@ def memory_budget() -> int:
     return parse_bytes(text) if text else DEFAULT_MEMORY_BUDGET
 
 
-def check_memory(what: str, nbytes: float, hint: str = "") -> None:
+def check_memory(what: str, nbytes: float, hint: str = "", param: str | None = None) -> None:
     """Refuse work estimated at ``nbytes`` bytes when it exceeds :func:`memory_budget`.
 
     Args:
         what: the work, for the message (``"a sweep at N = 12000"``).
         nbytes: the estimate [bytes] (may be inf).
-        hint: how to make the work smaller (``"use a smaller --n"``).
+        hint: how to make the work smaller (``"use a smaller N"``).
+        param: the parameter the hint is about (``"n"``): the command line names its own
+            flag for it (:meth:`~smm_pin.exceptions.MemoryBudgetExceeded.message`).
 
     Raises:
         MemoryBudgetExceeded: the estimate is over the budget.
     """
     budget = memory_budget()
     if not nbytes <= budget:  # also catches NaN
-        raise MemoryBudgetExceeded(what, nbytes, budget, hint)
+        raise MemoryBudgetExceeded(what, nbytes, budget, hint, param)
 
 
 def check_number(

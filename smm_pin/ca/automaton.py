@@ -278,7 +278,7 @@ def cellular_automata(
     robot = task.robot
     # the seed sample and its projections: about SEED_BYTES_PER_COORDINATE per coordinate
     need = float(seeds) * robot.nq * SEED_BYTES_PER_COORDINATE
-    check_memory(f"a seed sample of {seeds:,} points", need, "use fewer seeds (--seeds)")
+    check_memory(f"a seed sample of {seeds:,} points", need, "use fewer seeds", "seeds")
     btask = BatchTask(task)
     grid = CellGrid(robot, cell)
     n, r = robot.nq, robot.nq - task.dim

@@ -24,6 +24,27 @@ __all__ = ["CellGrid"]
 _MAX_CELLS = 2**62
 
 
+#: The coarsest useful cell side [rad / m]: with it, a grid still too large means a joint
+#: range is at fault, not the cell.
+_COARSEST = math.pi
+
+
+def _check_ranges(robot: Robot, span: NDArray[np.float64]) -> None:
+    """Refuse joint ranges too large for any grid (cells of side π would still be ≥ 2^62)."""
+    coarse = [max(1.0, float(s) / _COARSEST) for s in span]
+    if math.prod(coarse) < 2.0**62:
+        return
+    j = int(np.argmax(span))
+    name = robot.joint_names[j]
+    unit = "m" if robot.joint_kinds[j] == "prismatic" else "rad"
+    raise InvalidParameter(
+        "joint range",
+        f"{name} [{robot.lower[j]:.3g}, {robot.upper[j]:.3g}] {unit}",
+        "a range a joint-space grid can cover (no cell side makes fewer than 2^62 cells "
+        f"of this box): give {name!r} its real limits in the URDF, or lock it (--lock {name})",
+    )
+
+
 class CellGrid:
     """Cells of side ≤ h over a robot's joint box, with wrap-around on periodic joints.
 
@@ -57,6 +78,7 @@ class CellGrid:
         # (span / 1e-300 would overflow int64 into a nonsense grid)
         counts = [max(1.0, math.ceil(s / c - 1e-9)) for s, c in zip(span, h, strict=True)]
         if math.prod(counts) >= 2.0**62:
+            _check_ranges(robot, span)  # the cause is a joint range no cell side can cover
             h_min = math.prod(float(s) for s in span) ** (1.0 / n) / 2.0 ** (62.0 / n)
             raise InvalidParameter(
                 "cell", cell, f"a cell side ≥ {h_min:.3g} [rad] (the grid must have < 2^62 cells)"

@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_compare_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--report", default=None, metavar="OUT.md", help="write a Markdown report")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, param_flags={"n": "leave out --full"})
 
 
 def add_compare_args(p: argparse.ArgumentParser) -> None:

@@ -46,7 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_chart_args(p)
     p.add_argument("--progress", action="store_true", help="progress bar on stderr")
     add_output_args(p)
-    p.set_defaults(func=run)
+    # the finder's parameters under this command's names (memory hints name these flags)
+    p.set_defaults(func=run, param_flags={"n": "--sweep-n", "cell": "--ca-cell"})
 
 
 def run(args: argparse.Namespace) -> int:

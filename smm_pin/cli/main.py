@@ -31,7 +31,7 @@ import sys
 import threading
 from collections.abc import Sequence
 
-from ..exceptions import SmmError
+from ..exceptions import MemoryBudgetExceeded, SmmError
 
 __all__ = [
     "COMMANDS",
@@ -149,6 +149,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     args.notes = notes  # deprecation notes, printed after a successful run
+    args.options = _options(parser, args.command)
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
     try:
@@ -158,12 +159,34 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def _options(parser: argparse.ArgumentParser, command: str) -> frozenset[str]:
+    """The option strings of subcommand ``command`` (``--n``, ``--seeds``, …)."""
+    for action in parser._actions:  # argparse keeps subparsers as a private-free action list
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+            return frozenset(action.choices[command]._option_string_actions)
+    return frozenset()
+
+
+def _flag(args: argparse.Namespace, param: str | None) -> str | None:
+    """This command's flag for a method parameter: its own alias, ``--param``, or None."""
+    if param is None:
+        return None
+    alias = getattr(args, "param_flags", {}).get(param)
+    if alias:
+        return alias
+    flag = "--" + param.replace("_", "-")
+    return flag if flag in getattr(args, "options", ()) else None
+
+
 def _run(args: argparse.Namespace) -> int:
     try:
         code = int(args.func(args) or 0)
         for note in args.notes:
             sys.stderr.write(note + "\n")
         return code
+    except MemoryBudgetExceeded as err:  # the hint names this command's flag, or none
+        sys.stderr.write(f"smm {args.command}: error: {err.message(_flag(args, err.param))}\n")
+        return EXIT_BAD_INPUT
     except SmmError as err:
         sys.stderr.write(f"smm {args.command}: error: {err}\n")
         return EXIT_BAD_INPUT

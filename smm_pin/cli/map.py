@@ -157,7 +157,8 @@ def run(args: argparse.Namespace) -> int:
         "task": meta["spec"]["task"],
         "method": meta["spec"]["method"],
         "params": meta["spec"]["params"],
-        "targets": len(df),
+        "targets": int(meta["targets"]["count"]),
+        "stored": len(df),
         "computed": int(computed.sum()),
         "symmetry": meta["symmetry"],
         "reachable": int(df["reachable"].fillna(False).sum()),
@@ -170,8 +171,9 @@ def run(args: argparse.Namespace) -> int:
         "not_computed": int(missed["count"]),
     }
     lines = [
-        f"map {summary['out']}: {summary['targets']} targets ({summary['computed']} computed), "
-        f"{summary['reachable']} reachable, {summary['errors']} errors",
+        f"map {summary['out']}: {summary['targets']} targets ({summary['computed']} computed"
+        + (f", {len(df)} stored" if len(df) != summary["targets"] else "")
+        + f"), {summary['reachable']} reachable, {summary['errors']} errors",
         "components: "
         + (", ".join(f"{k}: {v} targets" for k, v in summary["components_histogram"].items())),
         f"method {summary['method']} {summary['params']}; median "
@@ -179,12 +181,9 @@ def run(args: argparse.Namespace) -> int:
     ]
     emit(summary, args.json, lines)
     if missed["count"]:
-        raise InvalidParameter(
-            "environment",
-            str(missed["error"])[:200],
-            f"one where the targets can run: {missed['count']} targets were not computed "
-            "(nothing stored for them); fix it and rerun to compute them",
-        )
+        from ..workspace.engine import TargetsNotComputed
+
+        raise TargetsNotComputed(missed["count"], meta["targets"]["count"], str(missed["error"]))
     return 0
 
 

@@ -64,7 +64,7 @@ def _check_pair_memory(tree: WrappedKDTree, mapped: np.ndarray, eps: float, algo
     else:
         need = min(p, 20_000) * mean * _BLOCK_PAIR_BYTES
     what = f"DBSCAN with eps = {eps:g} (about {pairs:.3g} neighbour pairs)"
-    check_memory(what, need, "use a smaller eps")
+    check_memory(what, need, "use a smaller eps", "eps")
 
 
 class TorusDBSCAN(ClusterMixin, BaseEstimator):

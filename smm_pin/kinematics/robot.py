@@ -352,6 +352,9 @@ def _joint_names(names: object) -> tuple[str, ...]:
         raise InvalidParameter("locked_joints", names, "a list of joint names")
     if not all(isinstance(n, str) for n in names):
         raise InvalidParameter("locked_joints", list(names), "a list of joint names (strings)")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InvalidParameter("locked joint", twice[0], "each joint named once (given twice)")
     return tuple(names)
 
 

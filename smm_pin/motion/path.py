@@ -306,7 +306,8 @@ def self_motion_path(
     check_memory(
         f"a {neighbors}-nearest-neighbour graph of {points.shape[0]:,} points",
         points.shape[0] * k * KNN_BYTES_PER_EDGE,
-        "use fewer --neighbors",
+        "use fewer neighbors",
+        "neighbors",
     )
     if own is not None:
         local = np.full(result.points, -1, dtype=np.int64)

@@ -194,7 +194,7 @@ def sweep(
     }
 
     check_memory(
-        f"a sweep at N = {n}", sweep_bytes(plug, robot, target, n), "use a smaller N (--n)"
+        f"a sweep at N = {n}", sweep_bytes(plug, robot, target, n), "use a smaller N", "n"
     )
     timings: dict[str, float] = {}
     t0 = time.perf_counter()

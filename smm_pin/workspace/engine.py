@@ -63,6 +63,7 @@ __all__ = [
     "MAX_WORK_S",
     "SECONDS_PER_TARGET",
     "SYMMETRY_MODES",
+    "TargetsNotComputed",
     "WorkerSetupError",
     "check_scheduler",
     "compute_map",
@@ -103,6 +104,22 @@ SECONDS_PER_TARGET = {"sweep": 0.02, "ca": 3.0, "hybrid": 1.3}
 #: (one hour of CPU; ``max_work_s`` / ``smm map --max-work`` raises it).
 MAX_WORK_S = 3600.0
 _ADDRESS = re.compile(r"^(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})$")
+
+
+class TargetsNotComputed(SmmError, RuntimeError):
+    """Targets the environment failed (memory budget, files, imports): not stored, rerun them."""
+
+    def __init__(self, count: int, total: int, first: str) -> None:
+        cause = first.split("; raise the budget")[0][:240]
+        super().__init__(
+            f"{count} of {total} targets not computed, for a reason of the environment, not "
+            f"of the target ({cause}); nothing is stored for them: fix the cause (a larger "
+            "SMM_MEMORY_BUDGET, smaller method parameters, the robot files on every worker) "
+            "and rerun to compute them"
+        )
+        self.count = count
+        self.total = total
+        self.first = first
 
 
 class WorkerSetupError(SmmError, RuntimeError):
@@ -492,12 +509,8 @@ def compute_map(
     finally:
         store.close()
     df = read_map(out)
+    # the caller decides what a partial map means (smm map: TargetsNotComputed, exit 2)
     df.attrs["not_computed"] = {"count": len(failed), "error": failed[0] if failed else None}
-    if failed:
-        say(
-            f"{len(failed)} targets not computed: the environment failed them "
-            f"({failed[0][:200]}); nothing stored for them, a rerun computes them"
-        )
     return df
 
 
