@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_compare_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--report", default=None, metavar="OUT.md", help="write a Markdown report")
-    p.set_defaults(func=run, param_flags={"n": "leave out --full"})
+    p.set_defaults(func=run)
 
 
 def add_compare_args(p: argparse.ArgumentParser) -> None:
@@ -81,6 +81,8 @@ def run_comparison(args: argparse.Namespace) -> tuple[Comparison, str]:
     """Build the task from ``args``, run the comparison, return it with a title."""
     from ..compare import compare_methods
 
+    # memory hints: only --full's N = 6000 sweep has a way out here (smm demo shares this)
+    args.param_flags = {"n": "leave out --full"} if getattr(args, "full", False) else {}
     robot = load_robot_from_args(args)
     task = build_task(robot, args)
 
