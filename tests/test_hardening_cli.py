@@ -201,8 +201,8 @@ def test_a_closed_stdout_is_quiet(capsys, here, monkeypatch):
 
 def test_real_streams_and_backend_in_a_fresh_process(tmp_path, small):
     env = {**os.environ, "PYTHONIOENCODING": "ascii", "MPLBACKEND": "bogus"}
-    r = subprocess.run([*SMM, "plot", str(small), "--out", str(tmp_path / "f.png")],
-                       capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)  # fmt: skip
+    argv = [*SMM, "plot", str(small), "--out", str(tmp_path / "f.png")]
+    r = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
     assert r.returncode == 0, r.stderr
     assert "\\xd7" in r.stdout and (tmp_path / "f.png").is_file()
     assert "MPLBACKEND 'bogus'" in r.stderr and "Agg" in r.stderr and "Traceback" not in r.stderr

@@ -165,7 +165,8 @@ def test_resume_refuses_a_changed_robot_description(tmp_path, capsys):
     (tmp_path / "t.csv").write_text("\n".join(" ".join(map(str, p)) for p in PTS[:2]))
     out = tmp_path / "m"
     args = ["map", urdf, "--targets", tmp_path / "t.csv", "--method", "ca", "--cell", "0.6",
-            "--seeds", "64", "--symmetry", "off", "--scheduler", "serial", "--out", out]  # fmt: skip
+            "--seeds", "64", "--symmetry", "off", "--scheduler", "serial",
+            "--out", out]  # fmt: skip
     assert run(capsys, *args)[0] == 0
     digest = read_map_meta(out)["robot"]["sha256"]
     assert len(digest) == 64
@@ -198,7 +199,8 @@ def test_environment_errors_are_not_stored_and_a_rerun_computes_them(
     out = tmp_path / "m"
     monkeypatch.setenv("SMM_MEMORY_BUDGET", "1M")  # valid, but no N = 400 sweep fits in it
     args = ["map", "dh5", "--box", "0.2", "0.3", "0", "0", "0.3", "0.3", "--step", "0.1",
-            "--method", "sweep", "--n", "400", "--scheduler", "serial", "--out", out, "--json"]  # fmt: skip
+            "--method", "sweep", "--n", "400", "--scheduler", "serial", "--out", out,
+            "--json"]  # fmt: skip
     code, stdout, err = run(capsys, *args)
     assert code == 2 and "Traceback" not in err
     assert "environment" in err.strip().splitlines()[-1]
@@ -297,7 +299,8 @@ def test_a_failure_before_the_first_chunk_leaves_no_folder(tmp_path, monkeypatch
 def test_too_many_workers_are_refused(tmp_path, capsys):
     out = tmp_path / "m"
     line = one_line(capsys, "map", "dh5", "--box", "0.2", "0.3", "0", "0", "0.3", "0.3",
-                    "--step", "0.1", "--workers", "64", "--out", out, needle="--workers 64")  # fmt: skip
+                    "--step", "0.1", "--workers", "64", "--out", out,
+                    needle="--workers 64")  # fmt: skip
     assert f"{2 * (os.cpu_count() or 1)}" in line
     assert not out.exists()
 

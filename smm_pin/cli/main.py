@@ -16,7 +16,7 @@ The environment cannot make a command crash (:func:`sane_streams`): SIGTERM
 unwinds like Ctrl-C (locks released, temporaries removed, local clusters
 closed; exit status 143); a closed stdout or stderr discards what would be
 printed; an output encoding that cannot show a character (``PYTHONIOENCODING=ascii``)
-prints it escaped (``\\xd7``); a ``MPLBACKEND`` that is not a Matplotlib backend
+prints it escaped (as a backslash escape); a ``MPLBACKEND`` that is not a Matplotlib backend
 is replaced by ``Agg`` (files only) with a note.
 """
 
@@ -81,7 +81,7 @@ def sane_streams() -> list[str]:
     for name in ("stdout", "stderr"):
         stream = getattr(sys, name)
         if stream is None:
-            setattr(sys, name, open(os.devnull, "w", encoding="utf-8"))  # noqa: SIM115
+            setattr(sys, name, open(os.devnull, "w", encoding="utf-8"))
         elif hasattr(stream, "reconfigure") and getattr(stream, "errors", "") == "strict":
             try:
                 stream.reconfigure(errors="backslashreplace")
@@ -97,7 +97,9 @@ def sane_streams() -> list[str]:
             rcsetup.validate_backend(backend)
         except ValueError:
             os.environ["MPLBACKEND"] = "Agg"
-            notes.append(f"smm: note: MPLBACKEND {backend!r} is not a Matplotlib backend; using Agg")
+            notes.append(
+                f"smm: note: MPLBACKEND {backend!r} is not a Matplotlib backend; using Agg"
+            )
         else:
             os.environ["MPLBACKEND"] = backend
     return notes

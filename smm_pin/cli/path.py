@@ -68,7 +68,9 @@ def _at_least_two(text: str) -> int:
     """Argparse type of ``--neighbors``: a 1-NN graph has no loop (MIN_NEIGHBORS = 2)."""
     value = positive_int(text)
     if value < 2:
-        raise argparse.ArgumentTypeError(f"{text!r} must be an integer ≥ 2 (a 1-NN graph has no loop)")
+        raise argparse.ArgumentTypeError(
+            f"{text!r} must be an integer ≥ 2 (a 1-NN graph has no loop)"
+        )
     return value
 
 
@@ -100,9 +102,7 @@ def compute_path(
     except InvalidParameter as err:
         if err.name != "step" or max_frames is None:
             raise
-        raise InvalidParameter(
-            "--step", err.value, f"{err.valid}; or raise --max-frames"
-        ) from None
+        raise InvalidParameter("--step", err.value, f"{err.valid}; or raise --max-frames") from None
 
 
 def register(sub: argparse._SubParsersAction) -> None:

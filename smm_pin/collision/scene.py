@@ -209,8 +209,10 @@ class Scene:
 
 
 def _shown(value: object) -> object:
-    """A value for a message: itself, or a bounded summary when large or nested (aliases can
-    make a small file hold an exponentially large structure)."""
+    """A value for a message: itself, or a bounded summary when large or nested.
+
+    YAML aliases can make a small file hold an exponentially large structure.
+    """
     if isinstance(value, (list, tuple, dict)) and (
         len(value) > 12 or any(isinstance(v, (list, tuple, dict)) for v in value)
     ):
@@ -251,8 +253,11 @@ def _number(
     ok = isinstance(value, (int, float)) and not isinstance(value, bool)
     v = float(value) if ok else math.nan  # type: ignore[arg-type]
     lo = low if low is not None else (0.0 if positive else -bound)
-    if ok and math.isfinite(v) and (v > lo if low is None and positive else v >= lo) and (
-        v <= bound
+    if (
+        ok
+        and math.isfinite(v)
+        and (v > lo if low is None and positive else v >= lo)
+        and (v <= bound)
     ):
         return v
     if low is not None:
@@ -276,7 +281,9 @@ def _numbers(
 def _pose(entry: Mapping, where: str) -> tuple[float, ...]:
     if "pose" in entry:
         if "xyz" in entry or "rpy" in entry:
-            raise SceneError(f"{where} pose", _shown(entry["pose"]), "either pose or xyz/rpy, not both")
+            raise SceneError(
+                f"{where} pose", _shown(entry["pose"]), "either pose or xyz/rpy, not both"
+            )
         pose = entry["pose"]
         if isinstance(pose, (list, tuple)) and len(pose) == 3:
             pose = [*pose, 0.0, 0.0, 0.0]
@@ -441,9 +448,7 @@ def scene_loader():  # -> type[yaml.SafeLoader]
                     )
             return super().construct_mapping(node, deep=deep)
 
-    SceneLoader.add_implicit_resolver(
-        "tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789.")
-    )
+    SceneLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
     return SceneLoader
 
 
@@ -473,7 +478,7 @@ def load_scene(path: str | Path | Scene) -> Scene:
     except (OSError, UnicodeDecodeError) as err:
         raise SceneError("scene file", str(path), f"a readable text file ({err})") from err
     try:
-        data = yaml.load(text, Loader=scene_loader())  # noqa: S506 (a SafeLoader subclass)
+        data = yaml.load(text, Loader=scene_loader())
     except RecursionError as err:  # a node shape compose_node does not count
         valid = f"YAML nested at most {MAX_DEPTH} levels deep"
         raise SceneError("scene file", str(path), valid) from err

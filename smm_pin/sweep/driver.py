@@ -193,9 +193,7 @@ def sweep(
         "branches": plug.n_branches,
     }
 
-    check_memory(
-        f"a sweep at N = {n}", sweep_bytes(plug, robot, target, n), "use a smaller N", "n"
-    )
+    check_memory(f"a sweep at N = {n}", sweep_bytes(plug, robot, target, n), "use a smaller N", "n")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     grid = run_grid(

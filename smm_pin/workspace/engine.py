@@ -183,14 +183,12 @@ def _probe(host: str, port: int, address: str) -> None:
                 if not more:
                     break
                 head += more
-    except socket.timeout:
+    except TimeoutError:
         raise InvalidParameter(
             "--scheduler", address, f"{valid} (no answer within {CONNECT_TIMEOUT_S:g} s)"
         ) from None
     except OSError as err:
-        raise InvalidParameter(
-            "--scheduler", address, f"{valid} ({err.strerror or err})"
-        ) from None
+        raise InvalidParameter("--scheduler", address, f"{valid} ({err.strerror or err})") from None
     size = struct.unpack("<Q", head)[0] if len(head) == 8 else 0
     if not 0 < size <= _HANDSHAKE_MAX:
         raise InvalidParameter(
