@@ -26,7 +26,7 @@ import smm_pin
 from smm_pin.cli.main import main
 from smm_pin.exceptions import InvalidParameter, ResultFileError
 from smm_pin.workspace import MapStore, compute_map, read_map, read_map_meta
-from smm_pin.workspace.engine import estimate_work
+from smm_pin.workspace.budget import estimate_work
 
 #: Three reachable dh5 targets, one an off-limits one beyond reach (1 m); N = 40 sweeps.
 PTS = np.array([[0.2, 0.0, 0.3], [0.3, 0.3, 0.0], [0.0, 0.9, 0.1], [1.5, 0.0, 0.0]])

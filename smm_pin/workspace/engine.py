@@ -21,12 +21,10 @@ rerunning the same call resumes. A batch whose worker dies repeatedly
 worker again is recorded with that error, so no target is retried forever.
 
 Before any work: ``SMM_MEMORY_BUDGET`` is read (a bad value is refused, not
-stored as every target's error), the scheduler address is checked
-(:func:`check_scheduler`: ``tcp://HOST:PORT`` or ``tls://HOST:PORT``, and a
-``tcp`` peer must answer like a Dask server within :data:`CONNECT_TIMEOUT_S`),
-local workers are bounded (:data:`MAX_LOCAL_WORKERS_PER_CPU`), and the work is
-estimated (:func:`estimate_work`, one line on the log) and refused over
-``max_work_s`` (:data:`MAX_WORK_S` by default). Errors that come from the
+stored as every target's error), the scheduler address is checked and a ``tcp``
+peer probed (:mod:`smm_pin.workspace.cluster`), local workers are bounded (at
+most two per CPU), and the work is estimated (one line on the log) and refused
+over ``max_work_s`` (:mod:`smm_pin.workspace.budget`). Errors that come from the
 environment rather than the target (:data:`~smm_pin.workspace.store.ENVIRONMENT_ERRORS`)
 are not stored: those targets stay to compute, and the returned map says how many
 (``df.attrs["not_computed"]``). A run that fails before its first chunk removes the
@@ -39,9 +37,6 @@ import hashlib
 import json
 import math
 import os
-import re
-import socket
-import struct
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -50,6 +45,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidParameter, SmmError
+from .budget import MAX_WORK_S, check_work
+from .cluster import check_scheduler, check_workers, open_client
 from .compute import MEASURES, METHODS, compute_batch, make_spec
 from .store import COLUMNS, MapStore, environmental, read_map
 from .symmetry import half_plane, symmetry_reason
@@ -57,53 +54,21 @@ from .targets import Targets
 
 __all__ = [
     "BATCH_SIZES",
-    "CONNECT_TIMEOUT_S",
-    "LOCAL_CLUSTER_CONFIG",
-    "MAX_LOCAL_WORKERS_PER_CPU",
-    "MAX_WORK_S",
-    "SECONDS_PER_TARGET",
     "SYMMETRY_MODES",
     "TargetsNotComputed",
     "WorkerSetupError",
-    "check_scheduler",
     "compute_map",
-    "estimate_work",
     "open_client",
     "robot_digest",
-    "worker_environ",
 ]
 
 #: Default targets per Dask task, per method (fewer when there are few targets per worker):
 #: about a second of work per task and per chunk (sweep ≈ 5–10 ms, CA 0.2–2 s per target).
 BATCH_SIZES = {"sweep": 128, "ca": 1, "hybrid": 2}
-#: Dask settings of the local cluster: no statistical profiler in the workers (it
-#: samples the task thread every 10 ms) and slower housekeeping timers (event-loop
-#: tick, system and memory monitors); together ≈ 10 % of a sweep map's CPU here.
-LOCAL_CLUSTER_CONFIG = {
-    "distributed.worker.profile.enabled": False,
-    "distributed.admin.tick.interval": "1s",
-    "distributed.admin.system-monitor.interval": "2s",
-    "distributed.worker.memory.monitor-interval": "1s",
-}
 #: How long a map waits for the first worker of a cluster [s].
 WORKER_WAIT_S = 60.0
 #: ``symmetry`` choices: use the half-plane when it applies, always (error if not), never.
 SYMMETRY_MODES = ("auto", "off", "on")
-#: Local workers at most per CPU: each is one single-threaded process; past the cores they
-#: only add memory and start-up time (a bigger cluster: ``scheduler="tcp://…"``).
-MAX_LOCAL_WORKERS_PER_CPU = 2
-#: How long a connect to ``scheduler`` and its first answer may take [s].
-CONNECT_TIMEOUT_S = 10.0
-#: The largest first message a Dask server sends (its handshake, a few hundred bytes) [bytes].
-_HANDSHAKE_MAX = 1 << 20
-#: Prior CPU time of one target per method [s], medians over dh5 targets at the default
-#: parameters on this project's 2-core machine (sweep N = 300: 0.02 s, scaled by (N/300)²;
-#: CA cell 0.1 rad: 3 s, scaled by (0.1/cell)²; hybrid: 1.3 s). An estimate, not a promise.
-SECONDS_PER_TARGET = {"sweep": 0.02, "ca": 3.0, "hybrid": 1.3}
-#: Default work budget of a map: estimated CPU seconds above which it is refused
-#: (one hour of CPU; ``max_work_s`` / ``smm map --max-work`` raises it).
-MAX_WORK_S = 3600.0
-_ADDRESS = re.compile(r"^(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})$")
 
 
 class TargetsNotComputed(SmmError, RuntimeError):
@@ -150,54 +115,6 @@ def _resolve_method(method: str, robot, task: str, frame: str | None, probe) -> 
     return "sweep" if applies else "ca"
 
 
-def check_scheduler(scheduler: object) -> None:
-    """Refuse a scheduler that is not ``None``, ``"serial"``, a Client or ``tcp|tls://HOST:PORT``.
-
-    A ``tcp`` address is also probed: the peer must accept a connection and send
-    a first message of a plausible size within :data:`CONNECT_TIMEOUT_S` (a Dask
-    server sends its handshake as soon as it accepts), so a port that answers
-    with other bytes is refused before Dask reads a size from them.
-
-    Raises:
-        InvalidParameter: a malformed address, or a peer that is not a Dask server.
-    """
-    if scheduler is None or scheduler == "serial" or type(scheduler).__name__ == "Client":
-        return
-    valid = "tcp://HOST:PORT (a running Dask scheduler), or serial"
-    m = _ADDRESS.match(scheduler) if isinstance(scheduler, str) else None
-    if m is None or not 1 <= int(m.group(3)) <= 65535:
-        raise InvalidParameter("--scheduler", scheduler, valid)
-    if m.group(1) == "tcp":
-        _probe(m.group(2).strip("[]"), int(m.group(3)), scheduler)
-
-
-def _probe(host: str, port: int, address: str) -> None:
-    """Connect to a Dask scheduler's port and read the length of its first message."""
-    valid = "the address of a running Dask scheduler"
-    try:
-        with socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S) as sock:
-            sock.settimeout(CONNECT_TIMEOUT_S)
-            head = b""
-            while len(head) < 8:
-                more = sock.recv(8 - len(head))
-                if not more:
-                    break
-                head += more
-    except TimeoutError:
-        raise InvalidParameter(
-            "--scheduler", address, f"{valid} (no answer within {CONNECT_TIMEOUT_S:g} s)"
-        ) from None
-    except OSError as err:
-        raise InvalidParameter("--scheduler", address, f"{valid} ({err.strerror or err})") from None
-    size = struct.unpack("<Q", head)[0] if len(head) == 8 else 0
-    if not 0 < size <= _HANDSHAKE_MAX:
-        raise InvalidParameter(
-            "--scheduler",
-            address,
-            f"{valid} (the peer answered {len(head)} bytes that are not a Dask handshake)",
-        )
-
-
 def robot_digest(robot) -> str:
     """SHA-256 of what a map's rows depend on in the robot: URDF text, locked joints, frame."""
     blob = json.dumps(
@@ -211,92 +128,8 @@ def robot_digest(robot) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def estimate_work(method: str, params: dict, targets: int) -> float:
-    """Estimated CPU time of ``targets`` targets [s] (:data:`SECONDS_PER_TARGET`, scaled)."""
-    per = SECONDS_PER_TARGET[method]
-    if method == "sweep":
-        per *= (float(params.get("n", 300)) / 300.0) ** 2
-    elif method == "ca":
-        per *= (0.1 / float(params.get("cell", 0.1))) ** 2
-    return per * targets
-
-
 def _batches(items: list, size: int) -> list[list]:
     return [items[i : i + size] for i in range(0, len(items), size)]
-
-
-def worker_environ() -> dict:
-    """Environment of local worker processes: Dask's, without ``MALLOC_TRIM_THRESHOLD_``.
-
-    Dask's nanny sets ``MALLOC_TRIM_THRESHOLD_=65536`` to hand freed memory back
-    to the system; setting it also freezes glibc's mmap threshold, so every
-    large NumPy temporary is a fresh mmap and page-faults. Measured here: a dh5
-    sweep target costs 15 ms of CPU with it, 10 ms without. BLAS stays single-threaded.
-    """
-    import dask
-
-    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
-    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
-    for key in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        environ.setdefault(key, 1)
-    return environ
-
-
-def open_client(scheduler, workers: int | None, log: Callable[[str], None]):
-    """A Dask client for ``scheduler`` (see :func:`compute_map`), and one line in ``log``.
-
-    Args:
-        scheduler: None (a new local cluster), an address, or a ``distributed.Client``.
-        workers: worker processes of a new local cluster (default: the CPU count).
-        log: receives the line naming the scheduler, workers and dashboard.
-
-    Returns:
-        ``(client, cluster, own)``: ``cluster`` is the new local cluster or None;
-        ``own`` is True when the caller must close the client (and the cluster).
-    """
-    import logging
-
-    from distributed import Client, LocalCluster
-
-    if isinstance(scheduler, Client):
-        return scheduler, None, False
-    if scheduler is not None:
-        check_scheduler(scheduler)
-        try:
-            client = Client(str(scheduler), timeout=f"{CONNECT_TIMEOUT_S:g}s")
-        except (OSError, ValueError, TypeError, MemoryError) as err:
-            first = str(err).splitlines()[0][:200] if str(err) else type(err).__name__
-            raise InvalidParameter(
-                "--scheduler", scheduler, f"the address of a running Dask scheduler ({first})"
-            ) from None
-        n = len(client.scheduler_info().get("workers", {}))
-        log(f"scheduler {scheduler}: {n} workers; dashboard {client.dashboard_link}")
-        return client, None, True
-    import importlib.util
-
-    import dask
-
-    has_bokeh = importlib.util.find_spec("bokeh") is not None
-    n = workers or os.cpu_count() or 1
-    config = {**LOCAL_CLUSTER_CONFIG, "distributed.nanny.pre-spawn-environ": worker_environ()}
-    with dask.config.set(config):  # the nannies pass it on to their worker processes
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            scheduler_port=0,
-            dashboard_address="127.0.0.1:0",  # a free port (the dashboard itself needs bokeh)
-            silence_logs=logging.ERROR,
-        )
-    client = Client(cluster)
-    board = (
-        f"dashboard {client.dashboard_link}"
-        if has_bokeh
-        else "dashboard disabled (it needs bokeh: pip install bokeh)"
-    )
-    log(f"local cluster {cluster.scheduler_address}: {n} workers; {board}")
-    return client, cluster, True
 
 
 def compute_map(
@@ -352,8 +185,9 @@ def compute_map(
             each worker would get fewer than two tasks).
         progress: progress bar on stderr.
         log: where one-line messages go (default: stderr).
-        max_work_s: refuse a run whose estimated CPU time (:func:`estimate_work`, for
-            the targets still to compute) exceeds this [s]; None: no limit.
+        max_work_s: refuse a run whose estimated CPU time (for the targets still to
+            compute; :func:`~smm_pin.workspace.budget.estimate_work`) exceeds this [s];
+            None: no limit.
 
     Returns:
         The map (``pandas.DataFrame``, sorted by ``target_id``, metadata in
@@ -385,14 +219,7 @@ def compute_map(
             raise InvalidParameter(name, value, "an integer >= 1 or None")
     if not isinstance(progress, bool):
         raise InvalidParameter("progress", progress, "True or False")
-    cpus = os.cpu_count() or 1
-    if workers is not None and workers > MAX_LOCAL_WORKERS_PER_CPU * cpus:
-        raise InvalidParameter(
-            "--workers",
-            workers,
-            f"at most {MAX_LOCAL_WORKERS_PER_CPU} per CPU ({MAX_LOCAL_WORKERS_PER_CPU * cpus} "
-            f"on these {cpus} CPUs; a bigger cluster: --scheduler tcp://HOST:PORT)",
-        )
+    check_workers(workers)
     if max_work_s is not None:
         from ..validation import check_number
 
@@ -483,7 +310,13 @@ def compute_map(
         n_done = len(targets) - int(members.sizes[keys].sum())
         if n_done:
             say(f"resuming: {n_done} of {len(targets)} targets already in {out}")
-        _estimate(method, spec["params"], len(keys), scheduler, workers, max_work_s, say)
+        if scheduler == "serial":
+            lanes: int | None = 1
+        elif scheduler is None:
+            lanes = workers or os.cpu_count() or 1
+        else:
+            lanes = None  # a remote cluster: its size is known only once connected
+        check_work(method, spec["params"], len(keys), lanes, max_work_s, say)
         pending = list(zip(keys.tolist(), np.asarray(reps)[keys].tolist(), strict=True))
         if pending:
             _run(
@@ -525,29 +358,6 @@ class _Members:
 
     def __getitem__(self, k: int) -> np.ndarray:
         return self.order[self.starts[k] : self.starts[k] + self.sizes[k]]
-
-
-def _estimate(method, params, pending, scheduler, workers, max_work_s, say) -> None:
-    """Say the estimated work of the pending targets; refuse it over ``max_work_s``."""
-    cpu = estimate_work(method, params, pending)
-    if scheduler == "serial":
-        lanes: int | None = 1
-    elif scheduler is None:
-        lanes = workers or os.cpu_count() or 1
-    else:
-        lanes = None  # a remote cluster: its size is known only once connected
-    wall = f", ≈ {cpu / lanes:,.0f} s on {lanes} workers" if lanes else ""
-    say(
-        f"estimate: {pending:,} targets to compute × ≈ {cpu / max(pending, 1):.3g} s "
-        f"({method}) ≈ {cpu:,.0f} s of CPU{wall}"
-    )
-    if max_work_s is not None and cpu > max_work_s:
-        raise InvalidParameter(
-            "map work",
-            f"≈ {cpu:,.0f} s of CPU for {pending:,} targets",
-            f"at most {max_work_s:,.0f} s (fewer targets, or raise the budget: "
-            "--max-work SECONDS / max_work_s=)",
-        )
 
 
 def _rows(key: int, row: dict, members, points) -> list[dict]:
