@@ -12,12 +12,8 @@ import time
 import pytest
 
 from smm_pin.cli.main import main
-from smm_pin.collision.scene import (
-    DEFAULT_MAX_OBSTACLES,
-    MAX_COORDINATE,
-    MAX_DEPTH,
-    load_scene,
-)
+from smm_pin.collision.scene import DEFAULT_MAX_OBSTACLES, MAX_COORDINATE, load_scene
+from smm_pin.collision.scene_yaml import MAX_DEPTH
 from smm_pin.exceptions import SceneError
 
 

@@ -29,19 +29,15 @@ Bounds (a scene describes a robot's cell, not the planet): positions within
 [:data:`MIN_SCALE`, :data:`MAX_SCALE`], at most :func:`max_obstacles` obstacles
 (:data:`DEFAULT_MAX_OBSTACLES`, or the environment variable ``SMM_MAX_OBSTACLES``:
 each obstacle costs every method a distance test per configuration, ≈ 10 ms per
-obstacle per dh5 sweep here). The YAML is read by :class:`SceneLoader`: PyYAML's
-safe loader that refuses a mapping key given twice (``obstacles:`` twice would
-silently drop the first list), reads ``5e-2`` as a number as YAML 1.2 does
-(PyYAML's YAML 1.1 rules read it as a string), refuses nesting deeper than
-:data:`MAX_DEPTH` and more than :data:`MAX_NODES` nodes and aliases (an alias
-"bomb" is refused before any obstacle is built).
+obstacle per dh5 sweep here). The YAML is read strictly
+(:mod:`smm_pin.collision.scene_yaml`): duplicate keys refused, ``5e-2`` a number,
+nesting and alias use bounded.
 """
 
 from __future__ import annotations
 
 import math
 import os
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,6 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import SceneError
+from .scene_yaml import MAX_DEPTH, scene_loader
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -59,8 +56,6 @@ __all__ = [
     "DEFAULT_MAX_OBSTACLES",
     "MAX_ANGLE",
     "MAX_COORDINATE",
-    "MAX_DEPTH",
-    "MAX_NODES",
     "MAX_OBSTACLES_ENV",
     "MAX_SCALE",
     "MIN_SCALE",
@@ -70,7 +65,6 @@ __all__ = [
     "load_scene",
     "max_obstacles",
     "scene_from_dict",
-    "scene_loader",
 ]
 
 #: Obstacle shapes a scene file may use.
@@ -85,10 +79,6 @@ MIN_SCALE, MAX_SCALE = 1e-6, 1e3
 DEFAULT_MAX_OBSTACLES = 1000
 #: Environment variable overriding :data:`DEFAULT_MAX_OBSTACLES`.
 MAX_OBSTACLES_ENV = "SMM_MAX_OBSTACLES"
-#: Deepest YAML nesting read (a scene needs four levels).
-MAX_DEPTH = 32
-#: Most YAML nodes (aliases counted each time they are used) read from one scene file.
-MAX_NODES = 200_000
 
 _OBSTACLE_KEYS = {
     "name",
@@ -396,60 +386,6 @@ def scene_from_dict(data: object, *, path: str | None = None, base: Path | None 
     if dup:
         raise SceneError(f"{where} obstacle name", dup[0], "names unique within the scene")
     return Scene(obstacles=obstacles, path=path)
-
-
-#: YAML 1.2 floats (``5e-2``, ``1E3``, ``.5``): PyYAML's YAML 1.1 resolver needs a dot.
-_FLOAT_12 = re.compile(
-    r"""^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?
-    |[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""",
-    re.X,
-)
-
-
-def scene_loader():  # -> type[yaml.SafeLoader]
-    """PyYAML's safe loader, strict: duplicate keys, YAML 1.2 floats, depth and size bounds."""
-    import yaml
-
-    class SceneLoader(yaml.SafeLoader):
-        """Safe loader that refuses what a scene file never needs (see the module docstring)."""
-
-        def __init__(self, stream: str) -> None:
-            super().__init__(stream)
-            self._depth = 0
-            self._nodes = 0
-
-        def compose_node(self, parent, index):  # type: ignore[no-untyped-def]
-            self._nodes += 1
-            if self._nodes > MAX_NODES:
-                raise yaml.YAMLError(f"more than {MAX_NODES:,} YAML nodes and aliases")
-            self._depth += 1
-            try:
-                if self._depth > MAX_DEPTH:
-                    raise yaml.YAMLError(f"nested deeper than {MAX_DEPTH} levels")
-                return super().compose_node(parent, index)
-            finally:
-                self._depth -= 1
-
-        def construct_mapping(self, node, deep=False):  # type: ignore[no-untyped-def]
-            seen = set()
-            for key_node, _ in node.value:
-                if key_node.tag == "tag:yaml.org,2002:merge":
-                    continue
-                key = self.construct_object(key_node, deep=True)
-                try:
-                    fresh = key not in seen
-                    seen.add(key)
-                except TypeError:  # an unhashable key: the base class says so
-                    continue
-                if not fresh:
-                    mark = key_node.start_mark
-                    raise yaml.YAMLError(
-                        f"key {key!r} given twice (line {mark.line + 1}); each key once"
-                    )
-            return super().construct_mapping(node, deep=deep)
-
-    SceneLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
-    return SceneLoader
 
 
 def load_scene(path: str | Path | Scene) -> Scene:
