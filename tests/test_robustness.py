@@ -206,8 +206,8 @@ def test_parse_bytes_and_budget(monkeypatch):
     from smm_pin.validation import DEFAULT_MEMORY_BUDGET, memory_budget, parse_bytes
 
     assert parse_bytes("8G") == 8 * 2**30 and parse_bytes("1.5GiB") == 3 * 2**29
-    assert parse_bytes("512m") == 512 * 2**20 and parse_bytes("1000") == 1000
-    for bad in ("", "-1G", "G", "1e400", "0"):
+    assert parse_bytes("512m") == 512 * 2**20 and parse_bytes("2000000") == 2_000_000
+    for bad in ("", "-1G", "G", "1e400", "0", "1000", "1K"):  # below 1 MiB: a unit typo
         with pytest.raises(SmmError):
             parse_bytes(bad)
     monkeypatch.delenv("SMM_MEMORY_BUDGET", raising=False)

@@ -71,6 +71,10 @@ def _on_sigterm(signum: int, frame: object) -> None:
     raise Terminated()
 
 
+#: Matplotlib backends accepted without importing Matplotlib to ask (CI sets ``Agg``).
+_BACKENDS = frozenset({"agg", "cairo", "pdf", "pgf", "ps", "svg", "template"})
+
+
 def sane_streams() -> list[str]:
     """Make stdout/stderr and Matplotlib's backend safe to use; returns notes to print.
 
@@ -89,7 +93,7 @@ def sane_streams() -> list[str]:
                 pass
     notes = []
     backend = os.environ.get("MPLBACKEND")
-    if backend and not backend.startswith("module://"):
+    if backend and not backend.startswith("module://") and backend.lower() not in _BACKENDS:
         del os.environ["MPLBACKEND"]  # matplotlib refuses a bad one at import: read it without
         from matplotlib import rcsetup
 

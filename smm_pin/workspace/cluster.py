@@ -46,7 +46,8 @@ MAX_LOCAL_WORKERS_PER_CPU = 2
 CONNECT_TIMEOUT_S = 10.0
 #: The largest first message a Dask server sends (its handshake, a few hundred bytes) [bytes].
 _HANDSHAKE_MAX = 1 << 20
-_ADDRESS = re.compile(r"^(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})$")
+#: ``[tcp|tls://]HOST:PORT`` (no scheme: tcp, as Dask reads it).
+_ADDRESS = re.compile(r"^(?:(tcp|tls)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})$")
 
 
 def check_scheduler(scheduler: object) -> None:
@@ -66,7 +67,7 @@ def check_scheduler(scheduler: object) -> None:
     m = _ADDRESS.match(scheduler) if isinstance(scheduler, str) else None
     if m is None or not 1 <= int(m.group(3)) <= 65535:
         raise InvalidParameter("--scheduler", scheduler, valid)
-    if m.group(1) == "tcp":
+    if (m.group(1) or "tcp") == "tcp":
         _probe(m.group(2).strip("[]"), int(m.group(3)), scheduler)
 
 

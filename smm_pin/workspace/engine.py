@@ -428,6 +428,8 @@ def _run(
 
 
 def _run_dask(client, spec, pending, batch_size, write) -> None:
+    from concurrent.futures import CancelledError
+
     from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
@@ -453,7 +455,7 @@ def _run_dask(client, spec, pending, batch_size, write) -> None:
         queue = as_completed(futures)
         for fut in queue:
             try:
-                write(fut.result())
+                results = fut.result()
             except KilledWorker as err:
                 batch = batch_of[fut.key]
                 if len(batch) > 1:  # find the target that kills workers: one task each
@@ -465,8 +467,18 @@ def _run_dask(client, spec, pending, batch_size, write) -> None:
                 else:
                     key, _ = batch[0]
                     write([(key, {"error": f"KilledWorker: {err}"[:500], "seconds": 0.0})])
+                continue
             except (ImportError, AttributeError, TypeError) as err:
                 raise WorkerSetupError(f"{type(err).__name__}: {err}") from err
+            except (OSError, CancelledError) as err:  # the cluster went away, not the target
+                first = (str(err).splitlines() or [""])[0][:200]
+                raise InvalidParameter(
+                    "--scheduler",
+                    client.scheduler.address,
+                    f"a cluster that stays up for the run (lost: {type(err).__name__} {first}); "
+                    "nothing is stored for the targets in flight: rerun to resume",
+                ) from None
+            write(results)  # outside the try: a write error is the store's, not the cluster's
     finally:
         if futures:
             client.cancel(futures)
