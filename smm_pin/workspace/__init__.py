@@ -13,7 +13,7 @@ pandas, pyarrow and dask load only when a map is computed or read.
 """
 
 from .compute import DEFAULT_PARAMS, MEASURES, METHODS
-from .engine import SYMMETRY_MODES, WorkerSetupError, compute_map
+from .engine import SYMMETRY_MODES, TargetsNotComputed, WorkerSetupError, compute_map
 from .store import COLUMNS, MapStore, read_map, read_map_meta
 from .symmetry import half_plane, symmetry_reason
 from .targets import Targets, grid_targets, load_targets
@@ -26,6 +26,7 @@ __all__ = [
     "MapStore",
     "SYMMETRY_MODES",
     "Targets",
+    "TargetsNotComputed",
     "WorkerSetupError",
     "compute_map",
     "grid_targets",
