@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from test_map import comparable
 
 import smm_pin
@@ -364,3 +366,42 @@ def test_sigterm_releases_the_lock_and_the_local_cluster(tmp_path):
     assert not (out / "_smm_map.lock").exists()
     partial = read_map(out)  # whole chunks only, each target once; resume is test_map_dask's
     assert 2 <= len(partial) < 11 * 5 * 5 and partial["target_id"].is_unique
+
+
+# -- the contract under random damage to a map folder ---------------------------------------------
+#: What can happen to one chunk: nothing, cut short, random bytes, emptied, removed, replaced
+#: by a foreign table or by another chunk, or copied under a new number.
+DAMAGE = ("keep", "truncate", "random", "empty", "delete", "foreign", "swap", "copy")
+
+
+@settings(max_examples=12, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+@given(damage=st.lists(st.sampled_from(DAMAGE), min_size=len(PTS), max_size=len(PTS)),
+       cut=st.integers(0, 2000))  # fmt: skip
+def test_any_damage_to_the_chunks_resumes_to_the_clean_map(tmp_path_factory, clean, damage, cut):
+    """Whatever happens to the chunks, a rerun gives the clean map: each target once, right."""
+    import pandas as pd
+
+    out = tmp_path_factory.mktemp("damaged") / "m"
+    compute_map("dh5", PTS, out, **KW)
+    chunks = sorted(out.glob("part-*.parquet"))
+    good = [c.read_bytes() for c in chunks]
+    for i, (what, chunk) in enumerate(zip(damage, chunks, strict=True)):
+        if what == "truncate":
+            chunk.write_bytes(good[i][: cut % max(len(good[i]), 1)])
+        elif what == "random":
+            chunk.write_bytes(np.random.default_rng(cut + i).bytes(cut))
+        elif what == "empty":
+            chunk.write_bytes(b"")
+        elif what == "delete":
+            chunk.unlink()
+        elif what == "foreign":
+            chunk.unlink()
+            pd.DataFrame({"target_id": [0, 1], "x": [9.0, 9.0]}).to_parquet(chunk)
+        elif what == "swap":
+            chunk.write_bytes(good[(i + 1) % len(good)])  # a good chunk under another name
+        elif what == "copy":
+            (out / f"part-{90 + i:06d}.parquet").write_bytes(good[i])
+    df = compute_map("dh5", PTS, out, **KW)
+    assert comparable(df).equals(comparable(clean))
+    assert read_map(out)["target_id"].tolist() == list(range(len(PTS)))

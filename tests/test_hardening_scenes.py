@@ -7,12 +7,15 @@ SceneError in Python), or, for ``5e-2``, the number it says.
 
 from __future__ import annotations
 
+import math
 import time
 
 import pytest
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
 
 from smm_pin.cli.main import main
-from smm_pin.collision.scene import DEFAULT_MAX_OBSTACLES, MAX_COORDINATE, load_scene
+from smm_pin.collision.scene import DEFAULT_MAX_OBSTACLES, MAX_ANGLE, MAX_COORDINATE, load_scene
 from smm_pin.collision.scene_yaml import MAX_DEPTH
 from smm_pin.exceptions import SceneError
 
@@ -141,3 +144,70 @@ def test_deep_nesting_is_one_line(tmp_path, capsys, opening):
     f = write(tmp_path, text)
     line = one_line(capsys, "info", "dh5", "--scene", f, needle="bad scene")
     assert f"{MAX_DEPTH} levels" in line or "YAML" in line
+
+
+# -- the contract under random scene files -------------------------------------------------------
+
+
+def _mostly(valid, invalid, odds: int = 24):
+    """``valid`` ``odds`` times to one ``invalid``: most files reach the loaded scene."""
+    return st.sampled_from([True] * odds + [False]).flatmap(lambda ok: valid if ok else invalid)
+
+
+_bad = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0, -0.0, 1e300, -2e3, 2e3, True, "5e-2", "x", None]),
+)
+_size = _mostly(st.floats(1e-3, 1e3), _bad)
+_coordinate = _mostly(st.floats(-1e3, 1e3), _bad)
+_angle = _mostly(st.floats(-10, 10), _bad)
+
+
+def _list(item, count: int):
+    return _mostly(st.lists(item, min_size=count, max_size=count), st.lists(_bad, max_size=7))
+
+
+@st.composite
+def _obstacle(draw):
+    shape = draw(_mostly(st.sampled_from(["box", "sphere", "cylinder", "capsule"]),
+                         st.sampled_from(["cone", "", 3])))  # fmt: skip
+    entry: dict = {"shape": shape}
+    if shape == "box":
+        entry["size"] = draw(_list(_size, 3))
+    elif shape in ("sphere", "cylinder", "capsule"):
+        entry["radius"] = draw(_size)
+        if shape != "sphere":
+            entry["length"] = draw(_size)
+    if draw(st.booleans()):
+        entry["pose"] = draw(_list(_coordinate, 3).flatmap(
+            lambda xyz: _list(_angle, 3).map(lambda rpy: xyz + rpy)))  # fmt: skip
+    return entry
+
+
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+@given(obstacles=st.lists(_obstacle(), max_size=4), as_text=st.booleans())
+def test_random_scene_files_load_in_bounds_or_raise_scene_error(tmp_path, obstacles, as_text):
+    """A random scene loads with every number within its stated bound, or is a SceneError."""
+    import yaml
+
+    f = tmp_path / "random.yaml"
+    data = {"obstacles": obstacles}
+    f.write_text(yaml.safe_dump(data) if as_text else yaml.safe_dump(data, default_flow_style=True))
+    try:
+        scene = load_scene(f)
+    except SceneError:
+        event("refused")
+        return
+    event("loaded")
+    assert len(scene.obstacles) == len(obstacles)
+    for o, given_ in zip(scene.obstacles, obstacles, strict=True):
+        assert o.shape == given_["shape"]
+        assert all(math.isfinite(v) and 0 < v <= MAX_COORDINATE for v in o.dimensions)
+        assert all(abs(v) <= MAX_COORDINATE for v in o.xyz_rpy[:3])
+        assert all(abs(v) <= MAX_ANGLE for v in o.xyz_rpy[3:])
+        if "radius" in given_:
+            assert o.dimensions[0] == float(given_["radius"])  # the number given, read as such
+        if "pose" in given_:  # three numbers are x y z with no rotation
+            pose = list(given_["pose"]) + ([0.0] * 3 if len(given_["pose"]) == 3 else [])
+            assert o.xyz_rpy == tuple(float(v) for v in pose)
