@@ -167,7 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _options(parser: argparse.ArgumentParser, command: str) -> frozenset[str]:
     """The option strings of subcommand ``command`` (``--n``, ``--seeds``, …)."""
-    for action in parser._actions:  # argparse keeps subparsers as a private-free action list
+    for action in parser._actions:  # argparse has no public way to reach a subparser
         if isinstance(action, argparse._SubParsersAction) and command in action.choices:
             return frozenset(action.choices[command]._option_string_actions)
     return frozenset()
