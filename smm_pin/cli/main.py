@@ -32,6 +32,7 @@ import threading
 from collections.abc import Sequence
 
 from ..exceptions import MemoryBudgetExceeded, SmmError
+from .common import check_outputs
 
 __all__ = [
     "COMMANDS",
@@ -186,6 +187,7 @@ def _flag(args: argparse.Namespace, param: str | None) -> str | None:
 
 def _run(args: argparse.Namespace) -> int:
     try:
+        check_outputs(args)  # refuse a device, FIFO, folder or input as output before any work
         code = int(args.func(args) or 0)
         for note in args.notes:
             sys.stderr.write(note + "\n")
