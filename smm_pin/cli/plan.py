@@ -100,6 +100,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="PLAN.npz",
         help="write the plan file (smm animate PLAN.npz --html, smm plot PLAN.npz)",
     )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="local|tcp://HOST:PORT",
+        help="sample the waypoints on Dask (the map engine's cluster): 'local' for a local "
+        "cluster, or a running scheduler (default: in this process)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -168,6 +175,7 @@ def run(args: argparse.Namespace) -> int:
         weights=args.weights,
         resolution=args.resolution,
         tool_axis=args.tool_axis,
+        scheduler=args.scheduler,
     )
     if args.start is not None:
         start, source = args.start, "fixed"

@@ -23,11 +23,12 @@ from ...kinematics.catalog import load_robot
 from ...kinematics.robot import Robot
 from ...kinematics.tasks import TASK_KINDS, Task, make_task
 from .checks import check_plan, diagnose, midpoints, polish, prepare_start
+from .distributed import sample_waypoints
 from .dp import DPResult, cyclic_route, open_route
 from .graph import Edges, build_graph, component_changes, edge_is_free
 from .refine import path_cost, refine_path
 from .result import PlanResult
-from .samples import WaypointSamples, sample_waypoint
+from .samples import WaypointSamples
 
 __all__ = ["COSTS", "MAX_COLLISION_ROUNDS", "plan"]
 
@@ -123,6 +124,7 @@ def plan(
     max_cyclic_starts: int = 4096,
     collision_resolution: float = 0.02,
     workers: int = 1,
+    scheduler: object = None,
 ) -> PlanResult:
     """Plan a least-cost joint path along a tool path over every self-motion component.
 
@@ -166,6 +168,11 @@ def plan(
             (largest joint change) [rad].
         workers: threads of the graph's neighbour queries (−1: every core; 1: one, the
             default on a shared machine).
+        scheduler: where the waypoints are sampled (they are independent): None (this
+            process, in turn), ``"local"`` (a new local Dask cluster, one process per
+            core), ``"tcp://HOST:PORT"`` (a running scheduler) or a
+            ``distributed.Client`` — the map engine's cluster
+            (:mod:`smm_pin.motion.plan.distributed`). The plan is the same.
 
     Returns:
         The :class:`PlanResult`.
@@ -209,9 +216,9 @@ def plan(
 
     # 1. samples
     t_samples = time.perf_counter()
-    layers = [
-        sample_waypoint(t, res, finder=finder, sweep_n=sweep_n, ca_cell=ca_cell) for t in tasks
-    ]
+    layers = sample_waypoints(
+        tasks, res, finder=finder, sweep_n=sweep_n, ca_cell=ca_cell, scheduler=scheduler
+    )
     components = [s.n_components for s in layers]
     if q_start is not None:
         label = -1
