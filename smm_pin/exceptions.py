@@ -25,6 +25,7 @@ __all__ = [
     "SceneError",
     "SingularConfiguration",
     "SmmError",
+    "ToolPathError",
     "UnknownRobot",
     "UnsupportedJoint",
     "format_bytes",
@@ -153,16 +154,29 @@ def format_bytes(n: float) -> str:
 class MemoryBudgetExceeded(SmmError, MemoryError):
     """Work whose estimated memory exceeds the budget (see :mod:`smm_pin.validation`)."""
 
-    def __init__(self, what: str, needed: float, budget: float, hint: str = "") -> None:
-        advice = f"{hint}; " if hint else ""
-        super().__init__(
-            f"{what} needs about {format_bytes(needed)}, over the memory budget of "
-            f"{format_bytes(budget)}; {advice}raise the budget with SMM_MEMORY_BUDGET "
-            "(e.g. SMM_MEMORY_BUDGET=32G) if the machine has the memory"
-        )
+    def __init__(
+        self, what: str, needed: float, budget: float, hint: str = "", param: str | None = None
+    ) -> None:
         self.what = what
         self.needed = needed
         self.budget = budget
+        self.hint = hint
+        self.param = param
+        super().__init__(self.message(f"parameter {param}" if param else None))
+
+    def message(self, flag: str | None = None) -> str:
+        """The message with the hint naming ``flag`` (the command's own option for ``param``).
+
+        The command line names its own flag (``--n``, ``--sweep-n``) or none when it has
+        no option for the parameter; Python callers read the parameter's name.
+        """
+        hint = f"{self.hint} ({flag})" if self.hint and flag else self.hint
+        advice = f"{hint}; " if hint else ""
+        return (
+            f"{self.what} needs about {format_bytes(self.needed)}, over the memory budget of "
+            f"{format_bytes(self.budget)}; {advice}raise the budget with SMM_MEMORY_BUDGET "
+            "(e.g. SMM_MEMORY_BUDGET=32G) if the machine has the memory"
+        )
 
 
 class OutputFileError(SmmError, OSError):
@@ -242,4 +256,21 @@ class SceneError(SmmError, ValueError):
         super().__init__(f"bad scene: {what} {plain(value)}: valid is {valid}")
         self.what = what
         self.value = value
+        self.valid = valid
+
+
+class ToolPathError(SmmError, ValueError):
+    """A tool-path file (CSV) that is missing, unreadable, or not a valid tool path.
+
+    The message names the file, where in it the problem is (row and column, when
+    there is one; rows count from 1 at the header line) and what is valid.
+    """
+
+    def __init__(self, path: str, reason: str, where: str = "", valid: str = "") -> None:
+        at = f" ({where})" if where else ""
+        fix = f"; valid is {valid}" if valid else ""
+        super().__init__(f"bad tool path {path!r}{at}: {reason}{fix}")
+        self.path = path
+        self.reason = reason
+        self.where = where
         self.valid = valid

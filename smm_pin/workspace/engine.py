@@ -19,10 +19,22 @@ process, atomically. Ctrl-C or a killed run loses only the batches in flight;
 rerunning the same call resumes. A batch whose worker dies repeatedly
 (``KilledWorker``) is split into single targets, and a target that kills its
 worker again is recorded with that error, so no target is retried forever.
+
+Before any work: ``SMM_MEMORY_BUDGET`` is read (a bad value is refused, not
+stored as every target's error), the scheduler address is checked and a ``tcp``
+peer probed (:mod:`smm_pin.workspace.cluster`), local workers are bounded (at
+most two per CPU), and the work is estimated (one line on the log) and refused
+over ``max_work_s`` (:mod:`smm_pin.workspace.budget`). Errors that come from the
+environment rather than the target (:data:`~smm_pin.workspace.store.ENVIRONMENT_ERRORS`)
+are not stored: those targets stay to compute, and the returned map says how many
+(``df.attrs["not_computed"]``). A run that fails before its first chunk removes the
+folder (or metadata) it created.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import os
 import sys
@@ -33,37 +45,46 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidParameter, SmmError
+from .budget import MAX_WORK_S, check_work
+from .cluster import check_scheduler, check_workers, open_client
 from .compute import MEASURES, METHODS, compute_batch, make_spec
-from .store import COLUMNS, MapStore, read_map
+from .store import COLUMNS, MapStore, environmental, read_map
 from .symmetry import half_plane, symmetry_reason
 from .targets import Targets
 
 __all__ = [
     "BATCH_SIZES",
-    "LOCAL_CLUSTER_CONFIG",
     "SYMMETRY_MODES",
+    "TargetsNotComputed",
     "WorkerSetupError",
     "compute_map",
     "open_client",
-    "worker_environ",
+    "robot_digest",
 ]
 
 #: Default targets per Dask task, per method (fewer when there are few targets per worker):
 #: about a second of work per task and per chunk (sweep ≈ 5–10 ms, CA 0.2–2 s per target).
 BATCH_SIZES = {"sweep": 128, "ca": 1, "hybrid": 2}
-#: Dask settings of the local cluster: no statistical profiler in the workers (it
-#: samples the task thread every 10 ms) and slower housekeeping timers (event-loop
-#: tick, system and memory monitors); together ≈ 10 % of a sweep map's CPU here.
-LOCAL_CLUSTER_CONFIG = {
-    "distributed.worker.profile.enabled": False,
-    "distributed.admin.tick.interval": "1s",
-    "distributed.admin.system-monitor.interval": "2s",
-    "distributed.worker.memory.monitor-interval": "1s",
-}
 #: How long a map waits for the first worker of a cluster [s].
 WORKER_WAIT_S = 60.0
 #: ``symmetry`` choices: use the half-plane when it applies, always (error if not), never.
 SYMMETRY_MODES = ("auto", "off", "on")
+
+
+class TargetsNotComputed(SmmError, RuntimeError):
+    """Targets the environment failed (memory budget, files, imports): not stored, rerun them."""
+
+    def __init__(self, count: int, total: int, first: str) -> None:
+        cause = first.split("; raise the budget")[0][:240]
+        super().__init__(
+            f"{count} of {total} targets not computed, for a reason of the environment, not "
+            f"of the target ({cause}); nothing is stored for them: fix the cause (a larger "
+            "SMM_MEMORY_BUDGET, smaller method parameters, the robot files on every worker) "
+            "and rerun to compute them"
+        )
+        self.count = count
+        self.total = total
+        self.first = first
 
 
 class WorkerSetupError(SmmError, RuntimeError):
@@ -94,80 +115,21 @@ def _resolve_method(method: str, robot, task: str, frame: str | None, probe) -> 
     return "sweep" if applies else "ca"
 
 
+def robot_digest(robot) -> str:
+    """SHA-256 of what a map's rows depend on in the robot: URDF text, locked joints, frame."""
+    blob = json.dumps(
+        {
+            "urdf": robot.urdf,
+            "locked_joints": sorted(robot.locked_joints),
+            "frame": robot.default_frame,
+        },
+        sort_keys=True,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
 def _batches(items: list, size: int) -> list[list]:
     return [items[i : i + size] for i in range(0, len(items), size)]
-
-
-def worker_environ() -> dict:
-    """Environment of local worker processes: Dask's, without ``MALLOC_TRIM_THRESHOLD_``.
-
-    Dask's nanny sets ``MALLOC_TRIM_THRESHOLD_=65536`` to hand freed memory back
-    to the system; setting it also freezes glibc's mmap threshold, so every
-    large NumPy temporary is a fresh mmap and page-faults. Measured here: a dh5
-    sweep target costs 15 ms of CPU with it, 10 ms without. BLAS stays single-threaded.
-    """
-    import dask
-
-    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
-    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
-    for key in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        environ.setdefault(key, 1)
-    return environ
-
-
-def open_client(scheduler, workers: int | None, log: Callable[[str], None]):
-    """A Dask client for ``scheduler`` (see :func:`compute_map`), and one line in ``log``.
-
-    Args:
-        scheduler: None (a new local cluster), an address, or a ``distributed.Client``.
-        workers: worker processes of a new local cluster (default: the CPU count).
-        log: receives the line naming the scheduler, workers and dashboard.
-
-    Returns:
-        ``(client, cluster, own)``: ``cluster`` is the new local cluster or None;
-        ``own`` is True when the caller must close the client (and the cluster).
-    """
-    import logging
-
-    from distributed import Client, LocalCluster
-
-    if isinstance(scheduler, Client):
-        return scheduler, None, False
-    if scheduler is not None:
-        try:
-            client = Client(str(scheduler), timeout="10s")
-        except OSError as err:
-            raise InvalidParameter(
-                "--scheduler", scheduler, f"the address of a running Dask scheduler ({err})"
-            ) from err
-        n = len(client.scheduler_info().get("workers", {}))
-        log(f"scheduler {scheduler}: {n} workers; dashboard {client.dashboard_link}")
-        return client, None, True
-    import importlib.util
-
-    import dask
-
-    has_bokeh = importlib.util.find_spec("bokeh") is not None
-    n = workers or os.cpu_count() or 1
-    config = {**LOCAL_CLUSTER_CONFIG, "distributed.nanny.pre-spawn-environ": worker_environ()}
-    with dask.config.set(config):  # the nannies pass it on to their worker processes
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            scheduler_port=0,
-            dashboard_address="127.0.0.1:0",  # a free port (the dashboard itself needs bokeh)
-            silence_logs=logging.ERROR,
-        )
-    client = Client(cluster)
-    board = (
-        f"dashboard {client.dashboard_link}"
-        if has_bokeh
-        else "dashboard disabled (it needs bokeh: pip install bokeh)"
-    )
-    log(f"local cluster {cluster.scheduler_address}: {n} workers; {board}")
-    return client, cluster, True
 
 
 def compute_map(
@@ -189,6 +151,7 @@ def compute_map(
     batch_size: int | None = None,
     progress: bool = False,
     log: Callable[[str], None] | None = None,
+    max_work_s: float | None = MAX_WORK_S,
 ):  # -> pandas.DataFrame
     """Compute (or resume) the workspace map of ``targets`` into the directory ``out``.
 
@@ -222,20 +185,28 @@ def compute_map(
             each worker would get fewer than two tasks).
         progress: progress bar on stderr.
         log: where one-line messages go (default: stderr).
+        max_work_s: refuse a run whose estimated CPU time (for the targets still to
+            compute; :func:`~smm_pin.workspace.budget.estimate_work`) exceeds this [s];
+            None: no limit.
 
     Returns:
         The map (``pandas.DataFrame``, sorted by ``target_id``, metadata in
-        ``df.attrs["smm_map"]``).
+        ``df.attrs["smm_map"]``; ``df.attrs["not_computed"]``: the count and first
+        message of targets the environment failed, not stored, computed by a rerun).
 
     Raises:
-        InvalidParameter: bad arguments, or ``out`` holds a different map.
+        InvalidParameter: bad arguments (a bad ``SMM_MEMORY_BUDGET``, scheduler or
+            worker count), work over ``max_work_s``, ``out`` holds a different map or
+            a map of another robot description.
         WorkerSetupError: the cluster's workers cannot import smm_pin.
     """
     from .. import __version__
     from ..kinematics.catalog import load_robot
     from ..kinematics.robot import Robot
+    from ..validation import memory_budget
 
     say = log or (lambda line: print(line, file=sys.stderr))
+    memory_budget()  # a bad SMM_MEMORY_BUDGET is refused here, not stored per target
     if not isinstance(targets, Targets):
         targets = Targets(targets, {"points": "given"})
     points = targets.points
@@ -248,6 +219,12 @@ def compute_map(
             raise InvalidParameter(name, value, "an integer >= 1 or None")
     if not isinstance(progress, bool):
         raise InvalidParameter("progress", progress, "True or False")
+    check_workers(workers)
+    if max_work_s is not None:
+        from ..validation import check_number
+
+        max_work_s = check_number("max_work_s", max_work_s, low=0, unit="s")
+    check_scheduler(scheduler)
     if isinstance(robot, Robot):
         if robot.source == "<string>":
             raise InvalidParameter(
@@ -298,36 +275,49 @@ def compute_map(
     if use:
         group, reps = half_plane(points)
         order = np.argsort(group, kind="stable")  # ids ascending within each circle
-        members = np.split(order, np.cumsum(np.bincount(group, minlength=len(reps)))[:-1])
+        members = _Members(order, np.bincount(group, minlength=len(reps)))
         note = (
             f"symmetry: joint 1 turns the arm about the base z axis; computing {len(reps)} "
             f"(radius, z) targets on the half-plane for {len(targets)} targets"
         )
     else:
         reps = points
-        members = [np.array([i]) for i in range(len(targets))]
+        members = _Members(np.arange(len(targets)), np.ones(len(targets), dtype=np.int64))
         note = f"symmetry: not used ({reason if reason else 'symmetry=off'})"
     meta = {
         "version": __version__,
         "spec": spec,
+        "robot": {
+            "sha256": robot_digest(robot_obj),
+            "hashed": "URDF text, locked joints, frame",
+        },
         "targets": {"count": len(targets), "sha256": targets.digest()},
         "targets_source": targets.spec,
         "symmetry": {"used": use, "reason": reason},
         "measure": MEASURES[method],
         "columns": COLUMNS,
     }
-    store = MapStore(out, meta)  # refuses a different map before anything is said
-    say(note)
+    # refuses a different map before anything is said; damaged chunks are reported
+    store = MapStore(out, meta, points=points, log=say)
+    failed: list[str] = []
     try:
-        done = set(store.done_ids().tolist())
-        pending = [
-            (k, [float(v) for v in reps[k]])
-            for k in range(len(members))
-            if members[k][0] not in done
-        ]
-        n_done = len(targets) - sum(len(members[k]) for k, _ in pending)
+        say(note)
+        has = np.zeros(len(targets), dtype=bool)
+        has[store.done_ids()] = True
+        # a circle is pending unless every target on it has a result
+        whole = np.logical_and.reduceat(has[members.order], members.starts)
+        keys = np.flatnonzero(~whole)
+        n_done = len(targets) - int(members.sizes[keys].sum())
         if n_done:
             say(f"resuming: {n_done} of {len(targets)} targets already in {out}")
+        if scheduler == "serial":
+            lanes: int | None = 1
+        elif scheduler is None:
+            lanes = workers or os.cpu_count() or 1
+        else:
+            lanes = None  # a remote cluster: its size is known only once connected
+        check_work(method, spec["params"], len(keys), lanes, max_work_s, say)
+        pending = list(zip(keys.tolist(), np.asarray(reps)[keys].tolist(), strict=True))
         if pending:
             _run(
                 store,
@@ -342,10 +332,32 @@ def compute_map(
                 n_done,
                 len(targets),
                 say,
+                failed,
             )
+    except BaseException:
+        store.discard()  # nothing written: no folder (or metadata) left behind
+        raise
     finally:
         store.close()
-    return read_map(out)
+    df = read_map(out)
+    # the caller decides what a partial map means (smm map: TargetsNotComputed, exit 2)
+    df.attrs["not_computed"] = {"count": len(failed), "error": failed[0] if failed else None}
+    return df
+
+
+class _Members:
+    """The targets each computed target stands for: circle ``k`` is ``order[starts[k]:…]``."""
+
+    def __init__(self, order: np.ndarray, sizes: np.ndarray) -> None:
+        self.order = order
+        self.sizes = np.asarray(sizes, dtype=np.int64)
+        self.starts = np.concatenate([[0], np.cumsum(self.sizes)[:-1]]).astype(np.int64)
+
+    def __len__(self) -> int:
+        return int(self.sizes.size)
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        return self.order[self.starts[k] : self.starts[k] + self.sizes[k]]
 
 
 def _rows(key: int, row: dict, members, points) -> list[dict]:
@@ -373,6 +385,7 @@ def _run(
     n_done,
     total,
     say,
+    failed,
 ) -> None:
     from tqdm import tqdm
 
@@ -393,8 +406,12 @@ def _run(
 
     def write(results) -> None:
         rows = [r for key, row in results for r in _rows(key, row, members, points)]
-        store.write_chunk(rows)
-        bar.update(len(rows))
+        bad = [r for r in rows if environmental(r.get("error"))]
+        failed.extend(r["error"] for r in bad)
+        rows = [r for r in rows if not environmental(r.get("error"))]
+        if rows:
+            store.write_chunk(rows)
+        bar.update(len(rows) + len(bad))
 
     try:
         if client is None:
@@ -411,6 +428,8 @@ def _run(
 
 
 def _run_dask(client, spec, pending, batch_size, write) -> None:
+    from concurrent.futures import CancelledError
+
     from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
@@ -436,7 +455,7 @@ def _run_dask(client, spec, pending, batch_size, write) -> None:
         queue = as_completed(futures)
         for fut in queue:
             try:
-                write(fut.result())
+                results = fut.result()
             except KilledWorker as err:
                 batch = batch_of[fut.key]
                 if len(batch) > 1:  # find the target that kills workers: one task each
@@ -448,8 +467,18 @@ def _run_dask(client, spec, pending, batch_size, write) -> None:
                 else:
                     key, _ = batch[0]
                     write([(key, {"error": f"KilledWorker: {err}"[:500], "seconds": 0.0})])
+                continue
             except (ImportError, AttributeError, TypeError) as err:
                 raise WorkerSetupError(f"{type(err).__name__}: {err}") from err
+            except (OSError, CancelledError) as err:  # the cluster went away, not the target
+                first = (str(err).splitlines() or [""])[0][:200]
+                raise InvalidParameter(
+                    "--scheduler",
+                    client.scheduler.address,
+                    f"a cluster that stays up for the run (lost: {type(err).__name__} {first}); "
+                    "nothing is stored for the targets in flight: rerun to resume",
+                ) from None
+            write(results)  # outside the try: a write error is the store's, not the cluster's
     finally:
         if futures:
             client.cancel(futures)
