@@ -64,6 +64,7 @@ nav:
       - 6 · Analytic against numeric paths: tutorials/06_analytic_vs_numeric_paths.md
       - 7 · A workspace map: tutorials/07_workspace_map.md
       - 8 · Collisions: tutorials/08_collisions.md
+      - 9 · Plan along a tool path: tutorials/09_plan_tool_path.md
   - API reference: api.md
   - Changelog: changelog.md
 

@@ -1,6 +1,6 @@
 """Tool paths: the waypoints a task follows, read from a CSV file, and their step bounds.
 
-File format (DESIGN.md, "Tool path file"): a header line naming the columns, then one
+File format (docs/plan-cli.md, "The tool-path file"): a header line naming the columns, then one
 waypoint a row, comma-separated. The columns name the task kind:
 
 - ``x,y,z`` — a position task [m];
