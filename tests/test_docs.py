@@ -308,6 +308,15 @@ def test_every_smm_pin_name_on_the_pages_exists():
     assert names and not missing, f"names in the docs that smm_pin does not have: {missing}"
 
 
+def test_api_reference_shows_every_public_name():
+    import smm_pin
+
+    page = (DOCS / "api.md").read_text(encoding="utf-8")
+    shown = {name.rsplit(".", 1)[-1] for name in re.findall(r"^::: (smm_pin[\w.]*)", page, re.M)}
+    missing = sorted(n for n in smm_pin.__all__ if n != "__version__" and n not in shown)
+    assert not missing, f"docs/api.md has no '::: smm_pin.X' entry for {missing}"
+
+
 def test_cli_page_has_a_section_per_command():
     from smm_pin.cli.main import COMMANDS
 
