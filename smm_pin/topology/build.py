@@ -1,0 +1,130 @@
+"""The complex of a result file: which builder, from what the result stores.
+
+- ``sweep``: the file keeps the points, not the grid's validity masks, so the
+  grid is rebuilt from the file's own robot, task, plugin and N with the
+  sweep's grid routine, and its points are checked to be the file's points
+  (same order, to 1e-12) before the file's component labels are put on them.
+  Points the sweep added on refinement are not grid points and are left out.
+- ``ca``: the occupied cells (``arrays["cells"]``) on the automaton's grid
+  (cell side from the parameters).
+- ``atlas`` and ``hybrid``: the chart data; finder points appended for singular
+  components carry no chart and get no complex.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..exceptions import InvalidParameter
+from ..manifold import ManifoldSet
+from .charts import chart_complex
+from .complex import CellComplex, grid_complex
+from .cubes import cube_complex
+
+__all__ = ["METHODS", "result_complex", "sweep_complex"]
+
+#: Methods whose results have a complex.
+METHODS = ("atlas", "ca", "hybrid", "sweep")
+
+
+def sweep_complex(result: ManifoldSet, robot, task, n: int | None = None) -> CellComplex:
+    """The grid complex of a sweep result (``n`` None: the result's own N).
+
+    With another ``n`` the sweep is run again at that N and its own labels are
+    used (the second resolution of the check).
+
+    Raises:
+        InvalidParameter: the file's points are not the grid its parameters give.
+    """
+    from ..grid_graph import grid_components
+    from ..sweep.driver import NOISE_FRACTION, run_grid
+    from ..sweep.plugin import find_plugin
+
+    plug = find_plugin(robot, task.frame)
+    if plug is None or plug.name != result.params.get("plugin", plug.name):
+        raise InvalidParameter("result plugin", result.params.get("plugin"), "an installed plugin")
+    own = n is None
+    n_use = int(result.params["n"]) if own else int(n)
+    bound = plug.bind(task)
+    target = np.asarray(task.target_numbers(), dtype=float)
+    grid = run_grid(bound, robot, target, n_use)
+    p = grid.q.shape[0]
+    if own:
+        if result.q.shape[0] < p or not np.allclose(result.q[:p], grid.q, rtol=0, atol=1e-12):
+            raise InvalidParameter(
+                "result", "sweep points", "the grid its robot, task and N reproduce (rerun smm sweep)"
+            )
+        labels = result.component[:p]
+    else:  # the sweep's own grid-graph labels at this N, its default noise rule
+        labels = grid_components(
+            grid.valid,
+            grid.fold_ok,
+            bound.folds,
+            grid.closed,
+            junctions=[(grid.index_of(par), groups) for par, groups in bound.junctions(target)],
+            junction_radius=bound.junction_radius,
+            min_points=max(1, math.ceil(NOISE_FRACTION * p)),
+        ).labels
+    cx = grid_complex(
+        grid.q,
+        grid.valid,
+        labels,
+        grid.closed,
+        periodic=robot.periodic,
+        lower=robot.lower,
+        upper=robot.upper,
+        fold_ok=grid.fold_ok,
+        fold_pairs=bound.folds,
+        resolution={"n": n_use, "grid": [int(a.size) for a in grid.axes]},
+    )
+    junctions = list(bound.junctions(target))
+    if junctions:
+        cx.notes.append(
+            f"{len(junctions)} junction(s) where the swept joints stop parametrising the "
+            "manifold (dh5: a' = 0): no cells there; components through them are low confidence"
+        )
+    return cx
+
+
+def result_complex(result: ManifoldSet, robot=None, task=None) -> CellComplex:
+    """The complex of any method's result (see the module docstring).
+
+    Raises:
+        InvalidParameter: a method without one (a path, …) or a result without the
+            data it needs.
+    """
+    if result.method not in METHODS:
+        raise InvalidParameter("result method", result.method, f"one of {', '.join(METHODS)}")
+    robot = robot if robot is not None else result.load_robot()
+    task = task if task is not None else result.load_task(robot)
+    if result.method == "sweep":
+        return sweep_complex(result, robot, task)
+    if result.method == "ca":
+        from ..ca.grid import CellGrid
+
+        if "cells" not in result.arrays:
+            raise InvalidParameter("result", "ca", "a CA result with its cells array")
+        grid = CellGrid(robot, result.params["cell"])
+        return cube_complex(
+            result.arrays["cells"],
+            result.component,
+            grid.shape,
+            q=result.q,
+            periodic=robot.periodic,
+            lower=robot.lower,
+            upper=robot.upper,
+            dimension=robot.nq - task.dim,
+            resolution={"cell": result.params["cell"]},
+        )
+    if "chart_centres" not in result.arrays:
+        raise InvalidParameter("result", result.method, "a result with its chart data")
+    return chart_complex(
+        result.arrays,
+        result.component,
+        periodic=robot.periodic,
+        lower=robot.lower,
+        upper=robot.upper,
+        resolution={"sigma": result.params.get("sigma")},
+    )

@@ -1,0 +1,327 @@
+"""The topology of every component of a result: :func:`component_topology`.
+
+Per component (:class:`ComponentTopology`): dimension, closed or its boundary
+curves (r = 2) / end points (r = 1) with what cuts them, Euler characteristic,
+orientability, genus (closed orientable surfaces), full turns, how it was
+computed, at what resolution, and a confidence:
+
+- ``"checked"``: a second computation at another resolution (the sweep at
+  N' = ⌈N/2⌉, :func:`second_resolution`) gives the same χ, boundary count
+  and full turns, and the complex is sound (one piece, no singular cell, every
+  boundary explained);
+- ``"unchecked"``: sound, but no second computation was made (CA, atlas,
+  hybrid results, or ``check=False``);
+- ``"low"``: the check disagreed, or the complex is not sound (it falls apart
+  into pieces, has singular cells — a singular point inside the component, or
+  charts meeting four at a vertex —, an unexplained boundary, a junction);
+  the numbers are then what the complex gives, not a claim.
+
+Orientability: read from the faces where there are faces (sweep, atlas, r = 2);
+for occupied cells it is the theorem that a regular level set of the task map
+in the joint space (an orientable manifold) is orientable — used only for
+components the method found non-singular, stated in ``orientable_from``.
+
+r ≥ 3: ``euler_characteristic`` (sweep grids and occupied cells) and
+``full_turns`` only; ``closed``, boundary, ``orientable`` and ``genus`` are None.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ..manifold import ManifoldSet
+from ..neighbors import WrappedKDTree
+from .build import result_complex, sweep_complex
+from .complex import CellComplex
+from .invariants import component_invariants
+from .turns import INTEGER_TOL, winding_lattice
+
+__all__ = ["ComponentTopology", "TopologyReport", "component_topology", "second_resolution"]
+
+#: The sweep's check resolution is never coarser than this.
+MIN_CHECK_N = 120
+
+THEOREM = "theorem: a regular level set of the task map in joint space is orientable"
+
+
+def second_resolution(n: int) -> int:
+    """The sweep's check resolution: ⌈N/2⌉, or 2N − 1 when that would be under :data:`MIN_CHECK_N`.
+
+    Coarser is cheaper (a quarter of the cells) and still a different grid: the
+    check then costs about a quarter of the computation it checks.
+    """
+    return max(MIN_CHECK_N, (n + 1) // 2) if n >= 2 * MIN_CHECK_N else 2 * n - 1
+
+
+@dataclass
+class ComponentTopology:
+    """The shape of one component (fields of DESIGN.md's topology JSON, and how).
+
+    Attributes:
+        component: the component label in the result.
+        points: the result's points on it.
+        dimension: manifold dimension r.
+        closed: no boundary (None for r ≥ 3).
+        boundary_curves: boundary curves (r = 2), else None.
+        end_points: end points (r = 1), else None.
+        boundary: per curve / end point, ``{"vertices": int, "cut_by": [...]}``
+            (``"joint limit J"``, ``"collision"``, ``"unexplained"``).
+        euler_characteristic: χ (None where not counted).
+        orientable: True / False, None where not determined.
+        orientable_from: ``"faces"`` or the theorem used.
+        genus: (2 − χ)/2 for closed orientable surfaces, else None.
+        full_turns: a lattice basis of the windings of its loops (each over all
+            n joints, in turns).
+        turning_joints: periodic joints some loop winds around.
+        complex: the complex it was computed from.
+        resolution: that complex's resolution.
+        pieces: connected pieces of the complex (1 when sound).
+        singular_cells: cells where the complex is not a manifold.
+        confidence: ``"checked"``, ``"unchecked"`` or ``"low"``.
+        check: the second computation's figures and whether they agree.
+        notes: what lowered the confidence.
+    """
+
+    component: int
+    points: int
+    dimension: int
+    closed: bool | None
+    boundary_curves: int | None
+    end_points: int | None
+    boundary: list[dict] | None
+    euler_characteristic: int | None
+    orientable: bool | None
+    orientable_from: str | None
+    genus: int | None
+    full_turns: list[list[int]]
+    turning_joints: list[str]
+    complex: str
+    resolution: dict
+    pieces: int
+    singular_cells: int
+    confidence: str = "unchecked"
+    check: dict | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        """JSON-ready fields."""
+        return asdict(self)
+
+    def short(self) -> str:
+        """One phrase: ``closed surface, genus 1`` / ``disk`` / ``annulus, turns joint1``."""
+        r, chi = self.dimension, self.euler_characteristic
+        if r == 2 and self.closed and self.orientable and self.genus is not None:
+            name = "sphere" if self.genus == 0 else f"closed, genus {self.genus}"
+        elif r == 2 and self.boundary_curves is not None and chi is not None:
+            b = self.boundary_curves
+            name = {(1, 1): "disk", (0, 2): "annulus"}.get((chi, b), f"χ {chi}, {b} boundary")
+            name = "torus" if (chi, b) == (0, 0) else name
+        elif r == 1 and self.closed is not None:
+            name = "loop" if self.closed else "arc"
+        else:
+            name = f"r={r}, χ {chi}"
+        turns = f", turns {'+'.join(self.turning_joints)}" if self.turning_joints else ""
+        low = " (low confidence)" if self.confidence == "low" else ""
+        return name + turns + low
+
+
+@dataclass
+class TopologyReport:
+    """The topology of every component of one result.
+
+    Attributes:
+        method: the result's method.
+        robot: its robot.
+        target: its task target.
+        components: one entry per component, in label order.
+        seconds: wall time [s] (the check included).
+        check_resolution: the second resolution used, or None.
+    """
+
+    method: str
+    robot: str
+    target: list[float]
+    components: list[ComponentTopology]
+    seconds: float
+    check_resolution: dict | None = None
+
+    def to_dict(self) -> dict:
+        """The topology JSON (DESIGN.md): ``components`` with their fields, and the source."""
+        return {
+            "method": self.method,
+            "robot": self.robot,
+            "target": self.target,
+            "components": [c.to_dict() for c in self.components],
+            "seconds": self.seconds,
+            "check_resolution": self.check_resolution,
+        }
+
+    def table(self) -> list[str]:
+        """Text lines: one row per component."""
+        lines = [f"{'comp':>4} {'points':>8} {'r':>2} {'χ':>3} {'bnd':>4} {'genus':>5}  "
+                 f"{'full turns':<22} {'confidence':<10} shape"]  # fmt: skip
+        for c in self.components:
+            bnd = c.boundary_curves if c.dimension == 2 else c.end_points
+            lines.append(
+                f"{c.component:>4} {c.points:>8} {c.dimension:>2} "
+                f"{_s(c.euler_characteristic):>3} {_s(bnd):>4} {_s(c.genus):>5}  "
+                f"{str(c.full_turns):<22} {c.confidence:<10} {c.short()}"
+            )
+        return lines
+
+
+def _s(v: object) -> str:
+    return "-" if v is None else str(v)
+
+
+def _describe(cx: CellComplex, k: int, result: ManifoldSet, robot, singular: bool) -> dict:
+    """The fields of component k from complex cx."""
+    inv = component_invariants(cx, k, collisions="collisions" in result.info)
+    turns, pieces, off = winding_lattice(inv.q, inv.edges, cx.periodic)
+    names = list(result.joint_names)
+    r = cx.dimension
+    notes = list(cx.notes)
+    if off > INTEGER_TOL:
+        notes.append(f"windings off an integer by {off:.2g}: edges too long to unwrap")
+    closed = None if (r >= 3 or inv.boundary is None) else len(inv.boundary) == 0
+    orientable, how = inv.orientable, ("faces" if inv.orientable is not None else None)
+    if orientable is None and r >= 1 and r <= 2 and not singular and cx.thickening:
+        orientable, how = True, THEOREM
+    if r == 1 and inv.boundary is not None:
+        orientable, how = True, "every curve is orientable"
+    chi = inv.euler_characteristic if cx.counts.get(k) else None
+    genus = None
+    if r == 2 and closed and orientable and chi is not None and chi % 2 == 0:
+        genus = (2 - chi) // 2
+    sound = (
+        pieces == 1
+        and off <= INTEGER_TOL
+        and not any("unexplained" in b["cut_by"] for b in inv.boundary or [])
+        and not (how == "faces" and orientable is False and not singular)
+        and not any("junction" in s for s in notes)
+    )
+    if pieces != 1:
+        notes.append(f"the component's complex has {pieces} pieces")
+    if inv.singular_cells:
+        notes.append(f"{inv.singular_cells} singular cells (not a manifold there)")
+    return {
+        "dimension": r,
+        "closed": closed,
+        "boundary_curves": (len(inv.boundary) if r == 2 and inv.boundary is not None else None),
+        "end_points": len(inv.boundary) if r == 1 and inv.boundary is not None else None,
+        "boundary": inv.boundary,
+        "euler_characteristic": chi,
+        "orientable": orientable if r <= 2 else None,
+        "orientable_from": how if r <= 2 else None,
+        "genus": genus,
+        "full_turns": turns,
+        "turning_joints": [names[j] for j in range(len(names)) if any(t[j] for t in turns)],
+        "complex": cx.kind,
+        "resolution": cx.resolution,
+        "pieces": pieces,
+        "singular_cells": inv.singular_cells,
+        "sound": sound,
+        "manifold": inv.singular_cells == 0,
+        "notes": notes,
+    }
+
+
+_COMPARED = ("euler_characteristic", "boundary_curves", "end_points", "full_turns", "orientable")
+
+
+def component_topology(
+    result: ManifoldSet, *, check: bool = True, robot=None, task=None
+) -> TopologyReport:
+    """The topology of every component of a result (see the module docstring).
+
+    Args:
+        result: a sweep, atlas, CA or hybrid result.
+        check: compute a second time at another resolution where the method
+            allows it cheaply (the sweep: N' = :func:`second_resolution` (N)).
+        robot: the robot (reloaded from the result when None).
+        task: the task (rebuilt when None).
+
+    Returns:
+        The report, components in label order.
+
+    Raises:
+        InvalidParameter: a result of a method without a complex, or without the
+            data its complex needs.
+    """
+    t0 = time.perf_counter()
+    robot = robot if robot is not None else result.load_robot()
+    task = task if task is not None else result.load_task(robot)
+    cx = result_complex(result, robot, task)
+    singular = list(result.info.get("component_singular", []))
+    other = None
+    check_res = None
+    if check and result.method == "sweep" and result.params.get("n"):
+        n2 = second_resolution(int(result.params["n"]))
+        other = sweep_complex(result, robot, task, n=n2)
+        check_res = dict(other.resolution)
+    comps: list[ComponentTopology] = []
+    sizes = dict(zip(result.labels, result.component_sizes, strict=True))
+    for k in result.labels:
+        sing = bool(singular[k]) if k < len(singular) else False
+        if k not in cx.counts and not np.any(cx.label == k):
+            comps.append(_empty(k, sizes[k], cx, sing))
+            continue
+        d = _describe(cx, k, result, robot, sing)
+        sound = d.pop("sound")
+        manifold = d.pop("manifold")
+        entry = ComponentTopology(component=int(k), points=int(sizes[k]), **d)
+        if other is not None:
+            k2 = _match(cx, k, other)
+            if k2 is None:
+                entry.check = {"resolution": check_res, "agrees": False, "why": "no match"}
+            else:
+                d2 = _describe(other, k2, result, robot, sing)
+                agrees = all(d2[f] == d[f] for f in _COMPARED)
+                d2.pop("manifold")
+                entry.check = {
+                    "resolution": check_res,
+                    "agrees": bool(agrees),
+                    **{f: d2[f] for f in _COMPARED},
+                }
+                sound = sound and agrees and d2["sound"]
+            entry.confidence = "checked" if sound else "low"
+        else:
+            entry.confidence = "unchecked" if sound and manifold else "low"
+        comps.append(entry)
+    return TopologyReport(
+        method=result.method,
+        robot=result.robot,
+        target=[float(v) for v in result.target],
+        components=comps,
+        seconds=time.perf_counter() - t0,
+        check_resolution=check_res,
+    )
+
+
+def _empty(k: int, points: int, cx: CellComplex, singular: bool) -> ComponentTopology:
+    """A component with no cells (a singular component the atlas gave no chart)."""
+    why = "no cells: a singular component" if singular else "no cells for this component"
+    return ComponentTopology(
+        component=int(k), points=int(points), dimension=cx.dimension, closed=None,
+        boundary_curves=None, end_points=None, boundary=None, euler_characteristic=None,
+        orientable=None, orientable_from=None, genus=None, full_turns=[], turning_joints=[],
+        complex=cx.kind, resolution=cx.resolution, pieces=0, singular_cells=0,
+        confidence="low", notes=[why],
+    )  # fmt: skip
+
+
+def _match(cx: CellComplex, k: int, other: CellComplex) -> int | None:
+    """The label of ``other`` whose vertices lie nearest component ``k``'s (majority vote)."""
+    mine = np.flatnonzero(cx.label == k)
+    keep = other.label >= 0
+    if mine.size == 0 or not keep.any():
+        return None
+    pick = mine[:: max(1, math.ceil(mine.size / 200))]
+    tree = WrappedKDTree(other.q[keep], other.periodic)
+    _, idx = tree.query(cx.q[pick])
+    votes = other.label[keep][np.asarray(idx).reshape(-1)]
+    return int(np.bincount(votes).argmax())
