@@ -77,13 +77,18 @@ def sweep_complex(result: ManifoldSet, robot, task, n: int | None = None) -> Cel
         upper=robot.upper,
         fold_ok=grid.fold_ok,
         fold_pairs=bound.folds,
+        junctions=[
+            (grid.index_of(par), [(g[i], g[i + 1]) for g in gs for i in range(len(g) - 1)])
+            for par, gs in bound.junctions(target)
+        ],
+        junction_radius=bound.junction_radius,
         resolution={"n": n_use, "grid": [int(a.size) for a in grid.axes]},
     )
     junctions = list(bound.junctions(target))
     if junctions:
         cx.notes.append(
-            f"{len(junctions)} junction(s) where the swept joints stop parametrising the "
-            "manifold (dh5: a' = 0): no cells there; components through them are low confidence"
+            f"{len(junctions)} junction(s) (dh5: a' = 0, a circle of q3 over one cell; ssik: "
+            "folds found while solving): branches glued only where their points coincide"
         )
     return cx
 

@@ -43,7 +43,11 @@ from numpy.typing import ArrayLike, NDArray
 from ..exceptions import InvalidParameter
 from ..labeling import graph_components
 
-__all__ = ["CellComplex", "first_rows", "grid_complex", "near_violation"]
+__all__ = ["JUNCTION_STEPS", "CellComplex", "first_rows", "grid_complex", "near_violation"]
+
+#: Two branches meeting at a junction are glued where their points are this many
+#: grid steps apart or closer (the median neighbour distance along the first axis).
+JUNCTION_STEPS = 3.0
 
 
 @dataclass
@@ -138,6 +142,8 @@ def grid_complex(
     upper: ArrayLike,
     fold_ok: ArrayLike | None = None,
     fold_pairs: Sequence[Sequence[tuple[int, int]]] = (),
+    junctions: Sequence[tuple[ArrayLike, Sequence[tuple[int, int]]]] = (),
+    junction_radius: float = 3.0,
     resolution: dict | None = None,
 ) -> CellComplex:
     """The cubical complex of a sweep grid (see the module docstring).
@@ -153,6 +159,14 @@ def grid_complex(
         upper: joint upper limits (n,).
         fold_ok: (*S, K) True where fold margin k ≥ 0 (None: no folds).
         fold_pairs: per fold k, the branch pairs that meet on it.
+        junctions: the plugin's junctions (folds it finds while solving, the ssik
+            arms): ``(location, pairs)``, the location in fractional grid indices
+            (r,), the branch pairs that meet there. A pair is glued at the cells
+            next to the edge of both branches' validity where their points
+            coincide within :data:`JUNCTION_STEPS` grid steps (joint-space
+            distance), along the line of such cells that reaches within
+            ``junction_radius`` cells of the location.
+        junction_radius: that radius [grid cells].
         resolution: recorded as given (``{"n": 300}``).
 
     Returns:
@@ -191,6 +205,8 @@ def grid_complex(
                 a, b = vid[..., b0][near], vid[..., b1][near]
                 ok = (a >= 0) & (b >= 0)
                 pairs.append(np.stack([a[ok], b[ok]], axis=1))
+    if junctions:
+        pairs += _junction_glue(q, vid, closed, junctions, periodic, junction_radius)
     glue = np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=np.int64)
     cls = graph_components(glue, p)  # class of each point, classes numbered by first point
     n_cls = int(cls.max()) + 1 if p else 0
@@ -255,6 +271,52 @@ def grid_complex(
         resolution=dict(resolution or {}),
         notes=notes,
     )
+
+
+def _junction_glue(
+    q: NDArray[np.float64],
+    vid: NDArray[np.int64],
+    closed: Sequence[bool],
+    junctions: Sequence[tuple[ArrayLike, Sequence[tuple[int, int]]]],
+    periodic: ArrayLike,
+    radius: float,
+) -> list[NDArray[np.int64]]:
+    """Point pairs of two branches that meet at a junction (see :func:`grid_complex`)."""
+    from scipy import ndimage
+
+    per = np.asarray(periodic, dtype=bool)
+    shape = vid.shape[:-1]
+    a, b = vid[:-1].reshape(-1), vid[1:].reshape(-1)
+    ok = (a >= 0) & (b >= 0)
+    steps = np.linalg.norm(_wrapped(q[a[ok]] - q[b[ok]], per), axis=1) if ok.any() else [1.0]
+    tol = JUNCTION_STEPS * float(np.median(steps))
+    index = np.indices(shape).reshape(len(shape), -1).T.reshape(*shape, len(shape))
+    structure = ndimage.generate_binary_structure(len(shape), len(shape))
+    out = []
+    for location, pairs in junctions:
+        loc = np.asarray(location, dtype=float)
+        seed = np.sum((index - loc) ** 2, axis=-1) <= radius * radius
+        for b0, b1 in pairs:
+            both = (vid[..., b0] >= 0) & (vid[..., b1] >= 0)
+            if not both.any():
+                continue
+            edge = near_violation(both, closed)
+            p0, p1 = vid[..., b0], vid[..., b1]
+            close = np.zeros(shape, dtype=bool)
+            d = _wrapped(q[p0[edge]] - q[p1[edge]], per)
+            close[edge] = np.linalg.norm(d, axis=1) <= tol
+            # the meeting line: coinciding edge cells connected to the junction
+            lab, _ = ndimage.label(close, structure=structure)
+            keep = np.isin(lab, np.unique(lab[seed & close]))
+            keep &= lab > 0
+            out.append(np.stack([p0[keep], p1[keep]], axis=1))
+    return out
+
+
+def _wrapped(d: NDArray[np.float64], periodic: NDArray[np.bool_]) -> NDArray[np.float64]:
+    d = d.copy()
+    d[:, periodic] = (d[:, periodic] + np.pi) % (2 * np.pi) - np.pi
+    return d
 
 
 def _cycle_order(d: int) -> list[tuple[int, ...]]:

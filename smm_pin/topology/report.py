@@ -188,6 +188,11 @@ def _describe(cx: CellComplex, k: int, result: ManifoldSet, robot, singular: boo
     if off > INTEGER_TOL:
         notes.append(f"windings off an integer by {off:.2g}: edges too long to unwrap")
     closed = None if (r >= 3 or inv.boundary is None) else len(inv.boundary) == 0
+    for b in inv.boundary or []:  # joint numbers → names
+        b["cut_by"] = [
+            f"joint limit {names[int(c.split()[-1])]}" if c.startswith("joint limit") else c
+            for c in b["cut_by"]
+        ]
     orientable, how = inv.orientable, ("faces" if inv.orientable is not None else None)
     if orientable is None and r >= 1 and r <= 2 and not singular and cx.thickening:
         orientable, how = True, THEOREM
@@ -202,7 +207,6 @@ def _describe(cx: CellComplex, k: int, result: ManifoldSet, robot, singular: boo
         and off <= INTEGER_TOL
         and not any("unexplained" in b["cut_by"] for b in inv.boundary or [])
         and not (how == "faces" and orientable is False and not singular)
-        and not any("junction" in s for s in notes)
     )
     if pieces != 1:
         notes.append(f"the component's complex has {pieces} pieces")

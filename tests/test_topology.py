@@ -1,0 +1,269 @@
+"""Topology of components (smm_pin.topology), against references built here.
+
+Synthetic surfaces in the joint torus with known χ and genus go through the
+same complex builders as results (the sweep grid builder, the CA's occupied
+cubes); robot cases are checked against analysis (the Panda axis task: curve ×
+joint 7's range, the curve's own H_1 by persistent homology) and against a
+second, independent computation (the CA's thickening, gudhi persistence).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from reference import random_reachable
+
+import smm_pin
+from smm_pin.angles import wrapped_delta
+from smm_pin.cli.main import main
+from smm_pin.topology import component_topology, cube_complex, grid_complex, winding_lattice
+from smm_pin.topology.invariants import component_invariants
+from smm_pin.topology.turns import hermite_basis
+
+gudhi = pytest.importorskip("gudhi")
+PI = math.pi
+
+
+# ------------------------------------------------------------------ references built here
+def grid_surface(axes, closed, branches, *, periodic, lower, upper, margin=None, pairs=()):
+    """Points of ``branches`` (callables of the grid coordinates → (…, n)) on a grid."""
+    mesh = np.meshgrid(*axes, indexing="ij")
+    qs = np.stack([np.asarray(b(*mesh), dtype=float) for b in branches], axis=-2)  # (*S, B, n)
+    ok = np.isfinite(qs).all(axis=-1)
+    fold_ok = None if margin is None else (margin(*mesh) >= 0)[..., None]
+    if margin is not None:
+        ok &= fold_ok
+    cx = grid_complex(
+        qs[ok],
+        ok,
+        np.zeros(int(ok.sum()), dtype=np.int64),
+        closed,
+        periodic=periodic,
+        lower=lower,
+        upper=upper,
+        fold_ok=fold_ok,
+        fold_pairs=[pairs] if margin is not None else (),
+    )
+    return cx
+
+
+def shape_of(cx, k=0):
+    inv = component_invariants(cx, k)
+    turns, pieces, _ = winding_lattice(inv.q, inv.edges, cx.periodic)
+    return inv, turns
+
+
+def test_grid_torus_is_closed_genus_one_turning_both_joints():
+    t = np.linspace(-PI, PI, 41)
+    cx = grid_surface(
+        [t, t], [True, True], [lambda a, b: np.stack([a, b, 0 * a], -1)],
+        periodic=[True] * 3, lower=[-PI] * 3, upper=[PI] * 3,
+    )  # fmt: skip
+    inv, turns = shape_of(cx)
+    assert inv.euler_characteristic == 0 and inv.boundary == [] and inv.orientable
+    assert turns == [[1, 0, 0], [0, 1, 0]] and inv.pieces == 1
+
+
+def test_grid_sphere_from_two_sheets_glued_at_the_fold():
+    """z = ±√(1 − x² − y²) over the disk: two branches meeting on the fold x² + y² = 1."""
+    x = np.linspace(-1.3, 1.3, 53)
+
+    def sheet(sign):
+        return lambda a, b: np.stack([a, b, sign * np.sqrt(np.clip(1 - a * a - b * b, 0, None))], -1)
+
+    cx = grid_surface(
+        [x, x], [False, False], [sheet(1), sheet(-1)], periodic=[False] * 3,
+        lower=[-2] * 3, upper=[2] * 3, margin=lambda a, b: 1 - a * a - b * b, pairs=((0, 1),),
+    )  # fmt: skip
+    inv, turns = shape_of(cx)
+    assert inv.euler_characteristic == 2 and inv.boundary == [] and inv.orientable is True
+    assert turns == [] and inv.singular_cells == 0
+
+
+def test_grid_disk_and_annulus_cut_by_joint_limits():
+    s = np.linspace(-1.0, 1.0, 21)
+    disk = grid_surface(
+        [s, s], [False, False], [lambda a, b: np.stack([a, b, 0 * a], -1)],
+        periodic=[False, False, True], lower=[-1, -1, -PI], upper=[1, 1, PI],
+    )  # fmt: skip
+    inv, turns = shape_of(disk)
+    assert inv.euler_characteristic == 1 and len(inv.boundary) == 1 and turns == []
+    assert set(inv.boundary[0]["cut_by"]) == {"joint limit 0", "joint limit 1"}
+    t = np.linspace(-PI, PI, 41)
+    ann = grid_surface(
+        [t, s], [True, False], [lambda a, b: np.stack([a, b, 0.3 * np.sin(a)], -1)],
+        periodic=[True, False, True], lower=[-PI, -1, -PI], upper=[PI, 1, PI],
+    )  # fmt: skip
+    inv, turns = shape_of(ann)
+    assert inv.euler_characteristic == 0 and len(inv.boundary) == 2 and turns == [[1, 0, 0]]
+    assert all(b["cut_by"] == ["joint limit 1"] for b in inv.boundary)
+
+
+def occupied(f, k=64):
+    """Cells of a periodic k³ grid over [−π, π)³ where f changes sign at the corners."""
+    g = np.linspace(-PI, PI, k + 1)
+    v = f(*np.meshgrid(g, g, g, indexing="ij"))
+    corners = [v[i : k + i, j : k + j, m : k + m] for i in (0, 1) for j in (0, 1) for m in (0, 1)]
+    lo, hi = np.minimum.reduce(corners), np.maximum.reduce(corners)
+    cells = np.argwhere((lo <= 0) & (hi >= 0))
+    h = 2 * PI / k
+    cx = cube_complex(
+        cells, np.zeros(len(cells), dtype=np.int64), [k] * 3, q=-PI + (cells + 0.5) * h,
+        periodic=[True] * 3, lower=[-PI] * 3, upper=[PI] * 3, dimension=2,
+    )  # fmt: skip
+    return cx
+
+
+@pytest.mark.parametrize(
+    ("name", "f", "chi", "turns"),
+    [
+        ("sphere", lambda x, y, z: x * x + y * y + z * z - 2.0, 2, []),
+        ("genus 2", lambda x, y, z: ((x * x / 4 + y * y / 4) ** 2 - (x * x - y * y) / 4) ** 2
+         + z * z / 4 - 0.02, -2, []),  # a thickened figure eight
+        ("tube around joint 0", lambda x, y, z: y * y + z * z - 1.0, 0, [[1, 0, 0]]),
+    ],
+)  # fmt: skip
+def test_cubes_of_known_surfaces(name, f, chi, turns):
+    cx = occupied(f)
+    inv, got = shape_of(cx)
+    assert inv.euler_characteristic == chi, name
+    assert got == turns and inv.pieces == 1 and inv.boundary == []
+
+
+def test_turns_of_a_torus_knot_curve_and_hermite_basis():
+    t = np.linspace(0, 2 * PI, 200, endpoint=False)
+    q = np.stack([np.mod(2 * t + PI, 2 * PI) - PI, np.mod(3 * t + PI, 2 * PI) - PI, 0 * t], 1)
+    e = np.stack([np.arange(200), (np.arange(200) + 1) % 200], 1)
+    assert winding_lattice(q, e, [True] * 3)[0] == [[2, 3, 0]]
+    assert hermite_basis([[2, 4], [4, 2]]) == [[2, 4], [0, 6]]  # det 12, one lattice
+
+
+# ------------------------------------------------------------------ robots
+def persistent_loops(points, periodic, landmarks=600, life=3.0):
+    """H_1 classes of a point set living > ``life`` covering radii (gudhi Rips, Z/2)."""
+    idx = [0]
+    d = np.linalg.norm(wrapped_delta(points, points[0], periodic), axis=1)
+    for _ in range(min(landmarks, len(points)) - 1):
+        i = int(np.argmax(d))
+        idx.append(i)
+        d = np.minimum(d, np.linalg.norm(wrapped_delta(points, points[i], periodic), axis=1))
+    cov = float(d.max())
+    lm = points[idx]
+    dist = np.linalg.norm(wrapped_delta(lm[:, None, :], lm[None, :, :], periodic), axis=2)
+    st = gudhi.RipsComplex(distance_matrix=dist, max_edge_length=6 * cov).create_simplex_tree(1)
+    st.collapse_edges()
+    st.expansion(2)
+    st.compute_persistence(homology_coeff_field=2)
+    bars = st.persistence_intervals_in_dimension(1)
+    return int(np.sum(np.minimum(bars[:, 1], 6 * cov) - bars[:, 0] > life * cov))
+
+
+@pytest.fixture(scope="module")
+def paper(paper_task):
+    from smm_pin.sweep import sweep
+
+    result = sweep(paper_task, n=300)
+    return result, component_topology(result, robot=paper_task.robot, task=paper_task)
+
+
+def test_paper_case_agrees_across_resolutions_ca_and_persistence(paper, paper_task):
+    """dh5 at [0.2, 0, 0.3]: a closed genus-5 surface and a torus, checked three ways."""
+    from smm_pin.ca import cellular_automata
+
+    result, rep = paper
+    assert [c.confidence for c in rep.components] == ["checked", "checked"]
+    assert rep.check_resolution["n"] == 150
+    robot = paper_task.robot
+    ca = cellular_automata(paper_task, cell=0.15)
+    ca_rep = component_topology(ca, robot=robot, task=paper_task)
+    assert ca.n_components == result.n_components == 2
+    for c in rep.components:
+        assert c.closed and c.orientable and c.genus == (2 - c.euler_characteristic) // 2
+        # the CA's union of 5-cubes, a different complex, nearest component
+        pts = result.component_points(c.component)[:: 97]
+        from smm_pin.neighbors import WrappedKDTree
+
+        _, i = WrappedKDTree(ca.q, robot.periodic).query(pts)
+        other = ca_rep.components[int(np.bincount(ca.component[i]).argmax())]
+        assert other.euler_characteristic == c.euler_characteristic
+        assert other.full_turns == c.full_turns and other.closed
+        # persistent homology of the points: b1 = 2 − χ for a closed orientable surface
+        loops = persistent_loops(result.component_points(c.component)[::5], robot.periodic)
+        assert loops == 2 - c.euler_characteristic
+    assert [c.genus for c in rep.components] == [5, 1]
+    assert rep.components[1].turning_joints == ["joint1"]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_dh5_random_targets_agree_across_two_resolutions(dh5, seed):
+    """Targets from FK of seeded configurations: every component checked at N and N/2,
+    or reported low confidence with the reason."""
+    from smm_pin.sweep import sweep
+
+    task = smm_pin.PositionTask(dh5, dh5.frame_placement(random_reachable(dh5, seed)).translation)
+    result = sweep(task, n=240)
+    rep = component_topology(result, robot=dh5, task=task)
+    assert len(rep.components) == result.n_components > 0
+    for c in rep.components:
+        assert c.check is not None and c.check["resolution"]["n"] == 120
+        if c.confidence == "checked":
+            assert c.check["agrees"] and c.pieces == 1 and c.closed  # dh5: no limits
+            assert c.genus == (2 - c.euler_characteristic) // 2
+        else:
+            assert c.confidence == "low" and c.notes
+
+
+def panda_axis(panda, seed):
+    tool = panda.frame_placement(random_reachable(panda, seed))
+    return smm_pin.AxisTask(panda, [*tool.translation, *tool.rotation[:, 2]], tool_axis="z")
+
+
+@pytest.mark.parametrize("seed", [4, 14])
+def test_panda_axis_components_are_disks_and_annuli(panda, seed):
+    """Each component is (curve of joints 1–6) × joint 7's range: an arc gives a disk
+    (χ 1, one boundary curve), a loop an annulus (χ 0, two), both cut by joint 7's limits.
+
+    Loop or arc, by analysis of the curve itself: the task map is regular, so the curve
+    is a compact 1-manifold whose ends lie on joint limits; it is a loop exactly when
+    it reaches no limit of joints 1–6 (the sweep puts an arc's ends on the limit, to 1e-6)."""
+    pytest.importorskip("ssik")
+    from smm_pin.sweep import sweep
+
+    task = panda_axis(panda, seed)
+    result = sweep(task, n=40)
+    rep = component_topology(result, robot=panda, task=task)
+    kinds = set()
+    for c in rep.components:
+        pts = result.component_points(c.component)
+        q7 = np.unique(pts[:, 6])
+        assert q7.size == 40  # the product: every column of joint 7 holds the curve
+        curve = pts[pts[:, 6] == q7[20], :6]
+        to_limit = np.minimum(curve - panda.lower[:6], panda.upper[:6] - curve).min()
+        loop = to_limit > 1e-3  # arcs end within 1e-6 rad of a limit here, loops stay > 0.1
+        assert c.confidence == "checked", c.notes
+        assert c.euler_characteristic == (0 if loop else 1)
+        assert c.boundary_curves == (2 if loop else 1)
+        assert all("joint limit panda_joint7" in b["cut_by"] for b in c.boundary)
+        if loop:  # the two ends of joint 7's range, nothing else
+            assert all(b["cut_by"] == ["joint limit panda_joint7"] for b in c.boundary)
+        assert c.full_turns == []  # every Panda joint is bounded
+        kinds.add("annulus" if loop else "disk")
+    assert "disk" in kinds and (seed != 14 or "annulus" in kinds)
+
+
+def test_cli_topology_json_and_bad_input(paper, tmp_path, capsys):
+    result, _ = paper
+    f = tmp_path / "s.npz"
+    result.save(f)
+    assert main(["topology", str(f), "--json", "--no-check"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    comps = out["components"]
+    assert [c["euler_characteristic"] for c in comps] == [-8, 0]
+    for key in ("dimension", "closed", "boundary_curves", "orientable", "genus", "full_turns"):
+        assert key in comps[0]
+    assert main(["topology", str(tmp_path / "missing.npz")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "missing.npz" in err
