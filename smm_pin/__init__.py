@@ -19,6 +19,7 @@ _LAZY: dict[str, str] = {
     "BatchKinematics": "batch_kinematics",
     "BatchTask": "batch_kinematics",
     "CollisionModel": "collision",
+    "ComponentTopology": "topology",
     "DHRow": "dh",
     "Dh5Plugin": "sweep",
     "FrameNotFound": "exceptions",
@@ -44,12 +45,14 @@ _LAZY: dict[str, str] = {
     "SsikPlugin": "sweep",
     "SweepPlugin": "sweep",
     "Task": "tasks",
+    "TopologyReport": "topology",
     "UnknownRobot": "exceptions",
     "UnsupportedJoint": "exceptions",
     "all_components": "atlas",
     "build_atlas": "atlas",
     "cellular_automata": "ca",
     "compare_paths": "path_compare",
+    "component_topology": "topology",
     "dh_to_urdf": "dh",
     "dh_transform": "dh",
     "find_plugin": "sweep",
@@ -74,6 +77,7 @@ __all__ = [
     "BatchKinematics",
     "BatchTask",
     "CollisionModel",
+    "ComponentTopology",
     "DHRow",
     "Dh5Plugin",
     "FrameNotFound",
@@ -99,6 +103,7 @@ __all__ = [
     "SsikPlugin",
     "SweepPlugin",
     "Task",
+    "TopologyReport",
     "UnknownRobot",
     "UnsupportedJoint",
     "__version__",
@@ -106,6 +111,7 @@ __all__ = [
     "build_atlas",
     "cellular_automata",
     "compare_paths",
+    "component_topology",
     "dh_to_urdf",
     "dh_transform",
     "find_plugin",
@@ -167,6 +173,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .newton import Projection, project
     from .path import self_motion_path
     from .path_compare import PathComparison, compare_paths
+    from .topology import ComponentTopology, TopologyReport, component_topology
     from .robot import Robot, known_robots, load_robot
     from .sweep import Dh5Plugin, SsikPlugin, SweepPlugin, find_plugin, plugins, register_plugin
     from .tasks import AxisTask, PoseTask, PositionTask, Task, make_task, task_from_dict

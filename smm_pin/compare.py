@@ -39,6 +39,7 @@ __all__ = [
     "compare_results",
     "default_methods",
     "is_paper_case",
+    "result_topology",
 ]
 
 #: The paper's Table 2 (i7-9700F, Python): method → (runtime [s], points).
@@ -112,6 +113,9 @@ class Comparison:
         seconds: per method, the wall time of each run [s].
         paper: the paper's figures by method name (:data:`PAPER_TABLE2` for the
             paper's own case, else empty).
+        topology: per method, each component's shape in a phrase
+            (:meth:`smm_pin.topology.ComponentTopology.short`, ``"closed, genus 5, turns
+            joint1+…"``), from :func:`result_topology`.
     """
 
     results: dict[str, ManifoldSet]
@@ -120,6 +124,7 @@ class Comparison:
     disagreements: list[str]
     seconds: dict[str, list[float]] = field(default_factory=dict)
     paper: dict[str, tuple[float, float | None]] = field(default_factory=dict)
+    topology: dict[str, list[str]] = field(default_factory=dict)
 
     @property
     def agree(self) -> bool:
@@ -150,6 +155,7 @@ class Comparison:
                 "min_clearance": r.info.get("min_clearance"),
                 "coverage_of_ref": None,
                 "coverage_by_ref": None,
+                "topology": self.topology.get(name),
                 **{k: r.info.get(k) for k in COMPLETENESS_FIELDS},
             }
             if name != self.reference:
@@ -175,16 +181,17 @@ class Comparison:
         head = (
             "| method | median s (runs) | paper s | points | paper points | components "
             f"| covers {self.reference} [rad] | covered by {self.reference} [rad] "
-            "| max residual | complete (unseen mass ≤ bound; hits per component) |"
+            "| max residual | complete (unseen mass ≤ bound; hits per component) | topology |"
         )
-        lines = [head, "|" + "---|" * 10]
+        lines = [head, "|" + "---|" * 11]
         for row in self.rows():
             lines.append(
                 f"| {row['method']} | {row['median_s']:.4g} ({row['runs']}) "
                 f"| {_num(row['paper_s'])} | {row['points']:,} | {_num(row['paper_points'])} "
                 f"| {row['components']} {row['component_sizes']} "
                 f"| {_num(row['coverage_of_ref'])} | {_num(row['coverage_by_ref'])} "
-                f"| {row['max_residual']:.1e} | {_completeness(row)} |"
+                f"| {row['max_residual']:.1e} | {_completeness(row)} "
+                f"| {'; '.join(row['topology']) if row['topology'] else '–'} |"
             )
         return "\n".join(lines)
 
@@ -201,6 +208,22 @@ def _completeness(row: dict) -> str:
     if any(singular):
         text += f"; singular {[k for k, v in enumerate(singular) if v]}"
     return text
+
+
+def result_topology(result: ManifoldSet) -> list[str]:
+    """Each component's shape in a phrase, without the second-resolution check.
+
+    A result whose method has no complex, or whose complex cannot be built, gives
+    one entry saying why (the comparison never fails on it).
+    """
+    from .exceptions import SmmError
+    from .topology import component_topology
+
+    try:
+        report = component_topology(result, check=False)
+    except SmmError as err:
+        return [f"not computed: {err}"]
+    return [f"{c.component}: {c.short()}" for c in report.components]
 
 
 def _num(v: float | None) -> str:
@@ -289,6 +312,7 @@ def compare_methods(
             times.append(time.perf_counter() - t0)
         seconds[name] = times
     comparison = compare_results(results, task.robot.periodic, seconds=seconds)
+    comparison.topology = {name: result_topology(r) for name, r in results.items()}
     comparison.disagreements += colliding_points(results, task.robot)
     if is_paper_case(task):
         comparison.paper = dict(PAPER_TABLE2)

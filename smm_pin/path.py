@@ -32,7 +32,16 @@ Two kinds of path:
 - **loop**: a closed motion through ``start`` (or the component's first point):
   out to the farthest node along one route and back along another one that
   keeps away from the first; when no second route exists (an open arc) the
-  loop goes out and back along the same route.
+  loop goes out and back along the same route;
+- **full turn** (``turn``): a closed motion through ``start`` (or the
+  component's first point) along which a periodic joint makes a full turn: on a
+  shortest-path tree from the start, every graph edge off the tree closes a loop
+  whose winding around joint j is its edges' wrapped steps summed over 2π; the
+  shortest loop with a nonzero winding around the joint is densified (failing
+  edges removed, as for routes), and the frames' own winding is checked. When no
+  loop of the component's graph winds around the joint (the component has no
+  such full turn, see :func:`smm_pin.topology.component_topology`),
+  :class:`~smm_pin.exceptions.PathNotFound` says so.
 """
 
 from __future__ import annotations
@@ -429,6 +438,7 @@ def self_motion_path(
     tol: float = 1e-12,
     task: Task | None = None,
     seed: int = 0,
+    turn: int | str | None = None,
 ) -> ManifoldSet:
     """A continuous self-motion on one component of a manifold set.
 
@@ -450,17 +460,22 @@ def self_motion_path(
         tol: Newton projection tolerance ‖f‖ [m / rad].
         task: the task (rebuilt from ``result`` when None).
         seed: seed of the subsampling.
+        turn: a closed loop along which this periodic joint (index or name) turns
+            a full circle; ``"any"``: the first periodic joint that some loop of the
+            component winds around. Not with ``goal``.
 
     Returns:
         A :class:`ManifoldSet` with ``method="path"``: ``q`` the frames (F, n) in
         order, ``component`` the source component label, ``params`` the inputs,
         ``info`` the figures (frames, length [rad], largest step, graph kind,
-        repairs), ``arrays["arc_length"]`` the cumulative length per frame [rad].
+        repairs; with ``turn``: ``info["turn"]``, the joint and the loop's winding
+        vector in turns), ``arrays["arc_length"]`` the cumulative length per frame [rad].
 
     Raises:
         InvalidParameter: bad parameters, an unknown component, or start/goal
             configurations that are off the manifold or on another component.
-        PathNotFound: no densifiable route on the component.
+        PathNotFound: no densifiable route on the component; with ``turn``, no
+            loop of the component winds around the joint.
     """
     t0 = time.perf_counter()
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
@@ -473,6 +488,9 @@ def self_motion_path(
         raise InvalidParameter("result", result.method, "a result with at least one component")
     task = task if task is not None else result.load_task()
     robot = task.robot
+    turn_joints = _turn_joints(robot, turn)
+    if turn is not None and goal is not None:
+        raise InvalidParameter("turn", turn, "a loop: not given together with a goal")
     q_start = _as_config(start, robot.nq, "start")
     q_goal = _as_config(goal, robot.nq, "goal")
     if q_goal is not None and q_start is None:
@@ -541,6 +559,7 @@ def self_motion_path(
 
     kind = "between" if q_goal is not None else "loop"
     loop_kind = None
+    turned = None
     if kind == "between":
         s, head = attach(q_start, reverse=False)
         g, tail = attach(q_goal, reverse=True)
@@ -567,8 +586,12 @@ def self_motion_path(
             graph.add_edges(PathGraph(points, robot.periodic, neighbors=neighbors))
             dist, _ = graph.distances(s, builder.bad_nodes)
             reach = np.isfinite(dist)
-        out, back, loop_kind = _loop(builder, graph, s, np.where(reach, dist, -1.0))
-        frames = np.vstack([out, back[1:]])
+        if turn_joints is None:
+            out, back, loop_kind = _loop(builder, graph, s, np.where(reach, dist, -1.0))
+            frames = np.vstack([out, back[1:]])
+        else:
+            frames, turned = _turning(builder, graph, s, turn_joints, component)
+            loop_kind = f"full turn of {robot.joint_names[turned[0]]}"
         if head is not None:  # start → s, the loop, s → start
             frames = np.vstack([q_start[None, :], head[:-1], frames, head[-2::-1], q_start[None]])
     frames = robot.wrap(frames)
@@ -606,6 +629,11 @@ def self_motion_path(
             "graph_edges": graph.n_edges,
             "subsampled": bool(subsampled),
             "repairs": int(builder.repairs),
+            **(
+                {}
+                if turned is None
+                else {"turn": {"joint": robot.joint_names[turned[0]], "winding": turned[1]}}
+            ),
         },
         arrays={"arc_length": arc},
     )
@@ -614,6 +642,93 @@ def self_motion_path(
         if np.any(path.arrays["clearance"] <= builder.guard.model.clearance):
             raise PathNotFound("a densified frame is in collision")  # pragma: no cover
     return path
+
+
+def _turn_joints(robot, turn: int | str | None) -> list[int] | None:
+    """The periodic joints a ``turn`` request may use (None: no turn requested)."""
+    if turn is None:
+        return None
+    periodic = [int(j) for j in np.flatnonzero(robot.periodic)]
+    names = list(robot.joint_names)
+    valid = f"'any' or a periodic joint: {', '.join(names[j] for j in periodic) or 'none'}"
+    if turn == "any":
+        if not periodic:
+            raise InvalidParameter("turn", turn, f"{valid} (this robot has no periodic joint)")
+        return periodic
+    if isinstance(turn, str) and turn in names:
+        j = names.index(turn)
+    elif isinstance(turn, int | np.integer) and not isinstance(turn, bool) and 0 <= turn < len(names):
+        j = int(turn)
+    else:
+        raise InvalidParameter("turn", turn, valid)
+    if j not in periodic:
+        raise InvalidParameter("turn", names[j], valid)
+    return [j]
+
+
+def _turning(
+    builder: _Builder, graph: PathGraph, s: int, joints: list[int], component: int
+) -> tuple[NDArray, tuple[int, list[int]]]:
+    """Frames of the shortest graph loop through ``s`` that turns one of ``joints``."""
+    names = builder.task.robot.joint_names
+    periodic = graph.periodic
+    while True:
+        dist, pred = graph.distances(s, builder.bad_nodes)
+        reach = np.isfinite(dist)
+        parent = np.where(pred >= 0, pred, np.arange(len(pred))).astype(np.int64)
+        step = wrapped_delta(graph.points, graph.points[parent], periodic)
+        up = parent.copy()
+        while np.any(up != up[up]):  # unwrapped coordinates along the tree (pointer doubling)
+            step = step + step[up]
+            up = up[up]
+        unwrapped = graph.points[up] + step
+        m = graph.matrix.tocoo()
+        a, b = m.row.astype(np.int64), m.col.astype(np.int64)
+        off = (a < b) & reach[a] & reach[b] & (parent[a] != b) & (parent[b] != a)
+        a, b, length = a[off], b[off], m.data[off]
+        d = wrapped_delta(graph.points[b], graph.points[a], periodic)
+        w = np.rint((unwrapped[a] + d - unwrapped[b]) / (2 * math.pi)).astype(np.int64)
+        for j in joints:
+            cand = np.flatnonzero(w[:, j] != 0)
+            if cand.size:
+                break
+        else:
+            turnable = ", ".join(names[j] for j in joints)
+            raise PathNotFound(
+                f"component {component} has no full turn of {turnable}: no loop of its graph "
+                "winds around it (every closed self-motion on it returns without a turn)"
+            )
+        best = cand[np.argmin(dist[a[cand]] + length[cand] + dist[b[cand]])]
+        ea, eb = int(a[best]), int(b[best])
+        to_a, to_b = [ea], [eb]
+        while to_a[-1] != s:
+            to_a.append(int(pred[to_a[-1]]))
+        while to_b[-1] != s:
+            to_b.append(int(pred[to_b[-1]]))
+        nodes = to_a[::-1] + to_b
+        frames = [builder.node(s)[None, :]] if builder.node(s) is not None else None
+        failed = None
+        for u, v in itertools.pairwise(nodes):
+            seg = builder.segment(u, v) if frames is not None else None
+            if seg is None:
+                failed = (u, v)
+                break
+            frames.append(seg)
+        if failed is None:
+            out = np.vstack(frames)
+            total = np.sum(wrapped_delta(out[1:], out[:-1], periodic), axis=0) / (2 * math.pi)
+            winding = [int(v) for v in np.rint(total)]
+            if np.abs(total - np.rint(total)).max() < 1e-6 and winding[j] != 0:
+                return out, (j, winding)
+            failed = (ea, eb)  # the densified loop did not keep the turn: drop its closing edge
+        builder.repairs += 1
+        if builder.repairs > builder.max_repairs:
+            raise PathNotFound(
+                f"{builder.max_repairs} graph edges failed while closing a full turn of "
+                f"{names[j]} on component {component}{builder.collision_note()}"
+            )
+        if not (builder.bad_nodes[failed[0]] or builder.bad_nodes[failed[1]]):
+            graph.remove_edge(*failed)
 
 
 def _loop(

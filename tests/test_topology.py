@@ -267,3 +267,29 @@ def test_cli_topology_json_and_bad_input(paper, tmp_path, capsys):
     assert main(["topology", str(tmp_path / "missing.npz")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "missing.npz" in err
+
+
+def test_path_loop_performs_the_full_turn_the_topology_reports(paper, paper_task):
+    """`smm path --loop`: a closed self-motion on the torus component turning joint 1
+    (the frames' own winding, summed here), and 'none exists' for a joint it cannot turn."""
+    from smm_pin.path import self_motion_path
+    from smm_pin.topology import complex_edges
+
+    result, rep = paper
+    torus = rep.components[1]
+    assert torus.turning_joints == ["joint1"]
+    result.arrays["grid_edges"] = complex_edges(result, paper_task.robot, paper_task)
+    try:
+        path = self_motion_path(result, component=1, turn="any", task=paper_task)
+        q = path.q
+        periodic = paper_task.robot.periodic
+        assert np.abs(wrapped_delta(q[0], q[-1], periodic)).max() <= 1e-9  # closed
+        assert paper_task.errors(q).max() <= 1e-9
+        assert np.linalg.norm(wrapped_delta(q[1:], q[:-1], periodic), axis=1).max() <= 0.05 + 1e-9
+        turns = np.sum(wrapped_delta(q[1:], q[:-1], periodic), axis=0) / (2 * PI)
+        assert abs(abs(turns[0]) - 1) < 1e-9 and np.abs(turns[1:]).max() < 1e-9
+        assert path.info["turn"]["joint"] == "joint1"
+        with pytest.raises(smm_pin.PathNotFound, match="no full turn of joint5"):
+            self_motion_path(result, component=1, turn="joint5", task=paper_task)
+    finally:
+        del result.arrays["grid_edges"]

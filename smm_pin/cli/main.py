@@ -36,6 +36,7 @@ COMMANDS: tuple[str, ...] = (
     "compare",
     "map",
     "path",
+    "topology",
     "animate",
     "plot",
     "bench",

@@ -62,12 +62,40 @@ def add_path_args(p: argparse.ArgumentParser) -> None:
         default=10,
         help="k of the nearest-neighbour graph when the result stores none (default 10)",
     )
+    p.add_argument(
+        "--loop",
+        action="store_true",
+        help="a closed self-motion that makes a full turn of a periodic joint (the first one "
+        "a loop of the component winds around; says so when none does)",
+    )
+    p.add_argument(
+        "--turn",
+        default=None,
+        metavar="JOINT",
+        help="with --loop: the joint to turn (name or index; default: any)",
+    )
 
 
 def compute_path(args: argparse.Namespace, result: ManifoldSet) -> ManifoldSet:
-    """Run :func:`self_motion_path` with the parsed options."""
-    from ..path import self_motion_path
+    """Run :func:`self_motion_path` with the parsed options.
 
+    With ``--loop`` on a result that stores no neighbour graph (a sweep), the
+    graph is the 1-skeleton of the result's topology complex
+    (:func:`smm_pin.topology.complex_edges`: across seams and folds), so that a
+    loop around the whole component exists in it.
+    """
+    from ..exceptions import InvalidParameter
+    from ..path import result_edges, self_motion_path
+
+    turn = None
+    if args.loop or args.turn is not None:
+        if args.goal is not None:
+            raise InvalidParameter("--loop", "with --to", "a loop (no --to)")
+        turn = "any" if args.turn is None else (int(args.turn) if args.turn.isdigit() else args.turn)
+        if result_edges(result) is None:
+            from ..topology import complex_edges
+
+            result.arrays["grid_edges"] = complex_edges(result)
     return self_motion_path(
         result,
         component=args.component,
@@ -75,6 +103,7 @@ def compute_path(args: argparse.Namespace, result: ManifoldSet) -> ManifoldSet:
         goal=args.goal,
         step=args.step,
         neighbors=args.neighbors,
+        turn=turn,
     )
 
 

@@ -51,6 +51,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="colour points by component (default), by clearance (red at contact), or "
         "free/colliding; clearance comes from the result or the collision options",
     )
+    p.add_argument(
+        "--topology",
+        action="store_true",
+        help="name each component by its shape in the legend (closed, genus, full turns; "
+        "see smm topology)",
+    )
     add_collision_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
@@ -76,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
         dpi=args.dpi,
         color=args.color,
         collisions=collision_settings(args),
+        topology=args.topology,
     )
     lines = [f"wrote {summary['out']} ({summary['width']}×{summary['height']} px)"]
     for f, panel in zip(

@@ -9,6 +9,7 @@ and its full turns off its loops (:mod:`~smm_pin.topology.turns`), and reports
 them with how, at what resolution and how sure (:mod:`~smm_pin.topology.report`).
 """
 
+from .build import complex_edges
 from .complex import CellComplex, grid_complex
 from .cubes import cube_complex
 from .report import ComponentTopology, TopologyReport, component_topology
@@ -18,6 +19,7 @@ __all__ = [
     "CellComplex",
     "ComponentTopology",
     "TopologyReport",
+    "complex_edges",
     "component_topology",
     "cube_complex",
     "grid_complex",

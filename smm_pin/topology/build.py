@@ -23,7 +23,7 @@ from .charts import chart_complex
 from .complex import CellComplex, grid_complex
 from .cubes import cube_complex
 
-__all__ = ["METHODS", "result_complex", "sweep_complex"]
+__all__ = ["METHODS", "complex_edges", "result_complex", "sweep_complex"]
 
 #: Methods whose results have a complex.
 METHODS = ("atlas", "ca", "hybrid", "sweep")
@@ -133,3 +133,18 @@ def result_complex(result: ManifoldSet, robot=None, task=None) -> CellComplex:
         upper=robot.upper,
         resolution={"sigma": result.params.get("sigma")},
     )
+
+
+def complex_edges(result: ManifoldSet, robot=None, task=None) -> np.ndarray:
+    """The 1-skeleton of the result's complex as pairs of result point indices (E, 2).
+
+    A neighbour graph that follows the manifold across seams and folds (the sweep
+    stores none; a k-nearest-neighbour graph of its points falls apart at the folds,
+    where the grid leaves gaps of about √step): :func:`smm_pin.self_motion_path`
+    uses it when the result carries it as ``arrays["grid_edges"]``.
+    """
+    cx = result_complex(result, robot, task)
+    if cx.point is None or cx.edges.size == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    e = cx.point[cx.edges]
+    return np.sort(e[e[:, 0] != e[:, 1]], axis=1)

@@ -75,6 +75,7 @@ def chart_complex(
             edges=cedges, faces=np.zeros((0, 4), dtype=np.int64),
             counts={c: v for c, v in counts.items() if v}, kind="chart curve" if r == 1
             else "chart graph", dimension=r, resolution=dict(resolution or {}), notes=notes,
+            point=np.arange(k, dtype=np.int64),
         )  # fmt: skip
     neigh: list[list[int]] = [[] for _ in range(k)]
     for a, b in cedges.tolist():
@@ -129,4 +130,5 @@ def chart_complex(
         dimension=2,
         resolution=dict(resolution or {}),
         notes=notes,
+        point=np.arange(k, dtype=np.int64),
     )

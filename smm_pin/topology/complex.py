@@ -74,6 +74,7 @@ class CellComplex:
         boundary_vertex: for thickenings, vertices at a bounded joint's box face
             (V,) bool; None otherwise (boundaries come from edges in one face).
         notes: what the builder met that may weaken the answer (dropped cells, …).
+        point: per vertex, the index of a result point it stands for (V,), or None.
     """
 
     q: NDArray[np.float64]
@@ -90,6 +91,7 @@ class CellComplex:
     thickening: bool = False
     boundary_vertex: NDArray[np.bool_] | None = None
     notes: list[str] = field(default_factory=list)
+    point: NDArray[np.int64] | None = None
 
     def euler_characteristic(self, k: int) -> int:
         """χ = Σ_d (−1)^d f_d of component ``k``'s cells."""
@@ -270,6 +272,7 @@ def grid_complex(
         dimension=r,
         resolution=dict(resolution or {}),
         notes=notes,
+        point=first,
     )
 
 

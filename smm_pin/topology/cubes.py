@@ -125,6 +125,7 @@ def cube_complex(
         thickening=True,
         boundary_vertex=at,
         notes=notes,
+        point=np.arange(p, dtype=np.int64),
     )
 
 

@@ -180,6 +180,7 @@ def _draw(
     seed: int,
     color: str = "component",
     collisions: dict | None = None,
+    names: dict[int, str] | None = None,
 ) -> tuple[str, int]:
     q = result.q[:, idx]
     if result.method == "path":
@@ -199,7 +200,7 @@ def _draw(
     for k, lab in enumerate(np.unique(comp)):
         m = comp == lab
         color = _NOISE if lab < 0 else _COLORS[int(lab) % len(_COLORS)]
-        name = "noise" if lab < 0 else f"component {lab}"
+        name = "noise" if lab < 0 else (names or {}).get(int(lab), f"component {lab}")
         ax.scatter(*q[m].T, s=size, color=color, depthshade=False, lw=0, label=name, zorder=k)
     shown = "" if len(keep) == result.points else f" ({len(keep):,} shown, subsampled)"
     return f"{result.method}: {result.points:,} points{shown}", len(keep)
@@ -217,6 +218,7 @@ def plot_manifolds(
     seed: int = 0,
     color: str = "component",
     collisions: dict | None = None,
+    topology: bool = False,
 ) -> dict:
     """Draw 3-D projections of manifold sets side by side and save a PNG.
 
@@ -236,6 +238,9 @@ def plot_manifolds(
             computed with the result's collision settings or ``collisions``.
         collisions: :meth:`CollisionModel.to_dict` settings (``scene``, …) used for
             ``clearance`` / ``free`` instead of the result's.
+        topology: with ``color="component"``, name each component in the legend by
+            its shape (:func:`smm_pin.topology.component_topology`, without the
+            second-resolution check: ``component 0: closed, genus 5, turns joint1+…``).
 
     Returns:
         A summary: ``out``, ``width``, ``height`` [px], ``axes``, and per panel
@@ -285,7 +290,10 @@ def plot_manifolds(
                     raise InvalidParameter(
                         "results in one panel", res.robot, "results for the same joints"
                     )
-                line, count = _draw(ax, res, idx, periodic, max_points, seed, color, collisions)
+                names = _topology_names(res) if topology and color == "component" else None
+                line, count = _draw(
+                    ax, res, idx, periodic, max_points, seed, color, collisions, names
+                )
                 lines.append(line)
                 drawn += count
             for setter, per in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), periodic, strict=True):
@@ -322,6 +330,17 @@ def plot_manifolds(
         "axes": axes,
         "panels": summary_panels,
     }
+
+
+def _topology_names(result: ManifoldSet) -> dict[int, str] | None:
+    """Legend names ``component K: shape`` (None for results without a complex, e.g. paths)."""
+    from ..topology import component_topology
+    from ..topology.build import METHODS
+
+    if result.method not in METHODS:
+        return None
+    report = component_topology(result, check=False)
+    return {c.component: f"component {c.component}: {c.short()}" for c in report.components}
 
 
 def _periodic_mask(result: ManifoldSet, idx: list[int]) -> NDArray[np.bool_]:
