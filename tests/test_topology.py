@@ -17,8 +17,8 @@ import pytest
 from reference import random_reachable
 
 import smm_pin
-from smm_pin.angles import wrapped_delta
 from smm_pin.cli.main import main
+from smm_pin.kinematics.angles import wrapped_delta
 from smm_pin.topology import component_topology, cube_complex, grid_complex, winding_lattice
 from smm_pin.topology.invariants import component_invariants
 from smm_pin.topology.turns import hermite_basis
@@ -52,7 +52,7 @@ def grid_surface(axes, closed, branches, *, periodic, lower, upper, margin=None,
 
 def shape_of(cx, k=0):
     inv = component_invariants(cx, k)
-    turns, pieces, _ = winding_lattice(inv.q, inv.edges, cx.periodic)
+    turns, _, _ = winding_lattice(inv.q, inv.edges, cx.periodic)
     return inv, turns
 
 
@@ -72,7 +72,9 @@ def test_grid_sphere_from_two_sheets_glued_at_the_fold():
     x = np.linspace(-1.3, 1.3, 53)
 
     def sheet(sign):
-        return lambda a, b: np.stack([a, b, sign * np.sqrt(np.clip(1 - a * a - b * b, 0, None))], -1)
+        return lambda a, b: np.stack(
+            [a, b, sign * np.sqrt(np.clip(1 - a * a - b * b, 0, None))], -1
+        )
 
     cx = grid_surface(
         [x, x], [False, False], [sheet(1), sheet(-1)], periodic=[False] * 3,
@@ -183,8 +185,8 @@ def test_paper_case_agrees_across_resolutions_ca_and_persistence(paper, paper_ta
     for c in rep.components:
         assert c.closed and c.orientable and c.genus == (2 - c.euler_characteristic) // 2
         # the CA's union of 5-cubes, a different complex, nearest component
-        pts = result.component_points(c.component)[:: 97]
-        from smm_pin.neighbors import WrappedKDTree
+        pts = result.component_points(c.component)[::97]
+        from smm_pin.components.neighbors import WrappedKDTree
 
         _, i = WrappedKDTree(ca.q, robot.periodic).query(pts)
         other = ca_rep.components[int(np.bincount(ca.component[i]).argmax())]
@@ -272,7 +274,7 @@ def test_cli_topology_json_and_bad_input(paper, tmp_path, capsys):
 def test_path_loop_performs_the_full_turn_the_topology_reports(paper, paper_task):
     """`smm path --loop`: a closed self-motion on the torus component turning joint 1
     (the frames' own winding, summed here), and 'none exists' for a joint it cannot turn."""
-    from smm_pin.path import self_motion_path
+    from smm_pin.motion.path import self_motion_path
     from smm_pin.topology import complex_edges
 
     result, rep = paper

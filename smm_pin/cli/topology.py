@@ -47,8 +47,11 @@ def run(args: argparse.Namespace) -> int:
         cuts = sorted({cut for b in c.boundary or [] for cut in b["cut_by"]})
         how = f"{c.complex} {c.resolution}"
         if c.check is not None:
-            how += f"; check at {c.check['resolution']}: {'agrees' if c.check['agrees'] else 'DIFFERS'}"
-        lines.append(f"  component {c.component}: {how}" + (f"; cut by {', '.join(cuts)}" if cuts else ""))
+            verdict = "agrees" if c.check["agrees"] else "DIFFERS"
+            how += f"; check at {c.check['resolution']}: {verdict}"
+        lines.append(
+            f"  component {c.component}: {how}" + (f"; cut by {', '.join(cuts)}" if cuts else "")
+        )
         lines += [f"    note: {n}" for n in c.notes]
     emit(summary, args.json, lines)
     return 0

@@ -38,8 +38,9 @@ def sweep_complex(result: ManifoldSet, robot, task, n: int | None = None) -> Cel
     Raises:
         InvalidParameter: the file's points are not the grid its parameters give.
     """
-    from ..grid_graph import grid_components
-    from ..sweep.driver import NOISE_FRACTION, run_grid
+    from ..components.grid_graph import grid_components
+    from ..sweep.driver import NOISE_FRACTION
+    from ..sweep.grid import run_grid
     from ..sweep.plugin import find_plugin
 
     plug = find_plugin(robot, task.frame)
@@ -54,7 +55,9 @@ def sweep_complex(result: ManifoldSet, robot, task, n: int | None = None) -> Cel
     if own:
         if result.q.shape[0] < p or not np.allclose(result.q[:p], grid.q, rtol=0, atol=1e-12):
             raise InvalidParameter(
-                "result", "sweep points", "the grid its robot, task and N reproduce (rerun smm sweep)"
+                "result",
+                "sweep points",
+                "the grid its robot, task and N reproduce (rerun smm sweep)",
             )
         labels = result.component[:p]
     else:  # the sweep's own grid-graph labels at this N, its default noise rule

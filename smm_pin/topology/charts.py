@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..angles import wrapped_delta
+from ..kinematics.angles import wrapped_delta
 from .complex import CellComplex, first_rows
 
 __all__ = ["BISECTOR_TOL", "chart_complex"]
@@ -58,7 +58,7 @@ def chart_complex(
     verts = np.asarray(arrays["chart_vertices"], dtype=float)
     off = np.asarray(arrays["chart_vertex_offsets"], dtype=np.int64)
     cedges = np.asarray(arrays["chart_edges"], dtype=np.int64).reshape(-1, 2)
-    k, n = centres.shape
+    k = centres.shape[0]
     r = bases.shape[2] if bases.ndim == 3 else 1
     labels = np.asarray(labels, dtype=np.int64)[:k]
     counts: dict[int, list[int]] = {}
@@ -107,7 +107,9 @@ def chart_complex(
         fe = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [0, 2]]]), axis=1)
         edges = np.unique(np.concatenate([edges, fe]), axis=0)
     same_e = labels[edges[:, 0]] == labels[edges[:, 1]]
-    same_f = (labels[faces] == labels[faces[:, :1]]).all(axis=1) if faces.size else np.zeros(0, bool)
+    same_f = (
+        (labels[faces] == labels[faces[:, :1]]).all(axis=1) if faces.size else np.zeros(0, bool)
+    )
     if (~same_e).any() or (~same_f).any():
         notes.append(f"{int((~same_e).sum())} chart edges between two components dropped")
     edges, faces = edges[same_e], faces[same_f] if faces.size else faces

@@ -40,8 +40,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..components.union_find import graph_components
 from ..exceptions import InvalidParameter
-from ..labeling import graph_components
 
 __all__ = ["JUNCTION_STEPS", "CellComplex", "first_rows", "grid_complex", "near_violation"]
 
@@ -68,7 +68,8 @@ class CellComplex:
             (the f-vector f_0, f_1, …) of the complex that χ is summed over.
         kind: ``"sweep grid"``, ``"occupied cells"``, ``"chart complex"``, ``"chart curve"``.
         dimension: the manifold dimension r.
-        resolution: how fine the complex is (``{"n": 300}``, ``{"cell": 0.05}``, ``{"sigma": 0.3}``).
+        resolution: how fine the complex is (``{"n": 300}``, ``{"cell": 0.05}``,
+            ``{"sigma": 0.3}``).
         thickening: True when the complex is an n-dimensional thickening of the
             manifold (occupied cells): χ and full turns hold, faces do not exist.
         boundary_vertex: for thickenings, vertices at a bounded joint's box face
@@ -182,7 +183,7 @@ def grid_complex(
     labels = np.asarray(labels, dtype=np.int64).reshape(-1)
     if valid.ndim < 2:
         raise InvalidParameter("valid", valid.shape, "shape (*grid, branches)")
-    shape, nb = valid.shape[:-1], valid.shape[-1]
+    shape = valid.shape[:-1]
     r = len(shape)
     p = int(valid.sum())
     if q.ndim != 2 or q.shape[0] != p or labels.shape[0] != p:

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .complex import CellComplex, first_rows
+from .complex import CellComplex
 
 __all__ = ["ComponentInvariants", "component_invariants"]
 
@@ -64,7 +64,9 @@ class ComponentInvariants:
     edges: NDArray[np.int64] = field(repr=False)
 
 
-def component_invariants(cx: CellComplex, k: int, *, collisions: bool = False) -> ComponentInvariants:
+def component_invariants(
+    cx: CellComplex, k: int, *, collisions: bool = False
+) -> ComponentInvariants:
     """The invariants of component ``k`` of ``cx`` (see the module docstring).
 
     Args:
@@ -130,7 +132,7 @@ def _pieces(v: int, e: NDArray) -> int:
 
 
 def _cut(qs: NDArray, cx: CellComplex, step: NDArray, collisions: bool) -> dict:
-    """What cuts a boundary piece with vertices ``qs``: limits within one step, else …"""
+    """What cuts a boundary piece with vertices ``qs``: limits within one step, else the rest."""
     tol = np.maximum(step, 1e-9) * (1 + 1e-9)
     bounded = ~cx.periodic
     near_lo = (qs - cx.lower <= tol) & bounded

@@ -33,8 +33,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..components.neighbors import WrappedKDTree
 from ..manifold import ManifoldSet
-from ..neighbors import WrappedKDTree
 from .build import result_complex, sweep_complex
 from .complex import CellComplex
 from .invariants import component_invariants
@@ -169,7 +169,7 @@ class TopologyReport:
             lines.append(
                 f"{c.component:>4} {c.points:>8} {c.dimension:>2} "
                 f"{_s(c.euler_characteristic):>3} {_s(bnd):>4} {_s(c.genus):>5}  "
-                f"{str(c.full_turns):<22} {c.confidence:<10} {c.short()}"
+                f"{c.full_turns!s:<22} {c.confidence:<10} {c.short()}"
             )
         return lines
 

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
-from ..angles import wrapped_delta
+from ..kinematics.angles import wrapped_delta
 from .complex import first_rows
 
 __all__ = ["INTEGER_TOL", "hermite_basis", "winding_lattice", "windings"]

@@ -239,8 +239,8 @@ def plot_manifolds(
         collisions: :meth:`CollisionModel.to_dict` settings (``scene``, …) used for
             ``clearance`` / ``free`` instead of the result's.
         topology: with ``color="component"``, name each component in the legend by
-            its shape (:func:`smm_pin.topology.component_topology`, without the
-            second-resolution check: ``component 0: closed, genus 5, turns joint1+…``).
+            its shape (:func:`smm_pin.topology.component_topology`:
+            ``component 0: closed, genus 5, turns joint1+…``).
 
     Returns:
         A summary: ``out``, ``width``, ``height`` [px], ``axes``, and per panel
@@ -339,7 +339,7 @@ def _topology_names(result: ManifoldSet) -> dict[int, str] | None:
 
     if result.method not in METHODS:
         return None
-    report = component_topology(result, check=False)
+    report = component_topology(result)
     return {c.component: f"component {c.component}: {c.short()}" for c in report.components}
 
 
