@@ -43,7 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..components.union_find import graph_components
 from ..exceptions import InvalidParameter
 
-__all__ = ["JUNCTION_STEPS", "CellComplex", "first_rows", "grid_complex", "near_violation"]
+__all__ = ["CellComplex", "JUNCTION_STEPS", "first_rows", "grid_complex", "near_violation"]
 
 #: Two branches meeting at a junction are glued where their points are this many
 #: grid steps apart or closer (the median neighbour distance along the first axis).
