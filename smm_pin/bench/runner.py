@@ -34,6 +34,7 @@ CASE_MODULES: tuple[str, ...] = (
     "smm_pin.bench.ssik",
     "smm_pin.bench.atlas",
     "smm_pin.bench.ca",
+    "smm_pin.bench.topology",
 )
 
 Setup = Callable[[], "tuple[Callable[[], object], Callable[[object], dict] | None]"]

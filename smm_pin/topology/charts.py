@@ -9,7 +9,13 @@ j2 (a dual triangle, oriented by c's polygon order). Edges cut by a boundary
 (a joint limit, a collision, a singularity) are shared with no chart and give
 none. Vertices are the chart centres. Where four or more polygons meet at one
 vertex the triangles overlap and edges lie in three or more of them: the
-invariants report those as singular cells.
+invariants report those as singular cells. A triangle is kept when at least
+:data:`MIN_VIEWS` of its three charts produce it (measured on the paper's case:
+96 % of triangles are produced by all three, and keeping those seen by two gives
+the sweep's χ = −8 on the large component but 2 instead of 0 on the torus, with
+edges in three triangles: the chart complex's χ is reported with low confidence
+whenever such singular edges remain; its full turns, read off the chart graph,
+agree with the sweep's).
 
 r = 1: the chart curve itself (consecutive centres, the closing edge of a loop).
 r ≥ 3: no cells above edges are built; χ is not computed (stated in the report).
@@ -21,13 +27,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..kinematics.angles import wrapped_delta
-from .complex import CellComplex, first_rows
+from .complex import CellComplex
 
-__all__ = ["BISECTOR_TOL", "chart_complex"]
+__all__ = ["BISECTOR_TOL", "MIN_VIEWS", "chart_complex"]
 
 #: A polygon edge lies on a bisector when both its ends are within this of it
 #: (relative to ‖r_j‖², tangent units).
 BISECTOR_TOL = 1e-6
+#: A dual triangle is kept when this many of its three charts produce it.
+MIN_VIEWS = 2
 
 
 def chart_complex(
@@ -103,9 +111,23 @@ def chart_complex(
     edges = np.unique(np.array(dual, dtype=np.int64).reshape(-1, 2), axis=0)
     faces = np.array(tris, dtype=np.int64).reshape(-1, 3)
     if faces.size:
-        faces = faces[first_rows(np.sort(faces, axis=1))]
-        fe = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [0, 2]]]), axis=1)
-        edges = np.unique(np.concatenate([edges, fe]), axis=0)
+        # a polygon vertex is a triangle when at least two of its three charts see it
+        srt = np.sort(faces, axis=1)
+        order = np.lexsort(srt.T[::-1])
+        s = srt[order]
+        start = np.ones(len(s), dtype=bool)
+        start[1:] = np.any(s[1:] != s[:-1], axis=1)
+        run = np.cumsum(start) - 1
+        seen = np.bincount(run)
+        keep = np.zeros(len(faces), dtype=bool)
+        keep[order[start & (seen[run] >= MIN_VIEWS)]] = True
+        faces = faces[keep]
+    # χ counts the 2-complex of the triangles (their edges); the full turns walk the
+    # whole chart graph (every neighbour pair within 2σ)
+    fe = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [0, 2]]]), axis=1)
+    fe = np.unique(fe.reshape(-1, 2), axis=0)
+    fe = fe[labels[fe[:, 0]] == labels[fe[:, 1]]]
+    edges = np.unique(np.concatenate([edges, fe, np.sort(cedges, axis=1)]), axis=0)
     same_e = labels[edges[:, 0]] == labels[edges[:, 1]]
     same_f = (
         (labels[faces] == labels[faces[:, :1]]).all(axis=1) if faces.size else np.zeros(0, bool)
@@ -116,7 +138,7 @@ def chart_complex(
     for c in np.unique(labels[labels >= 0]):
         counts[int(c)] = [
             int(np.sum(labels == c)),
-            int(np.sum(labels[edges[:, 0]] == c)),
+            int(np.sum(labels[fe[:, 0]] == c)),
             int(np.sum(labels[faces[:, 0]] == c)) if faces.size else 0,
         ]
     return CellComplex(
