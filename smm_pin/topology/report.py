@@ -38,7 +38,7 @@ from ..manifold import ManifoldSet
 from .build import result_complex, sweep_complex
 from .complex import CellComplex
 from .invariants import component_invariants
-from .turns import INTEGER_TOL, winding_lattice
+from .turns import MAX_STEP, winding_lattice
 
 __all__ = ["ComponentTopology", "TopologyReport", "component_topology", "second_resolution"]
 
@@ -185,8 +185,8 @@ def _describe(cx: CellComplex, k: int, result: ManifoldSet, robot, singular: boo
     names = list(result.joint_names)
     r = cx.dimension
     notes = list(cx.notes)
-    if off > INTEGER_TOL:
-        notes.append(f"windings off an integer by {off:.2g}: edges too long to unwrap")
+    if off > MAX_STEP:
+        notes.append(f"an edge steps {off:.2g} rad in a periodic joint: windings ambiguous")
     closed = None if (r >= 3 or inv.boundary is None) else len(inv.boundary) == 0
     for b in inv.boundary or []:  # joint numbers → names
         b["cut_by"] = [
@@ -204,7 +204,7 @@ def _describe(cx: CellComplex, k: int, result: ManifoldSet, robot, singular: boo
         genus = (2 - chi) // 2
     sound = (
         pieces == 1
-        and off <= INTEGER_TOL
+        and off <= MAX_STEP
         and not any("unexplained" in b["cut_by"] for b in inv.boundary or [])
         and not (how == "faces" and orientable is False and not singular)
     )

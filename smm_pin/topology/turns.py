@@ -11,8 +11,8 @@ form). A periodic joint *turns* on the component when some basis vector winds
 around it; a cyclic self-motion performing that full turn then exists.
 
 The wrapped step of an edge is its true displacement when every edge is
-shorter than π in each periodic joint; :func:`winding_lattice` checks that the
-windings come out integer and says so otherwise.
+shorter than π in each periodic joint; :func:`winding_lattice` returns the
+largest step so that the report can say when it is not (above :data:`MAX_STEP`).
 """
 
 from __future__ import annotations
@@ -27,16 +27,23 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components
 from ..kinematics.angles import wrapped_delta
 from .complex import first_rows
 
-__all__ = ["INTEGER_TOL", "hermite_basis", "winding_lattice", "windings"]
+__all__ = ["MAX_STEP", "hermite_basis", "winding_lattice", "windings"]
 
-#: Fundamental-cycle windings must be within this of an integer (else edges are too long).
-INTEGER_TOL = 1e-6
+#: Windings are trusted when no edge steps more than this in a periodic joint [rad]
+#: (the dh5 grid near a' = 0 steps up to 1.42 rad in q3 over one cell at N = 300).
+MAX_STEP = 0.75 * math.pi
 
 
 def windings(
     q: ArrayLike, edges: ArrayLike, periodic: ArrayLike
-) -> tuple[NDArray[np.float64], int]:
+) -> tuple[NDArray[np.int64], int, float]:
     """Winding vectors of the fundamental cycles of a spanning forest.
+
+    An edge a → b crosses the seam of joint j k_j times: k = (Δq − wrap(Δq))/2π, an
+    integer vector (Δq = q_b − q_a with both in [−π, π)). With φ(v) the seam crossings
+    summed along the tree from the root, the fundamental cycle of an edge a → b off
+    the tree winds φ(b) − φ(a) − k(a → b) times around each joint (the raw steps
+    telescope to zero around the loop).
 
     Args:
         q: vertex configurations (V, n) [rad / m].
@@ -44,16 +51,17 @@ def windings(
         periodic: mask (n,).
 
     Returns:
-        ``(w, pieces)``: windings (C, n) of the C = E − V + pieces fundamental
-        cycles, in turns (real numbers, integers up to rounding; 0 on bounded
-        joints), and the number of connected pieces of the graph.
+        ``(w, pieces, max_step)``: windings (C, n) of the C = E − V + pieces
+        fundamental cycles (integers, 0 on bounded joints), the number of connected
+        pieces of the graph, and the largest wrapped edge step in a periodic joint
+        [rad] (an edge's winding is only meaningful when this is well under π).
     """
     q = np.asarray(q, dtype=float)
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     periodic = np.asarray(periodic, dtype=bool)
     v, n = q.shape
     if v == 0:
-        return np.zeros((0, n)), 0
+        return np.zeros((0, n), dtype=np.int64), 0, 0.0
     g = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(v, v)).tocsr()
     g = g + g.T
     pieces, which = connected_components(g, directed=False)
@@ -62,25 +70,32 @@ def windings(
         root = int(np.flatnonzero(which == c)[0])
         order, pred = breadth_first_order(g, root, directed=False, return_predecessors=True)
         parent[order[1:]] = pred[order[1:]]
-    # unwrapped coordinates: the wrapped steps summed from the root (pointer doubling)
-    total = wrapped_delta(q, q[parent], periodic)
+    qp = q[:, periodic]
+
+    def crossings(src: NDArray[np.int64], dst: NDArray[np.int64]) -> NDArray[np.int64]:
+        raw = qp[dst] - qp[src]
+        return np.rint((raw - wrapped_delta(qp[dst], qp[src], True)) / (2 * math.pi)).astype(
+            np.int64
+        )
+
+    # φ: seam crossings from the root, by pointer doubling (integers, mostly zero)
+    phi = crossings(parent, np.arange(v))
     up = parent.copy()
     while np.any(up != up[up]):
-        total = total + total[up]
+        phi = phi + phi[up]
         up = up[up]
-    unwrapped = q[up] + total
     a, b = e[:, 0], e[:, 1]
-    tree_edge = ((parent[a] == b) & (a != b)) | ((parent[b] == a) & (a != b))
+    tree_edge = ((parent[a] == b) | (parent[b] == a)) & (a != b)
     # an edge counted twice in the input (a, b) and (b, a) is one edge
     key = np.minimum(a, b) * np.int64(v) + np.maximum(a, b)
     _, first = np.unique(key, return_index=True)
     once = np.zeros(len(e), dtype=bool)
     once[first] = True
     off = once & ~tree_edge & (a != b)
-    da = wrapped_delta(q[b[off]], q[a[off]], periodic)
-    w = (unwrapped[a[off]] + da - unwrapped[b[off]]) / (2 * math.pi)
-    w[:, ~periodic] = 0.0
-    return w, int(pieces)
+    w = np.zeros((int(off.sum()), n), dtype=np.int64)
+    w[:, periodic] = phi[b[off]] - phi[a[off]] - crossings(a[off], b[off])
+    steps = np.abs(wrapped_delta(qp[b], qp[a], True)) if e.size and qp.size else np.zeros(1)
+    return w, int(pieces), float(steps.max()) if steps.size else 0.0
 
 
 def hermite_basis(vectors: ArrayLike) -> list[list[int]]:
@@ -141,14 +156,10 @@ def winding_lattice(
         periodic: mask (n,).
 
     Returns:
-        ``(basis, pieces, off_integer)``: the Hermite basis (each a winding vector
-        over all n joints), the number of connected pieces of the 1-skeleton, and
-        the largest distance of a cycle's winding from an integer (≤
-        :data:`INTEGER_TOL` when every edge is short enough to be unwrapped).
+        ``(basis, pieces, max_step)``: the Hermite basis (each a winding vector over
+        all n joints), the number of connected pieces of the 1-skeleton, and the
+        largest wrapped edge step in a periodic joint [rad] (above :data:`MAX_STEP`
+        an edge's direction around the circle is ambiguous).
     """
-    w, pieces = windings(q, edges, periodic)
-    if w.shape[0] == 0:
-        return [], pieces, 0.0
-    rounded = np.rint(w)
-    off = float(np.abs(w - rounded).max())
-    return hermite_basis(rounded.astype(np.int64)), pieces, off
+    w, pieces, max_step = windings(q, edges, periodic)
+    return hermite_basis(w) if w.shape[0] else [], pieces, max_step
