@@ -53,7 +53,11 @@ def sweep_complex(result: ManifoldSet, robot, task, n: int | None = None) -> Cel
     grid = run_grid(bound, robot, target, n_use)
     p = grid.q.shape[0]
     if own:
-        if result.q.shape[0] < p or not np.allclose(result.q[:p], grid.q, rtol=0, atol=1e-12):
+        same = result.q.shape[0] >= p and (
+            np.array_equal(result.q[:p], grid.q)
+            or np.allclose(result.q[:p], grid.q, rtol=0, atol=1e-12)
+        )
+        if not same:
             raise InvalidParameter(
                 "result",
                 "sweep points",

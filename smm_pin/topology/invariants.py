@@ -85,7 +85,7 @@ def component_invariants(
     q = cx.q[mine]
     v = mine.size
     pieces = _pieces(v, e)
-    step = np.abs(_delta(q, e, cx.periodic)).max(axis=0) if e.size else np.zeros(q.shape[1])
+    step = _steps(q, e, cx.periodic)
     boundary: list[dict] | None = None
     singular = 0
     orientable: bool | None = None
@@ -114,10 +114,13 @@ def component_invariants(
     )
 
 
-def _delta(q: NDArray, e: NDArray, periodic: NDArray) -> NDArray:
-    d = q[e[:, 1]] - q[e[:, 0]]
-    d[:, periodic] = (d[:, periodic] + np.pi) % (2 * np.pi) - np.pi
-    return d
+def _steps(q: NDArray, e: NDArray, periodic: NDArray) -> NDArray:
+    """The largest |Δq_j| over the edges, per bounded joint (0 on periodic ones) (n,)."""
+    out = np.zeros(q.shape[1])
+    bounded = np.flatnonzero(~periodic)
+    if e.size and bounded.size:
+        out[bounded] = np.abs(q[e[:, 1]][:, bounded] - q[e[:, 0]][:, bounded]).max(axis=0)
+    return out
 
 
 def _graph(v: int, e: NDArray) -> coo_matrix:

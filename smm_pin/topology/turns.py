@@ -24,7 +24,6 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
-from ..kinematics.angles import wrapped_delta
 from .complex import first_rows
 
 __all__ = ["MAX_STEP", "hermite_basis", "winding_lattice", "windings"]
@@ -71,15 +70,11 @@ def windings(
         order, pred = breadth_first_order(g, root, directed=False, return_predecessors=True)
         parent[order[1:]] = pred[order[1:]]
     qp = q[:, periodic]
+    two_pi = 2 * math.pi
 
-    def crossings(src: NDArray[np.int64], dst: NDArray[np.int64]) -> NDArray[np.int64]:
-        raw = qp[dst] - qp[src]
-        return np.rint((raw - wrapped_delta(qp[dst], qp[src], True)) / (2 * math.pi)).astype(
-            np.int64
-        )
-
-    # φ: seam crossings from the root, by pointer doubling (integers, mostly zero)
-    phi = crossings(parent, np.arange(v))
+    # φ: seam crossings from the root, by pointer doubling (integers, mostly zero);
+    # an edge's crossings are round(Δq / 2π) for Δq = q_b − q_a with both in [−π, π)
+    phi = np.rint((qp - qp[parent]) / two_pi).astype(np.int64)
     up = parent.copy()
     while np.any(up != up[up]):
         phi = phi + phi[up]
@@ -92,10 +87,13 @@ def windings(
     once = np.zeros(len(e), dtype=bool)
     once[first] = True
     off = once & ~tree_edge & (a != b)
+    raw = qp[b] - qp[a]
+    k = np.rint(raw / two_pi)
+    steps = np.abs(raw - two_pi * k)
     w = np.zeros((int(off.sum()), n), dtype=np.int64)
-    w[:, periodic] = phi[b[off]] - phi[a[off]] - crossings(a[off], b[off])
-    steps = np.abs(wrapped_delta(qp[b], qp[a], True)) if e.size and qp.size else np.zeros(1)
-    return w, int(pieces), float(steps.max()) if steps.size else 0.0
+    w[:, periodic] = phi[b[off]] - phi[a[off]] - k[off].astype(np.int64)
+    max_step = float(steps.max()) if steps.size else 0.0
+    return w, int(pieces), max_step
 
 
 def hermite_basis(vectors: ArrayLike) -> list[list[int]]:
