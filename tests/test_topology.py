@@ -295,3 +295,23 @@ def test_path_loop_performs_the_full_turn_the_topology_reports(paper, paper_task
             self_motion_path(result, component=1, turn="joint5", task=paper_task)
     finally:
         del result.arrays["grid_edges"]
+
+
+@pytest.mark.parametrize("seed", [3])
+def test_panda_pose_curves_are_arcs_or_loops_with_their_end_points(panda, seed):
+    """r = 1: the pose task's curves (the sweep over q7). By the same analysis, a curve
+    is a loop exactly when it reaches no joint limit; an arc has two end points there."""
+    pytest.importorskip("ssik")
+    from smm_pin.sweep import sweep
+
+    task = smm_pin.PoseTask(panda, panda.frame_placement(random_reachable(panda, seed)))
+    result = sweep(task, n=200)
+    rep = component_topology(result, robot=panda, task=task)
+    assert rep.components
+    for c in rep.components:
+        pts = result.component_points(c.component)
+        loop = bool(np.minimum(pts - panda.lower, panda.upper - pts).min() > 1e-3)
+        assert c.dimension == 1 and c.confidence == "checked"
+        assert c.closed is loop and c.end_points == (0 if loop else 2)
+        assert c.euler_characteristic == (0 if loop else 1)
+        assert all(cut.startswith("joint limit") for b in c.boundary for cut in b["cut_by"])
