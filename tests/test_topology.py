@@ -315,3 +315,32 @@ def test_panda_pose_curves_are_arcs_or_loops_with_their_end_points(panda, seed):
         assert c.closed is loop and c.end_points == (0 if loop else 2)
         assert c.euler_characteristic == (0 if loop else 1)
         assert all(cut.startswith("joint limit") for b in c.boundary for cut in b["cut_by"])
+
+
+def test_compare_column_plot_legend_and_path_cli(paper, tmp_path, capsys):
+    """The topology reaches `smm compare` (a phrase per component), `smm plot --topology`
+    and `smm path --loop` (the joint it turns, or exit 2 with one line)."""
+    from smm_pin.compare import compare_results, result_topology
+
+    result, _ = paper
+    phrases = result_topology(result)
+    assert phrases == [
+        "0: closed, genus 5, turns joint1+joint2+joint3+joint4",
+        "1: torus, turns joint1",
+    ]
+    cmp = compare_results({"sweep": result}, result.load_robot().periodic)
+    cmp.topology = {"sweep": phrases}
+    assert "| topology |" in cmp.table() and "genus 5" in cmp.table()
+    f = tmp_path / "s.npz"
+    result.save(f)
+    assert main(["plot", str(f), "--topology", "--out", str(tmp_path / "f.png")]) == 0
+    assert (tmp_path / "f.png").stat().st_size > 0
+    capsys.readouterr()
+    assert main(["path", str(f), "--loop", "--component", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (
+        out["turn"]["joint"] == "joint1" and out["closed"] and abs(out["turn"]["winding"][0]) == 1
+    )
+    assert main(["path", str(f), "--loop", "--turn", "joint5", "--component", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no full turn of joint5" in err

@@ -112,14 +112,14 @@ class ComponentTopology:
         return asdict(self)
 
     def short(self) -> str:
-        """One phrase: ``closed surface, genus 1`` / ``disk`` / ``annulus, turns joint1``."""
+        """One phrase such as ``torus, turns joint1``, ``closed, genus 5``, ``disk`` or ``arc``."""
         r, chi = self.dimension, self.euler_characteristic
         if r == 2 and self.closed and self.orientable and self.genus is not None:
-            name = "sphere" if self.genus == 0 else f"closed, genus {self.genus}"
+            name = {0: "sphere", 1: "torus"}.get(self.genus, f"closed, genus {self.genus}")
         elif r == 2 and self.boundary_curves is not None and chi is not None:
             b = self.boundary_curves
-            name = {(1, 1): "disk", (0, 2): "annulus"}.get((chi, b), f"χ {chi}, {b} boundary")
-            name = "torus" if (chi, b) == (0, 0) else name
+            other = f"χ {chi}, {b} boundary curves"
+            name = {(1, 1): "disk", (0, 2): "annulus"}.get((chi, b), other)
         elif r == 1 and self.closed is not None:
             name = "loop" if self.closed else "arc"
         else:
