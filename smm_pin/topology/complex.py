@@ -229,24 +229,37 @@ def grid_complex(
     edges = np.zeros((0, 2), dtype=np.int64)
     faces = np.zeros((0, 4), dtype=np.int64)
     dropped = 0
+    # per grid vertex: its label (−2 where invalid) and whether it is glued, so that
+    # corner tests are slices of the grid, and only the kept cells are gathered
+    lab_grid = np.where(cvid >= 0, v_label[np.maximum(cvid, 0)], -2)
+    glued_grid = (cvid >= 0) & glued[np.maximum(cvid, 0)]
     for d in range(1, r + 1):
-        blocks = []
+        blocks, glue_blocks = [], []
         for axes in itertools.combinations(range(r), d):
-            corners = []
+            slices = []
             for offset in _cycle_order(d):
                 sl = [slice(None)] * r
                 for a, o in zip(axes, offset, strict=True):
                     sl[a] = slice(o, shape[a] - 1 + o)
-                corners.append(cvid[tuple(sl)].reshape(-1))
-            blocks.append(np.stack(corners, axis=1))
+                slices.append(tuple(sl))
+            first_lab = lab_grid[slices[0]]
+            same = first_lab >= 0
+            some = first_lab >= 0
+            all_glued = glued_grid[slices[0]].copy()
+            for sl in slices[1:]:
+                lab_c = lab_grid[sl]
+                same &= lab_c == first_lab
+                some |= lab_c >= 0
+                all_glued &= glued_grid[sl]
+            valid_all = np.ones(first_lab.shape, dtype=bool)
+            for sl in slices:
+                valid_all &= lab_grid[sl] >= -1
+            dropped += int(np.sum(valid_all & some & ~same))
+            blocks.append(np.stack([cvid[sl][same] for sl in slices], axis=1))
+            glue_blocks.append(all_glued[same])
         cell = np.concatenate(blocks)
-        cell = cell[(cell >= 0).all(axis=1)]
-        lab = v_label[cell]
-        same = (lab == lab[:, :1]).all(axis=1) & (lab[:, 0] >= 0)
-        dropped += int(np.sum(~same & (lab >= 0).any(axis=1)))
-        cell = cell[same]
+        all_glued = np.concatenate(glue_blocks)
         # only cells whose every corner is glued can coincide with another cell
-        all_glued = glued[cell].all(axis=1)
         cand = cell[all_glued]
         srt = np.sort(cand, axis=1)
         cand = _unique_cells(cand[(np.diff(srt, axis=1) > 0).all(axis=1)])
