@@ -6,7 +6,10 @@
   (same order, to 1e-12) before the file's component labels are put on them.
   Points the sweep added on refinement are not grid points and are left out.
 - ``ca``: the occupied cells (``arrays["cells"]``) on the automaton's grid
-  (cell side from the parameters).
+  (cell side from the parameters); results whose χ would count more than
+  :data:`CA_FACE_BUDGET` cube faces are merged f^n cells into one first (a
+  coarser cover by cubes, stated as ``resolution["merged"]``). The check merges
+  twice as many.
 - ``atlas`` and ``hybrid``: the chart data; finder points appended for singular
   components carry no chart and get no complex.
 """
@@ -20,11 +23,22 @@ import numpy as np
 from ..exceptions import InvalidParameter
 from ..manifold import ManifoldSet
 from .charts import chart_complex
-from .complex import CellComplex, grid_complex
+from .complex import CellComplex, first_rows, grid_complex
 from .cubes import cube_complex
 
-__all__ = ["METHODS", "complex_edges", "result_complex", "sweep_complex"]
+__all__ = [
+    "CA_FACE_BUDGET",
+    "METHODS",
+    "ca_complex",
+    "ca_factor",
+    "complex_edges",
+    "result_complex",
+    "sweep_complex",
+]
 
+#: Cube faces counted for a CA result's χ at most (≈ 1 µs each): larger results are
+#: merged f^n cells into one (``resolution["merged"] = f``), the coarsest cover kept.
+CA_FACE_BUDGET = 4_000_000
 #: Methods whose results have a complex.
 METHODS = ("atlas", "ca", "hybrid", "sweep")
 
@@ -100,6 +114,57 @@ def sweep_complex(result: ManifoldSet, robot, task, n: int | None = None) -> Cel
     return cx
 
 
+def ca_factor(cells: np.ndarray, labels: np.ndarray, budget: int = CA_FACE_BUDGET) -> int:
+    """The smallest coarsening f ≥ 1 whose merged cells have at most ``budget`` faces.
+
+    Merging f^n cells into one (index // f) keeps a cover of the manifold by convex
+    cubes, f times coarser; the count of distinct (component, coarse cell) pairs
+    times 3^n is what χ costs to count.
+    """
+    n = cells.shape[1] if cells.ndim == 2 else 1
+    f = 1
+    while True:
+        coarse = np.concatenate([labels[:, None], cells // f], axis=1)
+        if len(first_rows(coarse)) * 3**n <= budget or f >= 64:
+            return f
+        f += 1
+
+
+def ca_complex(result: ManifoldSet, robot, task, factor: int | None = None) -> CellComplex:
+    """The occupied-cell complex of a CA result, coarsened by ``factor`` (None: :func:`ca_factor`).
+
+    Raises:
+        InvalidParameter: the result has no cells array.
+    """
+    from ..ca.grid import CellGrid
+
+    if "cells" not in result.arrays:
+        raise InvalidParameter("result", "ca", "a CA result with its cells array")
+    grid = CellGrid(robot, result.params["cell"])
+    cells = np.asarray(result.arrays["cells"], dtype=np.int64)
+    labels = np.asarray(result.component, dtype=np.int64)
+    f = ca_factor(cells, labels) if factor is None else int(factor)
+    resolution: dict = {"cell": result.params["cell"]}
+    q = result.q
+    shape = grid.shape
+    if f > 1:
+        keep = first_rows(np.concatenate([labels[:, None], cells // f], axis=1))
+        cells, labels, q = cells[keep] // f, labels[keep], q[keep]
+        shape = -(-np.asarray(grid.shape) // f)
+        resolution["merged"] = f
+    return cube_complex(
+        cells,
+        labels,
+        shape,
+        q=q,
+        periodic=robot.periodic,
+        lower=robot.lower,
+        upper=robot.upper,
+        dimension=robot.nq - task.dim,
+        resolution=resolution,
+    )
+
+
 def result_complex(result: ManifoldSet, robot=None, task=None) -> CellComplex:
     """The complex of any method's result (see the module docstring).
 
@@ -114,22 +179,7 @@ def result_complex(result: ManifoldSet, robot=None, task=None) -> CellComplex:
     if result.method == "sweep":
         return sweep_complex(result, robot, task)
     if result.method == "ca":
-        from ..ca.grid import CellGrid
-
-        if "cells" not in result.arrays:
-            raise InvalidParameter("result", "ca", "a CA result with its cells array")
-        grid = CellGrid(robot, result.params["cell"])
-        return cube_complex(
-            result.arrays["cells"],
-            result.component,
-            grid.shape,
-            q=result.q,
-            periodic=robot.periodic,
-            lower=robot.lower,
-            upper=robot.upper,
-            dimension=robot.nq - task.dim,
-            resolution={"cell": result.params["cell"]},
-        )
+        return ca_complex(result, robot, task)
     if "chart_centres" not in result.arrays:
         raise InvalidParameter("result", result.method, "a result with its chart data")
     return chart_complex(

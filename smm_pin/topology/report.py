@@ -6,11 +6,12 @@ orientability, genus (closed orientable surfaces), full turns, how it was
 computed, at what resolution, and a confidence:
 
 - ``"checked"``: a second computation at another resolution (the sweep at
-  N' = ⌈N/2⌉, :func:`second_resolution`) gives the same χ, boundary count
+  N' = ⌈N/2⌉, :func:`second_resolution`; the CA's cubes merged 2^n into one)
+  gives the same χ, boundary count
   and full turns, and the complex is sound (one piece, no singular cell, every
   boundary explained);
-- ``"unchecked"``: sound, but no second computation was made (CA, atlas,
-  hybrid results, or ``check=False``);
+- ``"unchecked"``: sound, but no second computation was made (atlas, hybrid
+  results, or ``check=False``);
 - ``"low"``: the check disagreed, or the complex is not sound (it falls apart
   into pieces, has singular cells — a singular point inside the component, or
   charts meeting four at a vertex —, an unexplained boundary, a junction);
@@ -35,7 +36,7 @@ import numpy as np
 
 from ..components.neighbors import WrappedKDTree
 from ..manifold import ManifoldSet
-from .build import result_complex, sweep_complex
+from .build import ca_complex, result_complex, sweep_complex
 from .complex import CellComplex
 from .invariants import component_invariants
 from .turns import MAX_STEP, winding_lattice
@@ -245,7 +246,8 @@ def component_topology(
     Args:
         result: a sweep, atlas, CA or hybrid result.
         check: compute a second time at another resolution where the method
-            allows it cheaply (the sweep: N' = :func:`second_resolution` (N)).
+            allows it cheaply (the sweep: N' = :func:`second_resolution` (N); the CA:
+            its cells merged 2^n into one).
         robot: the robot (reloaded from the result when None).
         task: the task (rebuilt when None).
 
@@ -266,6 +268,9 @@ def component_topology(
     if check and result.method == "sweep" and result.params.get("n"):
         n2 = second_resolution(int(result.params["n"]))
         other = sweep_complex(result, robot, task, n=n2)
+        check_res = dict(other.resolution)
+    elif check and result.method == "ca" and cx.point is not None:
+        other = ca_complex(result, robot, task, factor=2 * cx.resolution.get("merged", 1))
         check_res = dict(other.resolution)
     comps: list[ComponentTopology] = []
     sizes = dict(zip(result.labels, result.component_sizes, strict=True))
