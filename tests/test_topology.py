@@ -182,6 +182,8 @@ def test_paper_case_agrees_across_resolutions_ca_and_persistence(paper, paper_ta
     ca = cellular_automata(paper_task, cell=0.15)
     ca_rep = component_topology(ca, robot=robot, task=paper_task)
     assert ca.n_components == result.n_components == 2
+    # the CA's own check: its cubes merged twice as coarsely give the same answer
+    assert [c.confidence for c in ca_rep.components] == ["checked", "checked"]
     for c in rep.components:
         assert c.closed and c.orientable and c.genus == (2 - c.euler_characteristic) // 2
         # the CA's union of 5-cubes, a different complex, nearest component
