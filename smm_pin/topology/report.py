@@ -212,7 +212,11 @@ def _describe(cx: CellComplex, k: int, result: ManifoldSet, robot, singular: boo
     if pieces != 1:
         notes.append(f"the component's complex has {pieces} pieces")
     if inv.singular_cells:
-        notes.append(f"{inv.singular_cells} singular cells (not a manifold there)")
+        what = "edges in three or more faces" if r == 2 else "branch points"
+        notes.append(
+            f"{inv.singular_cells} singular cells ({what}: not a manifold there; sweep grids "
+            "have them where fold curves cross and all branches meet)"
+        )
     return {
         "dimension": r,
         "closed": closed,
