@@ -201,23 +201,35 @@ def test_paper_case_agrees_across_resolutions_ca_and_persistence(paper, paper_ta
     assert rep.components[1].turning_joints == ["joint1"]
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_dh5_random_targets_agree_across_two_resolutions(dh5, seed):
-    """Targets from FK of seeded configurations: every component checked at N and N/2,
-    or reported low confidence with the reason."""
+@pytest.mark.parametrize("seed", [1, 5])
+def test_dh5_random_targets_sweep_and_ca(dh5, seed):
+    """Targets from FK of seeded configurations. Without junctions (seed 5) every sweep
+    component is checked (N and N/2) and has the χ and full turns of the CA's cubes, an
+    independent complex. Through a junction (seed 1: a' = 0, a circle of q3 over one
+    grid cell) the sweep's complex has no cells for that circle: its components are
+    reported low confidence with the junction named, and the CA, which needs no
+    parametrisation, gives a checked answer."""
+    from smm_pin.ca import cellular_automata
     from smm_pin.sweep import sweep
 
     task = smm_pin.PositionTask(dh5, dh5.frame_placement(random_reachable(dh5, seed)).translation)
     result = sweep(task, n=240)
     rep = component_topology(result, robot=dh5, task=task)
-    assert len(rep.components) == result.n_components > 0
-    for c in rep.components:
-        assert c.check is not None and c.check["resolution"]["n"] == 120
-        if c.confidence == "checked":
-            assert c.check["agrees"] and c.pieces == 1 and c.closed  # dh5: no limits
-            assert c.genus == (2 - c.euler_characteristic) // 2
+    ca = cellular_automata(task, cell=0.15)
+    ca_rep = component_topology(ca, robot=dh5, task=task)
+    assert len(rep.components) == result.n_components == ca.n_components > 0
+    assert all(c.confidence == "checked" and c.closed for c in ca_rep.components)
+    junctions = result.info.get("junctions", 0)
+    assert junctions == (4 if seed == 1 else 0)
+    by_size = sorted(ca_rep.components, key=lambda c: -c.points)
+    for c, other in zip(rep.components, by_size, strict=True):
+        if junctions:
+            assert c.confidence == "low" and any("junction" in n for n in c.notes)
         else:
-            assert c.confidence == "low" and c.notes
+            assert c.confidence == "checked" and c.check["agrees"] and c.closed
+            assert c.euler_characteristic == other.euler_characteristic
+            assert c.full_turns == other.full_turns
+            assert c.genus == (2 - c.euler_characteristic) // 2
 
 
 def panda_axis(panda, seed):

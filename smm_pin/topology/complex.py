@@ -220,7 +220,7 @@ def grid_complex(
     mixed = int(np.sum(labels != v_label[cls]))
     if mixed:
         notes.append(f"{mixed} grid points glued to a point of another component (label kept)")
-    cvid = np.where(vid >= 0, cls[np.maximum(vid, 0)], -1)
+    cvid = np.where(vid >= 0, cls[np.maximum(vid, 0)], -1) if p else vid
     glued = np.bincount(cls, minlength=n_cls) > 1  # classes of more than one grid point
 
     n_lab = int(v_label.max()) + 1 if v_label.size else 0
@@ -231,8 +231,8 @@ def grid_complex(
     dropped = 0
     # per grid vertex: its label (−2 where invalid) and whether it is glued, so that
     # corner tests are slices of the grid, and only the kept cells are gathered
-    lab_grid = np.where(cvid >= 0, v_label[np.maximum(cvid, 0)], -2)
-    glued_grid = (cvid >= 0) & glued[np.maximum(cvid, 0)]
+    lab_grid = np.where(cvid >= 0, v_label[np.maximum(cvid, 0)], -2) if p else cvid - 1
+    glued_grid = (cvid >= 0) & glued[np.maximum(cvid, 0)] if p else cvid >= 0
     for d in range(1, r + 1):
         blocks, glue_blocks = [], []
         for axes in itertools.combinations(range(r), d):

@@ -6,7 +6,9 @@ orientability, genus (closed orientable surfaces), full turns, how it was
 computed, at what resolution, and a confidence:
 
 - ``"checked"``: a second computation at another resolution (the sweep at
-  N' = ⌈N/2⌉, :func:`second_resolution`; the CA's cubes merged 2^n into one)
+  N' = ⌈N/2⌉, :func:`second_resolution`, and when that disagrees — a coarse grid
+  can join nearly-touching components — at 2N − 1 for N ≤ :data:`FINE_CHECK_MAX_N`;
+  the CA's cubes merged 2^n into one)
   gives the same χ, boundary count
   and full turns, and the complex is sound (one piece, no singular cell, every
   boundary explained);
@@ -45,6 +47,8 @@ __all__ = ["ComponentTopology", "TopologyReport", "component_topology", "second_
 
 #: The sweep's check resolution is never coarser than this.
 MIN_CHECK_N = 120
+#: When the coarse check disagrees, sweeps up to this N are checked again at 2N − 1.
+FINE_CHECK_MAX_N = 600
 
 THEOREM = "theorem: a regular level set of the task map in joint space is orientable"
 
@@ -276,6 +280,37 @@ def component_topology(
     elif check and result.method == "ca" and cx.point is not None:
         other = ca_complex(result, robot, task, factor=2 * cx.resolution.get("merged", 1))
         check_res = dict(other.resolution)
+    comps = _entries(cx, other, check_res, result, robot, singular)
+    n = int(result.params.get("n") or 0)
+    if (
+        other is not None
+        and result.method == "sweep"
+        and any(c.confidence == "low" and c.check and not c.check["agrees"] for c in comps)
+        and 2 * n - 1 != second_resolution(n)
+        and n <= FINE_CHECK_MAX_N
+    ):  # the coarse grid may join nearly-touching components: check on a finer one
+        other = sweep_complex(result, robot, task, n=2 * n - 1)
+        check_res = dict(other.resolution)
+        comps = _entries(cx, other, check_res, result, robot, singular)
+    return TopologyReport(
+        method=result.method,
+        robot=result.robot,
+        target=[float(v) for v in result.target],
+        components=comps,
+        seconds=time.perf_counter() - t0,
+        check_resolution=check_res,
+    )
+
+
+def _entries(
+    cx: CellComplex,
+    other: CellComplex | None,
+    check_res: dict | None,
+    result: ManifoldSet,
+    robot,
+    singular: list,
+) -> list[ComponentTopology]:
+    """One entry per component of ``result``, checked against ``other`` when given."""
     comps: list[ComponentTopology] = []
     sizes = dict(zip(result.labels, result.component_sizes, strict=True))
     for k in result.labels:
@@ -305,14 +340,7 @@ def component_topology(
         else:
             entry.confidence = "unchecked" if sound and manifold else "low"
         comps.append(entry)
-    return TopologyReport(
-        method=result.method,
-        robot=result.robot,
-        target=[float(v) for v in result.target],
-        components=comps,
-        seconds=time.perf_counter() - t0,
-        check_resolution=check_res,
-    )
+    return comps
 
 
 def _empty(k: int, points: int, cx: CellComplex, singular: bool) -> ComponentTopology:
