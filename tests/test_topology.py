@@ -206,9 +206,9 @@ def test_dh5_random_targets_sweep_and_ca(dh5, seed):
     """Targets from FK of seeded configurations. Without junctions (seed 5) every sweep
     component is checked (N and N/2) and has the χ and full turns of the CA's cubes, an
     independent complex. Through a junction (seed 1: a' = 0, a circle of q3 over one
-    grid cell) the sweep's complex has no cells for that circle: its components are
-    reported low confidence with the junction named, and the CA, which needs no
-    parametrisation, gives a checked answer."""
+    grid cell) the sweep's complex has no cells for that circle: the component is
+    computed from the CA's cubes instead (the fallback, named in the notes), checked,
+    with the answer of the CA run here."""
     from smm_pin.ca import cellular_automata
     from smm_pin.sweep import sweep
 
@@ -224,7 +224,10 @@ def test_dh5_random_targets_sweep_and_ca(dh5, seed):
     by_size = sorted(ca_rep.components, key=lambda c: -c.points)
     for c, other in zip(rep.components, by_size, strict=True):
         if junctions:
-            assert c.confidence == "low" and any("junction" in n for n in c.notes)
+            assert c.complex == "occupied cells" and any("junction" in n for n in c.notes)
+            assert c.confidence == "checked" and c.closed
+            assert c.euler_characteristic == other.euler_characteristic
+            assert c.full_turns == other.full_turns
         else:
             assert c.confidence == "checked" and c.check["agrees"] and c.closed
             assert c.euler_characteristic == other.euler_characteristic

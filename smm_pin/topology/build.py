@@ -38,7 +38,7 @@ __all__ = [
 
 #: Cube faces counted for a CA result's χ at most (≈ 1 µs each): larger results are
 #: merged f^n cells into one (``resolution["merged"] = f``), the coarsest cover kept.
-CA_FACE_BUDGET = 4_000_000
+CA_FACE_BUDGET = 12_000_000
 #: Methods whose results have a complex.
 METHODS = ("atlas", "ca", "hybrid", "sweep")
 

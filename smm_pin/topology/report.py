@@ -49,6 +49,8 @@ __all__ = ["ComponentTopology", "TopologyReport", "component_topology", "second_
 MIN_CHECK_N = 120
 #: When the coarse check disagrees, sweeps up to this N are checked again at 2N − 1.
 FINE_CHECK_MAX_N = 600
+#: CA cell side [rad] of the fallback for sweep components through a junction.
+FALLBACK_CELL = 0.15
 
 THEOREM = "theorem: a regular level set of the task map in joint space is orientable"
 
@@ -247,7 +249,7 @@ _COMPARED = ("euler_characteristic", "boundary_curves", "end_points", "full_turn
 
 
 def component_topology(
-    result: ManifoldSet, *, check: bool = True, robot=None, task=None
+    result: ManifoldSet, *, check: bool = True, fallback: bool = True, robot=None, task=None
 ) -> TopologyReport:
     """The topology of every component of a result (see the module docstring).
 
@@ -256,6 +258,10 @@ def component_topology(
         check: compute a second time at another resolution where the method
             allows it cheaply (the sweep: N' = :func:`second_resolution` (N); the CA:
             its cells merged 2^n into one).
+        fallback: for sweep components left low confidence by a junction (where the
+            swept joints stop parametrising the manifold), compute them from the
+            cellular automaton's cubes at :data:`FALLBACK_CELL` instead (stated in
+            ``notes`` and ``complex``).
         robot: the robot (reloaded from the result when None).
         task: the task (rebuilt when None).
 
@@ -278,7 +284,7 @@ def component_topology(
         other = sweep_complex(result, robot, task, n=n2)
         check_res = dict(other.resolution)
     elif check and result.method == "ca" and cx.point is not None:
-        other = ca_complex(result, robot, task, factor=2 * cx.resolution.get("merged", 1))
+        other = ca_complex(result, robot, task, factor=cx.resolution.get("merged", 1) + 1)
         check_res = dict(other.resolution)
     comps = _entries(cx, other, check_res, result, robot, singular)
     n = int(result.params.get("n") or 0)
@@ -292,6 +298,8 @@ def component_topology(
         other = sweep_complex(result, robot, task, n=2 * n - 1)
         check_res = dict(other.resolution)
         comps = _entries(cx, other, check_res, result, robot, singular)
+    if fallback and result.method == "sweep" and any(_junction_low(c) for c in comps):
+        comps = _from_ca(cx, comps, task, robot)
     return TopologyReport(
         method=result.method,
         robot=result.robot,
@@ -300,6 +308,47 @@ def component_topology(
         seconds=time.perf_counter() - t0,
         check_resolution=check_res,
     )
+
+
+def _junction_low(c: ComponentTopology) -> bool:
+    return c.confidence == "low" and any("junction" in n for n in c.notes)
+
+
+def _from_ca(
+    cx: CellComplex, comps: list[ComponentTopology], task, robot
+) -> list[ComponentTopology]:
+    """Replace junction-low sweep entries by the CA's (matched by nearest vertices)."""
+    from ..ca import cellular_automata
+
+    ca = cellular_automata(task, cell=FALLBACK_CELL)
+    if ca.n_components != len(comps):
+        for c in comps:
+            c.notes.append(
+                f"the CA fallback (cell {FALLBACK_CELL}) found {ca.n_components} components, "
+                f"the sweep {len(comps)}: not used"
+            )
+        return comps
+    cx_ca = ca_complex(ca, robot, task)
+    other = ca_complex(ca, robot, task, factor=cx_ca.resolution.get("merged", 1) + 1)
+    singular = list(ca.info.get("component_singular", []))
+    entries = _entries(cx_ca, other, dict(other.resolution), ca, robot, singular)
+    by_label = {e.component: e for e in entries}
+    out = []
+    for c in comps:
+        k = _match(cx, c.component, cx_ca) if _junction_low(c) else None
+        if k is None or k not in by_label:
+            out.append(c)
+            continue
+        e = by_label[k]
+        e.component, e.points = c.component, c.points
+        e.notes = [
+            "the sweep's grid has junctions on this component (its swept joints stop "
+            f"parametrising it there): computed from the CA's cubes at cell {FALLBACK_CELL} "
+            f"instead (the sweep's complex gave χ {c.euler_characteristic})",
+            *e.notes,
+        ]
+        out.append(e)
+    return out
 
 
 def _entries(
