@@ -30,6 +30,7 @@ from .kinematics.tasks import Task
 from .manifold import ManifoldSet
 
 __all__ = [
+    "COMPARE_FACE_BUDGET",
     "COMPLETENESS_FIELDS",
     "Comparison",
     "PAPER_TABLE2",
@@ -211,6 +212,11 @@ def _completeness(row: dict) -> str:
     return text
 
 
+#: Cube faces the topology column counts for a CA result before merging its cells (a
+#: quarter of the default: the column costs ``smm demo`` well under a second).
+COMPARE_FACE_BUDGET = 3_000_000
+
+
 def result_topology(result: ManifoldSet) -> list[str]:
     """Each component's shape in a phrase (with the check at a second resolution).
 
@@ -221,7 +227,7 @@ def result_topology(result: ManifoldSet) -> list[str]:
     from .topology import component_topology
 
     try:
-        report = component_topology(result)
+        report = component_topology(result, face_budget=COMPARE_FACE_BUDGET)
     except SmmError as err:
         return [f"not computed: {err}"]
     return [f"{c.component}: {c.short()}" for c in report.components]

@@ -130,7 +130,9 @@ def ca_factor(cells: np.ndarray, labels: np.ndarray, budget: int = CA_FACE_BUDGE
         f += 1
 
 
-def ca_complex(result: ManifoldSet, robot, task, factor: int | None = None) -> CellComplex:
+def ca_complex(
+    result: ManifoldSet, robot, task, factor: int | None = None, budget: int = CA_FACE_BUDGET
+) -> CellComplex:
     """The occupied-cell complex of a CA result, coarsened by ``factor`` (None: :func:`ca_factor`).
 
     Raises:
@@ -143,7 +145,7 @@ def ca_complex(result: ManifoldSet, robot, task, factor: int | None = None) -> C
     grid = CellGrid(robot, result.params["cell"])
     cells = np.asarray(result.arrays["cells"], dtype=np.int64)
     labels = np.asarray(result.component, dtype=np.int64)
-    f = ca_factor(cells, labels) if factor is None else int(factor)
+    f = ca_factor(cells, labels, budget) if factor is None else int(factor)
     resolution: dict = {"cell": result.params["cell"]}
     q = result.q
     shape = grid.shape
@@ -165,7 +167,9 @@ def ca_complex(result: ManifoldSet, robot, task, factor: int | None = None) -> C
     )
 
 
-def result_complex(result: ManifoldSet, robot=None, task=None) -> CellComplex:
+def result_complex(
+    result: ManifoldSet, robot=None, task=None, *, budget: int = CA_FACE_BUDGET
+) -> CellComplex:
     """The complex of any method's result (see the module docstring).
 
     Raises:
@@ -179,7 +183,7 @@ def result_complex(result: ManifoldSet, robot=None, task=None) -> CellComplex:
     if result.method == "sweep":
         return sweep_complex(result, robot, task)
     if result.method == "ca":
-        return ca_complex(result, robot, task)
+        return ca_complex(result, robot, task, budget=budget)
     if "chart_centres" not in result.arrays:
         raise InvalidParameter("result", result.method, "a result with its chart data")
     return chart_complex(

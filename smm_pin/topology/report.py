@@ -38,7 +38,7 @@ import numpy as np
 
 from ..components.neighbors import WrappedKDTree
 from ..manifold import ManifoldSet
-from .build import ca_complex, result_complex, sweep_complex
+from .build import CA_FACE_BUDGET, ca_complex, result_complex, sweep_complex
 from .complex import CellComplex
 from .invariants import component_invariants
 from .turns import MAX_STEP, winding_lattice
@@ -249,7 +249,13 @@ _COMPARED = ("euler_characteristic", "boundary_curves", "end_points", "full_turn
 
 
 def component_topology(
-    result: ManifoldSet, *, check: bool = True, fallback: bool = True, robot=None, task=None
+    result: ManifoldSet,
+    *,
+    check: bool = True,
+    fallback: bool = True,
+    face_budget: int = CA_FACE_BUDGET,
+    robot=None,
+    task=None,
 ) -> TopologyReport:
     """The topology of every component of a result (see the module docstring).
 
@@ -262,6 +268,8 @@ def component_topology(
             swept joints stop parametrising the manifold), compute them from the
             cellular automaton's cubes at :data:`FALLBACK_CELL` instead (stated in
             ``notes`` and ``complex``).
+        face_budget: cube faces a CA result's χ may count before its cells are merged
+            (:data:`~smm_pin.topology.build.CA_FACE_BUDGET`).
         robot: the robot (reloaded from the result when None).
         task: the task (rebuilt when None).
 
@@ -275,7 +283,7 @@ def component_topology(
     t0 = time.perf_counter()
     robot = robot if robot is not None else result.load_robot()
     task = task if task is not None else result.load_task(robot)
-    cx = result_complex(result, robot, task)
+    cx = result_complex(result, robot, task, budget=face_budget)
     singular = list(result.info.get("component_singular", []))
     other = None
     check_res = None
