@@ -361,3 +361,16 @@ def test_compare_column_plot_legend_and_path_cli(paper, tmp_path, capsys):
     assert main(["path", str(f), "--loop", "--turn", "joint5", "--component", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no full turn of joint5" in err
+
+
+def test_bench_cases_registered_and_report_the_paper_case():
+    """The `smm bench` cases exist and their figures are the topology (not a timing test)."""
+    from smm_pin.bench.runner import cases
+
+    names = cases()
+    wanted = {"topology-paper-sweep", "topology-paper-sweep-nocheck", "topology-paper-hybrid"}
+    assert wanted | {"hybrid-dh5-paper"} <= set(names)
+    work, report = names["topology-paper-sweep"].setup()
+    figures = report(work())
+    assert figures["euler_characteristic"] == [-8, 0] and figures["genus"] == [5, 1]
+    assert figures["confidence"] == ["checked", "checked"]
