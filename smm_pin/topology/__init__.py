@@ -6,7 +6,10 @@ folds; :mod:`~smm_pin.topology.cubes`: the CA's occupied cells;
 :mod:`~smm_pin.topology.charts`: the atlas's chart polygons), reads each
 component's invariants off its own cells (:mod:`~smm_pin.topology.invariants`)
 and its full turns off its loops (:mod:`~smm_pin.topology.turns`), and reports
-them with how, at what resolution and how sure (:mod:`~smm_pin.topology.report`).
+them with how, at what resolution and how sure: :mod:`~smm_pin.topology.build`
+(which complex for which result), :mod:`~smm_pin.topology.component` (one
+component's record), :mod:`~smm_pin.topology.check` (the second resolution, the CA
+fallback at junctions), :mod:`~smm_pin.topology.report` (the entry point).
 """
 
 from .build import complex_edges
