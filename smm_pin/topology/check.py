@@ -74,7 +74,7 @@ def ca_fallback(
     cx_ca = ca_complex(ca, robot, task)
     other = ca_complex(ca, robot, task, factor=cx_ca.resolution.get("merged", 1) + 1)
     singular = list(ca.info.get("component_singular", []))
-    found = entries(cx_ca, other, dict(other.resolution), ca, robot, singular)
+    found = entries(cx_ca, other, dict(other.resolution), ca, singular)
     by_label = {e.component: e for e in found}
     out = []
     for c in comps:
@@ -99,10 +99,17 @@ def entries(
     other: CellComplex | None,
     check_res: dict | None,
     result: ManifoldSet,
-    robot,
     singular: list,
 ) -> list[ComponentTopology]:
-    """One entry per component of ``result``, checked against ``other`` when given."""
+    """One entry per component of ``result``, checked against ``other`` when given.
+
+    Args:
+        cx: the result's complex.
+        other: the complex of the second computation, or None.
+        check_res: its resolution (recorded in each entry's ``check``).
+        result: the result (labels, sizes, joint names).
+        singular: per component, whether the method flagged it singular.
+    """
     comps: list[ComponentTopology] = []
     sizes = dict(zip(result.labels, result.component_sizes, strict=True))
     for k in result.labels:

@@ -136,7 +136,7 @@ def component_topology(
     elif check and result.method == "ca" and cx.point is not None:
         other = ca_complex(result, robot, task, factor=cx.resolution.get("merged", 1) + 1)
         check_res = dict(other.resolution)
-    comps = entries(cx, other, check_res, result, robot, singular)
+    comps = entries(cx, other, check_res, result, singular)
     n = int(result.params.get("n") or 0)
     if (
         other is not None
@@ -147,7 +147,7 @@ def component_topology(
     ):  # the coarse grid may join nearly-touching components: check on a finer one
         other = sweep_complex(result, robot, task, n=2 * n - 1)
         check_res = dict(other.resolution)
-        comps = entries(cx, other, check_res, result, robot, singular)
+        comps = entries(cx, other, check_res, result, singular)
     if fallback and result.method == "sweep" and any(junction_low(c) for c in comps):
         comps = ca_fallback(cx, comps, task, robot)
     return TopologyReport(
