@@ -32,6 +32,7 @@ _LAZY: dict[str, str] = {
     "Obstacle": "collision",
     "PathComparison": "motion.path_compare",
     "PathNotFound": "exceptions",
+    "PlanResult": "motion.plan",
     "PoseTask": "kinematics.tasks",
     "PositionTask": "kinematics.tasks",
     "Projection": "kinematics.newton",
@@ -45,7 +46,10 @@ _LAZY: dict[str, str] = {
     "SsikPlugin": "sweep",
     "SweepPlugin": "sweep",
     "Task": "kinematics.tasks",
+    "ToolPath": "motion.toolpath",
+    "ToolPathError": "exceptions",
     "TopologyReport": "topology",
+    "TrackerResult": "motion.baseline",
     "UnknownRobot": "exceptions",
     "UnsupportedJoint": "exceptions",
     "all_components": "atlas",
@@ -61,8 +65,10 @@ _LAZY: dict[str, str] = {
     "load_robot": "kinematics.catalog",
     "load_scene": "collision",
     "make_task": "kinematics.tasks",
+    "plan": "motion.plan",
     "plugins": "sweep",
     "project": "kinematics.newton",
+    "read_tool_path": "motion.toolpath",
     "register_plugin": "sweep",
     "self_motion_path": "motion.path",
     "task_from_dict": "kinematics.tasks",
@@ -90,6 +96,7 @@ __all__ = [
     "Obstacle",
     "PathComparison",
     "PathNotFound",
+    "PlanResult",
     "PoseTask",
     "PositionTask",
     "Projection",
@@ -103,7 +110,10 @@ __all__ = [
     "SsikPlugin",
     "SweepPlugin",
     "Task",
+    "ToolPath",
+    "ToolPathError",
     "TopologyReport",
+    "TrackerResult",
     "UnknownRobot",
     "UnsupportedJoint",
     "__version__",
@@ -120,8 +130,10 @@ __all__ = [
     "load_robot",
     "load_scene",
     "make_task",
+    "plan",
     "plugins",
     "project",
+    "read_tool_path",
     "register_plugin",
     "self_motion_path",
     "task_from_dict",
@@ -163,6 +175,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
         SceneError,
         SingularConfiguration,
         SmmError,
+        ToolPathError,
         UnknownRobot,
         UnsupportedJoint,
     )
@@ -175,7 +188,10 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .kinematics.robot import Robot
     from .kinematics.tasks import AxisTask, PoseTask, PositionTask, Task, make_task, task_from_dict
     from .manifold import ManifoldSet
+    from .motion.baseline import TrackerResult
     from .motion.path import self_motion_path
     from .motion.path_compare import PathComparison, compare_paths
+    from .motion.plan import PlanResult, plan
+    from .motion.toolpath import ToolPath, read_tool_path
     from .sweep import Dh5Plugin, SsikPlugin, SweepPlugin, find_plugin, plugins, register_plugin
     from .topology import ComponentTopology, TopologyReport, component_topology

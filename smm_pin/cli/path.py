@@ -58,9 +58,9 @@ def add_path_args(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--neighbors",
-        type=positive_int,
+        type=_at_least_two,
         default=10,
-        help="k of the nearest-neighbour graph when the result stores none (default 10)",
+        help="k ≥ 2 of the nearest-neighbour graph when the result stores none (default 10)",
     )
     p.add_argument(
         "--loop",
@@ -76,19 +76,37 @@ def add_path_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def compute_path(args: argparse.Namespace, result: ManifoldSet) -> ManifoldSet:
+def _at_least_two(text: str) -> int:
+    """Argparse type of ``--neighbors``: a 1-NN graph has no loop (MIN_NEIGHBORS = 2)."""
+    value = positive_int(text)
+    if value < 2:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} must be an integer ≥ 2 (a 1-NN graph has no loop)"
+        )
+    return value
+
+
+def compute_path(
+    args: argparse.Namespace, result: ManifoldSet, *, max_frames: int | None = None
+) -> ManifoldSet:
     """Run :func:`self_motion_path` with the parsed options.
 
     With ``--loop`` on a result that stores no neighbour graph (a sweep), the
     graph is the 1-skeleton of the result's topology complex
     (:func:`smm_pin.topology.complex_edges`: across seams and folds), so that a
     loop around the whole component exists in it.
+
+    Args:
+        args: the parsed options.
+        result: the result to take the path on.
+        max_frames: the caller's frame budget (``smm animate``'s ``--max-frames``), or
+            None for the path module's own :data:`~smm_pin.motion.path.MAX_FRAMES`.
     """
     from ..exceptions import InvalidParameter
     from ..motion.path import result_edges, self_motion_path
 
     turn = None
-    if args.loop or args.turn is not None:
+    if getattr(args, "loop", False) or getattr(args, "turn", None) is not None:
         if args.goal is not None:
             raise InvalidParameter("--loop", "with --to", "a loop (no --to)")
         turn = (
@@ -98,15 +116,22 @@ def compute_path(args: argparse.Namespace, result: ManifoldSet) -> ManifoldSet:
             from ..topology import complex_edges
 
             result.arrays["grid_edges"] = complex_edges(result)
-    return self_motion_path(
-        result,
-        component=args.component,
-        start=args.start,
-        goal=args.goal,
-        step=args.step,
-        neighbors=args.neighbors,
-        turn=turn,
-    )
+    options = {} if max_frames is None else {"max_frames": max_frames}
+    try:
+        return self_motion_path(
+            result,
+            component=args.component,
+            start=args.start,
+            goal=args.goal,
+            step=args.step,
+            neighbors=args.neighbors,
+            turn=turn,
+            **options,
+        )
+    except InvalidParameter as err:
+        if err.name != "step" or max_frames is None:
+            raise
+        raise InvalidParameter("--step", err.value, f"{err.valid}; or raise --max-frames") from None
 
 
 def register(sub: argparse._SubParsersAction) -> None:
