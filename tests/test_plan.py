@@ -428,9 +428,9 @@ def test_component_change_is_reported_where_the_plan_leaves_its_continuation():
 def test_a_graph_over_the_memory_budget_is_refused(arm, monkeypatch):
     from smm_pin.exceptions import MemoryBudgetExceeded
 
-    monkeypatch.setenv("SMM_MEMORY_BUDGET", "64K")
+    monkeypatch.setenv("SMM_MEMORY_BUDGET", "1M")
     with pytest.raises(MemoryBudgetExceeded, match="coarser resolution"):
-        plan(arm, "position", LINE, max_step=MAX_STEP)
+        plan(arm, "position", LINE, max_step=MAX_STEP, resolution=0.01)
 
 
 def test_panda_pose_path_keeps_every_bound(panda):
