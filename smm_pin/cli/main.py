@@ -56,6 +56,7 @@ COMMANDS: tuple[str, ...] = (
     "map",
     "path",
     "plan",
+    "topology",
     "animate",
     "plot",
     "bench",

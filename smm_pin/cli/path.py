@@ -62,6 +62,18 @@ def add_path_args(p: argparse.ArgumentParser) -> None:
         default=10,
         help="k ≥ 2 of the nearest-neighbour graph when the result stores none (default 10)",
     )
+    p.add_argument(
+        "--loop",
+        action="store_true",
+        help="a closed self-motion that makes a full turn of a periodic joint (the first one "
+        "a loop of the component winds around; says so when none does)",
+    )
+    p.add_argument(
+        "--turn",
+        default=None,
+        metavar="JOINT",
+        help="with --loop: the joint to turn (name or index; default: any)",
+    )
 
 
 def _at_least_two(text: str) -> int:
@@ -79,6 +91,11 @@ def compute_path(
 ) -> ManifoldSet:
     """Run :func:`self_motion_path` with the parsed options.
 
+    With ``--loop`` on a result that stores no neighbour graph (a sweep), the
+    graph is the 1-skeleton of the result's topology complex
+    (:func:`smm_pin.topology.complex_edges`: across seams and folds), so that a
+    loop around the whole component exists in it.
+
     Args:
         args: the parsed options.
         result: the result to take the path on.
@@ -86,8 +103,19 @@ def compute_path(
             None for the path module's own :data:`~smm_pin.motion.path.MAX_FRAMES`.
     """
     from ..exceptions import InvalidParameter
-    from ..motion.path import self_motion_path
+    from ..motion.path import result_edges, self_motion_path
 
+    turn = None
+    if getattr(args, "loop", False) or getattr(args, "turn", None) is not None:
+        if args.goal is not None:
+            raise InvalidParameter("--loop", "with --to", "a loop (no --to)")
+        turn = (
+            "any" if args.turn is None else (int(args.turn) if args.turn.isdigit() else args.turn)
+        )
+        if result_edges(result) is None:
+            from ..topology import complex_edges
+
+            result.arrays["grid_edges"] = complex_edges(result)
     options = {} if max_frames is None else {"max_frames": max_frames}
     try:
         return self_motion_path(
@@ -97,6 +125,7 @@ def compute_path(
             goal=args.goal,
             step=args.step,
             neighbors=args.neighbors,
+            turn=turn,
             **options,
         )
     except InvalidParameter as err:
