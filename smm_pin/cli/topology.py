@@ -3,7 +3,7 @@
 Per component: dimension, closed or its boundary curves (r = 2) / end points
 (r = 1) and what cuts them, Euler characteristic, orientability, genus, full
 turns, the complex it was computed from, its resolution and the confidence
-(see :mod:`smm_pin.topology`). ``--json`` prints DESIGN.md's topology JSON.
+(see :mod:`smm_pin.topology`). ``--json`` prints the topology JSON (docs/topology.md).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """One component's topology: the :class:`ComponentTopology` record and how it is read.
 
 :func:`describe` turns a component's cells (:mod:`~smm_pin.topology.invariants`,
-:mod:`~smm_pin.topology.turns`) into the fields of DESIGN.md's topology JSON, and
+:mod:`~smm_pin.topology.turns`) into the fields of the topology JSON (docs/topology.md), and
 decides whether the complex is *sound* (one piece, windings unambiguous, every
 boundary explained, orientable where the faces can say). Orientability without faces
 (occupied-cell thickenings): a regular level set of the task map in the (orientable)
@@ -25,7 +25,7 @@ THEOREM = "theorem: a regular level set of the task map in joint space is orient
 
 @dataclass
 class ComponentTopology:
-    """The shape of one component (fields of DESIGN.md's topology JSON, and how).
+    """The shape of one component (fields of the topology JSON, docs/topology.md, and how).
 
     Attributes:
         component: the component label in the result.

@@ -62,7 +62,7 @@ class TopologyReport:
     check_resolution: dict | None = None
 
     def to_dict(self) -> dict:
-        """The topology JSON (DESIGN.md): ``components`` with their fields, and the source."""
+        """The topology JSON (docs/topology.md): ``components``, their fields, the source."""
         return {
             "method": self.method,
             "robot": self.robot,
