@@ -174,9 +174,10 @@ def sweep(
         if frames:
             valid = f"a frame a sweep plugin solves for: {', '.join(frames)}"
             raise InvalidParameter("frame", task.frame, valid)
-        from .ssik.arms import missing_extra_hint
+        from .ssik.arms import ssik_reason
 
-        raise NoPluginForRobot(robot.source, plugins(), hint=missing_extra_hint(robot))
+        reason = ssik_reason(robot, task.frame)  # which test ruled out ssik's sweep
+        raise NoPluginForRobot(robot.source, plugins(), hint=reason and f"ssik: {reason}")
     if task.kind not in plug.task_kinds:
         kinds = ", ".join(plug.task_kinds)
         raise InvalidParameter("task kind", task.kind, f"one of {kinds} (sweep plugin {plug.name})")

@@ -67,6 +67,7 @@ from .arms import (
     ssik_available,
 )
 from .bound import AXIS_BOUND, POSE_BOUND, BoundSweep
+from .seeded import SEEDED_CLASSES, seeded_sweep
 from .gaps import (
     FOLD_TOL,
     N_SLOTS,
@@ -94,7 +95,10 @@ class SsikPlugin(SweepPlugin):
     """The registered entry for ssik's arms; :meth:`bind` gives the plugin for one task."""
 
     name = "ssik"
-    description = "7-DOF arms solved in closed form by ssik (Panda, FR3, iiwa, …); pose, axis"
+    description = (
+        "7-DOF arms ssik solves (charts: Panda, FR3, iiwa, …, pose and axis; "
+        "traced: xArm7, Gen3, Rizon, …, pose)"
+    )
     task_kinds = ("pose", "axis")
     #: A complete finder for the pose task (its q7 axis holds every fold and limit
     #: crossing, :mod:`.analytic_limits`; checked against CA and frankik on seeded
@@ -131,4 +135,6 @@ class SsikPlugin(SweepPlugin):
         arm = analytic_arm(task.robot, task.frame)
         if arm is None:
             raise InvalidParameter("robot", task.robot.source, "an arm ssik solves in closed form")
+        if arm.solver in SEEDED_CLASSES:  # no charts: loops traced from ssik's solutions
+            return seeded_sweep(arm, task)
         return BoundSweep(arm, task)

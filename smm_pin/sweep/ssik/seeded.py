@@ -1,0 +1,278 @@
+"""The ssik sweep of arms without closed-form charts: loops traced from ssik's solutions.
+
+ssik solves three 7R classes without charts (``Manipulator.self_motion`` raises
+NotImplementedError there): the approximately-spherical-shoulder and
+approximately-SRS classes (closed-form seeds on a nearby exact geometry, then
+Levenberg–Marquardt polish to ~1e-12: xArm7, Gen3, …) and the locked-joint class
+(one joint fixed at each of a set of samples, every 6R solution of the rest:
+Flexiv Rizon, Kassow). For all three ``Manipulator.solve(T, respect_limits=False)``
+returns every IK solution it finds at its sampled values of a redundancy
+coordinate. :class:`SeededSweep` takes those as *seeds* and traces the
+self-motion loop through each (:func:`~.trace.trace_loops`, pseudo-arclength with
+joint steps ≤ h), so each loop is traced once, folds included; each loop is cut
+into its in-limit runs by the driver's joint-limit filter and labelled by the
+grid graph (one axis: the loops' points in order, an empty cell between loops, one
+branch slot): each in-limit run of a loop is a component.
+
+Why not a sweep of one joint with ssik at each value: ssik's locked-joint solve
+at values other than its baked samples runs its general 6R solver (Husty–Pfurner),
+0.1–0.7 s per value here; the polished solvers take no value of their coordinate.
+
+The bound (per class, :attr:`SeededSweep.seeding`): every loop through a seed is
+found and sampled with joint steps ≤ h (h = 2π/(N − 1)); a loop that holds no
+seed (its range in ssik's sampled coordinate lies between two samples) is
+missed. That is not a bound on the manifold, so these sweeps never report
+``complete: true`` and are no complete finder (``hybrid`` uses the CA).
+
+One small class per ssik solver (:data:`SEEDED_CLASSES`).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...exceptions import InvalidParameter
+from ...kinematics.angles import wrap_to_pi
+from ..grid import limit_fixer
+from ..plugin import GridSolutions, Solutions, SweepPlugin
+from .arms import AnalyticArm
+from .trace import TracedLoops, trace_loops
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ...kinematics.robot import Robot
+    from ...kinematics.tasks import Task
+
+__all__ = [
+    "ACCEPT_ERROR",
+    "JointLockSweep",
+    "MIN_TRACE_STEP",
+    "SEEDED_CLASSES",
+    "SeededSweep",
+    "SphericalShoulderPolishedSweep",
+    "SrsPolishedSweep",
+    "seeded_sweep",
+]
+
+#: Points whose task error exceeds this after tracing are dropped [m / rad].
+ACCEPT_ERROR = 1e-10
+#: The trace step h = 2π/(N − 1), but at least this [rad].
+MIN_TRACE_STEP = 1e-3
+
+
+class SeededSweep(SweepPlugin):
+    """Pose sweep of an ssik arm without charts: loops traced from ssik's solutions.
+
+    Subclasses name the ssik solver (:attr:`solver`) and how it samples its
+    redundancy coordinate (:attr:`seeding`, the seeds' bound).
+
+    Attributes:
+        arm: the recognised ssik arm; task: the pose task.
+        traced: the last :class:`~.trace.TracedLoops` (None before the grid).
+    """
+
+    name = "ssik"
+    task_kinds = ("pose",)
+    complete_task_kinds = ()
+    n_joints = 7
+    swept = ()
+    n_branches = 1
+    noise_points = 1
+    #: ssik's solver name of the class.
+    solver: ClassVar[str]
+    #: Where ssik's seeds lie (the class's bound), one phrase.
+    seeding: ClassVar[str]
+
+    def __init__(self, arm: AnalyticArm, task: Task) -> None:
+        from ...kinematics.batch_task import batch_task
+
+        if task.kind != "pose":
+            raise InvalidParameter(
+                "task kind",
+                task.kind,
+                f"pose (the ssik sweep of {arm.solver} arms solves pose tasks only; "
+                "use smm ca or hybrid for axis tasks)",
+            )
+        self.arm = arm
+        self.task = task
+        self.robot = task.robot
+        self.btask = batch_task(task)
+        self.kin = self.btask.kinematics
+        self.description = f"ssik {arm.name} ({arm.solver}), traced from ssik's solutions"
+        self.within = limit_fixer(task.robot)
+        self.traced: TracedLoops | None = None
+        self._cache: dict[float, tuple] = {}
+        self.dropped = 0
+        self.seeds = self._seeds()
+
+    # -- seeds and loops ---------------------------------------------------------
+    def _seeds(self) -> NDArray[np.float64]:
+        """ssik's every IK solution at the task pose, polished onto the task (K, 7)."""
+        from ...kinematics.batch_task import newton_project
+
+        flange = self.task.placement.homogeneous @ np.linalg.inv(self.arm.tool)
+        with warnings.catch_warnings():  # the live jointlock path warns of its speed
+            warnings.simplefilter("ignore", UserWarning)
+            sols = self.arm.manipulator.solve(flange, respect_limits=False)
+        q = np.array([s.q for s in sols], dtype=float).reshape(-1, 7)
+        if q.shape[0] == 0:
+            return q
+        proj = newton_project(self.btask, q, tol=1e-13, max_step=1e-2, max_distance=1e-2, clip=False)
+        good = proj.converged & (self.btask.errors(proj.q) <= ACCEPT_ERROR)
+        return proj.q[good]
+
+    def step(self, n: int) -> float:
+        """The trace step at N: h = 2π/(N − 1), at least :data:`MIN_TRACE_STEP` [rad]."""
+        return max(2.0 * math.pi / max(n - 1, 1), MIN_TRACE_STEP)
+
+    def _layout(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """The points of the one grid axis (C, 7) and their validity (C,), memoised per h.
+
+        Each loop is rolled to start at a point outside the limits (when it has
+        one), so every in-limit run is a contiguous stretch; loops are separated by
+        one empty cell.
+        """
+        h = self.step(n)
+        if h not in self._cache:
+            traced = trace_loops(self.btask, self.seeds, h)
+            blocks, valid = [], []
+            for loop in traced.loops:
+                q = wrap_to_pi(loop)
+                ok = self.btask.errors(q) <= ACCEPT_ERROR
+                self.dropped += int((~ok).sum())
+                inside = ok.copy()
+                if self.within is not None:
+                    inside &= self.within(q)
+                if not inside.all():
+                    shift = int(np.argmin(inside))
+                    q, ok = np.roll(q, -shift, axis=0), np.roll(ok, -shift)
+                blocks += [q, np.full((1, 7), np.nan)]
+                valid += [ok, np.zeros(1, dtype=bool)]
+            q_all = np.concatenate(blocks) if blocks else np.zeros((0, 7))
+            v_all = np.concatenate(valid) if valid else np.zeros(0, dtype=bool)
+            self._cache[h] = (traced, q_all, v_all)
+        self.traced, q_all, v_all = self._cache[h]
+        return q_all, v_all
+
+    # -- the plugin API ------------------------------------------------------------
+    def grid_axes(self, robot: Robot, n: int):
+        """One axis: the index of each traced point (loops in turn, an empty cell between)."""
+        q, _ = self._layout(n)
+        return [np.arange(max(q.shape[0], 1), dtype=float)], [False]
+
+    def coordinate_names(self, robot: Robot) -> list[str]:
+        """The one axis: points along the traced loops."""
+        return ["loop point"]
+
+    def check_target(self, target: NDArray[np.float64]) -> str | None:
+        """Empty when ssik finds no IK solution at the pose."""
+        if self.seeds.shape[0] == 0:
+            return f"ssik ({self.arm.solver}) finds no IK solution at this pose"
+        return None
+
+    def forward(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Task-frame positions [m], shape (P, 3) (orientations are checked by FK)."""
+        return self.kin.placements(np.asarray(q, dtype=float).reshape(-1, 7))[1]
+
+    def solve(self, target: NDArray[np.float64], params: NDArray[np.float64]) -> Solutions:
+        """The traced points at axis indices ``params`` (M, 1) of the last grid."""
+        q_all, v_all = self._last()
+        idx = np.clip(np.asarray(params, dtype=float).reshape(-1).astype(int), 0, len(v_all) - 1)
+        q = q_all[idx][:, None, :].copy()
+        return Solutions(q, v_all[idx][:, None].copy(), np.zeros((idx.size, 0)))
+
+    def _last(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        for traced, q_all, v_all in self._cache.values():
+            if traced is self.traced:
+                return q_all, v_all
+        return self._layout(300)  # not asked for a grid yet: the driver's default N
+
+    def solve_grid(self, target, axes, out=None) -> GridSolutions:
+        """The traced points of a chunk of the axis (checked by FK when traced)."""
+        idx = np.asarray(axes[0], dtype=float).astype(int)
+        q_all, v_all = self._last()
+        if q_all.shape[0] == 0:
+            return GridSolutions((idx.size,), np.zeros((0, idx.size), bool), idx[:0], q_all, v_all)
+        valid = v_all[idx]
+        cells = np.flatnonzero(valid)
+        return GridSolutions(
+            (idx.size,),
+            np.zeros((0, idx.size), bool),
+            cells,
+            q_all[idx[cells]][:, None, :].copy(),
+            valid[cells][:, None],
+        )
+
+    def is_complete_finder(self, kind: str) -> bool:
+        """Never: a loop without a seed is missed (see :meth:`incomplete_reason`)."""
+        return False
+
+    def incomplete_reason(self, kind: str) -> str | None:
+        """The seeds' gap: a loop whose range lies between two of ssik's samples."""
+        return (
+            f"the {self.arm.solver} sweep traces the loops through ssik's solutions, "
+            f"{self.seeding}; a self-motion loop between two samples has no seed and "
+            "would be missed, so it is no complete finder (use smm ca or hybrid for the count)"
+        )
+
+    def completeness_bound(self, kind: str) -> str:
+        """What the sweep does find."""
+        return (
+            "every self-motion loop through one of ssik's solutions "
+            f"({self.seeding}), traced with joint steps <= h = 2*pi/(N-1); "
+            "in-limit runs cut where a sample leaves the limits"
+        )
+
+    def warnings(self, target: NDArray[np.float64]) -> list[str]:
+        """Tracks stopped at singular points; points dropped by the FK check."""
+        out = []
+        if self.traced is not None and self.traced.failed:
+            k = self.traced.failed
+            out.append(
+                f"{k} loop trace{'s' if k > 1 else ''} stopped at a singular point or ran "
+                "out of steps: their loops are missing"
+            )
+        if self.dropped:
+            out.append(f"{self.dropped} traced points failed the FK check, dropped")
+        if self.arm.name == "model" and self.arm.solver == "jointlock.seven_r":
+            out.append(
+                "no prebuilt ssik arm matches: ssik's live locked-joint solver "
+                "(Husty-Pfurner) gives the seeds, seconds per pose"
+            )
+        return out
+
+
+class SphericalShoulderPolishedSweep(SeededSweep):
+    """xArm7, Gen72: the spherical-shoulder recipe on a nearly concurrent wrist, polished."""
+
+    solver = "seven_r.spherical_shoulder_polished"
+    seeding = "sampled at ssik's fixed grid of the last joint over each reachable interval"
+
+
+class SrsPolishedSweep(SeededSweep):
+    """Gen3, Jaco 2, RM75, YuMi: the SRS recipe on nearly concurrent axes, polished."""
+
+    solver = "seven_r.srs_polished"
+    seeding = "sampled at 16 values of the elbow swivel angle"
+
+
+class JointLockSweep(SeededSweep):
+    """Rizon 4/10, Kassow KR810: one joint locked at each of ssik's samples, 6R solved."""
+
+    solver = "jointlock.seven_r"
+    seeding = "sampled at 16 values of the locked joint (the prebuilt arm's lock samples)"
+
+
+#: The seeded sweep class of each ssik solver.
+SEEDED_CLASSES: dict[str, type[SeededSweep]] = {
+    c.solver: c for c in (SphericalShoulderPolishedSweep, SrsPolishedSweep, JointLockSweep)
+}
+
+
+def seeded_sweep(arm: AnalyticArm, task: Task) -> SeededSweep:
+    """The seeded sweep of ``task`` for an arm of one of :data:`SEEDED_CLASSES`."""
+    return SEEDED_CLASSES[arm.solver](arm, task)
