@@ -50,11 +50,14 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "ACCEPT_ERROR",
     "JointLockSweep",
+    "LIMIT_SPLIT",
+    "LIMIT_STEP",
     "MIN_TRACE_STEP",
     "SEEDED_CLASSES",
     "SeededSweep",
     "SphericalShoulderPolishedSweep",
     "SrsPolishedSweep",
+    "refine_near_limits",
     "seeded_sweep",
 ]
 
@@ -62,6 +65,73 @@ __all__ = [
 ACCEPT_ERROR = 1e-10
 #: The trace step h = 2π/(N − 1), but at least this [rad].
 MIN_TRACE_STEP = 1e-3
+#: Near a joint limit the loop is refined down to this step [rad] (:func:`refine_near_limits`).
+LIMIT_STEP = 1e-3
+#: Each refinement level splits a step near a limit into this many.
+LIMIT_SPLIT = 4
+
+
+def _margins(robot, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per point, the smallest distance of a bounded joint to its nearer limit (P,) [rad].
+
+    Signed: negative outside the limits; on the best turn (``q``, ``q ± 2π``);
+    +inf when every joint is periodic.
+    """
+    bounded = ~np.asarray(robot.periodic)
+    if not bounded.any():
+        return np.full(q.shape[0], np.inf)
+    v = wrap_to_pi(q[:, bounded])
+    lo, hi = robot.lower[bounded], robot.upper[bounded]
+    best = np.full(v.shape, -np.inf)
+    for shift in (0.0, 2.0 * math.pi, -2.0 * math.pi):
+        best = np.maximum(best, np.minimum(v + shift - lo, hi - v - shift))
+    return best.min(axis=1)
+
+
+def refine_near_limits(btask, loop: NDArray[np.float64], step: float) -> NDArray[np.float64]:
+    """Split the loop's steps next to a joint limit down to :data:`LIMIT_STEP`.
+
+    A step whose end lies closer to a limit face (or beyond it) than the step
+    itself is split into :data:`LIMIT_SPLIT` by Newton-projecting the chord's
+    interior points onto the task (least-norm corrections: they stay in order on
+    a chord this short); the new steps next to a limit are split again, until
+    steps are below :data:`LIMIT_STEP`. So a sliver of the loop inside the limits
+    (two joints near their limits) is sampled unless it is narrower than
+    :data:`LIMIT_STEP`.
+
+    Args:
+        btask: the batched pose task.
+        loop: the loop's points in order (L, n), unwrapped, steps ≤ ``step``.
+        step: the loop's step [rad].
+
+    Returns:
+        The refined loop (L', n), unwrapped; points whose projection failed are left out.
+    """
+    from ...kinematics.batch_task import newton_project
+
+    robot = btask.robot
+    q = loop
+    h = step
+    while h > LIMIT_STEP and q.shape[0] > 1:
+        closed = np.concatenate([q, (q[-1] + wrap_to_pi(q[0] - q[-1]))[None]])  # back to q[0]
+        margin = np.abs(_margins(robot, closed))
+        near = np.flatnonzero(np.minimum(margin[:-1], margin[1:]) < h)
+        if near.size == 0:
+            break
+        a = closed[near]
+        d = wrap_to_pi(closed[near + 1] - a)
+        u = np.arange(1, LIMIT_SPLIT) / LIMIT_SPLIT
+        mid = (a[:, None, :] + u[None, :, None] * d[:, None, :]).reshape(-1, q.shape[1])
+        proj = newton_project(btask, mid, tol=1e-13, max_step=h, max_distance=h, clip=False)
+        good = proj.converged & (btask.errors(proj.q) <= ACCEPT_ERROR)
+        # the inserted points follow their pair's first point: sort keys i + u
+        key = np.concatenate([np.arange(q.shape[0], dtype=float), (near[:, None] + u).ravel()])
+        pts = np.concatenate([q, proj.q])
+        keep = np.concatenate([np.ones(q.shape[0], dtype=bool), good])
+        order = np.argsort(key[keep], kind="stable")
+        q = pts[keep][order]
+        h /= LIMIT_SPLIT
+    return q
 
 
 class SeededSweep(SweepPlugin):
@@ -141,7 +211,7 @@ class SeededSweep(SweepPlugin):
             traced = trace_loops(self.btask, self.seeds, h)
             blocks, valid = [], []
             for loop in traced.loops:
-                q = wrap_to_pi(loop)
+                q = wrap_to_pi(refine_near_limits(self.btask, loop, h))
                 ok = self.btask.errors(q) <= ACCEPT_ERROR
                 self.dropped += int((~ok).sum())
                 inside = ok.copy()

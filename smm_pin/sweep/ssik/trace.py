@@ -28,6 +28,7 @@ stated steps is ≈ κ h²/8, far below it for curvatures κ ≲ 10 rad⁻¹).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -96,18 +97,26 @@ def _tangent(jac: NDArray[np.float64], prev: NDArray[np.float64]) -> NDArray[np.
     return t * np.where(sign == 0, 1.0, sign)[:, None]
 
 
-def _correct(btask, q_pred, tau) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """Newton on ``[f(q); τ·(q − q_pred)] = 0`` from ``q_pred``: (q, converged)."""
+def _correct(btask, q_pred, tau):
+    """Newton on ``[f(q); τ·(q − q_pred)] = 0`` from ``q_pred``.
+
+    A row is done when ‖f‖ ≤ :data:`NEWTON_TOL` at an iterate and the step taken
+    from it is below :data:`NEWTON_TOL` ^ ½ (quadratic convergence: the next
+    residual is far below the tolerance); its last Jacobian (at that iterate,
+    within the step of the result) gives the new tangent.
+
+    Returns:
+        ``(q, converged, jac)``: the corrected rows (A, n), converged flags (A,)
+        and each row's last Jacobian (A, n − 1, n).
+    """
     q = q_pred.copy()
     done = np.zeros(q.shape[0], dtype=bool)
+    jac_last = np.zeros((q.shape[0], q.shape[1] - 1, q.shape[1]))
     rows = np.arange(q.shape[0])
+    small = math.sqrt(NEWTON_TOL)
     for _ in range(NEWTON_ITERS):
         f, jac = btask.residual_and_jacobian(q[rows])
-        done[rows] = np.linalg.norm(f, axis=1) <= NEWTON_TOL
-        keep = ~done[rows]
-        rows, f, jac = rows[keep], f[keep], jac[keep]
-        if rows.size == 0:
-            break
+        jac_last[rows] = jac
         g = np.einsum("ij,ij->i", tau[rows], q[rows] - q_pred[rows])
         m = np.concatenate([jac, tau[rows, None, :]], axis=1)
         rhs = np.concatenate([f, g[:, None]], axis=1)
@@ -117,12 +126,37 @@ def _correct(btask, q_pred, tau) -> tuple[NDArray[np.float64], NDArray[np.bool_]
             except np.linalg.LinAlgError:  # a singular system in the block: row by row
                 dq = np.stack([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(m, rhs)])
         q[rows] -= dq
-        bad = ~np.isfinite(q[rows]).all(axis=1)
-        q[rows[bad]] = q_pred[rows[bad]]
-        rows = rows[~bad]
-    if rows.size:  # the last iterate of the rows still open
-        done[rows] = np.linalg.norm(btask.residual(q[rows]), axis=1) <= NEWTON_TOL
-    return q, done
+        fine = np.isfinite(q[rows]).all(axis=1)
+        q[rows[~fine]] = q_pred[rows[~fine]]
+        finished = fine & (np.linalg.norm(f, axis=1) <= NEWTON_TOL)
+        finished &= np.abs(dq).max(axis=1) <= small
+        done[rows[finished]] = True
+        rows = rows[fine & ~finished]
+        if rows.size == 0:
+            break
+    return q, done, jac_last
+
+
+def _oriented(jac, prev):
+    """Unit null vectors of ``jac`` (A, n−1, n) oriented along ``prev`` (A, n).
+
+    Solves ``[J; prevᵀ] v = e_n`` (the null vector with ``prev · v = 1``); rows
+    where that system is singular fall back to the SVD.
+    """
+    m = np.concatenate([jac, prev[:, None, :]], axis=1)
+    e = np.zeros(prev.shape)
+    e[:, -1] = 1.0
+    with np.errstate(all="ignore"):
+        try:
+            v = np.linalg.solve(m, e[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            return _tangent(jac, prev)
+    norm = np.linalg.norm(v, axis=1)
+    bad = ~np.isfinite(norm) | (norm == 0)
+    v[~bad] /= norm[~bad, None]
+    if bad.any():
+        v[bad] = _tangent(jac[bad], prev[bad])
+    return v
 
 
 def _chord_hits(q0, q1, seeds, radius) -> NDArray[np.bool_]:
@@ -173,11 +207,10 @@ def trace_loops(
     while alive.any():
         rows = np.flatnonzero(alive)
         q_pred = q[rows] + h[rows, None] * tau[rows]
-        q_new, ok = _correct(btask, q_pred, tau[rows])
+        q_new, ok, jac = _correct(btask, q_pred, tau[rows])
         move = np.abs(q_new - q[rows]).max(axis=1)
         ok &= move <= step * (1.0 + 1e-9)
-        _, jac = btask.residual_and_jacobian(q_new)
-        tau_new = _tangent(jac, tau[rows])
+        tau_new = _oriented(jac, tau[rows])
         ok &= np.einsum("ij,ij->i", tau_new, tau[rows]) >= np.cos(MAX_TURN)
         failed_rows = rows[~ok]
         h[failed_rows] *= 0.5
@@ -192,7 +225,13 @@ def trace_loops(
         hits = _chord_hits(q_prev, q_new, seeds, radius)  # (A, K)
         own = hits[np.arange(rows.size), rows] & (count[rows] >= MIN_CLOSE_STEPS)
         hits[np.arange(rows.size), rows] = False
-        for i, r in enumerate(rows):
+        plain = ~(hits.any(axis=1) | own)
+        plain &= count[rows] + 1 < max_points
+        for i in np.flatnonzero(plain):
+            points[rows[i]].append(q_new[i])
+        count[rows[plain]] += 1
+        for i in np.flatnonzero(~plain):
+            r = rows[i]
             others = np.flatnonzero(hits[i])
             if others.size and others.min() < r:  # r is on an earlier seed's loop
                 alive[r] = False
