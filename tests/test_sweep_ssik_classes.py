@@ -15,7 +15,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from reference import brute_force_reference, random_reachable
-from ssik_urdf import ssik_arm_urdf
 
 import smm_pin
 from smm_pin.cli.main import main
@@ -25,6 +24,7 @@ from smm_pin.sweep import find_plugin, sweep
 from smm_pin.sweep.ssik.bound import BoundSweep
 from smm_pin.sweep.ssik.plugin import SsikPlugin
 from smm_pin.sweep.ssik.seeded import SEEDED_CLASSES
+from smm_pin.sweep.ssik.urdf import ssik_arm_urdf
 
 pytest.importorskip("ssik")
 

@@ -13,6 +13,11 @@ The Panda (fingers locked) at the tool pose of its "ready" configuration
   axis over its circle × q7 at N = :data:`AXIS_N`), with ``-ca`` and ``-hybrid``
   beside it.
 
+The traced classes (xArm7, Gen3, Rizon 4: URDFs written from ssik's kinematics, a
+pose from FK of a seeded random in-limit configuration):
+``analytic-<arm>-pose`` (the sweep traced from ssik's solutions at N =
+:data:`TRACED_N`, step ≈ 0.1 rad) and ``analytic-<arm>-pose-ca`` beside it.
+
 The reference of the coverage figure is independent of the grid: every chart
 of ssik evaluated at :data:`REFERENCE_SAMPLES` random values of the redundancy
 coordinate (t over its circle and q7 for the axis task), kept where FK holds and inside the
@@ -26,7 +31,16 @@ import numpy as np
 
 from .runner import benchmark
 
-__all__ = ["AXIS_N", "POSE_N", "REFERENCE_SAMPLES", "panda_tasks", "reference_points"]
+__all__ = [
+    "AXIS_N",
+    "POSE_N",
+    "REFERENCE_SAMPLES",
+    "TRACED_ARMS",
+    "TRACED_N",
+    "panda_tasks",
+    "reference_points",
+    "traced_task",
+]
 
 #: Sweep resolution of the pose case (uniform q7 values before refinement).
 POSE_N = 150
@@ -165,3 +179,72 @@ def _axis_ca():
 @benchmark("analytic-panda-axis-hybrid", description="Panda axis, hybrid (ssik finder + atlas)")
 def _axis_hybrid():
     return _other_case("axis", "hybrid")
+
+
+#: Arms of the traced (seeded) ssik classes, one per class, with the bench's pose seed.
+TRACED_ARMS = {"xarm7": "xarm7_ik", "gen3": "gen3_ik", "rizon4": "rizon4_ik"}
+#: Trace step 2π/(N − 1) ≈ 0.1 rad: consecutive points ≤ 0.1 apart, so every point of a
+#: loop is within ≈ 0.05 rad of the sweep.
+TRACED_N = 64
+
+
+def traced_task(arm: str, seed: int = 1):
+    """A pose task of one traced-class arm (URDF from ssik's kinematics), FK of a seeded
+    random in-limit configuration."""
+    import tempfile
+    from pathlib import Path
+
+    from ..kinematics.catalog import load_robot
+    from ..kinematics.tasks import PoseTask
+    from ..sweep.ssik.urdf import ssik_arm_urdf
+
+    urdf, _ = ssik_arm_urdf(TRACED_ARMS[arm])
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / f"{arm}.urdf"
+        path.write_text(urdf)
+        robot = load_robot(str(path), frame="tool")
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(robot.lower + 0.05, robot.upper - 0.05)
+    return PoseTask(robot, robot.frame_placement(q))
+
+
+def _traced_case(arm: str, method: str):
+    from ..sweep.ssik.plugin import ssik_available
+
+    if not ssik_available():
+        return _skip()
+    task = traced_task(arm)
+    if method == "sweep":
+        from ..sweep import sweep
+
+        sweep(task, n=TRACED_N)  # warm-up: the plugin look-up (every prebuilt arm)
+
+        def work():
+            return sweep(task, n=TRACED_N)
+
+    else:
+        from ..ca import cellular_automata
+
+        def work():
+            return cellular_automata(task, cell=0.1)
+
+    def report(result) -> dict:
+        out = {
+            "points": result.points,
+            "components": result.n_components,
+            "complete": bool(result.info.get("complete")),
+            "max_task_error": float(task.errors(result.q).max()) if result.points else 0.0,
+        }
+        return out
+
+    return work, report
+
+
+for _arm in TRACED_ARMS:
+    benchmark(
+        f"analytic-{_arm}-pose",
+        description=f"{_arm} pose, ssik sweep traced from ssik's solutions, N={TRACED_N}",
+    )(lambda _arm=_arm: _traced_case(_arm, "sweep"))
+    benchmark(f"analytic-{_arm}-pose-ca", description=f"{_arm} pose, cellular automaton, cell 0.1")(
+        lambda _arm=_arm: _traced_case(_arm, "ca")
+    )
