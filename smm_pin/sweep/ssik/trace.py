@@ -13,12 +13,15 @@ loops at once (NumPy batches over the active tracks):
   tangent turned by at most :data:`MAX_TURN`; otherwise ``h_i`` halves (and grows
   back by 1.5 after each accepted step). A track whose step falls below
   :data:`MIN_STEP` stops there: a singular point (reported, ``failed``).
-- **loops**: a track ends when its chord passes within :data:`HIT_FRACTION` ×
-  ``step`` of its own seed (after :data:`MIN_CLOSE_STEPS` steps): its loop is
-  closed. A track whose chord passes that close to another track's seed is on
-  the same loop: of the two, the track of the lower seed index goes on, the other
-  stops (its points are dropped). So each loop is traced once, from the first of
-  its seeds.
+- **arcs**: every seed starts two tracks, along +τ and −τ; a track ends when its
+  chord passes within :data:`HIT_FRACTION` × ``step`` of a seed (another one, or
+  its own after :data:`MIN_CLOSE_STEPS` steps: a loop with one seed). So the
+  tracks run only from a seed to the next seed along the loop (ssik's seeds are
+  spread along every loop: a few dozen steps, all tracks in one batch).
+- **loops**: a walk joins the arcs: arriving at a seed, it leaves along the arc
+  whose direction continues the arriving chord (the two arcs of a seed leave in
+  opposite directions), until it is back where it started. Each loop is emitted
+  once (the reverse arcs are marked visited).
 
 Folds of a joint coordinate need no special care: the loop is followed by arc
 length, not by a joint. Two distinct loops closer than ``HIT_FRACTION × step``
@@ -169,10 +172,37 @@ def _chord_hits(q0, q1, seeds, radius) -> NDArray[np.bool_]:
     return np.einsum("ikj,ikj->ik", gap, gap) <= radius * radius
 
 
+def _walk(seed_arcs, ends, first_dirs, last_dirs, tau0, k_all) -> list[list[int]]:
+    """Chains of arc indices, one per loop (see the module docstring).
+
+    Arc ``2k`` leaves seed k along +τ_k, arc ``2k + 1`` along −τ_k; ``ends[a]`` is the
+    seed arc a ends at (−1: it failed), ``last_dirs[a]`` its last chord.
+    """
+    visited = np.zeros(2 * k_all, dtype=bool)
+    chains = []
+    for start in range(2 * k_all):
+        if visited[start] or ends[start] < 0:
+            continue
+        chain, a = [], start
+        while not visited[a]:
+            visited[a] = True
+            chain.append(a)
+            j = ends[a]
+            if j < 0:
+                break
+            # the reverse of arc a leaves seed j against the arriving chord: mark it
+            forward = float(np.dot(last_dirs[a], tau0[j])) > 0
+            nxt = 2 * j if forward else 2 * j + 1
+            visited[2 * j + 1 if forward else 2 * j] = True
+            a = nxt
+        chains.append(chain)
+    return chains
+
+
 def trace_loops(
     btask, seeds: NDArray[np.float64], step: float, *, max_points: int = 200_000
 ) -> TracedLoops:
-    """Trace the self-motion loop through each seed (see the module docstring).
+    """Trace the self-motion loops through the seeds (see the module docstring).
 
     Args:
         btask: the batched pose task (:class:`~smm_pin.kinematics.batch_task.BatchTask`),
@@ -187,22 +217,26 @@ def trace_loops(
     """
     seeds = np.asarray(seeds, dtype=float).reshape(-1, btask.robot.nq)
     keep: list[int] = []
-    for k in range(seeds.shape[0]):  # a few dozen seeds: a plain scan
+    for k in range(seeds.shape[0]):  # a few hundred seeds at most: a plain scan
         if not keep or np.abs(wrap_to_pi(seeds[keep] - seeds[k])).max(axis=1).min() > 1e-6:
             keep.append(k)
     seeds = seeds[keep]
     out = TracedLoops([], step=step, seed_count=int(seeds.shape[0]))
-    if seeds.shape[0] == 0:
-        return out
     k_all = seeds.shape[0]
+    if k_all == 0:
+        return out
     _, jac = btask.residual_and_jacobian(seeds)
-    tau = _null_vector(jac)
-    q = seeds.copy()
-    h = np.full(k_all, step)
-    alive = np.ones(k_all, dtype=bool)  # tracks still running
-    dead = np.zeros(k_all, dtype=bool)  # stopped on another track's loop, or failed
-    points: list[list[NDArray[np.float64]]] = [[seeds[k].copy()] for k in range(k_all)]
-    count = np.ones(k_all, dtype=int)
+    tau0 = _null_vector(jac)
+    owner = np.repeat(np.arange(k_all), 2)  # track a starts at seed a // 2
+    q = seeds[owner].copy()
+    tau = np.concatenate([tau0[:, None], -tau0[:, None]], axis=1).reshape(-1, seeds.shape[1])
+    first_dirs = tau.copy()
+    last_dirs = tau.copy()
+    h = np.full(2 * k_all, step)
+    alive = np.ones(2 * k_all, dtype=bool)
+    ends = np.full(2 * k_all, -1)
+    points: list[list[NDArray[np.float64]]] = [[seeds[owner[a]].copy()] for a in range(2 * k_all)]
+    count = np.ones(2 * k_all, dtype=int)
     radius = HIT_FRACTION * step
     while alive.any():
         rows = np.flatnonzero(alive)
@@ -216,45 +250,33 @@ def trace_loops(
         h[failed_rows] *= 0.5
         stuck = failed_rows[h[failed_rows] < MIN_STEP]
         alive[stuck] = False
-        dead[stuck] = True
         out.failed += int(stuck.size)
         rows, q_prev, q_new, tau_new = rows[ok], q[rows[ok]], q_new[ok], tau_new[ok]
         if rows.size == 0:
             continue
         out.steps += int(rows.size)
         hits = _chord_hits(q_prev, q_new, seeds, radius)  # (A, K)
-        own = hits[np.arange(rows.size), rows] & (count[rows] >= MIN_CLOSE_STEPS)
-        hits[np.arange(rows.size), rows] = False
-        plain = ~(hits.any(axis=1) | own)
-        plain &= count[rows] + 1 < max_points
-        for i in np.flatnonzero(plain):
-            points[rows[i]].append(q_new[i])
-        count[rows[plain]] += 1
-        for i in np.flatnonzero(~plain):
+        mine = owner[rows]
+        hits[np.arange(rows.size), mine] &= count[rows] >= MIN_CLOSE_STEPS
+        hit_any = hits.any(axis=1)
+        for i in np.flatnonzero(hit_any):  # the arc ends at the nearest seed it passes
             r = rows[i]
-            others = np.flatnonzero(hits[i])
-            if others.size and others.min() < r:  # r is on an earlier seed's loop
-                alive[r] = False
-                dead[r] = True
-                continue
-            for k in others:  # later seeds on r's loop: their tracks stop
-                if not dead[k]:
-                    alive[k] = False
-                    dead[k] = True
-            if own[i]:
-                alive[r] = False  # closed
-                continue
-            points[r].append(q_new[i])
-            count[r] += 1
-            if count[r] >= max_points:
-                alive[r] = False
-                dead[r] = True
-                out.failed += 1
+            cand = np.flatnonzero(hits[i])
+            gap = np.abs(wrap_to_pi(seeds[cand] - q_prev[i])).max(axis=1)
+            ends[r] = int(cand[np.argmin(gap)])
+            last_dirs[r] = q_new[i] - q_prev[i]
+            alive[r] = False
+        go = np.flatnonzero(~hit_any)
+        for i in go:
+            points[rows[i]].append(q_new[i])
+        count[rows[go]] += 1
+        full = rows[go][count[rows[go]] >= max_points]
+        alive[full] = False
+        out.failed += int(full.size)
         q[rows] = q_new
         tau[rows] = tau_new
         h[rows] = np.minimum(step, 1.5 * h[rows])
-    for k in range(k_all):
-        if not dead[k]:
-            out.loops.append(np.array(points[k]))
-            out.seeds.append(k)
+    for chain in _walk(points, ends, first_dirs, last_dirs, tau0, k_all):
+        out.loops.append(np.concatenate([np.array(points[a]) for a in chain]))
+        out.seeds.append(int(owner[chain[0]]))
     return out
