@@ -46,6 +46,7 @@ __all__ = [
     "MIN_STEP",
     "NEWTON_ITERS",
     "NEWTON_TOL",
+    "RECHECK",
     "TracedLoops",
     "trace_loops",
 ]
@@ -62,6 +63,11 @@ MIN_STEP = 1e-7
 HIT_FRACTION = 0.2
 #: A track can close its loop only after this many steps.
 MIN_CLOSE_STEPS = 3
+#: The seeds near each track are listed anew every this many steps (a track moves at
+#: most ``step`` per joint per step, so a seed farther than ``radius + (RECHECK + 1) ×
+#: step`` cannot be passed in between).
+RECHECK = 4
+TWO_PI = 2.0 * math.pi
 
 
 @dataclass
@@ -162,14 +168,33 @@ def _oriented(jac, prev):
     return v
 
 
-def _chord_hits(q0, q1, seeds, radius) -> NDArray[np.bool_]:
-    """(A, K): the chord q0→q1 of each track passes within ``radius`` of seed k (wrap-aware)."""
-    d = q1 - q0  # (A, n), unwrapped chord
-    a = wrap_to_pi(seeds[None, :, :] - q0[:, None, :])  # (A, K, n), nearest image
+def _wrap(d: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Angle differences to the nearest turn (in place)."""
+    d -= TWO_PI * np.rint(d / TWO_PI)
+    return d
+
+
+def _chord_hits(q0, q1, seeds, radius, near) -> NDArray[np.bool_]:
+    """(A, K): the chord q0→q1 of each track passes within ``radius`` of seed k (wrap-aware).
+
+    Only the pairs ``near`` (A, K) are computed (the others are False).
+    """
+    i, k = np.nonzero(near)
+    out = np.zeros(near.shape, dtype=bool)
+    if i.size == 0:
+        return out
+    d = q1[i] - q0[i]  # unwrapped chords
+    a = _wrap(seeds[k] - q0[i])  # nearest image of the seed
     dd = np.einsum("ij,ij->i", d, d)
-    u = np.clip(np.einsum("ikj,ij->ik", a, d) / np.maximum(dd, 1e-300)[:, None], 0.0, 1.0)
-    gap = a - u[..., None] * d[:, None, :]
-    return np.einsum("ikj,ikj->ik", gap, gap) <= radius * radius
+    u = np.clip(np.einsum("ij,ij->i", a, d) / np.maximum(dd, 1e-300), 0.0, 1.0)
+    gap = a - u[:, None] * d
+    out[i, k] = np.einsum("ij,ij->i", gap, gap) <= radius * radius
+    return out
+
+
+def _near(q, seeds, reach) -> NDArray[np.bool_]:
+    """(A, K): seed k within ``reach`` of track a in every joint (wrap-aware)."""
+    return np.abs(_wrap(seeds[None, :, :] - q[:, None, :])).max(axis=2) <= reach
 
 
 def _walk(seed_arcs, ends, first_dirs, last_dirs, tau0, k_all) -> list[list[int]]:
@@ -238,8 +263,13 @@ def trace_loops(
     points: list[list[NDArray[np.float64]]] = [[seeds[owner[a]].copy()] for a in range(2 * k_all)]
     count = np.ones(2 * k_all, dtype=int)
     radius = HIT_FRACTION * step
+    near = np.zeros((2 * k_all, k_all), dtype=bool)
+    rounds = 0
     while alive.any():
         rows = np.flatnonzero(alive)
+        if rounds % RECHECK == 0:
+            near[rows] = _near(q[rows], seeds, radius + (RECHECK + 1) * step)
+        rounds += 1
         q_pred = q[rows] + h[rows, None] * tau[rows]
         q_new, ok, jac = _correct(btask, q_pred, tau[rows])
         move = np.abs(q_new - q[rows]).max(axis=1)
@@ -255,7 +285,7 @@ def trace_loops(
         if rows.size == 0:
             continue
         out.steps += int(rows.size)
-        hits = _chord_hits(q_prev, q_new, seeds, radius)  # (A, K)
+        hits = _chord_hits(q_prev, q_new, seeds, radius, near[rows])  # (A, K)
         mine = owner[rows]
         hits[np.arange(rows.size), mine] &= count[rows] >= MIN_CLOSE_STEPS
         hit_any = hits.any(axis=1)
