@@ -88,50 +88,62 @@ def _margins(robot, q: NDArray[np.float64]) -> NDArray[np.float64]:
     return best.min(axis=1)
 
 
-def refine_near_limits(btask, loop: NDArray[np.float64], step: float) -> NDArray[np.float64]:
-    """Split the loop's steps next to a joint limit down to :data:`LIMIT_STEP`.
+def refine_near_limits(
+    btask, loops: list[NDArray[np.float64]], step: float
+) -> list[NDArray[np.float64]]:
+    """Split the loops' steps next to a joint limit down to :data:`LIMIT_STEP`.
 
     A step whose end lies closer to a limit face (or beyond it) than the step
     itself is split into :data:`LIMIT_SPLIT` by Newton-projecting the chord's
     interior points onto the task (least-norm corrections: they stay in order on
     a chord this short); the new steps next to a limit are split again, until
-    steps are below :data:`LIMIT_STEP`. So a sliver of the loop inside the limits
+    steps are below :data:`LIMIT_STEP`. So a sliver of a loop inside the limits
     (two joints near their limits) is sampled unless it is narrower than
-    :data:`LIMIT_STEP`.
+    :data:`LIMIT_STEP`. All loops are refined together (one projection per level).
 
     Args:
         btask: the batched pose task.
-        loop: the loop's points in order (L, n), unwrapped, steps ≤ ``step``.
-        step: the loop's step [rad].
+        loops: each loop's points in order (L, n), unwrapped, steps ≤ ``step``.
+        step: the loops' step [rad].
 
     Returns:
-        The refined loop (L', n), unwrapped; points whose projection failed are left out.
+        The refined loops, unwrapped; points whose projection failed are left out.
     """
     from ...kinematics.batch_task import newton_project
 
     robot = btask.robot
-    q = loop
+    loops = list(loops)
     h = step
-    while h > LIMIT_STEP and q.shape[0] > 1:
-        closed = np.concatenate([q, (q[-1] + wrap_to_pi(q[0] - q[-1]))[None]])  # back to q[0]
-        margin = np.abs(_margins(robot, closed))
-        near = np.flatnonzero(np.minimum(margin[:-1], margin[1:]) < h)
+    u = np.arange(1, LIMIT_SPLIT) / LIMIT_SPLIT
+    while h > LIMIT_STEP and loops:
+        # each loop closed back to its first point; pairs (i, i + 1) inside one loop
+        closed = [np.concatenate([q, (q[-1] + wrap_to_pi(q[0] - q[-1]))[None]]) for q in loops]
+        sizes = np.array([c.shape[0] for c in closed])
+        pts = np.concatenate(closed)
+        margin = np.abs(_margins(robot, pts))
+        pair_ok = np.ones(pts.shape[0] - 1, dtype=bool)
+        pair_ok[np.cumsum(sizes)[:-1] - 1] = False  # from one loop's last point to the next
+        near = np.flatnonzero(pair_ok & (np.minimum(margin[:-1], margin[1:]) < h))
         if near.size == 0:
             break
-        a = closed[near]
-        d = wrap_to_pi(closed[near + 1] - a)
-        u = np.arange(1, LIMIT_SPLIT) / LIMIT_SPLIT
-        mid = (a[:, None, :] + u[None, :, None] * d[:, None, :]).reshape(-1, q.shape[1])
+        a = pts[near]
+        d = wrap_to_pi(pts[near + 1] - a)
+        mid = (a[:, None, :] + u[None, :, None] * d[:, None, :]).reshape(-1, pts.shape[1])
         proj = newton_project(btask, mid, tol=1e-13, max_step=h, max_distance=h, clip=False)
         good = proj.converged & (btask.errors(proj.q) <= ACCEPT_ERROR)
-        # the inserted points follow their pair's first point: sort keys i + u
-        key = np.concatenate([np.arange(q.shape[0], dtype=float), (near[:, None] + u).ravel()])
-        pts = np.concatenate([q, proj.q])
-        keep = np.concatenate([np.ones(q.shape[0], dtype=bool), good])
-        order = np.argsort(key[keep], kind="stable")
-        q = pts[keep][order]
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        loop_of = np.repeat(np.arange(len(loops)), sizes)
+        out = []
+        for k, q in enumerate(loops):
+            lo = offsets[k]
+            mine = (loop_of[near] == k)[:, None] & good.reshape(near.size, -1)
+            rows, cols = np.nonzero(mine)
+            key = np.concatenate([np.arange(q.shape[0], dtype=float), near[rows] - lo + u[cols]])
+            both = np.concatenate([q, proj.q.reshape(near.size, -1, q.shape[1])[rows, cols]])
+            out.append(both[np.argsort(key, kind="stable")])
+        loops = out
         h /= LIMIT_SPLIT
-    return q
+    return loops
 
 
 class SeededSweep(SweepPlugin):
@@ -210,8 +222,8 @@ class SeededSweep(SweepPlugin):
         if h not in self._cache:
             traced = trace_loops(self.btask, self.seeds, h)
             blocks, valid = [], []
-            for loop in traced.loops:
-                q = wrap_to_pi(refine_near_limits(self.btask, loop, h))
+            for loop in refine_near_limits(self.btask, traced.loops, h):
+                q = wrap_to_pi(loop)
                 ok = self.btask.errors(q) <= ACCEPT_ERROR
                 self.dropped += int((~ok).sum())
                 inside = ok.copy()
