@@ -82,7 +82,7 @@ class AnalyticArm:
 
     @property
     def solver(self) -> str:
-        """ssik's solver class (one of :data:`SOLVERS`)."""
+        """Ssik's solver class (one of :data:`SOLVERS`)."""
         return str(self.manipulator.solver_name)
 
     @property

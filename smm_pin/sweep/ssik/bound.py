@@ -32,7 +32,7 @@ from .gaps import (
     gap_points,
 )
 from .limits import pose_axis
-from .spin import spin_free_grid, spins_tool
+from .spin import axis_rotation, spin_free_grid, spins_tool
 
 if TYPE_CHECKING:  # pragma: no cover
     from ...kinematics.robot import Robot
@@ -70,17 +70,6 @@ def _shoulder_dual(q: NDArray[np.float64]) -> NDArray[np.float64]:
     out[:, 1] = -out[:, 1]
     out[:, 2] += math.pi
     return out
-
-
-def _axis_rotation(direction: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
-    """A rotation whose column ``axis`` is ``direction`` (unit)."""
-    helper = np.eye(3)[int(np.argmin(np.abs(direction)))]
-    e1 = np.cross(direction, helper)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(direction, e1)
-    cols = [e1, e2, direction]  # right-handed (e1, e2, d)
-    order = {2: (0, 1, 2), 0: (2, 0, 1), 1: (1, 2, 0)}[axis]  # cyclic: keeps det = +1
-    return np.stack([cols[order[i]] for i in range(3)], axis=1)
 
 
 #: What ``complete`` promises for the pose task (``info["complete_bound"]``).
@@ -143,7 +132,7 @@ class BoundSweep(SweepPlugin):
         if task.kind == "pose":
             self.base_pose = task.placement.homogeneous
         else:
-            rot = _axis_rotation(task.direction, task._axis_index)
+            rot = axis_rotation(task.direction, task._axis_index)
             self.base_pose = pin.SE3(rot, task.position).homogeneous
         if task.kind == "axis" and not self.spin_free:  # strips narrower than a cell
             self.fragment_points = FRAGMENT_POINTS

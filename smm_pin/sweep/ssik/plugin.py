@@ -67,11 +67,11 @@ from .arms import (
     ssik_available,
 )
 from .bound import AXIS_BOUND, POSE_BOUND, BoundSweep
-from .seeded import SEEDED_CLASSES, seeded_sweep
 from .gaps import (
     FOLD_TOL,
     N_SLOTS,
 )
+from .seeded import SEEDED_CLASSES, seeded_sweep
 
 if TYPE_CHECKING:  # pragma: no cover
     from ...kinematics.robot import Robot

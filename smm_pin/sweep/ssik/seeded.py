@@ -34,13 +34,16 @@ import warnings
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from ...exceptions import InvalidParameter
 from ...kinematics.angles import wrap_to_pi
+from ...kinematics.tasks import PoseTask
 from ..grid import limit_fixer
 from ..plugin import GridSolutions, Solutions, SweepPlugin
 from .arms import AnalyticArm
+from .spin import axis_rotation, spins_tool
 from .trace import TracedLoops, trace_loops
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -71,13 +74,14 @@ LIMIT_STEP = 1e-3
 LIMIT_SPLIT = 4
 
 
-def _margins(robot, q: NDArray[np.float64]) -> NDArray[np.float64]:
+def _margins(robot, q: NDArray[np.float64], skip=()) -> NDArray[np.float64]:
     """Per point, the smallest distance of a bounded joint to its nearer limit (P,) [rad].
 
     Signed: negative outside the limits; on the best turn (``q``, ``q ± 2π``);
-    +inf when every joint is periodic.
+    +inf when every joint is periodic (or in ``skip``).
     """
     bounded = ~np.asarray(robot.periodic)
+    bounded[list(skip)] = False
     if not bounded.any():
         return np.full(q.shape[0], np.inf)
     v = wrap_to_pi(q[:, bounded])
@@ -89,7 +93,7 @@ def _margins(robot, q: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def refine_near_limits(
-    btask, loops: list[NDArray[np.float64]], step: float
+    btask, loops: list[NDArray[np.float64]], step: float, skip=(), closed: bool = True
 ) -> list[NDArray[np.float64]]:
     """Split the loops' steps next to a joint limit down to :data:`LIMIT_STEP`.
 
@@ -105,6 +109,8 @@ def refine_near_limits(
         btask: the batched pose task.
         loops: each loop's points in order (L, n), unwrapped, steps ≤ ``step``.
         step: the loops' step [rad].
+        skip: joints whose limits do not count (the spun joint of a spin-free axis task).
+        closed: each loop's last point steps back to its first (False: open arcs).
 
     Returns:
         The refined loops, unwrapped; points whose projection failed are left out.
@@ -117,10 +123,14 @@ def refine_near_limits(
     u = np.arange(1, LIMIT_SPLIT) / LIMIT_SPLIT
     while h > LIMIT_STEP and loops:
         # each loop closed back to its first point; pairs (i, i + 1) inside one loop
-        closed = [np.concatenate([q, (q[-1] + wrap_to_pi(q[0] - q[-1]))[None]]) for q in loops]
-        sizes = np.array([c.shape[0] for c in closed])
-        pts = np.concatenate(closed)
-        margin = np.abs(_margins(robot, pts))
+        closed_loops = (
+            [np.concatenate([q, (q[-1] + wrap_to_pi(q[0] - q[-1]))[None]]) for q in loops]
+            if closed
+            else loops
+        )
+        sizes = np.array([c.shape[0] for c in closed_loops])
+        pts = np.concatenate(closed_loops)
+        margin = np.abs(_margins(robot, pts, skip))
         pair_ok = np.ones(pts.shape[0] - 1, dtype=bool)
         pair_ok[np.cumsum(sizes)[:-1] - 1] = False  # from one loop's last point to the next
         near = np.flatnonzero(pair_ok & (np.minimum(margin[:-1], margin[1:]) < h))
@@ -146,6 +156,21 @@ def refine_near_limits(
     return loops
 
 
+def _one_way(traced: TracedLoops) -> list[int]:
+    """The arcs to keep: each stretch between two seeds once, not once from each end.
+
+    Arc a runs from seed s to seed e; its reverse (an arc e → s) covers the same
+    stretch. Kept: s < e; s = e (a loop with one seed) along +τ only; and arcs
+    whose reverse is missing or that failed (e = −1).
+    """
+    pairs = set(zip(traced.starts.tolist(), traced.ends.tolist(), strict=True))
+    keep = []
+    for a, (s, e) in enumerate(zip(traced.starts.tolist(), traced.ends.tolist(), strict=True)):
+        if e < 0 or s < e or (s == e and a % 2 == 0) or (s > e and (e, s) not in pairs):
+            keep.append(a)
+    return keep
+
+
 class SeededSweep(SweepPlugin):
     """Pose sweep of an ssik arm without charts: loops traced from ssik's solutions.
 
@@ -158,7 +183,7 @@ class SeededSweep(SweepPlugin):
     """
 
     name = "ssik"
-    task_kinds = ("pose",)
+    task_kinds = ("pose", "axis")
     complete_task_kinds = ()
     n_joints = 7
     swept = ()
@@ -172,20 +197,28 @@ class SeededSweep(SweepPlugin):
     def __init__(self, arm: AnalyticArm, task: Task) -> None:
         from ...kinematics.batch_task import batch_task
 
-        if task.kind != "pose":
-            raise InvalidParameter(
-                "task kind",
-                task.kind,
-                f"pose (the ssik sweep of {arm.solver} arms solves pose tasks only; "
-                "use smm ca or hybrid for axis tasks)",
-            )
         self.arm = arm
         self.task = task
         self.robot = task.robot
-        self.btask = batch_task(task)
+        self.spin_free = task.kind == "axis"
+        if self.spin_free and not spins_tool(task):
+            raise InvalidParameter(
+                "task",
+                "axis",
+                f"a pose task, or an axis task about the last joint's axis (the ssik sweep "
+                f"of {arm.solver} arms; other axis tasks: use smm ca or hybrid)",
+            )
+        self.free_joints: tuple[int, ...] = (6,) if self.spin_free else ()
+        if self.spin_free:  # the loops of the pose at spin 0, the last joint unlimited
+            axis = {"x": 0, "y": 1, "z": 2}[task.tool_axis]
+            rot = axis_rotation(task.direction, axis)
+            self.pose_task = PoseTask(task.robot, pin.SE3(rot, task.position), frame=task.frame)
+        else:
+            self.pose_task = task
+        self.btask = batch_task(self.pose_task)
         self.kin = self.btask.kinematics
         self.description = f"ssik {arm.name} ({arm.solver}), traced from ssik's solutions"
-        self.within = limit_fixer(task.robot)
+        self.within = limit_fixer(task.robot, skip=self.free_joints)
         self.traced: TracedLoops | None = None
         self._cache: dict[float, tuple] = {}
         self.dropped = 0
@@ -193,17 +226,19 @@ class SeededSweep(SweepPlugin):
 
     # -- seeds and loops ---------------------------------------------------------
     def _seeds(self) -> NDArray[np.float64]:
-        """ssik's every IK solution at the task pose, polished onto the task (K, 7)."""
+        """Ssik's every IK solution at the task pose, polished onto the task (K, 7)."""
         from ...kinematics.batch_task import newton_project
 
-        flange = self.task.placement.homogeneous @ np.linalg.inv(self.arm.tool)
+        flange = self.pose_task.placement.homogeneous @ np.linalg.inv(self.arm.tool)
         with warnings.catch_warnings():  # the live jointlock path warns of its speed
             warnings.simplefilter("ignore", UserWarning)
             sols = self.arm.manipulator.solve(flange, respect_limits=False)
         q = np.array([s.q for s in sols], dtype=float).reshape(-1, 7)
         if q.shape[0] == 0:
             return q
-        proj = newton_project(self.btask, q, tol=1e-13, max_step=1e-2, max_distance=1e-2, clip=False)
+        proj = newton_project(
+            self.btask, q, tol=1e-13, max_step=1e-2, max_distance=1e-2, clip=False
+        )
         good = proj.converged & (self.btask.errors(proj.q) <= ACCEPT_ERROR)
         return proj.q[good]
 
@@ -214,41 +249,83 @@ class SeededSweep(SweepPlugin):
     def _layout(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """The points of the one grid axis (C, 7) and their validity (C,), memoised per h.
 
-        Each loop is rolled to start at a point outside the limits (when it has
-        one), so every in-limit run is a contiguous stretch; loops are separated by
-        one empty cell.
+        The arcs (:func:`~.trace.trace_loops`) are refined near the limits, checked
+        by FK and cut into runs inside the limits; a run that starts or ends at a seed
+        (inside the limits) is joined to it, so runs sharing a seed are one piece
+        (:func:`~scipy.sparse.csgraph.connected_components`). Each piece's points
+        are laid out together, one empty cell between pieces: the grid graph's
+        components are the pieces.
         """
         h = self.step(n)
         if h not in self._cache:
             traced = trace_loops(self.btask, self.seeds, h)
-            blocks, valid = [], []
-            for loop in refine_near_limits(self.btask, traced.loops, h):
-                q = wrap_to_pi(loop)
-                ok = self.btask.errors(q) <= ACCEPT_ERROR
-                self.dropped += int((~ok).sum())
-                inside = ok.copy()
-                if self.within is not None:
-                    inside &= self.within(q)
-                if not inside.all():
-                    shift = int(np.argmin(inside))
-                    q, ok = np.roll(q, -shift, axis=0), np.roll(ok, -shift)
-                blocks += [q, np.full((1, 7), np.nan)]
-                valid += [ok, np.zeros(1, dtype=bool)]
-            q_all = np.concatenate(blocks) if blocks else np.zeros((0, 7))
-            v_all = np.concatenate(valid) if valid else np.zeros(0, dtype=bool)
-            self._cache[h] = (traced, q_all, v_all)
+            keep = _one_way(traced)
+            arcs = refine_near_limits(
+                self.btask, [traced.arcs[a] for a in keep], h, self.free_joints, closed=False
+            )
+            self._cache[h] = (traced, *self._pieces(traced, keep, arcs))
         self.traced, q_all, v_all = self._cache[h]
         return q_all, v_all
 
+    def _pieces(self, traced: TracedLoops, keep, arcs: list[NDArray[np.float64]]):
+        """The layout of :meth:`_layout`: (points (C, 7), validity (C,)).
+
+        ``arcs[i]`` is arc ``keep[i]`` of ``traced``, refined.
+        """
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        k = traced.seed_count
+        runs: list[NDArray[np.float64]] = []
+        edges: list[tuple[int, int]] = []
+        for a, arc in zip(keep, arcs, strict=True):
+            q = wrap_to_pi(arc)
+            ok = self.btask.errors(q) <= ACCEPT_ERROR
+            self.dropped += int((~ok).sum())
+            if self.within is not None and ok.any():
+                sub = q[ok]
+                inside = self.within(sub)  # shifts bounded joints by 2π in place
+                q[ok] = sub
+                ok[np.flatnonzero(ok)] = inside
+            edge = np.diff(np.concatenate([[0], ok.astype(int), [0]]))
+            for i0, i1 in zip(np.flatnonzero(edge == 1), np.flatnonzero(edge == -1), strict=True):
+                node = k + len(runs)
+                runs.append(q[i0:i1])
+                if i0 == 0:
+                    edges.append((node, int(traced.starts[a])))
+                if i1 == q.shape[0] and traced.ends[a] >= 0:
+                    edges.append((node, int(traced.ends[a])))
+        if not runs:
+            return np.zeros((0, 7)), np.zeros(0, dtype=bool)
+        e = np.array(edges, dtype=np.int64).reshape(-1, 2)
+        size = k + len(runs)
+        graph = coo_matrix((np.ones(e.shape[0]), (e[:, 0], e[:, 1])), shape=(size, size))
+        _, label = connected_components(graph, directed=False)
+        blocks, valid = [], []
+        run_label = label[k:]
+        for c in np.unique(run_label):
+            q = np.concatenate([runs[i] for i in np.flatnonzero(run_label == c)])
+            blocks += [q, np.full((1, 7), np.nan)]
+            valid += [np.ones(q.shape[0], dtype=bool), np.zeros(1, dtype=bool)]
+        return np.concatenate(blocks), np.concatenate(valid)
+
     # -- the plugin API ------------------------------------------------------------
     def grid_axes(self, robot: Robot, n: int):
-        """One axis: the index of each traced point (loops in turn, an empty cell between)."""
+        """The index of each traced point (loops in turn, an empty cell between).
+
+        A spin-free axis task adds N values of the last joint over its range: the
+        manifold is the loops (the last joint standing for the spin) times that range.
+        """
         q, _ = self._layout(n)
-        return [np.arange(max(q.shape[0], 1), dtype=float)], [False]
+        index = np.arange(max(q.shape[0], 1), dtype=float)
+        if not self.spin_free:
+            return [index], [False]
+        last = np.linspace(robot.lower[6], robot.upper[6], n)
+        return [index, last], [False, bool(robot.periodic[6])]
 
     def coordinate_names(self, robot: Robot) -> list[str]:
-        """The one axis: points along the traced loops."""
-        return ["loop point"]
+        """Points along the traced loops (and the last joint for a spin-free axis task)."""
+        return ["loop point", robot.joint_names[6]] if self.spin_free else ["loop point"]
 
     def check_target(self, target: NDArray[np.float64]) -> str | None:
         """Empty when ssik finds no IK solution at the pose."""
@@ -261,10 +338,16 @@ class SeededSweep(SweepPlugin):
         return self.kin.placements(np.asarray(q, dtype=float).reshape(-1, 7))[1]
 
     def solve(self, target: NDArray[np.float64], params: NDArray[np.float64]) -> Solutions:
-        """The traced points at axis indices ``params`` (M, 1) of the last grid."""
+        """The traced points at grid parameters ``params`` (M, r) of the last grid.
+
+        Column 0 is the point index; a spin-free axis task's column 1 the last joint.
+        """
         q_all, v_all = self._last()
-        idx = np.clip(np.asarray(params, dtype=float).reshape(-1).astype(int), 0, len(v_all) - 1)
+        params = np.asarray(params, dtype=float).reshape(-1, 2 if self.spin_free else 1)
+        idx = np.clip(params[:, 0].astype(int), 0, max(len(v_all) - 1, 0))
         q = q_all[idx][:, None, :].copy()
+        if self.spin_free:
+            q[:, 0, 6] = params[:, 1]
         return Solutions(q, v_all[idx][:, None].copy(), np.zeros((idx.size, 0)))
 
     def _last(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
@@ -274,20 +357,24 @@ class SeededSweep(SweepPlugin):
         return self._layout(300)  # not asked for a grid yet: the driver's default N
 
     def solve_grid(self, target, axes, out=None) -> GridSolutions:
-        """The traced points of a chunk of the axis (checked by FK when traced)."""
+        """The traced points of a chunk of the axis (checked by FK when traced).
+
+        Spin-free axis task: each point in every column of last-joint values.
+        """
         idx = np.asarray(axes[0], dtype=float).astype(int)
+        last = np.asarray(axes[1], dtype=float) if self.spin_free else np.zeros(1)
+        shape = (idx.size, last.size) if self.spin_free else (idx.size,)
         q_all, v_all = self._last()
+        none = np.zeros((0, idx.size * last.size), bool)
         if q_all.shape[0] == 0:
-            return GridSolutions((idx.size,), np.zeros((0, idx.size), bool), idx[:0], q_all, v_all)
-        valid = v_all[idx]
-        cells = np.flatnonzero(valid)
-        return GridSolutions(
-            (idx.size,),
-            np.zeros((0, idx.size), bool),
-            cells,
-            q_all[idx[cells]][:, None, :].copy(),
-            valid[cells][:, None],
-        )
+            return GridSolutions(shape, none, idx[:0], np.zeros((0, 1, 7)), np.zeros((0, 1), bool))
+        rows = idx[v_all[idx]]
+        q = np.repeat(q_all[rows][:, None, :], last.size, axis=1)  # (R, K, 7)
+        if self.spin_free:
+            q[..., 6] = last[None, :]
+        cells = (np.flatnonzero(v_all[idx])[:, None] * last.size + np.arange(last.size)).ravel()
+        q = q.reshape(-1, 1, 7)
+        return GridSolutions(shape, none, cells, q, np.ones((q.shape[0], 1), dtype=bool))
 
     def is_complete_finder(self, kind: str) -> bool:
         """Never: a loop without a seed is missed (see :meth:`incomplete_reason`)."""
@@ -317,6 +404,11 @@ class SeededSweep(SweepPlugin):
             out.append(
                 f"{k} loop trace{'s' if k > 1 else ''} stopped at a singular point or ran "
                 "out of steps: their loops are missing"
+            )
+        if self.traced is not None and self.traced.unpaired:
+            out.append(
+                f"{self.traced.unpaired} traced arcs have no reverse (a track failed or left "
+                "its loop): the pieces there may be split or joined wrongly"
             )
         if self.dropped:
             out.append(f"{self.dropped} traced points failed the FK check, dropped")

@@ -23,19 +23,40 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..plugin import GridSolutions
 
 if TYPE_CHECKING:  # pragma: no cover
     from ...kinematics.tasks import Task
 
-__all__ = ["SPIN_JOINT_CHECKS", "SPIN_JOINT_TOL", "spin_free_grid", "spins_tool"]
+__all__ = [
+    "SPIN_JOINT_CHECKS",
+    "SPIN_JOINT_TOL",
+    "axis_rotation",
+    "spin_free_grid",
+    "spins_tool",
+]
 
 #: The last joint only spins the tool when its column of the task Jacobian stays
 #: below this at seeded random configurations (exactly 0 up to rounding) [m / rad].
 SPIN_JOINT_TOL = 1e-12
 #: Configurations :func:`spins_tool` checks.
 SPIN_JOINT_CHECKS = 4
+
+
+def axis_rotation(direction: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
+    """A rotation whose column ``axis`` (0, 1, 2: x, y, z) is ``direction`` (unit, (3,)).
+
+    The spin-0 pose of an axis task: its tool axis along the target direction.
+    """
+    helper = np.eye(3)[int(np.argmin(np.abs(direction)))]
+    e1 = np.cross(direction, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(direction, e1)
+    cols = [e1, e2, direction]  # right-handed (e1, e2, d)
+    order = {2: (0, 1, 2), 0: (2, 0, 1), 1: (1, 2, 0)}[axis]  # cyclic: keeps det = +1
+    return np.stack([cols[order[i]] for i in range(3)], axis=1)
 
 
 def spins_tool(task: Task) -> bool:

@@ -18,10 +18,11 @@ loops at once (NumPy batches over the active tracks):
   its own after :data:`MIN_CLOSE_STEPS` steps: a loop with one seed). So the
   tracks run only from a seed to the next seed along the loop (ssik's seeds are
   spread along every loop: a few dozen steps, all tracks in one batch).
-- **loops**: a walk joins the arcs: arriving at a seed, it leaves along the arc
-  whose direction continues the arriving chord (the two arcs of a seed leave in
-  opposite directions), until it is back where it started. Each loop is emitted
-  once (the reverse arcs are marked visited).
+- **arcs**: each track's points, from its seed to (and including) the seed it
+  ended at. Every stretch of a loop between two consecutive seeds is traced from
+  both ends; an arc without its reverse (a track that failed, or jumped to another
+  loop) is counted in ``unpaired``. Arcs that share a seed are on one loop: the
+  caller joins them (:class:`~smm_pin.sweep.ssik.seeded.SeededSweep`).
 
 Folds of a joint coordinate need no special care: the loop is followed by arc
 length, not by a joint. Two distinct loops closer than ``HIT_FRACTION × step``
@@ -72,23 +73,27 @@ TWO_PI = 2.0 * math.pi
 
 @dataclass
 class TracedLoops:
-    """The loops :func:`trace_loops` traced.
+    """The arcs :func:`trace_loops` traced.
 
     Attributes:
-        loops: one array per loop, (L, n), consecutive points at most ``step``
-            apart in every joint (unwrapped along the loop; the last point is
-            within ``step`` of the first).
-        seeds: the seed each loop starts from (index into the deduplicated seeds).
-        failed: tracks that stopped at a singular point or ran out of steps
-            (their loops are not in ``loops``).
+        arcs: one array per track, (L, n), from its seed (``starts``) to the seed it
+            ended at (``ends``, −1 when it failed: then to where it stopped);
+            consecutive points at most ``step`` apart in every joint, unwrapped.
+        starts: seed index of each arc's first point.
+        ends: seed index of each arc's last point, −1 for a failed track.
+        failed: tracks that stopped at a singular point or ran out of steps.
+        unpaired: arcs k → j with no arc j → k (a failed or jumping track).
         step: the step bound [rad].
         steps: accepted steps of every track (work done).
-        seed_count: distinct seeds traced from.
+        seed_count: distinct seeds traced from (``seeds`` holds them).
     """
 
-    loops: list[NDArray[np.float64]]
-    seeds: list[int] = field(default_factory=list)
+    arcs: list[NDArray[np.float64]]
+    starts: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    ends: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    seeds: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 7)))
     failed: int = 0
+    unpaired: int = 0
     step: float = 0.0
     steps: int = 0
     seed_count: int = 0
@@ -133,7 +138,7 @@ def _correct(btask, q_pred, tau):
             try:
                 dq = np.linalg.solve(m, rhs[..., None])[..., 0]
             except np.linalg.LinAlgError:  # a singular system in the block: row by row
-                dq = np.stack([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(m, rhs)])
+                dq = np.stack([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(m, rhs, strict=True)])
         q[rows] -= dq
         fine = np.isfinite(q[rows]).all(axis=1)
         q[rows[~fine]] = q_pred[rows[~fine]]
@@ -197,37 +202,10 @@ def _near(q, seeds, reach) -> NDArray[np.bool_]:
     return np.abs(_wrap(seeds[None, :, :] - q[:, None, :])).max(axis=2) <= reach
 
 
-def _walk(seed_arcs, ends, first_dirs, last_dirs, tau0, k_all) -> list[list[int]]:
-    """Chains of arc indices, one per loop (see the module docstring).
-
-    Arc ``2k`` leaves seed k along +τ_k, arc ``2k + 1`` along −τ_k; ``ends[a]`` is the
-    seed arc a ends at (−1: it failed), ``last_dirs[a]`` its last chord.
-    """
-    visited = np.zeros(2 * k_all, dtype=bool)
-    chains = []
-    for start in range(2 * k_all):
-        if visited[start] or ends[start] < 0:
-            continue
-        chain, a = [], start
-        while not visited[a]:
-            visited[a] = True
-            chain.append(a)
-            j = ends[a]
-            if j < 0:
-                break
-            # the reverse of arc a leaves seed j against the arriving chord: mark it
-            forward = float(np.dot(last_dirs[a], tau0[j])) > 0
-            nxt = 2 * j if forward else 2 * j + 1
-            visited[2 * j + 1 if forward else 2 * j] = True
-            a = nxt
-        chains.append(chain)
-    return chains
-
-
 def trace_loops(
     btask, seeds: NDArray[np.float64], step: float, *, max_points: int = 200_000
 ) -> TracedLoops:
-    """Trace the self-motion loops through the seeds (see the module docstring).
+    """Trace the self-motion loops through the seeds, as arcs between seeds (module docstring).
 
     Args:
         btask: the batched pose task (:class:`~smm_pin.kinematics.batch_task.BatchTask`),
@@ -238,7 +216,7 @@ def trace_loops(
         max_points: points per track at most (a track that reaches it fails).
 
     Returns:
-        The loops, and how many tracks failed.
+        The arcs, and how many tracks failed.
     """
     seeds = np.asarray(seeds, dtype=float).reshape(-1, btask.robot.nq)
     keep: list[int] = []
@@ -246,7 +224,7 @@ def trace_loops(
         if not keep or np.abs(wrap_to_pi(seeds[keep] - seeds[k])).max(axis=1).min() > 1e-6:
             keep.append(k)
     seeds = seeds[keep]
-    out = TracedLoops([], step=step, seed_count=int(seeds.shape[0]))
+    out = TracedLoops([], step=step, seed_count=int(seeds.shape[0]), seeds=seeds)
     k_all = seeds.shape[0]
     if k_all == 0:
         return out
@@ -255,8 +233,6 @@ def trace_loops(
     owner = np.repeat(np.arange(k_all), 2)  # track a starts at seed a // 2
     q = seeds[owner].copy()
     tau = np.concatenate([tau0[:, None], -tau0[:, None]], axis=1).reshape(-1, seeds.shape[1])
-    first_dirs = tau.copy()
-    last_dirs = tau.copy()
     h = np.full(2 * k_all, step)
     alive = np.ones(2 * k_all, dtype=bool)
     ends = np.full(2 * k_all, -1)
@@ -294,7 +270,8 @@ def trace_loops(
             cand = np.flatnonzero(hits[i])
             gap = np.abs(wrap_to_pi(seeds[cand] - q_prev[i])).max(axis=1)
             ends[r] = int(cand[np.argmin(gap)])
-            last_dirs[r] = q_new[i] - q_prev[i]
+            end = seeds[ends[r]]
+            points[r].append(q_prev[i] + wrap_to_pi(end - q_prev[i]))  # the seed, unwrapped
             alive[r] = False
         go = np.flatnonzero(~hit_any)
         for i in go:
@@ -306,7 +283,8 @@ def trace_loops(
         q[rows] = q_new
         tau[rows] = tau_new
         h[rows] = np.minimum(step, 1.5 * h[rows])
-    for chain in _walk(points, ends, first_dirs, last_dirs, tau0, k_all):
-        out.loops.append(np.concatenate([np.array(points[a]) for a in chain]))
-        out.seeds.append(int(owner[chain[0]]))
+    out.arcs = [np.array(p) for p in points]
+    out.starts, out.ends = owner, ends
+    pairs = set(zip(owner.tolist(), ends.tolist(), strict=True))
+    out.unpaired = sum(1 for k, j in pairs if j >= 0 and (j, k) not in pairs)
     return out
