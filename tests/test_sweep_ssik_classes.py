@@ -101,12 +101,28 @@ def test_pose_sweep_matches_brute_force(arms, name, seed):
         assert result.info["complete"] is True
 
 
-def test_axis_task_on_a_traced_class_says_pose_only(arms):
+@pytest.mark.slow
+def test_spin_free_axis_sweep_matches_brute_force(arms):
+    """xArm7, tool z along joint 7's axis: the loops of the spin-0 pose (joint 7 free) ×
+    joint 7's range; 4 components, as brute force (at this pose an earlier layout, which
+    walked the arcs by direction, split two of them)."""
     robot, _ = arms["xarm7_ik"]
-    q = random_reachable(robot, 3)
-    frame = robot.frame_placement(q)
+    frame = robot.frame_placement(random_reachable(robot, 3))
     task = smm_pin.AxisTask(robot, [*frame.translation, *frame.rotation[:, 2]])
-    with pytest.raises(InvalidParameter, match="pose tasks only"):
+    result = sweep(task, n=32)
+    assert task.errors(result.q).max() <= TOL
+    assert robot.within_limits(result.q, tol=1e-12).all()
+    ref = brute_force_reference(task, samples=1500, radius=0.4)
+    assert ref.valid, ref.note
+    assert result.n_components == ref.count == 4
+    assert result.info["complete"] is False
+
+
+def test_axis_task_not_about_the_last_joint_is_refused(arms):
+    robot, _ = arms["xarm7_ik"]
+    frame = robot.frame_placement(random_reachable(robot, 3))
+    task = smm_pin.AxisTask(robot, [*frame.translation, *frame.rotation[:, 0]], tool_axis="x")
+    with pytest.raises(InvalidParameter, match="last joint's axis"):
         sweep(task, n=N)
 
 
