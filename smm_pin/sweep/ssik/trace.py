@@ -9,8 +9,9 @@ loops at once (NumPy batches over the active tracks):
 - **corrector**: Newton on ``f(q) = 0, τ·(q − q_pred) = 0`` (the square system
   ``[J; τᵀ]``) to ‖f‖ ≤ :data:`NEWTON_TOL`;
 - **step control**: a step is accepted when Newton converged in
-  :data:`NEWTON_ITERS` iterations, every joint moved at most ``step`` and the
-  tangent turned by at most :data:`MAX_TURN`; otherwise ``h_i`` halves (and grows
+  :data:`NEWTON_ITERS` iterations, every joint moved at most ``step``, the
+  correction stayed within :data:`MAX_CORRECTION` of the step and the tangent
+  turned by at most :data:`MAX_TURN`; otherwise ``h_i`` halves (and grows
   back by 1.5 after each accepted step). A track whose step falls below
   :data:`MIN_STEP` stops there: a singular point (reported, ``failed``).
 - **arcs**: every seed starts two tracks, along +τ and −τ; a track ends when its
@@ -42,6 +43,7 @@ from ...kinematics.angles import wrap_to_pi
 
 __all__ = [
     "HIT_FRACTION",
+    "MAX_CORRECTION",
     "MAX_TURN",
     "MIN_CLOSE_STEPS",
     "MIN_STEP",
@@ -60,6 +62,9 @@ NEWTON_ITERS = 8
 MAX_TURN = 0.3
 #: A track stops when its step would fall below this [rad]: a singular point.
 MIN_STEP = 1e-7
+#: The corrector may move a point at most this fraction of its step from the prediction
+#: (≈ κ h / 2 on a smooth curve; farther: a jump to another stretch passing near).
+MAX_CORRECTION = 0.25
 #: A chord within this fraction of the step of a seed passes through it.
 HIT_FRACTION = 0.2
 #: A track can close its loop only after this many steps.
@@ -182,6 +187,9 @@ def _wrap(d: NDArray[np.float64]) -> NDArray[np.float64]:
 def _chord_hits(q0, q1, seeds, radius, near) -> NDArray[np.bool_]:
     """(A, K): the chord q0→q1 of each track passes within ``radius`` of seed k (wrap-aware).
 
+    Passes: the seed's projection on the chord's line falls on (q0, q1] and is within
+    ``radius`` of it.
+
     Only the pairs ``near`` (A, K) are computed (the others are False).
     """
     i, k = np.nonzero(near)
@@ -191,9 +199,11 @@ def _chord_hits(q0, q1, seeds, radius, near) -> NDArray[np.bool_]:
     d = q1[i] - q0[i]  # unwrapped chords
     a = _wrap(seeds[k] - q0[i])  # nearest image of the seed
     dd = np.einsum("ij,ij->i", d, d)
-    u = np.clip(np.einsum("ij,ij->i", a, d) / np.maximum(dd, 1e-300), 0.0, 1.0)
+    u = np.einsum("ij,ij->i", a, d) / np.maximum(dd, 1e-300)
     gap = a - u[:, None] * d
-    out[i, k] = np.einsum("ij,ij->i", gap, gap) <= radius * radius
+    # only seeds ahead of the chord's start: a seed just behind it (closer than the
+    # radius: ssik's seeds crowd near singular points) is the previous arc's end
+    out[i, k] = (np.einsum("ij,ij->i", gap, gap) <= radius * radius) & (u > 0.0) & (u <= 1.0)
     return out
 
 
@@ -250,6 +260,9 @@ def trace_loops(
         q_new, ok, jac = _correct(btask, q_pred, tau[rows])
         move = np.abs(q_new - q[rows]).max(axis=1)
         ok &= move <= step * (1.0 + 1e-9)
+        # a corrector that moved far from the prediction may have jumped to another
+        # stretch of a loop passing near: the step halves instead
+        ok &= np.linalg.norm(q_new - q_pred, axis=1) <= MAX_CORRECTION * h[rows]
         tau_new = _oriented(jac, tau[rows])
         ok &= np.einsum("ij,ij->i", tau_new, tau[rows]) >= np.cos(MAX_TURN)
         failed_rows = rows[~ok]
