@@ -24,12 +24,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from reference import brute_force_reference, random_reachable  # noqa: E402
+from reference import brute_force_reference, random_reachable
 
-import smm_pin  # noqa: E402
-from smm_pin.components.neighbors import coverage_distance  # noqa: E402
-from smm_pin.sweep import sweep  # noqa: E402
-from smm_pin.sweep.ssik.urdf import ssik_arm_urdf  # noqa: E402
+import smm_pin
+from smm_pin.components.neighbors import coverage_distance
+from smm_pin.sweep import sweep
+from smm_pin.sweep.ssik.urdf import ssik_arm_urdf
 
 
 def main() -> int:

@@ -189,8 +189,10 @@ TRACED_N = 64
 
 
 def traced_task(arm: str, seed: int = 1):
-    """A pose task of one traced-class arm (URDF from ssik's kinematics), FK of a seeded
-    random in-limit configuration."""
+    """A pose task of one traced-class arm: FK of a seeded random in-limit configuration.
+
+    The arm is a URDF written from ssik's kinematics (tool frame ``tool``).
+    """
     import tempfile
     from pathlib import Path
 

@@ -143,7 +143,9 @@ def _correct(btask, q_pred, tau):
             try:
                 dq = np.linalg.solve(m, rhs[..., None])[..., 0]
             except np.linalg.LinAlgError:  # a singular system in the block: row by row
-                dq = np.stack([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(m, rhs, strict=True)])
+                dq = np.stack(
+                    [np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(m, rhs, strict=True)]
+                )
         q[rows] -= dq
         fine = np.isfinite(q[rows]).all(axis=1)
         q[rows[~fine]] = q_pred[rows[~fine]]
