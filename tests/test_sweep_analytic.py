@@ -316,10 +316,10 @@ def test_fragments_join_transitively_and_all_components_mode():
 def test_axis_rotation_puts_the_direction_in_its_column(axis):
     """The spun pose of an axis task has the tool axis in the asked column (the x and
     y tool axes used to land in the wrong column, so their sweeps found nothing)."""
-    from smm_pin.sweep.ssik.bound import _axis_rotation
+    from smm_pin.sweep.ssik.spin import axis_rotation
 
     d = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
-    rot = _axis_rotation(d, axis)
+    rot = axis_rotation(d, axis)
     assert np.allclose(rot[:, axis], d) and np.isclose(np.linalg.det(rot), 1.0)
     assert np.allclose(rot.T @ rot, np.eye(3))
 
