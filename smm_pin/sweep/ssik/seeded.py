@@ -188,15 +188,18 @@ class SeededSweep(SweepPlugin):
         k = traced.seed_count
         runs: list[NDArray[np.float64]] = []
         edges: list[tuple[int, int]] = []
-        for a, arc in zip(keep, arcs, strict=True):
-            q = wrap_to_pi(arc)
-            ok = self.btask.errors(q) <= ACCEPT_ERROR
-            self.dropped += int((~ok).sum())
-            if self.within is not None and ok.any():
-                sub = q[ok]
-                inside = self.within(sub)  # shifts bounded joints by 2π in place
-                q[ok] = sub
-                ok[np.flatnonzero(ok)] = inside
+        sizes = [arc.shape[0] for arc in arcs]
+        q_all = wrap_to_pi(np.concatenate(arcs)) if arcs else np.zeros((0, 7))
+        ok_all = self.btask.errors(q_all) <= ACCEPT_ERROR  # one batch for every arc
+        self.dropped += int((~ok_all).sum())
+        if self.within is not None and ok_all.any():
+            sub = q_all[ok_all]
+            inside = self.within(sub)  # shifts bounded joints by 2π in place
+            q_all[ok_all] = sub
+            ok_all[np.flatnonzero(ok_all)] = inside
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        for a, lo, hi in zip(keep, offsets[:-1], offsets[1:], strict=True):
+            q, ok = q_all[lo:hi], ok_all[lo:hi]
             edge = np.diff(np.concatenate([[0], ok.astype(int), [0]]))
             for i0, i1 in zip(np.flatnonzero(edge == 1), np.flatnonzero(edge == -1), strict=True):
                 node = k + len(runs)
