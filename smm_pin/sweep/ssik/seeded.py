@@ -337,14 +337,14 @@ class SphericalShoulderPolishedSweep(SeededSweep):
     """xArm7, Gen72: the spherical-shoulder recipe on a nearly concurrent wrist, polished."""
 
     solver = "seven_r.spherical_shoulder_polished"
-    seeding = "sampled at ssik's fixed grid of the last joint over each reachable interval"
+    seeding = "sampled at 16 values of the last joint per reachable interval"
 
 
 class SrsPolishedSweep(SeededSweep):
     """Gen3, Jaco 2, RM75, YuMi: the SRS recipe on nearly concurrent axes, polished."""
 
     solver = "seven_r.srs_polished"
-    seeding = "sampled at 16 values of the elbow swivel angle"
+    seeding = "sampled at 16 values of the elbow swivel angle (ssik's default)"
 
 
 class JointLockSweep(SeededSweep):
