@@ -77,7 +77,11 @@ def test_each_class_gets_its_sweep(arms, name):
     assert type(bound) is expected
 
 
-@pytest.mark.parametrize(("name", "seed"), [(n, 1) for n in ARMS] + [("rizon4_ik", 2)])
+#: xArm7 seed 3: seeds crowd near a singular point (0.0015 rad apart) and an earlier chord
+#: test, which let a track end at a seed just behind its start, split 4 components into 6.
+@pytest.mark.parametrize(
+    ("name", "seed"), [(n, 1) for n in ARMS] + [("rizon4_ik", 2), ("xarm7_ik", 3)]
+)
 def test_pose_sweep_matches_brute_force(arms, name, seed):
     robot, _ = arms[name]
     task = pose_task(robot, seed)
@@ -95,6 +99,7 @@ def test_pose_sweep_matches_brute_force(arms, name, seed):
     # the sweep covers the reference within half its step and lies on it
     assert coverage_distance(ref.points, result.q, robot.periodic).max() <= 0.06
     if ARMS[name] in SEEDED_CLASSES:  # traced from ssik's seeds: no complete finder
+        assert "warnings" not in result.info, result.info["warnings"]
         assert result.info["complete"] is False
         assert "seed" in result.info["incomplete_reason"]
     else:

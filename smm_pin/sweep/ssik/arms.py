@@ -82,7 +82,7 @@ class AnalyticArm:
 
     @property
     def solver(self) -> str:
-        """Ssik's solver class (one of :data:`SOLVERS`)."""
+        """The ssik solver class of the arm (one of :data:`SOLVERS`)."""
         return str(self.manipulator.solver_name)
 
     @property

@@ -132,11 +132,23 @@ class SeededSweep(SweepPlugin):
         self.traced: TracedLoops | None = None
         self._cache: dict[float, tuple] = {}
         self.dropped = 0
-        self.seeds = self._seeds()
+        self._seed_q: NDArray[np.float64] | None = None  # ssik is asked on first use
 
     # -- seeds and loops ---------------------------------------------------------
+    @property
+    def seeds(self) -> NDArray[np.float64]:
+        """The IK solutions ssik finds at the pose, polished (K, 7); computed on first use.
+
+        Lazy: the finder asks a bound plugin whether it is a complete finder, which
+        needs no IK (ssik's live locked-joint path takes seconds for an arm it does not
+        ship).
+        """
+        if self._seed_q is None:
+            self._seed_q = self._seeds()
+        return self._seed_q
+
     def _seeds(self) -> NDArray[np.float64]:
-        """Ssik's every IK solution at the task pose, polished onto the task (K, 7)."""
+        """Every IK solution ssik finds at the task pose, polished onto the task (K, 7)."""
         from ...kinematics.batch_task import newton_project
 
         flange = self.pose_task.placement.homogeneous @ np.linalg.inv(self.arm.tool)
