@@ -19,6 +19,7 @@ _LAZY: dict[str, str] = {
     "BatchKinematics": "kinematics.batch",
     "BatchTask": "kinematics.batch_task",
     "CollisionModel": "collision",
+    "ComponentTopology": "topology",
     "DHRow": "kinematics.dh",
     "Dh5Plugin": "sweep",
     "FrameNotFound": "exceptions",
@@ -47,6 +48,7 @@ _LAZY: dict[str, str] = {
     "Task": "kinematics.tasks",
     "ToolPath": "motion.toolpath",
     "ToolPathError": "exceptions",
+    "TopologyReport": "topology",
     "TrackerResult": "motion.baseline",
     "UnknownRobot": "exceptions",
     "UnsupportedJoint": "exceptions",
@@ -54,6 +56,7 @@ _LAZY: dict[str, str] = {
     "build_atlas": "atlas",
     "cellular_automata": "ca",
     "compare_paths": "motion.path_compare",
+    "component_topology": "topology",
     "dh_to_urdf": "kinematics.dh",
     "dh_transform": "kinematics.dh",
     "find_plugin": "sweep",
@@ -80,6 +83,7 @@ __all__ = [
     "BatchKinematics",
     "BatchTask",
     "CollisionModel",
+    "ComponentTopology",
     "DHRow",
     "Dh5Plugin",
     "FrameNotFound",
@@ -108,6 +112,7 @@ __all__ = [
     "Task",
     "ToolPath",
     "ToolPathError",
+    "TopologyReport",
     "TrackerResult",
     "UnknownRobot",
     "UnsupportedJoint",
@@ -116,6 +121,7 @@ __all__ = [
     "build_atlas",
     "cellular_automata",
     "compare_paths",
+    "component_topology",
     "dh_to_urdf",
     "dh_transform",
     "find_plugin",
@@ -188,3 +194,4 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .motion.plan import PlanResult, plan
     from .motion.toolpath import ToolPath, read_tool_path
     from .sweep import Dh5Plugin, SsikPlugin, SweepPlugin, find_plugin, plugins, register_plugin
+    from .topology import ComponentTopology, TopologyReport, component_topology
