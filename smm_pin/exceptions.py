@@ -15,6 +15,7 @@ __all__ = [
     "InvalidParameter",
     "InvalidTarget",
     "MalformedUrdf",
+    "ManifoldTooLarge",
     "MemoryBudgetExceeded",
     "NoPluginForRobot",
     "NotRedundant",
@@ -191,6 +192,30 @@ class NotRedundant(SmmError, ValueError):
         self.n = n
         self.task = task
         self.m = m
+
+
+class ManifoldTooLarge(SmmError, ValueError):
+    """A manifold of higher dimension than the numeric methods cover in their budget.
+
+    The atlas and the cellular automaton cover an r-dimensional manifold with about
+    (extent / step)^r charts or cells, so their work grows by an order of magnitude
+    per dimension; past ``max_dimension`` they are refused before any work starts.
+    """
+
+    def __init__(self, method: str, r: int, n: int, task: str, m: int, max_dimension: int) -> None:
+        super().__init__(
+            f"r = {r}: the {task} task (m = {m}) leaves a {r}-dimensional manifold on "
+            f"{n} joints, and {method} covers at most r = {max_dimension} (its work grows "
+            "like (extent/step)^r, ten times or more per dimension); "
+            f"use --task pose or --task axis (r = {max(n - 6, 0)} or {max(n - 5, 0)}), "
+            f"or lock {r - max_dimension} joint(s) with --lock"
+        )
+        self.method = method
+        self.r = r
+        self.n = n
+        self.task = task
+        self.m = m
+        self.max_dimension = max_dimension
 
 
 class SingularConfiguration(SmmError, ArithmeticError):

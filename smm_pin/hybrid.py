@@ -36,6 +36,7 @@ from .atlas.cuts import DEFAULT_ALPHA_MIN
 from .finder import find_components
 from .kinematics.tasks import Task
 from .manifold import ManifoldSet
+from .validation import check_covered_dimension
 
 __all__ = ["component_seeds", "hybrid"]
 
@@ -107,6 +108,7 @@ def hybrid(
     from .atlas import all_components
     from .components.matching import match_components
 
+    check_covered_dimension(task, "the hybrid")
     t0 = time.perf_counter()
     found = find_components(task, finder, sweep_n=sweep_n, ca_cell=ca_cell, progress=progress)
     t_found = time.perf_counter() - t0

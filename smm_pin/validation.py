@@ -22,11 +22,13 @@ import re
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import InvalidParameter, MemoryBudgetExceeded, format_bytes
+from .exceptions import InvalidParameter, ManifoldTooLarge, MemoryBudgetExceeded, format_bytes
 
 __all__ = [
     "DEFAULT_MEMORY_BUDGET",
+    "MAX_COVERED_DIMENSION",
     "MEMORY_BUDGET_ENV",
+    "check_covered_dimension",
     "check_int",
     "check_memory",
     "check_number",
@@ -40,6 +42,11 @@ __all__ = [
 DEFAULT_MEMORY_BUDGET = 8 * 2**30
 #: Environment variable that overrides the budget.
 MEMORY_BUDGET_ENV = "SMM_MEMORY_BUDGET"
+
+#: Largest manifold dimension r the atlas and the cellular automaton accept (issue 19).
+#: Their work grows like (extent/step)^r: the Panda's position task (r = 4) ran the CA past
+#: two minutes into 10,363 components; r ≤ 3 (the UR5's position task) finishes in seconds.
+MAX_COVERED_DIMENSION = 3
 
 _UNITS = {"": 1, "B": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
 _SIZE = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*([KMGT]?)(?:I?B)?\s*$", re.I)
@@ -164,3 +171,20 @@ def check_vector(name: str, value: object, length: int, what: str) -> NDArray[np
     if v.shape != (length,) or not np.all(np.isfinite(v)):
         raise InvalidParameter(name, value, valid)
     return v
+
+
+def check_covered_dimension(task, method: str) -> None:
+    """Refuse a task whose manifold is too high-dimensional for ``method`` (before any work).
+
+    Args:
+        task: the task (its ``redundancy`` r = n − m).
+        method: the method's name, for the message (``atlas``, ``ca``, ``hybrid``).
+
+    Raises:
+        ManifoldTooLarge: r > :data:`MAX_COVERED_DIMENSION`, naming r, the task and what
+            to run instead (a pose or axis task, or locked joints).
+    """
+    r = int(task.redundancy)
+    if r > MAX_COVERED_DIMENSION:
+        n = int(task.robot.nq)
+        raise ManifoldTooLarge(method, r, n, task.kind, n - r, MAX_COVERED_DIMENSION)

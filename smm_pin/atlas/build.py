@@ -14,7 +14,7 @@ from ..components.unseen import DEFAULT_UNSEEN_BOUND
 from ..exceptions import InvalidParameter
 from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
-from ..validation import check_int, check_vector
+from ..validation import check_covered_dimension, check_int, check_vector
 from .atlas import AtlasBuilder
 from .collide import COLLISION_RESOLUTION
 from .cover import cover_components
@@ -106,6 +106,7 @@ def build_atlas(
             robot has a collision model).
         SingularConfiguration: the given seed is singular.
     """
+    check_covered_dimension(task, "the atlas")
     t0, c0 = time.perf_counter(), time.process_time()
     params = dict(
         sigma=sigma,
@@ -278,6 +279,7 @@ def all_components(
     for name, v, lo in (("starts", starts, 0), ("max_starts", max_starts, 0)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
             raise InvalidParameter(name, v, f"an integer ≥ {lo}")
+    check_covered_dimension(task, "the atlas")
     t0, c0 = time.perf_counter(), time.process_time()
     params = dict(
         sigma=sigma,

@@ -79,7 +79,7 @@ from ..exceptions import InvalidParameter
 from ..kinematics.batch_task import BatchTask
 from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
-from ..validation import check_memory
+from ..validation import check_covered_dimension, check_memory
 from .faces import face_starts, face_tests, tangent_projectors
 from .grid import CellGrid
 from .keyset import KeyMap
@@ -273,6 +273,7 @@ def cellular_automata(
     ):
         if not ok:
             raise InvalidParameter(name, value, valid)
+    check_covered_dimension(task, "the cellular automaton")
     t_start = time.perf_counter()
     min_hits = math.ceil(3.0 / unseen_bound)
     robot = task.robot

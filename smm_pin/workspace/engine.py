@@ -80,12 +80,22 @@ class WorkerSetupError(SmmError, RuntimeError):
 def _resolve_method(method: str, robot, task: str, frame: str | None, probe) -> str:
     if method not in METHODS:
         raise InvalidParameter("method", method, f"one of {', '.join(METHODS)}")
-    if method not in ("auto", "sweep"):
-        return method
     from ..finder import sweep_applies
     from ..kinematics.tasks import make_task
 
-    applies = sweep_applies(make_task(robot, task, probe, frame))
+    probe_task = make_task(robot, task, probe, frame)
+    if method in ("ca", "hybrid"):  # every target would be refused: refuse once
+        from ..validation import check_covered_dimension
+
+        check_covered_dimension(probe_task, f"the {method}")
+        return method
+    if method not in ("auto", "sweep"):
+        return method
+    applies = sweep_applies(probe_task)
+    if method == "auto" and not applies:
+        from ..validation import check_covered_dimension
+
+        check_covered_dimension(probe_task, "the cellular automaton")
     if method == "sweep" and not applies:
         from ..exceptions import NoPluginForRobot
         from ..sweep import plugins
