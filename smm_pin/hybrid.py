@@ -10,9 +10,12 @@ As the paper's conclusion suggests, each method does what it is good at:
    checked: finder points farther than σ from every chart seed new charts until
    covered (:mod:`smm_pin.atlas.cover`); singular components are kept, flagged.
 
-The atlas components are matched back to the finder's
-(:func:`smm_pin.components.matching.match_components`); coverage figures and every
-disagreement are reported in ``info`` (``finder_coverage``,
+When the finder is complete it decides the count (issue 19): one atlas per finder
+component (:mod:`smm_pin.atlas.partition`), so charts never merge two components closer
+than σ nor split a thin strip into extra components; a component covered by several
+chart pieces is named in ``info["finder_decides"]``. Otherwise the atlas components
+are matched back to the finder's (:func:`smm_pin.components.matching.match_components`).
+Coverage figures and every disagreement are reported in ``info`` (``finder_coverage``,
 ``disagreements``), never hidden, and ``complete`` is false unless they agree.
 
 With a collision model on the robot (``robot.collisions``) everything stays in
@@ -107,6 +110,7 @@ def hybrid(
     """
     from .atlas import all_components
     from .components.matching import match_components
+    from .components.neighbors import coverage_distance
 
     check_covered_dimension(task, "the hybrid")
     t0 = time.perf_counter()
@@ -125,17 +129,23 @@ def hybrid(
     )
     info = dict(atlas.info)
     issues = list(info.pop("disagreements", []))
-    matches = []
-    if atlas.points and found.points:
+    distances = []
+    if "component_finder_label" in info:
+        # one atlas per finder component: the labels correspond by construction
+        for j, k in enumerate(info["component_finder_label"]):
+            mine, theirs = found.component_points(k), atlas.component_points(j)
+            distances.append(float(coverage_distance(mine, theirs, task.robot.periodic).max()))
+    elif atlas.points and found.points:
         matches, more = match_components(found, atlas, task.robot.periodic)
         issues += [m for m in more if m not in issues]
+        distances = [m.coverage_ab for m in matches]
     info.update(
         {
             "finder_seconds": round(t_found, 6),
             "atlas_seconds": round(time.perf_counter() - t0 - t_found, 6),
             "charts": int(atlas.arrays["chart_centres"].shape[0]),
-            "matched": len(matches),
-            "finder_match_distance": max((m.coverage_ab for m in matches), default=None),
+            "matched": len(distances),
+            "finder_match_distance": max(distances, default=None),
             "disagreements": issues,
         }
     )

@@ -81,6 +81,7 @@ COUNTERS = (
     "collision_failures",
     "seed_collisions",
     "singular",
+    "other_component_failures",
     "boundary_cuts",
 )
 #: Stages timed by the builders [s] (reported in ``info`` as ``seconds_<stage>``).
@@ -209,6 +210,9 @@ class AtlasBuilder:
         self.truncated = False
         self.cuts = CutLog(self.alpha_min, self.sigma)
         self.guard = CollisionGuard(self.robot, collision_resolution)
+        #: None, or a predicate on configurations (n,): False where a chart may not go
+        #: (another finder component's territory, :mod:`smm_pin.atlas.partition`)
+        self.owner = None
 
     # -- charts -------------------------------------------------------------------------
     def _new_domain(self) -> ChartDomain:
@@ -291,7 +295,7 @@ class AtlasBuilder:
         task, counts, times = self._memo, self.counts, self.times
         sigma, tol, beta, epsilon = self.sigma, self.tol, self.beta, self.epsilon
         perf = time.perf_counter
-        last, bound, singular = alpha, None, False
+        last, bound, singular, foreign = alpha, None, False, False
         bound_cause, hit = "limit", None  # what set ``bound``; the collision met
         guard = self.guard
         floor = self.alpha_min  # raised to the limit floor once a step has met a limit
@@ -337,6 +341,11 @@ class AtlasBuilder:
                 counts["c2_failures"] += 1
                 alpha *= beta
                 continue
+            if self.owner is not None and not self.owner(p.q):
+                counts["other_component_failures"] += 1
+                foreign = True
+                alpha *= beta
+                continue
             if guard.active and not guard.free(p.q):
                 counts["collision_failures"] += 1
                 if hit is None:  # locate the boundary once per direction
@@ -355,7 +364,15 @@ class AtlasBuilder:
         chart.domain.clip(u, self._boundary_radius(last, bound))
         chart.boundary = True
         counts["boundary_cuts"] += 1
-        cause = bound_cause if bound is not None else "singular" if singular else "floor"
+        cause = (
+            bound_cause
+            if bound is not None
+            else "component"
+            if foreign
+            else "singular"
+            if singular
+            else "floor"
+        )
         self.cuts.add(
             cause,
             centre,

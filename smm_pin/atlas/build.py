@@ -294,15 +294,50 @@ def all_components(
     builder = make_builder(task, general_polytope=general_polytope, **params)
     extra: dict = {"seeding": seeding}
     warnings: list[str] = []
-    given = 0
+    projected = []
     for q in seeds:
         seed, failed = first_good_seed(task, [q], tol=tol)
         warnings += [f"given seed skipped: {m}" for m in failed]
-        if seed is not None and not builder.covers(seed[0]) and builder.add_seed(*seed):
-            given += 1
+        if seed is not None:
+            projected.append(seed)
+    t_seed = time.perf_counter()
+    found = None
+    if seeding == "finder":
+        found = finder_result
+        if found is None:
+            from ..finder import find_components
+
+            choice = "ca" if (finder == "auto" and not use_sweep) else finder
+            found = find_components(
+                task, choice, sweep_n=sweep_n, ca_cell=ca_cell, ca_seeds=ca_seeds
+            )
+        extra.update(_finder_info(found))
+    # a complete finder decides the count: one atlas per finder component (issue 19)
+    atlases = None
+    if found is not None and extra["finder_complete"] and found.points:
+        from .partition import cover_by_component
+
+        def make(budget: int):
+            return make_builder(
+                task, general_polytope=general_polytope, **{**params, "max_charts": budget}
+            )
+
+        atlases = cover_by_component(
+            make,
+            task,
+            found,
+            max_charts=max_charts,
+            tol=tol,
+            seeds=_seeds_by_component(projected, found, task),
+        )
+        given = len(projected)
+    else:
+        given = 0
+        for seed in projected:
+            if not builder.covers(seed[0]) and builder.add_seed(*seed):
+                given += 1
     extra["seeds_given"] = len(seeds)
     extra["atlases_from_given_seeds"] = given
-    t_seed = time.perf_counter()
     coverage = None
     if seeding == "random":
         stats = _random_seeding(
@@ -317,34 +352,46 @@ def all_components(
         # the stopping rule's verdict; random starts never make the result complete
         extra["unseen_bound_met"] = stats.pop("complete")
         extra.update(stats)
+    elif atlases is not None:
+        coverage = atlases.coverage
+        extra.update(coverage.info)
     else:
-        found = finder_result
-        if found is None:
-            from ..finder import find_components
-
-            choice = "ca" if (finder == "auto" and not use_sweep) else finder
-            found = find_components(
-                task, choice, sweep_n=sweep_n, ca_cell=ca_cell, ca_seeds=ca_seeds
-            )
         coverage = cover_components(builder, task, found, tol=tol)
-        extra.update(_finder_info(found))
+        extra["one_atlas_per_component"] = False
         extra.update(coverage.info)
     seconds_seeding = time.perf_counter() - t_seed
-    result = builder.result(params={}, seconds=0.0, extra_info={})
+    if atlases is not None:
+        from .partition import merge_results
+
+        result = merge_results(atlases, task)
+        truncated = atlases.truncated
+    else:
+        result = builder.result(params={}, seconds=0.0, extra_info={})
+        truncated = builder.truncated
     info = result.info
     if coverage is not None:
         result = _with_singular(result, coverage, task)
         info = result.info
         info["disagreements"] = coverage.disagreements
+        info["finder_decides"] = list(atlases.notes) if atlases is not None else []
+        if atlases is not None:  # label j of the result is finder component ...[j]
+            sing = [int(k) for k, v in sorted(coverage.singular.items()) if v]
+            info["component_finder_label"] = [*atlases.finder_labels, *sing]
         n_atlas = result.n_components
         if n_atlas != found.n_components:
             info["disagreements"].append(
                 f"{found.method} found {found.n_components} components, the atlas "
                 f"(with singular ones) {n_atlas}"
+                + (
+                    f": the {found.method} is complete, so its count is right; the atlas "
+                    "misses the components named above"
+                    if atlases is not None
+                    else f": the {found.method} is not complete, so either may be wrong"
+                )
             )
         info["complete"] = bool(
             extra["finder_complete"]
-            and not builder.truncated
+            and not truncated
             and not coverage.disagreements
             and info.get("unbounded_charts", 0) == 0
         )
@@ -377,6 +424,22 @@ def all_components(
         "rng": rng if isinstance(rng, int) else None,
     }
     return result
+
+
+def _seeds_by_component(projected: list, found: ManifoldSet, task: Task) -> dict[int, list]:
+    """Given seeds ``(q, residual)`` assigned to the finder component of their nearest point."""
+    from ..components.neighbors import WrappedKDTree
+
+    keep = found.component >= 0
+    if not projected or not keep.any():
+        return {}
+    tree = WrappedKDTree(found.q[keep], task.robot.periodic)
+    _, idx = tree.query(np.array([q for q, _ in projected]))
+    labels = found.component[keep][np.ravel(idx)]
+    out: dict[int, list] = {}
+    for seed, k in zip(projected, labels.tolist(), strict=True):
+        out.setdefault(int(k), []).append(seed)
+    return out
 
 
 def _finder_info(found: ManifoldSet) -> dict:

@@ -94,12 +94,15 @@ class CurveBuilder:
         self.times = dict.fromkeys(TIMERS, 0.0)
         self.cuts = CutLog(self.alpha_min, self.sigma)
         self.guard = CollisionGuard(self.robot, collision_resolution)
+        #: None, or a predicate on configurations (n,): False where the curve may not go
+        #: (another finder component's territory, :mod:`smm_pin.atlas.partition`)
+        self.owner = None
 
     def _step(
         self, q: NDArray[np.float64], t: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None, float, float]:
         """One predictor–corrector step; returns (q_i, t_i, residual, last α) or Nones."""
-        alpha, last, bound, singular = 1.0, 1.0, None, False
+        alpha, last, bound, singular, foreign = 1.0, 1.0, None, False, False
         bound_cause, hit = "limit", None  # what set ``bound``; the collision met
         counts, times = self.counts, self.times
         basis = t.reshape(-1, 1)
@@ -141,6 +144,11 @@ class CurveBuilder:
                 counts["c2_failures"] += 1
                 alpha *= self.beta
                 continue
+            if self.owner is not None and not self.owner(p.q):
+                counts["other_component_failures"] += 1
+                foreign = True
+                alpha *= self.beta
+                continue
             if self.guard.active and not self.guard.free(p.q):
                 counts["collision_failures"] += 1
                 if hit is None:  # locate the boundary once per step
@@ -153,7 +161,15 @@ class CurveBuilder:
                 continue
             return p.q, (t_new if dot > 0 else -t_new), p.error, last
         counts["boundary_cuts"] += 1
-        cause = bound_cause if bound is not None else "singular" if singular else "floor"
+        cause = (
+            bound_cause
+            if bound is not None
+            else "component"
+            if foreign
+            else "singular"
+            if singular
+            else "floor"
+        )
         self.cuts.add(
             cause, q, t, boundary=self.guard.with_pair(hit) if cause == "collision" else None
         )

@@ -3,7 +3,7 @@
 Both builders (:class:`~smm_pin.atlas.atlas.AtlasBuilder`, r ≥ 2, and
 :class:`~smm_pin.atlas.curve.CurveBuilder`, r = 1) shrink a failed step by β,
 down to the floor α_min (default :data:`DEFAULT_ALPHA_MIN`), before they cut
-a chart. A cut has one of four causes:
+a chart. A cut has one of five causes:
 
 - ``limit``: a step left the joint box (condition C3): the step shrinks at
   once to the fraction that stays inside, and on down to the limit floor
@@ -18,6 +18,10 @@ a chart. A cut has one of four causes:
   each cut is logged with the closest pair (``info["collision_cuts"]``, the
   first :data:`MAX_REPORTED_CUTS` with their free and colliding
   configurations; ``info["collision_cut_pairs"]`` counts all by pair);
+- ``component``: a step landed where the complete finder's points belong to another
+  component (:mod:`smm_pin.atlas.partition`: one atlas per finder component, and a
+  chart never reaches across to a neighbouring one); the chart is cut at the last
+  step tried;
 - ``floor``: every step down to α_min σ failed Newton, C1 or C2 without
   meeting a limit, a collision or a singularity. The manifold may go on there (a bend too
   sharp for the floor), so each such cut is a *warning*, reported with the
@@ -39,7 +43,7 @@ __all__ = ["CUT_CAUSES", "CutLog", "DEFAULT_ALPHA_MIN", "MAX_REPORTED_CUTS"]
 #: Default floor of the step fraction α (a step is never shorter than α_min σ).
 DEFAULT_ALPHA_MIN = 0.01
 #: Causes of a chart cut, in the order they are reported.
-CUT_CAUSES = ("limit", "collision", "singular", "floor")
+CUT_CAUSES = ("limit", "collision", "singular", "component", "floor")
 #: Floor cuts reported with their configuration (all are counted).
 MAX_REPORTED_CUTS = 20
 
@@ -108,7 +112,7 @@ class CutLog:
             :data:`MAX_REPORTED_CUTS`: chart centre, direction, closest pair and its
             distance [m], the free and the colliding configuration either side of
             the boundary), ``collision_cut_pairs`` (cuts per pair ``a–b``),
-            ``cuts_at_singularity``, ``cuts_at_floor``,
+            ``cuts_at_singularity``, ``cuts_at_other_component``, ``cuts_at_floor``,
             ``floor_cuts`` (≤ :data:`MAX_REPORTED_CUTS`, configuration and
             direction) and ``warnings`` (one line per floor cut reported).
         """
@@ -126,6 +130,7 @@ class CutLog:
             "collision_cuts": list(self.collision),
             "collision_cut_pairs": dict(sorted(self.pairs.items())),
             "cuts_at_singularity": self.counts["singular"],
+            "cuts_at_other_component": self.counts["component"],
             "cuts_at_floor": n,
             "floor_cuts": list(self.floor),
             "warnings": warnings,
