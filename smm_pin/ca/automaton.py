@@ -83,7 +83,8 @@ from ..validation import check_covered_dimension, check_memory
 from .faces import face_starts, face_tests, tangent_projectors
 from .grid import CellGrid
 from .keyset import KeyMap
-from .seeding import limit_face_sample, project_seeds, stratified_sample
+from .seeding import project_seeds
+from .stopping import BOX, LOCAL, MAX_REEXAMINED, PAIRS, SeedPlan, bound_statement, stopping_verdict
 
 __all__ = [
     "COLLISION_BOUND",
@@ -284,6 +285,14 @@ def cellular_automata(
     grid = CellGrid(robot, cell)
     n, r = robot.nq, robot.nq - task.dim
     rng = np.random.default_rng(seed)
+    plan = SeedPlan(robot, r, int(seeds), min_hits, float(limit_share))
+    seed_strata = np.zeros(0, dtype=np.int64)  # the stratum of every converged sample
+    seed_q, seed_held = np.zeros((0, n)), np.zeros((0, n), dtype=bool)
+    reexamined: set[int] = set()  # rows of singleton hits re-examined
+    local = None  # the next round's re-examination starts
+    faces_on = pairs_on = True
+    n_local = found_unseen = 0
+    verdict: dict = {}
     cells = _Cells(grid)
     visited = KeyMap()
     step, reach = 0.5 * grid.diagonal, 2.0 * grid.diagonal
@@ -293,7 +302,7 @@ def cellular_automata(
     n_tests = n_iters = 0
     head = 0  # cells[head:size] are occupied and not yet processed: the frontier
     seed_keys = np.zeros(0, dtype=np.int64)  # the cell of every converged sample
-    n_samples = n_box = n_face = 0
+    n_samples = 0
     best_error = np.inf
     rounds = 0
     round_seeds = int(seeds)  # box samples of the next round
@@ -308,14 +317,14 @@ def cellular_automata(
         bar = tqdm(total=None, unit="cell", file=sys.stderr, desc="ca", dynamic_ncols=True)
     while True:
         rounds += 1
-        box = stratified_sample(robot, round_seeds, rng)
-        face, face_axis = limit_face_sample(robot, round(limit_share * round_seeds), rng)
-        starts = np.concatenate([box, face])
-        fixed = np.concatenate([np.full(box.shape[0], -1, dtype=np.int64), face_axis])
-        sp = project_seeds(btask, starts, tol=tol, fixed=fixed)
+        starts, held, ids = plan.draw(rng, round_seeds, faces_on, pairs_on)
+        if local is not None:  # re-examination of singletons: not counted as hits
+            starts = np.concatenate([starts, local[0]])
+            held = np.concatenate([held, local[1]])
+            ids = np.concatenate([ids, np.full(local[0].shape[0], LOCAL, dtype=np.int64)])
+            n_local += local[0].shape[0]
+        sp = project_seeds(btask, starts, tol=tol, fixed=held)
         n_samples += starts.shape[0]
-        n_box += box.shape[0]
-        n_face += face.shape[0]
         if sp.error.size:
             best_error = min(best_error, float(np.nanmin(sp.error)))
         good = sp.converged & robot.within_limits(sp.q)
@@ -328,6 +337,9 @@ def cellular_automata(
         seed_idx = grid.index(q_seed)
         cells.add(seed_idx, q_seed)
         seed_keys = np.concatenate([seed_keys, grid.key(seed_idx)])
+        seed_strata = np.concatenate([seed_strata, ids[good]])
+        seed_q = np.concatenate([seed_q, q_seed])
+        seed_held = np.concatenate([seed_held, held[good]])
         visited.add(grid.key(seed_idx))
         while head < cells.size and cells.size < max_cells:
             rows = np.arange(head, min(head + batch, cells.size))
@@ -395,18 +407,46 @@ def cellular_automata(
         n_comp = int(labels.max()) + 1 if labels.size else 0
         order_now = np.argsort(keys_now)
         hit_rows = order_now[np.searchsorted(keys_now[order_now], seed_keys)]
-        hits = (
-            np.bincount(labels[hit_rows], minlength=n_comp) if seed_keys.size else np.zeros(n_comp)
-        )
+        seed_comp = labels[hit_rows] if seed_keys.size else np.zeros(0, dtype=np.int64)
+        counted = seed_strata != LOCAL
+        hits = np.bincount(seed_comp[counted], minlength=n_comp)
         summary = completeness_summary(hits, bound=unseen_bound)
-        # the estimate resolves 1/N: a bound is only met with N ≥ 3/bound hits, so a
-        # component with basin mass ≥ bound is missed with probability ≤ e^-3
-        summary["complete"] = bool(summary["complete"]) and summary["samples"] >= min_hits
+        verdict = stopping_verdict(plan, seed_comp[counted], seed_strata[counted], n_comp,
+                                   unseen_bound)  # fmt: skip
+        summary["unseen_mass"] = verdict["unseen_mass"]
+        # components only the re-examination found: the strata missed mass there
+        unseen = int(np.count_nonzero(hits == 0))
+        singles = [
+            int(i)
+            for i in np.flatnonzero(counted & (hits[seed_comp] == 1))
+            if int(i) not in reexamined
+        ][:MAX_REEXAMINED]
+        summary["complete"] = bool(verdict["met"] and not singles and not unseen)
         capped = head < cells.size
         nothing = not seed_keys.size  # no sample converged: more rounds would not help
         if summary["complete"] or capped or nothing or rounds >= max_rounds:
             break
-        round_seeds = top_up_size(summary, min_hits, seed_keys.size, n_samples, int(seeds))
+        local = None
+        if unseen > found_unseen:  # new evidence of missed mass: a full round everywhere
+            found_unseen = unseen
+            round_seeds, faces_on, pairs_on = int(seeds), True, True
+            continue
+        box = verdict["box"]
+        round_seeds = (
+            0
+            if box["met"]
+            else top_up_size(
+                {"unseen_mass": box["unseen_mass"], "unseen_bound": unseen_bound},
+                min_hits,
+                box["hits"],
+                max(box["samples"], 1),
+                int(seeds),
+            )
+        )
+        faces_on, pairs_on = not verdict["faces"]["met"], not verdict["pairs"]["met"]
+        if singles:
+            local = plan.local_starts(seed_q[singles], seed_held[singles], grid.side, rng)
+            reexamined.update(singles)
     if bar is not None:
         bar.close()
     complete = bool(summary["complete"]) and bool(head >= cells.size)
@@ -428,8 +468,17 @@ def cellular_automata(
         "grid_shape": [int(k) for k in grid.shape],
         "cell_side": [float(s) for s in grid.side],
         "seed_samples": int(n_samples),
-        "seed_samples_box": int(n_box),
-        "seed_samples_limit_faces": int(n_face),
+        "seed_samples_box": int(plan.drawn[BOX]),
+        "seed_samples_limit_faces": int(sum(plan.drawn[f] for f in range(len(plan.faces)))),
+        "seed_samples_face_pairs": int(plan.drawn[PAIRS]),
+        "seed_samples_reexamination": int(n_local),
+        "limit_faces": len(plan.faces),
+        "face_pairs": len(plan.pairs),
+        "strata": {k: verdict[k] for k in ("box", "faces", "pairs")} if verdict else {},
+        "faces_short": int(verdict.get("faces_short", 0)),
+        "singletons_reexamined": len(reexamined),
+        "components_found_by_reexamination_only": int(found_unseen),
+        "complete_bound": bound_statement(unseen_bound, r),
         "seed_rounds": int(rounds),
         "seeds_converged": int(seed_keys.size),
         "seed_hits": summary["component_hits"],
@@ -454,7 +503,7 @@ def cellular_automata(
     if collisions is not None:
         info["seeds_colliding"] = n_seed_colliding
         info["face_points_colliding"] = n_rep_colliding
-        info["complete_bound"] = COLLISION_BOUND
+        info["complete_bound"] += "; " + COLLISION_BOUND
     if n_comp == 0 and n_seed_colliding:
         info["empty_reason"] = (
             f"every converged sample collides ({n_seed_colliding} of {n_samples} samples): "

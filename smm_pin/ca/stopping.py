@@ -1,0 +1,233 @@
+"""When the cellular automaton may stop seeding: one rule, one budget (issue 19).
+
+The seeds of the automaton come from *strata*, each a stratified sample projected
+onto the manifold M by Newton with some coordinates held fixed
+(:func:`~smm_pin.kinematics.batch_task.newton_project` ``fixed``):
+
+- ``box``: the joint box, nothing held (:func:`~smm_pin.ca.seeding.stratified_sample`);
+- one stratum per **limit face** {q_i = lower_i} or {q_i = upper_i} of a bounded joint,
+  q_i held on the limit: the projection converges onto M ∩ face, a set of dimension
+  r − 1 searched directly;
+- ``pairs`` (r ≥ 2 only): the intersections of two faces {q_i, q_j both at limits},
+  pooled into one stratum, both held: M ∩ (two faces) has dimension r − 2. For r = 1 it
+  is empty for a generic target (a curve meets a codimension-2 set nowhere), so r = 1
+  draws no pairs.
+
+Why faces: every arc of a one-dimensional M (r = 1) that is not a closed curve ends on
+limit faces at both ends, and there M ∩ face is a set of isolated points; a point's
+Newton basin in the face has a size set by the local geometry, not by the arc's length.
+So a short arc between two limits (the 0.13 rad arc on the Rizon, the 0.5 rad arc on the
+Panda in issue 19), whose basin in the box is tiny, is as likely to be hit from a face as
+a long one. The same holds one dimension up for r = 2 patches cut by limits (their
+boundary curves lie on faces, their corners on pairs).
+
+The rule (:func:`stopping_verdict`), with m = ⌈3 / bound⌉:
+
+1. the box has ≥ m hits and Good–Turing unseen mass U_box = (components hit exactly
+   once from the box) / (box hits) ≤ bound (:mod:`smm_pin.components.unseen`);
+2. **every** limit face has drawn ≥ m samples, and the faces' pooled hits have U ≤ bound;
+3. r ≥ 2: the pairs have drawn ≥ m samples (pooled), and their hits have U ≤ bound;
+4. every component hit exactly once (all strata together) has been *re-examined*: 64
+   starts jittered about its hit (two cell sides, the same coordinates held) are
+   projected; a component found that way and never hit by the strata is evidence that
+   the strata missed mass — another full round is drawn, and the rule is evaluated again.
+
+The bound this gives (``info["complete_bound"]``): each stratum drew ≥ m samples, so a
+component whose Newton basin holds a fraction ≥ ``bound`` of the box, or of one limit
+face it meets, or (r ≥ 2) of the pooled pairs, is missed with probability
+≤ (1 − bound)^m ≤ e⁻³ ≈ 0.05, and the Good–Turing estimates of what each stratum has
+not yet seen are ≤ ``bound``. The budget: rounds draw only for strata whose part of the
+rule fails, at most ``max_rounds`` rounds; the same rule and defaults
+(:data:`~smm_pin.ca.automaton.DEFAULT_SEEDS`) apply wherever the automaton runs — alone
+(``smm ca``), as the finder of the hybrid and of ``atlas --all-components``, in maps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from itertools import combinations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..components.unseen import good_turing_unseen
+from ..kinematics.robot import Robot
+from .seeding import stratified_sample
+
+__all__ = ["LOCAL_STARTS", "SeedPlan", "bound_statement", "stopping_verdict"]
+
+#: Starts per re-examined singleton component.
+LOCAL_STARTS = 64
+#: Spread of the re-examination starts about the hit, in cell sides (per coordinate σ).
+LOCAL_SPREAD = 2.0
+#: Singletons re-examined per round at most.
+MAX_REEXAMINED = 64
+#: Stratum id of the box, and of the pooled face pairs (faces are 0 … 2b − 1).
+BOX, PAIRS, LOCAL = -1, -2, -3
+
+
+def bound_statement(bound: float, r: int) -> str:
+    """The bound behind ``complete`` (``info["complete_bound"]``), in one sentence."""
+    m = math.ceil(3.0 / bound)
+    pairs = ", or of the pooled pairs of limit faces (two joints at limits)" if r >= 2 else ""
+    return (
+        f"a component whose Newton basin holds ≥ {bound:g} of the box sample, or of the sample "
+        f"of one joint-limit face it meets{pairs}, is missed with probability ≤ e^-3 "
+        f"(every stratum drew ≥ {m} samples); the Good–Turing unseen mass of the box hits and "
+        f"of the face hits is ≤ {bound:g}; components hit once were re-examined locally. Arcs "
+        "ending at limits are hit at their ends, whose face basins do not shrink with length"
+    )
+
+
+@dataclass
+class SeedPlan:
+    """The strata of one run and the samples drawn on each so far.
+
+    Args:
+        robot: the robot (its joint box).
+        r: manifold dimension.
+        seeds: box samples of a full round.
+        min_samples: m = ⌈3 / bound⌉.
+        limit_share: face samples of a round at least, as a fraction of ``seeds``
+            (spread over the faces).
+    """
+
+    robot: Robot
+    r: int
+    seeds: int
+    min_samples: int
+    limit_share: float = 0.25
+    faces: list[tuple[int, float]] = field(default_factory=list)
+    pairs: list[tuple[int, float, int, float]] = field(default_factory=list)
+    drawn: dict[int, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        bounded = np.flatnonzero(~self.robot.periodic).tolist()
+        lo, hi = self.robot.lower, self.robot.upper
+        self.faces = [(i, float(b)) for i in bounded for b in (lo[i], hi[i])]
+        if self.r >= 2:
+            self.pairs = [
+                (i, float(a), j, float(b))
+                for i, j in combinations(bounded, 2)
+                for a in (lo[i], hi[i])
+                for b in (lo[j], hi[j])
+            ]
+        self.drawn = {BOX: 0, PAIRS: 0, **{f: 0 for f in range(len(self.faces))}}
+
+    def draw(
+        self, rng: np.random.Generator, box: int, faces: bool, pairs: bool
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
+        """One round: ``box`` box samples, and the faces / pairs when asked.
+
+        Each face gets what it lacks of m samples, at least ⌈m / 2⌉ once it has m (when
+        asked again: the faces' Good–Turing estimate is above the bound) and at least its
+        ``limit_share`` part; the pairs get m more in all, at least one per pair.
+
+        Returns:
+            Starts (S, n), the held coordinates (S, n) and the stratum id of each (S,).
+        """
+        n = self.robot.nq
+        pts, held, ids = [], [], []
+        if box > 0:
+            p = stratified_sample(self.robot, box, rng)
+            pts.append(p)
+            held.append(np.zeros(p.shape, dtype=bool))
+            ids.append(np.full(p.shape[0], BOX, dtype=np.int64))
+        m = self.min_samples
+        if faces and self.faces:
+            share = math.ceil(self.limit_share * self.seeds / len(self.faces))
+            for f, (i, b) in enumerate(self.faces):
+                need = m - self.drawn[f] if self.drawn[f] < m else math.ceil(m / 2)
+                p = stratified_sample(self.robot, max(need, share, 1), rng)
+                p[:, i] = b
+                h = np.zeros(p.shape, dtype=bool)
+                h[:, i] = True
+                pts.append(p)
+                held.append(h)
+                ids.append(np.full(p.shape[0], f, dtype=np.int64))
+        if pairs and self.pairs:
+            per = max(1, math.ceil(m / len(self.pairs)))
+            for i, a, j, b in self.pairs:
+                p = stratified_sample(self.robot, per, rng)[:per]
+                p[:, i], p[:, j] = a, b
+                h = np.zeros(p.shape, dtype=bool)
+                h[:, [i, j]] = True
+                pts.append(p)
+                held.append(h)
+                ids.append(np.full(p.shape[0], PAIRS, dtype=np.int64))
+        if not pts:
+            return np.zeros((0, n)), np.zeros((0, n), dtype=bool), np.zeros(0, dtype=np.int64)
+        ids_all = np.concatenate(ids)
+        for s, c in zip(*np.unique(ids_all, return_counts=True), strict=True):
+            self.drawn[int(s)] += int(c)
+        return np.concatenate(pts), np.concatenate(held), ids_all
+
+    def local_starts(
+        self, q: NDArray[np.float64], held: NDArray[np.bool_], side: NDArray, rng
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """:data:`LOCAL_STARTS` starts about each hit q (K, n), held coordinates kept."""
+        starts = np.repeat(q, LOCAL_STARTS, axis=0)
+        mask = np.repeat(held, LOCAL_STARTS, axis=0)
+        jitter = rng.normal(0.0, 1.0, starts.shape) * (LOCAL_SPREAD * side)
+        starts = np.where(mask, starts, starts + jitter)
+        bounded = ~self.robot.periodic
+        starts[:, bounded] = np.clip(
+            starts[:, bounded], self.robot.lower[bounded], self.robot.upper[bounded]
+        )
+        return starts, mask
+
+
+def _stratum(hits_by_comp: NDArray[np.int64]) -> dict:
+    h = np.asarray(hits_by_comp, dtype=np.int64)
+    return {
+        "hits": int(h.sum()),
+        "singletons": int(np.count_nonzero(h == 1)),
+        "unseen_mass": good_turing_unseen(h[h > 0]) if h.sum() else 0.0,
+    }
+
+
+def stopping_verdict(
+    plan: SeedPlan,
+    comp: NDArray[np.int64],
+    strata: NDArray[np.int64],
+    n_comp: int,
+    bound: float,
+) -> dict:
+    """Which parts of the rule hold, from the stratified hits so far.
+
+    Args:
+        plan: the strata and their sample counts.
+        comp: the component of every stratified hit (H,).
+        strata: its stratum id (H,): ``BOX``, a face index, or ``PAIRS``.
+        n_comp: components found.
+        bound: the unseen-mass bound.
+
+    Returns:
+        ``{"box", "faces", "pairs"}`` (each: ``samples``, ``hits``, ``singletons``,
+        ``unseen_mass``, ``met``), ``faces_short`` (faces below m samples),
+        ``unseen_mass`` (the largest estimate), and ``met`` (all three parts).
+    """
+    m = plan.min_samples
+
+    def counts(sel: NDArray[np.bool_]) -> NDArray[np.int64]:
+        return np.bincount(comp[sel], minlength=n_comp)
+
+    box = _stratum(counts(strata == BOX))
+    box["samples"] = plan.drawn[BOX]
+    box["met"] = box["hits"] >= m and box["unseen_mass"] <= bound
+    faces = _stratum(counts(strata >= 0))
+    short = [f for f in range(len(plan.faces)) if plan.drawn[f] < m]
+    faces["samples"] = sum(plan.drawn[f] for f in range(len(plan.faces)))
+    faces["met"] = not short and faces["unseen_mass"] <= bound
+    pairs = _stratum(counts(strata == PAIRS))
+    pairs["samples"] = plan.drawn[PAIRS]
+    pairs["met"] = (not plan.pairs) or (plan.drawn[PAIRS] >= m and pairs["unseen_mass"] <= bound)
+    return {
+        "box": box,
+        "faces": faces,
+        "pairs": pairs,
+        "faces_short": len(short),
+        "unseen_mass": max(box["unseen_mass"], faces["unseen_mass"], pairs["unseen_mass"]),
+        "met": bool(box["met"] and faces["met"] and pairs["met"]),
+    }
