@@ -14,10 +14,14 @@ from .exceptions import InvalidParameter, InvalidTarget
 from .kinematics.tasks import Task
 from .manifold import ManifoldSet
 
-__all__ = ["FINDERS", "find_components", "sweep_applies"]
+__all__ = ["FINDERS", "FINDER_CELL", "find_components", "sweep_applies"]
 
 #: Finder names accepted by :func:`find_components`.
 FINDERS = ("auto", "sweep", "ca")
+#: Cell side of the CA finder [rad], the same for the hybrid, ``atlas --all-components``
+#: and maps (issue 19: the atlas's 0.2 merged components 0.18 rad apart; the CA resolves
+#: components farther apart than about √(n + 3)·h).
+FINDER_CELL = 0.1
 
 
 def sweep_applies(task: Task, *, complete: bool = True) -> bool:
@@ -49,8 +53,8 @@ def find_components(
     finder: str = "auto",
     *,
     sweep_n: int | None = None,
-    ca_cell: float = 0.1,
-    ca_seeds: int = 4096,
+    ca_cell: float = FINDER_CELL,
+    ca_seeds: int | None = None,
     progress: bool = False,
     record_clearance: bool = False,
 ) -> ManifoldSet:
@@ -66,8 +70,9 @@ def find_components(
         sweep_n: sweep grid points per swept joint (None: the plugin's
             :attr:`~smm_pin.sweep.SweepPlugin.finder_n`, 300 for dh5, 150 for ssik arms).
         ca_cell: cellular-automaton cell side [rad].
-        ca_seeds: CA seed samples per round (the CA adds rounds until its
-            unseen-mass bound holds).
+        ca_seeds: CA box samples per full round (None: the automaton's
+            :data:`~smm_pin.ca.automaton.DEFAULT_SEEDS`, as everywhere; the CA adds
+            rounds until its stopping rule holds, :mod:`smm_pin.ca.stopping`).
         progress: progress bar on stderr.
         record_clearance: with a collision model, record the clearance of every
             finder point (one distance query each). False (default): the finder
@@ -110,10 +115,14 @@ def find_components(
             fallback = (
                 f"the sweep is not complete at this target ({reason}); the CA found the components"
             )
-    from .ca import cellular_automata
+    from .ca.automaton import DEFAULT_SEEDS, cellular_automata
 
     found = cellular_automata(
-        task, cell=ca_cell, seeds=ca_seeds, progress=progress, record_clearance=record_clearance
+        task,
+        cell=ca_cell,
+        seeds=DEFAULT_SEEDS if ca_seeds is None else ca_seeds,
+        progress=progress,
+        record_clearance=record_clearance,
     )
     if fallback:
         found.info["finder_fallback"] = fallback

@@ -58,7 +58,7 @@ from .chart import (
     tangent_space,
 )
 from .collide import COLLISION_RESOLUTION, CollisionGuard, step_boundary
-from .cuts import DEFAULT_ALPHA_MIN, CutLog
+from .cuts import DEFAULT_ALPHA_MIN, CutLog, cut_cause
 from .polytope import ChartDomain, Polygon, make_domain
 
 __all__ = ["AtlasBuilder", "LIMIT_ALPHA_MIN", "check_parameters", "limit_fraction"]
@@ -364,15 +364,7 @@ class AtlasBuilder:
         chart.domain.clip(u, self._boundary_radius(last, bound))
         chart.boundary = True
         counts["boundary_cuts"] += 1
-        cause = (
-            bound_cause
-            if bound is not None
-            else "component"
-            if foreign
-            else "singular"
-            if singular
-            else "floor"
-        )
+        cause = cut_cause(bound_cause if bound is not None else None, foreign, singular)
         self.cuts.add(
             cause,
             centre,

@@ -9,9 +9,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..ca.automaton import DEFAULT_SEEDS
 from ..collision.record import record_collisions
 from ..components.unseen import DEFAULT_UNSEEN_BOUND
 from ..exceptions import InvalidParameter
+from ..finder import FINDER_CELL
 from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
 from ..validation import check_covered_dimension, check_int, check_vector
@@ -33,13 +35,13 @@ __all__ = [
 
 #: Seeding strategies of :func:`all_components`.
 SEEDINGS = ("finder", "random")
-#: Cell side of the CA finder behind the atlas's default seeding [rad]: coarse,
-#: because uncovered CA points seed new charts (components the coarse grid merges
-#: are still found by the atlas, and reported as a disagreement).
-DEFAULT_CA_CELL = 0.2
-#: CA seed samples per round behind the atlas's default seeding (the CA adds
-#: rounds until its Good–Turing bound holds, so fewer per round costs no bound).
-DEFAULT_CA_SEEDS = 1024
+#: Cell side of the CA finder behind the atlas's default seeding [rad]: the finder's
+#: (:data:`smm_pin.finder.FINDER_CELL`), as for the hybrid. It was 0.2 before issue 19,
+#: which merged components 0.18 rad apart into one and called the count complete.
+DEFAULT_CA_CELL = FINDER_CELL
+#: CA box samples per full round behind the atlas's default seeding: the automaton's own
+#: (:data:`smm_pin.ca.automaton.DEFAULT_SEEDS`; 1,024 before issue 19): one budget.
+DEFAULT_CA_SEEDS = DEFAULT_SEEDS
 
 
 def make_builder(task: Task, **params) -> AtlasBuilder | CurveBuilder:

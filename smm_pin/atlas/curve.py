@@ -32,7 +32,7 @@ from ..manifold import ManifoldSet
 from .atlas import COUNTERS, TIMERS, check_parameters, limit_fraction
 from .chart import MemoTask, chart_point, tangent_space
 from .collide import COLLISION_RESOLUTION, CollisionGuard, step_boundary
-from .cuts import DEFAULT_ALPHA_MIN, CutLog
+from .cuts import DEFAULT_ALPHA_MIN, CutLog, cut_cause
 from .index import ChartIndex
 
 __all__ = ["CurveBuilder"]
@@ -161,15 +161,7 @@ class CurveBuilder:
                 continue
             return p.q, (t_new if dot > 0 else -t_new), p.error, last
         counts["boundary_cuts"] += 1
-        cause = (
-            bound_cause
-            if bound is not None
-            else "component"
-            if foreign
-            else "singular"
-            if singular
-            else "floor"
-        )
+        cause = cut_cause(bound_cause if bound is not None else None, foreign, singular)
         self.cuts.add(
             cause, q, t, boundary=self.guard.with_pair(hit) if cause == "collision" else None
         )

@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     from .collide import CollisionBoundary
 
-__all__ = ["CUT_CAUSES", "CutLog", "DEFAULT_ALPHA_MIN", "MAX_REPORTED_CUTS"]
+__all__ = ["CUT_CAUSES", "CutLog", "DEFAULT_ALPHA_MIN", "MAX_REPORTED_CUTS", "cut_cause"]
 
 #: Default floor of the step fraction α (a step is never shorter than α_min σ).
 DEFAULT_ALPHA_MIN = 0.01
@@ -46,6 +46,17 @@ DEFAULT_ALPHA_MIN = 0.01
 CUT_CAUSES = ("limit", "collision", "singular", "component", "floor")
 #: Floor cuts reported with their configuration (all are counted).
 MAX_REPORTED_CUTS = 20
+
+
+def cut_cause(bound: str | None, foreign: bool, singular: bool) -> str:
+    """The cause of a cut, by precedence.
+
+    What bounded the step (``limit`` or ``collision``), then another finder component
+    (``component``), then a singularity (``singular``), else the ``floor``.
+    """
+    if bound is not None:
+        return bound
+    return "component" if foreign else "singular" if singular else "floor"
 
 
 class CutLog:

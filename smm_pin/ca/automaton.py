@@ -88,6 +88,7 @@ from .stopping import BOX, LOCAL, MAX_REEXAMINED, PAIRS, SeedPlan, bound_stateme
 
 __all__ = [
     "COLLISION_BOUND",
+    "DEFAULT_SEEDS",
     "MIN_TOP_UP",
     "RANK_RTOL",
     "SEED_BYTES_PER_COORDINATE",
@@ -103,6 +104,9 @@ RANK_RTOL = 1e-4
 #: 1.5 S samples, index grids, copies and projections, ≈ 15 float64 arrays of S × n
 #: (measured: S = 10⁶ on dh5 peaks ≈ 0.5 GB above the start).
 SEED_BYTES_PER_COORDINATE = 120
+#: Box samples of a full seeding round, wherever the automaton runs (``smm ca``, the finder
+#: of the hybrid and of ``atlas --all-components``, maps): one rule, one budget (issue 19).
+DEFAULT_SEEDS = 4096
 #: Fewest box samples of a top-up round (see :func:`top_up_size`).
 MIN_TOP_UP = 64
 #: What ``complete`` means with a collision model (``info["complete_bound"]``).
@@ -182,7 +186,7 @@ def cellular_automata(
     task: Task,
     *,
     cell: float | ArrayLike = 0.05,
-    seeds: int = 4096,
+    seeds: int = DEFAULT_SEEDS,
     seed: int = 0,
     max_cells: int = 2_000_000,
     margin: float = 0.5,

@@ -25,7 +25,7 @@ from .common import (
 #: ``smm_pin.components.unseen.DEFAULT_UNSEEN_BOUND``,
 #: ``smm_pin.atlas.collide.COLLISION_RESOLUTION``).
 SEEDINGS = ("finder", "random")
-DEFAULT_CA_CELL = 0.2
+DEFAULT_CA_CELL = 0.1
 DEFAULT_ALPHA_MIN = 0.01
 FINDERS = ("auto", "sweep", "ca")
 DEFAULT_UNSEEN_BOUND = 0.01

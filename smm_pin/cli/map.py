@@ -48,7 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=_METHODS, default="auto", help="(auto: sweep if it applies)")
     p.add_argument("--n", type=positive_int, default=None, help="sweep grid points per axis (300)")
     p.add_argument("--cell", type=positive_float, default=None, help="ca cell side [rad] (0.1)")
-    p.add_argument("--seeds", type=positive_int, default=None, help="ca seed samples (1024)")
+    p.add_argument(
+        "--seeds", type=positive_int, default=None, help="ca box seed samples per round (4096)"
+    )
     p.add_argument("--finder", choices=("auto", "sweep", "ca"), default=None, help="hybrid finder")
     p.add_argument(
         "--scheduler", default=None, metavar="tcp://HOST:PORT",

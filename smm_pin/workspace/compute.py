@@ -46,10 +46,11 @@ __all__ = [
 
 #: Methods a map runs (``auto``: the sweep when a plugin models the robot, else CA).
 METHODS = ("auto", "ca", "hybrid", "sweep")
-#: Default parameters per method (CA: coarser than ``smm ca`` — a map has many targets).
+#: Default parameters per method (CA: the finder's cell, coarser than ``smm ca`` — a map has
+#: many targets —, and the automaton's own seed budget and stopping rule, issue 19).
 DEFAULT_PARAMS: dict[str, dict] = {
     "sweep": {"n": 300, "cluster": "grid"},
-    "ca": {"cell": 0.1, "seeds": 1024, "seed": 0, "max_cells": 500_000},
+    "ca": {"cell": 0.1, "seeds": 4096, "seed": 0, "max_cells": 500_000},
     "hybrid": {"finder": "auto", "sweep_n": 300, "ca_cell": 0.1},
 }
 _ALLOWED = {
