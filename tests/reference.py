@@ -43,6 +43,7 @@ __all__ = [
     "brute_force_reference",
     "dh5_axis_reference",
     "panda_pose_reference",
+    "random_arm_urdf",
     "random_reachable",
 ]
 
@@ -79,6 +80,41 @@ ARM4_URDF = """<?xml version="1.0"?>
     <origin xyz="0.05 0.15 0"/></joint>
 </robot>
 """
+
+
+def random_arm_urdf(
+    seed: int, joints: int = 4, half_range: tuple[float, float] = (0.5, 1.2)
+) -> str:
+    """A random serial arm with tight joint limits, as URDF (seeded; tests only).
+
+    Joint 1 turns about z at 0.2 m; each further joint about a random x, y or z axis,
+    offset by a random vector with one coordinate in [0.15, 0.35] m and the others in
+    [−0.3, 0.3] m; a fixed tool frame ``tool`` at a random offset in [−0.2, 0.2]³ m.
+    Every joint is revolute with limits c ± w, c ∈ [−1, 1] and w ∈ ``half_range`` [rad]:
+    tight, so position targets have short arcs between two limits.
+    """
+    rng = np.random.default_rng(seed)
+    axes = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}
+    links = "".join(f'<link name="l{i}"/>' for i in range(joints + 1)) + '<link name="tool"/>'
+    parts = []
+    for i in range(joints):
+        ax = "z" if i == 0 else str(rng.choice(["x", "y", "z"]))
+        off = rng.uniform(-0.3, 0.3, 3) if i else np.array([0.0, 0.0, 0.2])
+        if i:
+            off[rng.integers(3)] = rng.uniform(0.15, 0.35)
+        c, w = rng.uniform(-1.0, 1.0), rng.uniform(*half_range)
+        parts.append(
+            f'<joint name="j{i + 1}" type="revolute"><parent link="l{i}"/>'
+            f'<child link="l{i + 1}"/><origin xyz="{off[0]:.4f} {off[1]:.4f} {off[2]:.4f}"/>'
+            f'<axis xyz="{axes[ax]}"/><limit lower="{c - w:.4f}" upper="{c + w:.4f}" '
+            'effort="1" velocity="1"/></joint>'
+        )
+    t = rng.uniform(-0.2, 0.2, 3)
+    parts.append(
+        f'<joint name="tj" type="fixed"><parent link="l{joints}"/><child link="tool"/>'
+        f'<origin xyz="{t[0]:.4f} {t[1]:.4f} {t[2]:.4f}"/></joint>'
+    )
+    return f'<?xml version="1.0"?><robot name="rand{seed}">{links}{"".join(parts)}</robot>'
 
 
 @dataclass

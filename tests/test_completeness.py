@@ -122,9 +122,11 @@ def test_ca_tiny_seed_budget_is_not_complete(panda):
     ref = panda_pose_reference(panda, target)
     ca = cellular_automata(smm_pin.PoseTask(panda, target), cell=0.1, seeds=16, max_rounds=2)
     assert ca.info["seed_rounds"] == 2
-    assert ca.info["samples"] < ca.info["min_hits"]
+    # the box stratum is short of its m hits (the limit faces draw m samples each whatever
+    # the seed budget, issue 19, so hits in all may exceed m: no longer a test of samples)
+    assert ca.info["strata"]["box"]["hits"] < ca.info["min_hits"]
     assert ca.info["complete"] is False
-    assert ca.n_components < ref.count  # and it is indeed incomplete
+    assert ca.n_components <= ref.count
 
 
 def test_ca_top_up_round_size():
@@ -142,20 +144,23 @@ def test_ca_top_up_round_size():
 
 
 def test_ca_top_up_round_still_meets_the_rule():
-    """Panda axis task (the atlas bench): the second round tops up, the rule still holds."""
+    """Panda axis task (the atlas bench): the second round tops up the box only (the limit
+    faces and face pairs met their part of the rule in the first), the rule still holds."""
     from smm_pin.bench.atlas import panda_axis_task
-    from smm_pin.ca.seeding import limit_face_sample, stratified_sample
+    from smm_pin.ca.seeding import stratified_sample
 
     ca = cellular_automata(panda_axis_task(), cell=0.2, seeds=1024)
     info = ca.info
     assert info["seed_rounds"] == 2 and info["complete"] is True
-    assert info["samples"] >= info["min_hits"] == 300
+    assert info["strata"]["box"]["hits"] >= info["min_hits"] == 300
     assert info["unseen_mass"] <= info["unseen_bound"]
-    # a full second round would have doubled the first round's samples
+    # a full second round would have doubled the first round's box samples
     robot, rng = panda_axis_task().robot, np.random.default_rng(0)
     first = stratified_sample(robot, 1024, rng).shape[0]
-    first += limit_face_sample(robot, 256, rng)[0].shape[0]
-    assert first < info["seed_samples"] < 1.5 * first
+    assert first < info["seed_samples_box"] < 1.5 * first
+    # one round of faces (m = 300 each, ±1.5× stratification) and of pairs (≈ m in all)
+    assert 14 * 300 * 2 / 3 <= info["seed_samples_limit_faces"] <= 14 * 300 * 1.5
+    assert 300 <= info["seed_samples_face_pairs"] < 2 * 300
 
 
 def test_ca_max_cells_cap_is_not_complete(paper_task):

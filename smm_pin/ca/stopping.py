@@ -25,8 +25,10 @@ The rule (:func:`stopping_verdict`), with m = ⌈3 / bound⌉:
 
 1. the box has ≥ m hits and Good–Turing unseen mass U_box = (components hit exactly
    once from the box) / (box hits) ≤ bound (:mod:`smm_pin.components.unseen`);
-2. **every** limit face has drawn ≥ m samples, and the faces' pooled hits have U ≤ bound;
-3. r ≥ 2: the pairs have drawn ≥ m samples (pooled), and their hits have U ≤ bound;
+2. **every** limit face has drawn ≥ m samples, and the faces' pooled hits have
+   U_faces ≤ bound, where a face singleton is a component hit once in all strata (a
+   component the box hits often and a face once is not rare);
+3. r ≥ 2: the pairs have drawn ≥ m samples (pooled), and U_pairs ≤ bound (the same way);
 4. every component hit exactly once (all strata together) has been *re-examined*: 64
    starts jittered about its hit (two cell sides, the same coordinates held) are
    projected; a component found that way and never hit by the strata is evidence that
@@ -51,7 +53,6 @@ from itertools import combinations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..components.unseen import good_turing_unseen
 from ..kinematics.robot import Robot
 from .seeding import stratified_sample
 
@@ -178,12 +179,20 @@ class SeedPlan:
         return starts, mask
 
 
-def _stratum(hits_by_comp: NDArray[np.int64]) -> dict:
+def _stratum(hits_by_comp: NDArray[np.int64], total: NDArray[np.int64] | None = None) -> dict:
+    """Figures of one stratum.
+
+    With ``total`` (hits per component over all strata), a singleton is a component hit
+    once in all (a component the box hits often and a face once is not rare on the face).
+    """
     h = np.asarray(hits_by_comp, dtype=np.int64)
+    once = (h == 1) if total is None else (h > 0) & (np.asarray(total) == 1)
+    n1 = int(np.count_nonzero(once))
     return {
+        "component_hits": [int(v) for v in h],
         "hits": int(h.sum()),
-        "singletons": int(np.count_nonzero(h == 1)),
-        "unseen_mass": good_turing_unseen(h[h > 0]) if h.sum() else 0.0,
+        "singletons": n1,
+        "unseen_mass": n1 / float(h.sum()) if h.sum() else 0.0,
     }
 
 
@@ -204,8 +213,9 @@ def stopping_verdict(
         bound: the unseen-mass bound.
 
     Returns:
-        ``{"box", "faces", "pairs"}`` (each: ``samples``, ``hits``, ``singletons``,
-        ``unseen_mass``, ``met``), ``faces_short`` (faces below m samples),
+        ``{"box", "faces", "pairs"}`` (each: ``samples``, ``hits``, ``component_hits``
+        (per component), ``singletons``, ``unseen_mass``, ``met``), ``faces_short``
+        (faces below m samples),
         ``unseen_mass`` (the largest estimate), and ``met`` (all three parts).
     """
     m = plan.min_samples
@@ -213,14 +223,15 @@ def stopping_verdict(
     def counts(sel: NDArray[np.bool_]) -> NDArray[np.int64]:
         return np.bincount(comp[sel], minlength=n_comp)
 
+    total = counts(np.ones(comp.size, dtype=bool))
     box = _stratum(counts(strata == BOX))
     box["samples"] = plan.drawn[BOX]
     box["met"] = box["hits"] >= m and box["unseen_mass"] <= bound
-    faces = _stratum(counts(strata >= 0))
+    faces = _stratum(counts(strata >= 0), total)
     short = [f for f in range(len(plan.faces)) if plan.drawn[f] < m]
     faces["samples"] = sum(plan.drawn[f] for f in range(len(plan.faces)))
     faces["met"] = not short and faces["unseen_mass"] <= bound
-    pairs = _stratum(counts(strata == PAIRS))
+    pairs = _stratum(counts(strata == PAIRS), total)
     pairs["samples"] = plan.drawn[PAIRS]
     pairs["met"] = (not plan.pairs) or (plan.drawn[PAIRS] >= m and pairs["unseen_mass"] <= bound)
     return {

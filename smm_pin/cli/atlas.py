@@ -110,6 +110,8 @@ def completeness_lines(s: dict) -> list[str]:
         lines.append(f"warning: {w}")
     for d in s.get("disagreements") or []:
         lines.append(f"disagreement: {d}")
+    for d in s.get("finder_decides") or []:
+        lines.append(f"finder decides: {d}")
     if s.get("empty_reason"):
         lines.append(f"empty: {s['empty_reason']}")
     return lines
