@@ -391,6 +391,12 @@ def all_components(
                     else f": the {found.method} is not complete, so either may be wrong"
                 )
             )
+        info["complete_bound"] = (
+            "the finder's bound (finder_complete_bound), one atlas per finder component, and "
+            "every finder point within σ of a chart of its own component's atlas"
+            if atlases is not None
+            else "the finder is not complete: no bound"
+        )
         info["complete"] = bool(
             extra["finder_complete"]
             and not truncated
@@ -457,7 +463,8 @@ def _finder_info(found: ManifoldSet) -> dict:
         "finder_complete": bool(complete),
         "finder_seconds": round(float(found.seconds), 6),
     }
-    for key in ("component_hits", "unseen_mass", "unseen_bound", "samples", "empty_reason"):
+    keys = ("component_hits", "unseen_mass", "unseen_bound", "samples", "empty_reason")
+    for key in (*keys, "complete_bound"):
         if key in fi:
             out[f"finder_{key}"] = fi[key]
     if "finder_fallback" in fi:

@@ -78,11 +78,14 @@ def _owner(tree: WrappedKDTree, labels: NDArray[np.int64], own: int) -> Callable
     return owns
 
 
-def _subset(found: ManifoldSet, rows: NDArray[np.intp], singular: bool) -> ManifoldSet:
-    """One finder component (points ``rows``, all collision-free) as a one-component result."""
-    info = {"component_singular": [singular], "points_free": True}
-    if "collisions" in found.info:
-        info["collisions"] = found.info["collisions"]
+def _subset(found: ManifoldSet, rows: NDArray[np.intp], singular: bool, guard) -> ManifoldSet:
+    """One finder component (points ``rows``, all collision-free) as a one-component result.
+
+    Its points are recorded free under ``guard``'s model, so they are not checked again.
+    """
+    info: dict = {"component_singular": [singular], "points_free": True}
+    if guard.active:
+        info["collisions"] = guard.model.to_dict()
     return ManifoldSet(
         q=found.q[rows],
         component=np.zeros(rows.size, dtype=np.int64),
@@ -137,7 +140,7 @@ def cover_by_component(
             singular[k] = False
             continue
         flag = bool(flags[k]) if flags is not None and k < len(flags) else None
-        sub = _subset(found, rows, bool(flag))
+        sub = _subset(found, rows, bool(flag), probe.guard)
         if flag is None:
             sub.info.pop("component_singular")
         builder = make(max(max_charts - used, 1))

@@ -482,7 +482,9 @@ def cellular_automata(
         "faces_short": int(verdict.get("faces_short", 0)),
         "singletons_reexamined": len(reexamined),
         "components_found_by_reexamination_only": int(found_unseen),
-        "complete_bound": bound_statement(unseen_bound, r),
+        "complete_bound": bound_statement(
+            unseen_bound, r, math.sqrt(n + 3) * float(grid.side.max())
+        ),
         "seed_rounds": int(rounds),
         "seeds_converged": int(seed_keys.size),
         "seed_hits": summary["component_hits"],

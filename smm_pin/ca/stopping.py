@@ -68,8 +68,15 @@ MAX_REEXAMINED = 64
 BOX, PAIRS, LOCAL = -1, -2, -3
 
 
-def bound_statement(bound: float, r: int) -> str:
-    """The bound behind ``complete`` (``info["complete_bound"]``), in one sentence."""
+def bound_statement(bound: float, r: int, resolution: float | None = None) -> str:
+    """The bound behind ``complete`` (``info["complete_bound"]``), in one sentence.
+
+    Args:
+        bound: the unseen-mass bound.
+        r: manifold dimension.
+        resolution: the distance below which the grid may join two components,
+            √(n + 3)·h [rad] (:mod:`smm_pin.ca.automaton`); None: not stated.
+    """
     m = math.ceil(3.0 / bound)
     pairs = ", or of the pooled pairs of limit faces (two joints at limits)" if r >= 2 else ""
     return (
@@ -78,6 +85,11 @@ def bound_statement(bound: float, r: int) -> str:
         f"(every stratum drew ≥ {m} samples); the Good–Turing unseen mass of the box hits and "
         f"of the face hits is ≤ {bound:g}; components hit once were re-examined locally. Arcs "
         "ending at limits are hit at their ends, whose face basins do not shrink with length"
+        + (
+            f"; components closer than {resolution:.3g} rad (√(n + 3)·h) may be counted as one"
+            if resolution is not None
+            else ""
+        )
     )
 
 
