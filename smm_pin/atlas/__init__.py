@@ -52,7 +52,8 @@ Modules: :mod:`~smm_pin.atlas.chart` (charts, φ and φ⁻¹),
 :mod:`~smm_pin.atlas.atlas` (the loop), :mod:`~smm_pin.atlas.curve` (r = 1),
 :mod:`~smm_pin.atlas.cuts` (why charts were cut: limit, singularity, step floor),
 :mod:`~smm_pin.atlas.seeds` (seeding), :mod:`~smm_pin.atlas.cover` (covering a
-finder's components, checked), :mod:`~smm_pin.atlas.build` (entry points),
+finder's components, checked), :mod:`~smm_pin.atlas.partition` (one atlas per component
+of a complete finder: the finder decides the count), :mod:`~smm_pin.atlas.build` (entry points),
 :mod:`~smm_pin.bench.atlas` (``smm bench`` cases).
 """
 
