@@ -110,3 +110,15 @@ def test_incomplete_finder_keeps_one_atlas_and_says_who_may_be_wrong(paper_task)
     msgs = [d for d in r.info["disagreements"] if "components, the atlas" in d]
     assert msgs and all("not complete, so either may be wrong" in d for d in msgs)
     assert np.isfinite(r.q).all()
+
+
+@pytest.mark.slow
+def test_thin_strip_count_agrees_with_brute_force(panda):
+    """The finder's 8 against projection + flood + clustering (no method of ours)."""
+    task = smm_pin.AxisTask(panda, STRIP_TARGET)
+    ref = brute_force_reference(task, samples=3000, radius=0.3)
+    assert ref.valid, ref.note
+    r = hybrid(task)
+    assert r.n_components == ref.count == 8 and r.info["complete"] is True
+    d, _ = WrappedKDTree(r.q, panda.periodic).query(ref.points)
+    assert d.max() <= 2 * 0.3  # every reference point lies near the result (2σ)

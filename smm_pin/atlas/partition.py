@@ -16,7 +16,8 @@ only from that component's points and checked only against them
 (:func:`~smm_pin.atlas.cover.cover_components`): charts of different components
 are never neighbours, and never cover each other's points. Each builder also
 refuses a chart whose centre lies nearer to another component's finder points
-than to its own (``builder.owner``; the step shrinks, and the chart is cut there
+than to its own (``builder.owner``, only for components within 2σ of another; finder
+points thinned to one per σ/4 voxel; the step shrinks, and the chart is cut there
 with cause ``component``, :mod:`smm_pin.atlas.cuts`), so a chart never reaches
 across a narrow gap. A component whose charts form several pieces (a thin strip)
 is still one component — the finder's points connect it — and is reported in
@@ -68,12 +69,45 @@ class ComponentAtlases:
         return any(b.truncated for b in self.builders)
 
 
+#: Finder points are thinned to one per voxel of this many σ per component before the
+#: ownership test (its resolution stays well below the gaps it separates, ≥ σ/2 apart).
+THIN_VOXEL = 0.25
+
+
+def _thin(q: NDArray[np.float64], labels: NDArray[np.int64], side: float, lower) -> NDArray:
+    """Rows keeping one point per (label, voxel of ``side`` rad)."""
+    idx = np.floor((q - lower) / side).astype(np.int64)
+    idx -= idx.min(axis=0)
+    # one int64 key per (label, voxel), mixed radix: ~84 voxels per 2π at σ = 0.3, so a
+    # 7-joint arm needs ~3e13 per label; past 2^63 keys wrap, and two voxels that share a
+    # key keep one point between them (the test loses a little resolution, nothing else)
+    key = labels.astype(np.int64)
+    for col in idx.T:
+        key = key * (int(col.max()) + 1) + col
+    _, keep = np.unique(key, return_index=True)
+    return np.sort(keep)
+
+
+def _neighbours(q, labels, periodic, reach: float) -> dict[int, set[int]]:
+    """Per label, the other labels with a point within ``reach`` of one of its points."""
+    out: dict[int, set[int]] = {int(k): set() for k in np.unique(labels)}
+    trees = {k: WrappedKDTree(q[labels == k], periodic) for k in out}
+    for k in out:
+        for j in out:
+            if (
+                j > k
+                and np.isfinite(trees[j].query(q[labels == k], distance_upper_bound=reach)[0]).any()
+            ):
+                out[k].add(j)
+                out[j].add(k)
+    return out
+
+
 def _owner(tree: WrappedKDTree, labels: NDArray[np.int64], own: int) -> Callable:
     """Predicate: the nearest finder point of q is of component ``own``."""
 
     def owns(q: NDArray[np.float64]) -> bool:
-        _, i = tree.query(np.asarray(q, dtype=float)[None, :])
-        return int(labels[int(np.ravel(i)[0])]) == own
+        return int(labels[tree.nearest_one(np.asarray(q, dtype=float))[1]]) == own
 
     return owns
 
@@ -125,8 +159,13 @@ def cover_by_component(
     free = free_points(probe.guard, found)
     valid = (found.component >= 0) & free
     flags = found.info.get("component_singular")
-    tree = WrappedKDTree(found.q[valid], task.robot.periodic) if valid.any() else None
-    tree_labels = found.component[valid]
+    periodic = task.robot.periodic
+    # the ownership test, only between components that come within 2σ of each other
+    rows = np.flatnonzero(valid)
+    rows = rows[_thin(found.q[rows], found.component[rows], THIN_VOXEL * probe.sigma,
+                      task.robot.lower)]  # fmt: skip
+    thin_q, thin_l = found.q[rows], found.component[rows]
+    near = _neighbours(thin_q, thin_l, periodic, 2.0 * probe.sigma) if rows.size else {}
     builders, labels, notes = [], [], []
     pieces: dict[int, int] = {}
     singular: dict[int, bool] = {}
@@ -144,8 +183,9 @@ def cover_by_component(
         if flag is None:
             sub.info.pop("component_singular")
         builder = make(max(max_charts - used, 1))
-        if len(found.labels) > 1 and tree is not None:
-            builder.owner = _owner(tree, tree_labels, k)
+        if near.get(int(k)):
+            mine = np.isin(thin_l, [int(k), *near[int(k)]])
+            builder.owner = _owner(WrappedKDTree(thin_q[mine], periodic), thin_l[mine], k)
         for q, err in (seeds or {}).get(k, []):
             if not builder.covers(q):
                 builder.add_seed(q, residual=err)

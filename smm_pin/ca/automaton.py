@@ -322,6 +322,9 @@ def cellular_automata(
     while True:
         rounds += 1
         starts, held, ids = plan.draw(rng, round_seeds, faces_on, pairs_on)
+        if local is None and not starts.shape[0]:
+            rounds -= 1
+            break  # nothing left to draw (every part of the rule met, nothing to re-examine)
         if local is not None:  # re-examination of singletons: not counted as hits
             starts = np.concatenate([starts, local[0]])
             held = np.concatenate([held, local[1]])
@@ -431,8 +434,8 @@ def cellular_automata(
         if summary["complete"] or capped or nothing or rounds >= max_rounds:
             break
         local = None
-        if unseen > found_unseen:  # new evidence of missed mass: a full round everywhere
-            found_unseen = unseen
+        if unseen:  # evidence of mass the strata missed: a full round everywhere
+            found_unseen = max(found_unseen, unseen)
             round_seeds, faces_on, pairs_on = int(seeds), True, True
             continue
         box = verdict["box"]

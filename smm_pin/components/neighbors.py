@@ -98,6 +98,23 @@ class WrappedKDTree:
             x = self._queries(q)[0]
         return self.tree.query_ball_point(x, r)
 
+    def nearest_one(self, q: NDArray[np.float64]) -> tuple[float, int]:
+        """Distance and index of the point nearest one configuration q (n,).
+
+        :meth:`query` for a single query without the general mapping's per-call
+        overhead (as :meth:`query_ball_one`).
+        """
+        if self._none_periodic:
+            x = np.clip(q + self._offset, 0.0, self._valid)
+        elif self._all_periodic:
+            x = np.mod(q, TWO_PI)
+            if x.max() >= TWO_PI:
+                x[x >= TWO_PI] = 0.0
+        else:
+            x = self._queries(q)[0]
+        d, i = self.tree.query(x)
+        return float(d), int(i)
+
     def query_pairs(self, r: float) -> NDArray[np.intp]:
         """All index pairs (i < j) closer than ``r``, shape (K, 2)."""
         return self.tree.query_pairs(r, output_type="ndarray")
