@@ -104,7 +104,7 @@ def test_the_rule_by_hand(panda):
     for f, (i, b) in enumerate(plan.faces):  # each face: its coordinate on the limit
         rows = ids == f
         assert np.all(starts[rows, i] == b) and np.all(held[rows, i])
-        assert plan.drawn[f] >= 300 * 2 / 3  # a stratified sample of ≈ m (±1.5×)
+        assert plan.drawn[f] == 300  # exactly m on the first round
     for f in plan.drawn:
         plan.drawn[f] = max(plan.drawn[f], 300)
     comp = np.r_[np.zeros(400, int), np.ones(200, int)]  # 2 components, 400 + 200 hits

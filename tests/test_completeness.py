@@ -158,8 +158,8 @@ def test_ca_top_up_round_still_meets_the_rule():
     robot, rng = panda_axis_task().robot, np.random.default_rng(0)
     first = stratified_sample(robot, 1024, rng).shape[0]
     assert first < info["seed_samples_box"] < 1.5 * first
-    # one round of faces (m = 300 each, ±1.5× stratification) and of pairs (≈ m in all)
-    assert 14 * 300 * 2 / 3 <= info["seed_samples_limit_faces"] <= 14 * 300 * 1.5
+    # one round of faces (m = 300 each) and of pairs (≈ m in all)
+    assert info["seed_samples_limit_faces"] == 14 * 300
     assert 300 <= info["seed_samples_face_pairs"] < 2 * 300
 
 

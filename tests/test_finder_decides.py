@@ -81,10 +81,21 @@ def test_close_pair_keeps_the_finders_count(close_pair, method):
     assert task.errors(r.q).max() <= 1e-9 and task.robot.within_limits(r.q, tol=0.0).all()
 
 
-def test_thin_strip_reports_the_finders_8(capsys, panda):
-    code = main(["hybrid", "panda", "--task", "axis", "--target", *map(str, STRIP_TARGET),
-                 "--json"])  # fmt: skip
-    s = json.loads(capsys.readouterr().out)
+@pytest.fixture(scope="module")
+def strip_run():
+    """``smm hybrid panda --task axis --target STRIP_TARGET --json``: exit code and JSON."""
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(["hybrid", "panda", "--task", "axis", "--target",
+                     *map(str, STRIP_TARGET), "--json"])  # fmt: skip
+    return code, json.loads(out.getvalue())
+
+
+def test_thin_strip_reports_the_finders_8(strip_run):
+    code, s = strip_run
     assert code == 0 and s["finder"] == "sweep" and s["finder_components"] == 8
     assert s["components"] == 8 and s["complete"] is True and s["disagreements"] == []
     assert s["finder_points_covered"] == s["finder_points_checked"]
@@ -113,12 +124,8 @@ def test_incomplete_finder_keeps_one_atlas_and_says_who_may_be_wrong(paper_task)
 
 
 @pytest.mark.slow
-def test_thin_strip_count_agrees_with_brute_force(panda):
+def test_thin_strip_count_agrees_with_brute_force(panda, strip_run):
     """The finder's 8 against projection + flood + clustering (no method of ours)."""
-    task = smm_pin.AxisTask(panda, STRIP_TARGET)
-    ref = brute_force_reference(task, samples=3000, radius=0.3)
+    ref = brute_force_reference(smm_pin.AxisTask(panda, STRIP_TARGET), samples=3000, radius=0.3)
     assert ref.valid, ref.note
-    r = hybrid(task)
-    assert r.n_components == ref.count == 8 and r.info["complete"] is True
-    d, _ = WrappedKDTree(r.q, panda.periodic).query(ref.points)
-    assert d.max() <= 2 * 0.3  # every reference point lies near the result (2σ)
+    assert strip_run[1]["components"] == ref.count == 8

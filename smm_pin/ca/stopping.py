@@ -152,7 +152,10 @@ class SeedPlan:
             share = math.ceil(self.limit_share * self.seeds / len(self.faces))
             for f, (i, b) in enumerate(self.faces):
                 need = m - self.drawn[f] if self.drawn[f] < m else math.ceil(m / 2)
-                p = stratified_sample(self.robot, max(need, share, 1), rng)
+                want = max(need, share, 1)
+                # exactly ``want``: a random subset (the sample is in random order) of a
+                # stratified sample of ≥ want points (it gives ∏k ∈ [S/1.5, 1.5 S])
+                p = stratified_sample(self.robot, math.ceil(1.5 * want), rng)[:want]
                 p[:, i] = b
                 h = np.zeros(p.shape, dtype=bool)
                 h[:, i] = True
