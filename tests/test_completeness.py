@@ -131,7 +131,7 @@ def test_ca_tiny_seed_budget_is_not_complete(panda):
 
 def test_ca_top_up_round_size():
     """A short round only when the bound holds and just hits are short (the rule by hand)."""
-    from smm_pin.ca.automaton import MIN_TOP_UP, top_up_size
+    from smm_pin.ca.stopping import MIN_TOP_UP, top_up_size
 
     met = {"unseen_mass": 0.0, "unseen_bound": 0.01}
     # 18 hits missing at 282 hits per 1088 samples: 2 · 18 · 1088 / 282 = 138.9

@@ -57,9 +57,8 @@ with a free point). Seed hits count collision-free seeds only, so ``complete``
 and the unseen mass speak of the components of the collision-free part of the
 manifold, resolved to about a cell (:data:`COLLISION_BOUND`).
 
-Seeds come from :mod:`smm_pin.ca.seeding` (stratified box sample and joint-limit
-faces, projected), in rounds until the Good–Turing unseen mass of the seed
-hits is below a bound (:mod:`smm_pin.components.unseen`). Singular components — sets on
+Seeds come from :mod:`smm_pin.ca.seeding`, in rounds until the stopping rule of
+:mod:`smm_pin.ca.stopping` holds (box, limit faces, face pairs). Singular components — sets on
 which J is rank-deficient everywhere, like dh5's isolated circle at
 [0, 0, 0.5] — are occupied like any other (Newton converges onto them, only
 more slowly) and flagged ``singular`` with their numerical rank.
@@ -82,18 +81,25 @@ from ..manifold import ManifoldSet
 from ..validation import check_covered_dimension, check_memory
 from .faces import face_starts, face_tests, tangent_projectors
 from .grid import CellGrid
-from .keyset import KeyMap
+from .keyset import KeyMap, OccupiedCells
 from .seeding import project_seeds
-from .stopping import BOX, LOCAL, MAX_REEXAMINED, PAIRS, SeedPlan, bound_statement, stopping_verdict
+from .stopping import (
+    BOX,
+    LOCAL,
+    MAX_REEXAMINED,
+    PAIRS,
+    SeedPlan,
+    bound_statement,
+    stopping_verdict,
+    top_up_size,
+)
 
 __all__ = [
     "COLLISION_BOUND",
     "DEFAULT_SEEDS",
-    "MIN_TOP_UP",
     "RANK_RTOL",
     "SEED_BYTES_PER_COORDINATE",
     "cellular_automata",
-    "top_up_size",
 ]
 
 #: Relative threshold of the numerical rank: singular values σ_i > RANK_RTOL · σ_1 count.
@@ -107,37 +113,12 @@ SEED_BYTES_PER_COORDINATE = 120
 #: Box samples of a full seeding round, wherever the automaton runs (``smm ca``, the finder
 #: of the hybrid and of ``atlas --all-components``, maps): one rule, one budget (issue 19).
 DEFAULT_SEEDS = 4096
-#: Fewest box samples of a top-up round (see :func:`top_up_size`).
-MIN_TOP_UP = 64
 #: What ``complete`` means with a collision model (``info["complete_bound"]``).
 COLLISION_BOUND = (
     "components of the collision-free set, at cell resolution: seeds and face points that "
     "collide occupy no cell, so the automaton does not propagate through colliding cells; "
     "two free parts separated by a colliding band thinner than about one cell may be one"
 )
-
-
-class _Cells:
-    """Occupied cells: a key set, representatives and indices in growable arrays."""
-
-    def __init__(self, grid: CellGrid) -> None:
-        self.grid = grid
-        self.keys = KeyMap()
-        self.q = np.empty((4096, grid.n))
-        self.idx = np.empty((4096, grid.n), dtype=np.int64)
-        self.size = 0
-
-    def add(self, idx: NDArray[np.int64], q: NDArray[np.float64]) -> NDArray[np.intp]:
-        """Occupy the cells ``idx`` (B, n) with representatives q (B, n); returns new rows."""
-        fresh = np.nonzero(self.keys.add(self.grid.key(idx)))[0]
-        start, stop = self.size, self.size + fresh.size
-        while stop > self.q.shape[0]:
-            self.q = np.concatenate([self.q, np.empty_like(self.q)])
-            self.idx = np.concatenate([self.idx, np.empty_like(self.idx)])
-        self.q[start:stop] = q[fresh]
-        self.idx[start:stop] = idx[fresh]
-        self.size = stop
-        return np.arange(start, stop)
 
 
 def _component_ranks(
@@ -155,31 +136,6 @@ def _component_ranks(
         sv = np.linalg.svd(np.moveaxis(jac, -1, 0), compute_uv=False)
         ranks.append(int((sv > RANK_RTOL * sv[:, :1]).sum(axis=1).max()))
     return ranks
-
-
-def top_up_size(summary: dict, min_hits: int, hits: int, samples: int, seeds: int) -> int:
-    """Box samples of the next seeding round.
-
-    A full round (``seeds``) unless the Good–Turing bound already holds and only
-    hits are short of ``min_hits``: then twice the samples those missing hits
-    need at the hit rate so far (at least :data:`MIN_TOP_UP`, at most ``seeds``).
-    The stopping rule is unchanged (the next round's hits are counted and U
-    recomputed; a new singleton makes the round after it full again).
-
-    Args:
-        summary: :func:`~smm_pin.components.unseen.completeness_summary` of the hits so far.
-        min_hits: hits the bound needs, ⌈3 / bound⌉.
-        hits: converged samples so far.
-        samples: samples drawn so far (box and limit faces).
-        seeds: box samples of a full round.
-
-    Returns:
-        The number of box samples to draw (the limit faces get their share of it).
-    """
-    if hits == 0 or summary["unseen_mass"] > summary["unseen_bound"] or hits >= min_hits:
-        return seeds
-    need = 2.0 * (min_hits - hits) * samples / hits
-    return int(min(seeds, max(MIN_TOP_UP, math.ceil(need))))
 
 
 def cellular_automata(
@@ -200,16 +156,12 @@ def cellular_automata(
 ) -> ManifoldSet:
     """Every self-motion manifold inside the joint box, by cellular-automaton grid search.
 
-    Seeding runs in rounds: each round projects ``seeds`` stratified box samples plus
-    ``limit_share``·``seeds`` samples on the joint-limit faces (face coordinate held
-    fixed), occupies their cells and evolves the automaton until no new cell is found.
-    Every converged sample is a *hit* on the component of its cell. Rounds continue
-    until the Good–Turing unseen mass U = (components hit once) / (hits) is
-    ≤ ``unseen_bound`` with at least ``min_hits`` = ⌈3 / unseen_bound⌉ hits (U resolves
-    only 1/N, and a component whose basin holds ≥ ``unseen_bound`` of the sampling
-    distribution is then missed with probability ≤ e⁻³), or ``max_rounds`` rounds were
-    drawn; ``complete`` is true only when that holds and the ``max_cells`` cap was not
-    hit.
+    Seeding runs in rounds, each projecting samples of the strata whose part of the
+    stopping rule still fails (the box, every joint-limit face, face pairs for r ≥ 2;
+    :mod:`smm_pin.ca.stopping`), occupying their cells and evolving the automaton until
+    no new cell is found; every converged sample is a *hit* on its cell's component.
+    ``complete`` is true only when the rule holds (bound: ``info["complete_bound"]``)
+    within ``max_rounds`` and the ``max_cells`` cap was not hit.
 
     Args:
         task: the task (position, pose or axis) on any URDF robot.
@@ -223,9 +175,10 @@ def cellular_automata(
         batch: occupied cells processed per vectorised block.
         tol: residual tolerance of every representative [m / rad].
         unseen_bound: bound on the Good–Turing unseen mass for ``complete``, in (0, 1).
-        max_rounds: seeding rounds at most (the sample budget is
-            ``max_rounds · (1 + limit_share) · seeds``).
-        limit_share: joint-limit face samples per round, as a fraction of ``seeds``.
+        max_rounds: seeding rounds at most (the budget: each round draws at most
+            ``seeds`` box samples, m per face and m face-pair samples, m = ⌈3 / bound⌉).
+        limit_share: face samples per face and round at least, as a fraction of
+            ``seeds`` spread over the faces (the rule's m per face usually dominates).
         progress: show a tqdm progress bar on stderr.
         record_clearance: with a collision model, record every point's clearance
             (:func:`~smm_pin.collision.record.record_collisions`, one distance query
@@ -297,7 +250,7 @@ def cellular_automata(
     faces_on = pairs_on = True
     n_local = found_unseen = 0
     verdict: dict = {}
-    cells = _Cells(grid)
+    cells = OccupiedCells(grid)
     visited = KeyMap()
     step, reach = 0.5 * grid.diagonal, 2.0 * grid.diagonal
     mu = margin * grid.side

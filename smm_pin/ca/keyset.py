@@ -5,6 +5,9 @@ of times; a Python ``dict`` answers one key per interpreter step. This table
 answers a whole NumPy array of keys per call: Fibonacci hashing, linear probing,
 every probe round vectorised over the keys still pending, load factor ≤ ½
 (so a few rounds suffice), doubling when full.
+
+:class:`OccupiedCells` stores the automaton's occupied cells on top of it: their keys,
+representatives and indices in growable arrays.
 """
 
 from __future__ import annotations
@@ -12,7 +15,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["KeyMap"]
+from .grid import CellGrid
+
+__all__ = ["KeyMap", "OccupiedCells"]
 
 _EMPTY = np.int64(-1)  # cell keys are ≥ 0
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -116,3 +121,30 @@ class KeyMap:
         self._alloc(bits + 1)
         self.size = 0
         self.add(old_keys, old_vals)
+
+
+class OccupiedCells:
+    """Occupied cells of a grid: a key set, representatives and indices in growable arrays.
+
+    Args:
+        grid: the :class:`~smm_pin.ca.grid.CellGrid`.
+    """
+
+    def __init__(self, grid: CellGrid) -> None:
+        self.grid = grid
+        self.keys = KeyMap()
+        self.q = np.empty((4096, grid.n))
+        self.idx = np.empty((4096, grid.n), dtype=np.int64)
+        self.size = 0
+
+    def add(self, idx: NDArray[np.int64], q: NDArray[np.float64]) -> NDArray[np.intp]:
+        """Occupy the cells ``idx`` (B, n) with representatives q (B, n); returns new rows."""
+        fresh = np.nonzero(self.keys.add(self.grid.key(idx)))[0]
+        start, stop = self.size, self.size + fresh.size
+        while stop > self.q.shape[0]:
+            self.q = np.concatenate([self.q, np.empty_like(self.q)])
+            self.idx = np.concatenate([self.idx, np.empty_like(self.idx)])
+        self.q[start:stop] = q[fresh]
+        self.idx[start:stop] = idx[fresh]
+        self.size = stop
+        return np.arange(start, stop)

@@ -56,8 +56,17 @@ from numpy.typing import NDArray
 from ..kinematics.robot import Robot
 from .seeding import stratified_sample
 
-__all__ = ["LOCAL_STARTS", "SeedPlan", "bound_statement", "stopping_verdict"]
+__all__ = [
+    "LOCAL_STARTS",
+    "MIN_TOP_UP",
+    "SeedPlan",
+    "bound_statement",
+    "stopping_verdict",
+    "top_up_size",
+]
 
+#: Fewest box samples of a top-up round (see :func:`top_up_size`).
+MIN_TOP_UP = 64
 #: Starts per re-examined singleton component.
 LOCAL_STARTS = 64
 #: Spread of the re-examination starts about the hit, in cell sides (per coordinate σ).
@@ -257,3 +266,28 @@ def stopping_verdict(
         "unseen_mass": max(box["unseen_mass"], faces["unseen_mass"], pairs["unseen_mass"]),
         "met": bool(box["met"] and faces["met"] and pairs["met"]),
     }
+
+
+def top_up_size(summary: dict, min_hits: int, hits: int, samples: int, seeds: int) -> int:
+    """Box samples of the next seeding round.
+
+    A full round (``seeds``) unless the Good–Turing bound already holds and only
+    hits are short of ``min_hits``: then twice the samples those missing hits
+    need at the hit rate so far (at least :data:`MIN_TOP_UP`, at most ``seeds``).
+    The stopping rule is unchanged (the next round's hits are counted and U
+    recomputed; a new singleton makes the round after it full again).
+
+    Args:
+        summary: :func:`~smm_pin.components.unseen.completeness_summary` of the hits so far.
+        min_hits: hits the bound needs, ⌈3 / bound⌉.
+        hits: converged samples so far.
+        samples: samples drawn so far (box and limit faces).
+        seeds: box samples of a full round.
+
+    Returns:
+        The number of box samples to draw (the limit faces get their share of it).
+    """
+    if hits == 0 or summary["unseen_mass"] > summary["unseen_bound"] or hits >= min_hits:
+        return seeds
+    need = 2.0 * (min_hits - hits) * samples / hits
+    return int(min(seeds, max(MIN_TOP_UP, math.ceil(need))))
