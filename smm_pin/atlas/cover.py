@@ -346,7 +346,8 @@ def _disagreements(builder, found, mask, todo, dist, by) -> list[str]:
         if len(ks) > 1:
             out.append(
                 f"atlas component {a} covers {found.method} components {sorted(ks)}: "
-                "merged by the atlas, or split by the finder"
+                "merged by the atlas, or split by the finder (a complete finder would "
+                "decide; this one is not, so either may be right)"
             )
     for a in np.unique(atlas_labels):
         if int(a) not in seen_by:

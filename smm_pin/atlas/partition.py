@@ -203,7 +203,11 @@ def cover_by_component(
         unc_examples += cov.info["uncovered_examples"]
         for d in cov.disagreements:
             if "not covered by a chart" in d:
-                disagreements.append(d.replace("component 0 ", f"component {k} ", 1))
+                disagreements.append(
+                    d.replace("component 0 ", f"component {k} ", 1)
+                    + f"; the {found.method} is complete, so these points are on the "
+                    "manifold and the atlas's cover is short there"
+                )
         if len(builder.index.points):
             builders.append(builder)
             labels.append(int(k))
