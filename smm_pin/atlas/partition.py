@@ -39,8 +39,9 @@ from ..components.neighbors import WrappedKDTree
 from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
 from .cover import Coverage, cover_components, free_points
+from .parameters import COUNTERS
 
-__all__ = ["ComponentAtlases", "cover_by_component", "merge_results"]
+__all__ = ["ADDITIVE", "ComponentAtlases", "THIN_VOXEL", "cover_by_component", "merge_results"]
 
 
 @dataclass
@@ -253,8 +254,26 @@ def cover_by_component(
     return ComponentAtlases(builders, labels, coverage, notes, pieces, probe)
 
 
+#: Builder ``info`` numbers that add up over the per-component builders (the others, like
+#: ``dimension`` and ``collision_resolution``, are parameters: the first builder's is kept).
+ADDITIVE = frozenset(
+    {
+        *COUNTERS,
+        "charts",
+        "seeds_grown",
+        "edges",
+        "boundary_charts",
+        "unbounded_charts",
+        "closed_curves",
+        "open_curves",
+        "index_rebuilds",
+        "collision_checks",
+    }
+)
+
+
 def _merge_info(infos: list[dict]) -> dict:
-    """Per-builder ``info`` dicts summed: counts add, flags all, lists join, first otherwise."""
+    """Per-builder ``info`` dicts merged: counts add, flags all, lists join, first otherwise."""
     out: dict = {}
     for info in infos:
         for key, v in info.items():
@@ -262,7 +281,9 @@ def _merge_info(infos: list[dict]) -> dict:
                 out[key] = list(v) if isinstance(v, list) else dict(v) if isinstance(v, dict) else v
             elif isinstance(v, bool):
                 out[key] = bool(out[key]) and v
-            elif isinstance(v, (int, float)) and key != "dimension" and out[key] is not None:
+            elif isinstance(v, (int, float)) and (
+                key in ADDITIVE or key.startswith(("cuts_at_", "seconds_"))
+            ):
                 out[key] += v
             elif isinstance(v, list):
                 out[key] += v
