@@ -19,6 +19,7 @@ _LAZY: dict[str, str] = {
     "BatchKinematics": "kinematics.batch",
     "BatchTask": "kinematics.batch_task",
     "CollisionModel": "collision",
+    "ComponentTopology": "topology",
     "DHRow": "kinematics.dh",
     "Dh5Plugin": "sweep",
     "FrameNotFound": "exceptions",
@@ -48,6 +49,7 @@ _LAZY: dict[str, str] = {
     "Task": "kinematics.tasks",
     "ToolPath": "motion.toolpath",
     "ToolPathError": "exceptions",
+    "TopologyReport": "topology",
     "TrackerResult": "motion.baseline",
     "UnknownRobot": "exceptions",
     "UnsupportedJoint": "exceptions",
@@ -55,6 +57,7 @@ _LAZY: dict[str, str] = {
     "build_atlas": "atlas",
     "cellular_automata": "ca",
     "compare_paths": "motion.path_compare",
+    "component_topology": "topology",
     "dh_to_urdf": "kinematics.dh",
     "dh_transform": "kinematics.dh",
     "find_plugin": "sweep",
@@ -81,6 +84,7 @@ __all__ = [
     "BatchKinematics",
     "BatchTask",
     "CollisionModel",
+    "ComponentTopology",
     "DHRow",
     "Dh5Plugin",
     "FrameNotFound",
@@ -110,6 +114,7 @@ __all__ = [
     "Task",
     "ToolPath",
     "ToolPathError",
+    "TopologyReport",
     "TrackerResult",
     "UnknownRobot",
     "UnsupportedJoint",
@@ -118,6 +123,7 @@ __all__ = [
     "build_atlas",
     "cellular_automata",
     "compare_paths",
+    "component_topology",
     "dh_to_urdf",
     "dh_transform",
     "find_plugin",
@@ -191,3 +197,4 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .motion.plan import PlanResult, plan
     from .motion.toolpath import ToolPath, read_tool_path
     from .sweep import Dh5Plugin, SsikPlugin, SweepPlugin, find_plugin, plugins, register_plugin
+    from .topology import ComponentTopology, TopologyReport, component_topology

@@ -32,7 +32,16 @@ Two kinds of path:
 - **loop**: a closed motion through ``start`` (or the component's first point):
   out to the farthest node along one route and back along another one that
   keeps away from the first; when no second route exists (an open arc) the
-  loop goes out and back along the same route.
+  loop goes out and back along the same route;
+- **full turn** (``turn``): a closed motion through ``start`` (or the
+  component's first point) along which a periodic joint makes a full turn: on a
+  shortest-path tree from the start, every graph edge off the tree closes a loop
+  whose winding around joint j is its edges' wrapped steps summed over 2π; the
+  shortest loop with a nonzero winding around the joint is densified (failing
+  edges removed, as for routes), and the frames' own winding is checked. When no
+  loop of the component's graph winds around the joint (the component has no
+  such full turn, see :func:`smm_pin.topology.component_topology`),
+  :class:`~smm_pin.exceptions.PathNotFound` says so.
 """
 
 from __future__ import annotations
@@ -53,6 +62,7 @@ from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
 from ..validation import check_int, check_memory
 from .graph import DEFAULT_STEP, KNN_BYTES_PER_EDGE, PathGraph, densify, result_edges
+from .turns import turn_joint_choices, turning_loop
 
 __all__ = ["DEFAULT_STEP", "MAX_FRAMES", "MIN_NEIGHBORS", "SNAP_DISTANCE", "self_motion_path"]
 
@@ -221,6 +231,7 @@ def self_motion_path(
     tol: float = 1e-12,
     task: Task | None = None,
     seed: int = 0,
+    turn: int | str | None = None,
 ) -> ManifoldSet:
     """A continuous self-motion on one component of a manifold set.
 
@@ -244,17 +255,22 @@ def self_motion_path(
         tol: Newton projection tolerance ‖f‖ [m / rad].
         task: the task (rebuilt from ``result`` when None).
         seed: seed of the subsampling.
+        turn: a closed loop along which this periodic joint (index or name) turns
+            a full circle; ``"any"``: the first periodic joint that some loop of the
+            component winds around. Not with ``goal``.
 
     Returns:
         A :class:`ManifoldSet` with ``method="path"``: ``q`` the frames (F, n) in
         order, ``component`` the source component label, ``params`` the inputs,
         ``info`` the figures (frames, length [rad], largest step, graph kind,
-        repairs), ``arrays["arc_length"]`` the cumulative length per frame [rad].
+        repairs; with ``turn``: ``info["turn"]``, the joint and the loop's winding
+        vector in turns), ``arrays["arc_length"]`` the cumulative length per frame [rad].
 
     Raises:
         InvalidParameter: bad parameters, an unknown component, or start/goal
             configurations that are off the manifold or on another component.
-        PathNotFound: no densifiable route on the component.
+        PathNotFound: no densifiable route on the component; with ``turn``, no
+            loop of the component winds around the joint.
     """
     t0 = time.perf_counter()
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
@@ -272,6 +288,9 @@ def self_motion_path(
         raise InvalidParameter("result", result.method, "a result with at least one component")
     task = task if task is not None else result.load_task()
     robot = task.robot
+    turn_joints = turn_joint_choices(robot, turn)
+    if turn is not None and goal is not None:
+        raise InvalidParameter("turn", turn, "a loop: not given together with a goal")
     q_start = _as_config(start, robot.nq, "start")
     q_goal = _as_config(goal, robot.nq, "goal")
     if q_goal is not None and q_start is None:
@@ -342,6 +361,7 @@ def self_motion_path(
 
     kind = "between" if q_goal is not None else "loop"
     loop_kind = None
+    turned = None
     if kind == "between":
         s, head = attach(q_start, reverse=False)
         g, tail = attach(q_goal, reverse=True)
@@ -368,8 +388,12 @@ def self_motion_path(
             graph.add_edges(PathGraph(points, robot.periodic, neighbors=neighbors))
             dist, _ = graph.distances(s, builder.bad_nodes)
             reach = np.isfinite(dist)
-        out, back, loop_kind = _loop(builder, graph, s, np.where(reach, dist, -1.0))
-        frames = np.vstack([out, back[1:]])
+        if turn_joints is None:
+            out, back, loop_kind = _loop(builder, graph, s, np.where(reach, dist, -1.0))
+            frames = np.vstack([out, back[1:]])
+        else:
+            frames, turned = turning_loop(builder, graph, s, turn_joints, component)
+            loop_kind = f"full turn of {robot.joint_names[turned[0]]}"
         if head is not None:  # start → s, the loop, s → start
             frames = np.vstack([q_start[None, :], head[:-1], frames, head[-2::-1], q_start[None]])
     frames = robot.wrap(frames)
@@ -412,6 +436,11 @@ def self_motion_path(
             "graph_edges": graph.n_edges,
             "subsampled": bool(subsampled),
             "repairs": int(builder.repairs),
+            **(
+                {}
+                if turned is None
+                else {"turn": {"joint": robot.joint_names[turned[0]], "winding": turned[1]}}
+            ),
         },
         arrays={"arc_length": arc},
     )
