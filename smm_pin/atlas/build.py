@@ -9,12 +9,14 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..ca.automaton import DEFAULT_SEEDS
 from ..collision.record import record_collisions
 from ..components.unseen import DEFAULT_UNSEEN_BOUND
 from ..exceptions import InvalidParameter
+from ..finder import FINDER_CELL
 from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
-from ..validation import check_int, check_vector
+from ..validation import check_covered_dimension, check_int, check_vector
 from .atlas import AtlasBuilder
 from .collide import COLLISION_RESOLUTION
 from .cover import cover_components
@@ -33,13 +35,13 @@ __all__ = [
 
 #: Seeding strategies of :func:`all_components`.
 SEEDINGS = ("finder", "random")
-#: Cell side of the CA finder behind the atlas's default seeding [rad]: coarse,
-#: because uncovered CA points seed new charts (components the coarse grid merges
-#: are still found by the atlas, and reported as a disagreement).
-DEFAULT_CA_CELL = 0.2
-#: CA seed samples per round behind the atlas's default seeding (the CA adds
-#: rounds until its Good–Turing bound holds, so fewer per round costs no bound).
-DEFAULT_CA_SEEDS = 1024
+#: Cell side of the CA finder behind the atlas's default seeding [rad]: the finder's
+#: (:data:`smm_pin.finder.FINDER_CELL`), as for the hybrid. It was 0.2 before issue 19,
+#: which merged components 0.18 rad apart into one and called the count complete.
+DEFAULT_CA_CELL = FINDER_CELL
+#: CA box samples per full round behind the atlas's default seeding: the automaton's own
+#: (:data:`smm_pin.ca.automaton.DEFAULT_SEEDS`; 1,024 before issue 19): one budget.
+DEFAULT_CA_SEEDS = DEFAULT_SEEDS
 
 
 def make_builder(task: Task, **params) -> AtlasBuilder | CurveBuilder:
@@ -106,6 +108,7 @@ def build_atlas(
             robot has a collision model).
         SingularConfiguration: the given seed is singular.
     """
+    check_covered_dimension(task, "the atlas")
     t0, c0 = time.perf_counter(), time.process_time()
     params = dict(
         sigma=sigma,
@@ -278,6 +281,7 @@ def all_components(
     for name, v, lo in (("starts", starts, 0), ("max_starts", max_starts, 0)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
             raise InvalidParameter(name, v, f"an integer ≥ {lo}")
+    check_covered_dimension(task, "the atlas")
     t0, c0 = time.perf_counter(), time.process_time()
     params = dict(
         sigma=sigma,
@@ -292,15 +296,50 @@ def all_components(
     builder = make_builder(task, general_polytope=general_polytope, **params)
     extra: dict = {"seeding": seeding}
     warnings: list[str] = []
-    given = 0
+    projected = []
     for q in seeds:
         seed, failed = first_good_seed(task, [q], tol=tol)
         warnings += [f"given seed skipped: {m}" for m in failed]
-        if seed is not None and not builder.covers(seed[0]) and builder.add_seed(*seed):
-            given += 1
+        if seed is not None:
+            projected.append(seed)
+    t_seed = time.perf_counter()
+    found = None
+    if seeding == "finder":
+        found = finder_result
+        if found is None:
+            from ..finder import find_components
+
+            choice = "ca" if (finder == "auto" and not use_sweep) else finder
+            found = find_components(
+                task, choice, sweep_n=sweep_n, ca_cell=ca_cell, ca_seeds=ca_seeds
+            )
+        extra.update(_finder_info(found))
+    # a complete finder decides the count: one atlas per finder component (issue 19)
+    atlases = None
+    if found is not None and extra["finder_complete"] and found.points:
+        from .partition import cover_by_component
+
+        def make(budget: int):
+            return make_builder(
+                task, general_polytope=general_polytope, **{**params, "max_charts": budget}
+            )
+
+        atlases = cover_by_component(
+            make,
+            task,
+            found,
+            max_charts=max_charts,
+            tol=tol,
+            seeds=_seeds_by_component(projected, found, task),
+        )
+        given = len(projected)
+    else:
+        given = 0
+        for seed in projected:
+            if not builder.covers(seed[0]) and builder.add_seed(*seed):
+                given += 1
     extra["seeds_given"] = len(seeds)
     extra["atlases_from_given_seeds"] = given
-    t_seed = time.perf_counter()
     coverage = None
     if seeding == "random":
         stats = _random_seeding(
@@ -315,34 +354,52 @@ def all_components(
         # the stopping rule's verdict; random starts never make the result complete
         extra["unseen_bound_met"] = stats.pop("complete")
         extra.update(stats)
+    elif atlases is not None:
+        coverage = atlases.coverage
+        extra.update(coverage.info)
     else:
-        found = finder_result
-        if found is None:
-            from ..finder import find_components
-
-            choice = "ca" if (finder == "auto" and not use_sweep) else finder
-            found = find_components(
-                task, choice, sweep_n=sweep_n, ca_cell=ca_cell, ca_seeds=ca_seeds
-            )
         coverage = cover_components(builder, task, found, tol=tol)
-        extra.update(_finder_info(found))
+        extra["one_atlas_per_component"] = False
         extra.update(coverage.info)
     seconds_seeding = time.perf_counter() - t_seed
-    result = builder.result(params={}, seconds=0.0, extra_info={})
+    if atlases is not None:
+        from .partition import merge_results
+
+        result = merge_results(atlases, task)
+        truncated = atlases.truncated
+    else:
+        result = builder.result(params={}, seconds=0.0, extra_info={})
+        truncated = builder.truncated
     info = result.info
     if coverage is not None:
         result = _with_singular(result, coverage, task)
         info = result.info
         info["disagreements"] = coverage.disagreements
+        info["finder_decides"] = list(atlases.notes) if atlases is not None else []
+        if atlases is not None:  # label j of the result is finder component ...[j]
+            sing = [int(k) for k, v in sorted(coverage.singular.items()) if v]
+            info["component_finder_label"] = [*atlases.finder_labels, *sing]
         n_atlas = result.n_components
         if n_atlas != found.n_components:
             info["disagreements"].append(
                 f"{found.method} found {found.n_components} components, the atlas "
                 f"(with singular ones) {n_atlas}"
+                + (
+                    f": the {found.method} is complete, so its count is right; the atlas "
+                    "misses the components named above"
+                    if atlases is not None
+                    else f": the {found.method} is not complete, so either may be wrong"
+                )
             )
+        info["complete_bound"] = (
+            "the finder's bound (finder_complete_bound), one atlas per finder component, and "
+            "every finder point within σ of a chart of its own component's atlas"
+            if atlases is not None
+            else "the finder is not complete: no bound"
+        )
         info["complete"] = bool(
             extra["finder_complete"]
-            and not builder.truncated
+            and not truncated
             and not coverage.disagreements
             and info.get("unbounded_charts", 0) == 0
         )
@@ -377,6 +434,22 @@ def all_components(
     return result
 
 
+def _seeds_by_component(projected: list, found: ManifoldSet, task: Task) -> dict[int, list]:
+    """Given seeds ``(q, residual)`` assigned to the finder component of their nearest point."""
+    from ..components.neighbors import WrappedKDTree
+
+    keep = found.component >= 0
+    if not projected or not keep.any():
+        return {}
+    tree = WrappedKDTree(found.q[keep], task.robot.periodic)
+    _, idx = tree.query(np.array([q for q, _ in projected]))
+    labels = found.component[keep][np.ravel(idx)]
+    out: dict[int, list] = {}
+    for seed, k in zip(projected, labels.tolist(), strict=True):
+        out.setdefault(int(k), []).append(seed)
+    return out
+
+
 def _finder_info(found: ManifoldSet) -> dict:
     """The finder's figures as reported by the atlas."""
     fi = found.info
@@ -390,7 +463,8 @@ def _finder_info(found: ManifoldSet) -> dict:
         "finder_complete": bool(complete),
         "finder_seconds": round(float(found.seconds), 6),
     }
-    for key in ("component_hits", "unseen_mass", "unseen_bound", "samples", "empty_reason"):
+    keys = ("component_hits", "unseen_mass", "unseen_bound", "samples", "empty_reason")
+    for key in (*keys, "complete_bound"):
         if key in fi:
             out[f"finder_{key}"] = fi[key]
     if "finder_fallback" in fi:

@@ -57,9 +57,8 @@ with a free point). Seed hits count collision-free seeds only, so ``complete``
 and the unseen mass speak of the components of the collision-free part of the
 manifold, resolved to about a cell (:data:`COLLISION_BOUND`).
 
-Seeds come from :mod:`smm_pin.ca.seeding` (stratified box sample and joint-limit
-faces, projected), in rounds until the Good–Turing unseen mass of the seed
-hits is below a bound (:mod:`smm_pin.components.unseen`). Singular components — sets on
+Seeds come from :mod:`smm_pin.ca.seeding`, in rounds until the stopping rule of
+:mod:`smm_pin.ca.stopping` holds (box, limit faces, face pairs). Singular components — sets on
 which J is rank-deficient everywhere, like dh5's isolated circle at
 [0, 0, 0.5] — are occupied like any other (Newton converges onto them, only
 more slowly) and flagged ``singular`` with their numerical rank.
@@ -79,19 +78,28 @@ from ..exceptions import InvalidParameter
 from ..kinematics.batch_task import BatchTask
 from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
-from ..validation import check_memory
+from ..validation import check_covered_dimension, check_memory
 from .faces import face_starts, face_tests, tangent_projectors
 from .grid import CellGrid
-from .keyset import KeyMap
-from .seeding import limit_face_sample, project_seeds, stratified_sample
+from .keyset import KeyMap, OccupiedCells
+from .seeding import project_seeds
+from .stopping import (
+    BOX,
+    LOCAL,
+    MAX_REEXAMINED,
+    PAIRS,
+    SeedPlan,
+    bound_statement,
+    stopping_verdict,
+    top_up_size,
+)
 
 __all__ = [
     "COLLISION_BOUND",
-    "MIN_TOP_UP",
+    "DEFAULT_SEEDS",
     "RANK_RTOL",
     "SEED_BYTES_PER_COORDINATE",
     "cellular_automata",
-    "top_up_size",
 ]
 
 #: Relative threshold of the numerical rank: singular values σ_i > RANK_RTOL · σ_1 count.
@@ -102,37 +110,15 @@ RANK_RTOL = 1e-4
 #: 1.5 S samples, index grids, copies and projections, ≈ 15 float64 arrays of S × n
 #: (measured: S = 10⁶ on dh5 peaks ≈ 0.5 GB above the start).
 SEED_BYTES_PER_COORDINATE = 120
-#: Fewest box samples of a top-up round (see :func:`top_up_size`).
-MIN_TOP_UP = 64
+#: Box samples of a full seeding round, wherever the automaton runs (``smm ca``, the finder
+#: of the hybrid and of ``atlas --all-components``, maps): one rule, one budget (issue 19).
+DEFAULT_SEEDS = 4096
 #: What ``complete`` means with a collision model (``info["complete_bound"]``).
 COLLISION_BOUND = (
     "components of the collision-free set, at cell resolution: seeds and face points that "
     "collide occupy no cell, so the automaton does not propagate through colliding cells; "
     "two free parts separated by a colliding band thinner than about one cell may be one"
 )
-
-
-class _Cells:
-    """Occupied cells: a key set, representatives and indices in growable arrays."""
-
-    def __init__(self, grid: CellGrid) -> None:
-        self.grid = grid
-        self.keys = KeyMap()
-        self.q = np.empty((4096, grid.n))
-        self.idx = np.empty((4096, grid.n), dtype=np.int64)
-        self.size = 0
-
-    def add(self, idx: NDArray[np.int64], q: NDArray[np.float64]) -> NDArray[np.intp]:
-        """Occupy the cells ``idx`` (B, n) with representatives q (B, n); returns new rows."""
-        fresh = np.nonzero(self.keys.add(self.grid.key(idx)))[0]
-        start, stop = self.size, self.size + fresh.size
-        while stop > self.q.shape[0]:
-            self.q = np.concatenate([self.q, np.empty_like(self.q)])
-            self.idx = np.concatenate([self.idx, np.empty_like(self.idx)])
-        self.q[start:stop] = q[fresh]
-        self.idx[start:stop] = idx[fresh]
-        self.size = stop
-        return np.arange(start, stop)
 
 
 def _component_ranks(
@@ -152,36 +138,11 @@ def _component_ranks(
     return ranks
 
 
-def top_up_size(summary: dict, min_hits: int, hits: int, samples: int, seeds: int) -> int:
-    """Box samples of the next seeding round.
-
-    A full round (``seeds``) unless the Good–Turing bound already holds and only
-    hits are short of ``min_hits``: then twice the samples those missing hits
-    need at the hit rate so far (at least :data:`MIN_TOP_UP`, at most ``seeds``).
-    The stopping rule is unchanged (the next round's hits are counted and U
-    recomputed; a new singleton makes the round after it full again).
-
-    Args:
-        summary: :func:`~smm_pin.components.unseen.completeness_summary` of the hits so far.
-        min_hits: hits the bound needs, ⌈3 / bound⌉.
-        hits: converged samples so far.
-        samples: samples drawn so far (box and limit faces).
-        seeds: box samples of a full round.
-
-    Returns:
-        The number of box samples to draw (the limit faces get their share of it).
-    """
-    if hits == 0 or summary["unseen_mass"] > summary["unseen_bound"] or hits >= min_hits:
-        return seeds
-    need = 2.0 * (min_hits - hits) * samples / hits
-    return int(min(seeds, max(MIN_TOP_UP, math.ceil(need))))
-
-
 def cellular_automata(
     task: Task,
     *,
     cell: float | ArrayLike = 0.05,
-    seeds: int = 4096,
+    seeds: int = DEFAULT_SEEDS,
     seed: int = 0,
     max_cells: int = 2_000_000,
     margin: float = 0.5,
@@ -195,16 +156,12 @@ def cellular_automata(
 ) -> ManifoldSet:
     """Every self-motion manifold inside the joint box, by cellular-automaton grid search.
 
-    Seeding runs in rounds: each round projects ``seeds`` stratified box samples plus
-    ``limit_share``·``seeds`` samples on the joint-limit faces (face coordinate held
-    fixed), occupies their cells and evolves the automaton until no new cell is found.
-    Every converged sample is a *hit* on the component of its cell. Rounds continue
-    until the Good–Turing unseen mass U = (components hit once) / (hits) is
-    ≤ ``unseen_bound`` with at least ``min_hits`` = ⌈3 / unseen_bound⌉ hits (U resolves
-    only 1/N, and a component whose basin holds ≥ ``unseen_bound`` of the sampling
-    distribution is then missed with probability ≤ e⁻³), or ``max_rounds`` rounds were
-    drawn; ``complete`` is true only when that holds and the ``max_cells`` cap was not
-    hit.
+    Seeding runs in rounds, each projecting samples of the strata whose part of the
+    stopping rule still fails (the box, every joint-limit face, face pairs for r ≥ 2;
+    :mod:`smm_pin.ca.stopping`), occupying their cells and evolving the automaton until
+    no new cell is found; every converged sample is a *hit* on its cell's component.
+    ``complete`` is true only when the rule holds (bound: ``info["complete_bound"]``)
+    within ``max_rounds`` and the ``max_cells`` cap was not hit.
 
     Args:
         task: the task (position, pose or axis) on any URDF robot.
@@ -218,9 +175,10 @@ def cellular_automata(
         batch: occupied cells processed per vectorised block.
         tol: residual tolerance of every representative [m / rad].
         unseen_bound: bound on the Good–Turing unseen mass for ``complete``, in (0, 1).
-        max_rounds: seeding rounds at most (the sample budget is
-            ``max_rounds · (1 + limit_share) · seeds``).
-        limit_share: joint-limit face samples per round, as a fraction of ``seeds``.
+        max_rounds: seeding rounds at most (the budget: each round draws at most
+            ``seeds`` box samples, m per face and m face-pair samples, m = ⌈3 / bound⌉).
+        limit_share: face samples per face and round at least, as a fraction of
+            ``seeds`` spread over the faces (the rule's m per face usually dominates).
         progress: show a tqdm progress bar on stderr.
         record_clearance: with a collision model, record every point's clearance
             (:func:`~smm_pin.collision.record.record_collisions`, one distance query
@@ -273,6 +231,7 @@ def cellular_automata(
     ):
         if not ok:
             raise InvalidParameter(name, value, valid)
+    check_covered_dimension(task, "the cellular automaton")
     t_start = time.perf_counter()
     min_hits = math.ceil(3.0 / unseen_bound)
     robot = task.robot
@@ -283,7 +242,15 @@ def cellular_automata(
     grid = CellGrid(robot, cell)
     n, r = robot.nq, robot.nq - task.dim
     rng = np.random.default_rng(seed)
-    cells = _Cells(grid)
+    plan = SeedPlan(robot, r, int(seeds), min_hits, float(limit_share))
+    seed_strata = np.zeros(0, dtype=np.int64)  # the stratum of every converged sample
+    seed_q, seed_held = np.zeros((0, n)), np.zeros((0, n), dtype=bool)
+    reexamined: set[int] = set()  # rows of singleton hits re-examined
+    local = None  # the next round's re-examination starts
+    faces_on = pairs_on = True
+    n_local = found_unseen = 0
+    verdict: dict = {}
+    cells = OccupiedCells(grid)
     visited = KeyMap()
     step, reach = 0.5 * grid.diagonal, 2.0 * grid.diagonal
     mu = margin * grid.side
@@ -292,7 +259,7 @@ def cellular_automata(
     n_tests = n_iters = 0
     head = 0  # cells[head:size] are occupied and not yet processed: the frontier
     seed_keys = np.zeros(0, dtype=np.int64)  # the cell of every converged sample
-    n_samples = n_box = n_face = 0
+    n_samples = 0
     best_error = np.inf
     rounds = 0
     round_seeds = int(seeds)  # box samples of the next round
@@ -307,14 +274,17 @@ def cellular_automata(
         bar = tqdm(total=None, unit="cell", file=sys.stderr, desc="ca", dynamic_ncols=True)
     while True:
         rounds += 1
-        box = stratified_sample(robot, round_seeds, rng)
-        face, face_axis = limit_face_sample(robot, round(limit_share * round_seeds), rng)
-        starts = np.concatenate([box, face])
-        fixed = np.concatenate([np.full(box.shape[0], -1, dtype=np.int64), face_axis])
-        sp = project_seeds(btask, starts, tol=tol, fixed=fixed)
+        starts, held, ids = plan.draw(rng, round_seeds, faces_on, pairs_on)
+        if local is None and not starts.shape[0]:
+            rounds -= 1
+            break  # nothing left to draw (every part of the rule met, nothing to re-examine)
+        if local is not None:  # re-examination of singletons: not counted as hits
+            starts = np.concatenate([starts, local[0]])
+            held = np.concatenate([held, local[1]])
+            ids = np.concatenate([ids, np.full(local[0].shape[0], LOCAL, dtype=np.int64)])
+            n_local += local[0].shape[0]
+        sp = project_seeds(btask, starts, tol=tol, fixed=held)
         n_samples += starts.shape[0]
-        n_box += box.shape[0]
-        n_face += face.shape[0]
         if sp.error.size:
             best_error = min(best_error, float(np.nanmin(sp.error)))
         good = sp.converged & robot.within_limits(sp.q)
@@ -327,6 +297,9 @@ def cellular_automata(
         seed_idx = grid.index(q_seed)
         cells.add(seed_idx, q_seed)
         seed_keys = np.concatenate([seed_keys, grid.key(seed_idx)])
+        seed_strata = np.concatenate([seed_strata, ids[good]])
+        seed_q = np.concatenate([seed_q, q_seed])
+        seed_held = np.concatenate([seed_held, held[good]])
         visited.add(grid.key(seed_idx))
         while head < cells.size and cells.size < max_cells:
             rows = np.arange(head, min(head + batch, cells.size))
@@ -394,18 +367,46 @@ def cellular_automata(
         n_comp = int(labels.max()) + 1 if labels.size else 0
         order_now = np.argsort(keys_now)
         hit_rows = order_now[np.searchsorted(keys_now[order_now], seed_keys)]
-        hits = (
-            np.bincount(labels[hit_rows], minlength=n_comp) if seed_keys.size else np.zeros(n_comp)
-        )
+        seed_comp = labels[hit_rows] if seed_keys.size else np.zeros(0, dtype=np.int64)
+        counted = seed_strata != LOCAL
+        hits = np.bincount(seed_comp[counted], minlength=n_comp)
         summary = completeness_summary(hits, bound=unseen_bound)
-        # the estimate resolves 1/N: a bound is only met with N ≥ 3/bound hits, so a
-        # component with basin mass ≥ bound is missed with probability ≤ e^-3
-        summary["complete"] = bool(summary["complete"]) and summary["samples"] >= min_hits
+        verdict = stopping_verdict(plan, seed_comp[counted], seed_strata[counted], n_comp,
+                                   unseen_bound)  # fmt: skip
+        summary["unseen_mass"] = verdict["unseen_mass"]
+        # components only the re-examination found: the strata missed mass there
+        unseen = int(np.count_nonzero(hits == 0))
+        singles = [
+            int(i)
+            for i in np.flatnonzero(counted & (hits[seed_comp] == 1))
+            if int(i) not in reexamined
+        ][:MAX_REEXAMINED]
+        summary["complete"] = bool(verdict["met"] and not singles and not unseen)
         capped = head < cells.size
         nothing = not seed_keys.size  # no sample converged: more rounds would not help
         if summary["complete"] or capped or nothing or rounds >= max_rounds:
             break
-        round_seeds = top_up_size(summary, min_hits, seed_keys.size, n_samples, int(seeds))
+        local = None
+        if unseen:  # evidence of mass the strata missed: a full round everywhere
+            found_unseen = max(found_unseen, unseen)
+            round_seeds, faces_on, pairs_on = int(seeds), True, True
+            continue
+        box = verdict["box"]
+        round_seeds = (
+            0
+            if box["met"]
+            else top_up_size(
+                {"unseen_mass": box["unseen_mass"], "unseen_bound": unseen_bound},
+                min_hits,
+                box["hits"],
+                max(box["samples"], 1),
+                int(seeds),
+            )
+        )
+        faces_on, pairs_on = not verdict["faces"]["met"], not verdict["pairs"]["met"]
+        if singles:
+            local = plan.local_starts(seed_q[singles], seed_held[singles], grid.side, rng)
+            reexamined.update(singles)
     if bar is not None:
         bar.close()
     complete = bool(summary["complete"]) and bool(head >= cells.size)
@@ -427,8 +428,19 @@ def cellular_automata(
         "grid_shape": [int(k) for k in grid.shape],
         "cell_side": [float(s) for s in grid.side],
         "seed_samples": int(n_samples),
-        "seed_samples_box": int(n_box),
-        "seed_samples_limit_faces": int(n_face),
+        "seed_samples_box": int(plan.drawn[BOX]),
+        "seed_samples_limit_faces": int(sum(plan.drawn[f] for f in range(len(plan.faces)))),
+        "seed_samples_face_pairs": int(plan.drawn[PAIRS]),
+        "seed_samples_reexamination": int(n_local),
+        "limit_faces": len(plan.faces),
+        "face_pairs": len(plan.pairs),
+        "strata": {k: verdict[k] for k in ("box", "faces", "pairs")} if verdict else {},
+        "faces_short": int(verdict.get("faces_short", 0)),
+        "singletons_reexamined": len(reexamined),
+        "components_found_by_reexamination_only": int(found_unseen),
+        "complete_bound": bound_statement(
+            unseen_bound, r, math.sqrt(n + 3) * float(grid.side.max())
+        ),
         "seed_rounds": int(rounds),
         "seeds_converged": int(seed_keys.size),
         "seed_hits": summary["component_hits"],
@@ -453,7 +465,7 @@ def cellular_automata(
     if collisions is not None:
         info["seeds_colliding"] = n_seed_colliding
         info["face_points_colliding"] = n_rep_colliding
-        info["complete_bound"] = COLLISION_BOUND
+        info["complete_bound"] += "; " + COLLISION_BOUND
     if n_comp == 0 and n_seed_colliding:
         info["empty_reason"] = (
             f"every converged sample collides ({n_seed_colliding} of {n_samples} samples): "
