@@ -30,6 +30,7 @@ COUNTERS = (
     "collision_failures",
     "seed_collisions",
     "singular",
+    "other_component_failures",
     "boundary_cuts",
 )
 #: Stages timed by the builders [s] (reported in ``info`` as ``seconds_<stage>``).
