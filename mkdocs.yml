@@ -38,6 +38,7 @@ nav:
   - Architecture: architecture.md
   - Methods:
       - Sweep: methods/sweep.md
+      - "Sweep: 7-DOF arms (ssik)": sweep-ssik.md
       - Atlas (continuation): methods/atlas.md
       - Cellular automata: methods/ca.md
       - Hybrid: methods/hybrid.md
