@@ -290,7 +290,16 @@ def test_long_chain_info_is_small_and_data_is_budgeted(tmp_path):
         info = main(["info", {str(long)!r}, "--json"])
         after_info = peak_mib()
         os.environ["SMM_MEMORY_BUDGET"] = "64M"  # data_bytes(150) is about 300 MiB
-        ca = main(["ca", {str(mid)!r}, "--target", "0", "0", "1", "--seeds", "16"])
+        # the Python API: every command refuses r = 147 first (issue 19), before any Data
+        from smm_pin import SmmError, load_robot
+
+        robot = load_robot({str(mid)!r})
+        try:
+            robot.data
+            ca = 0
+        except SmmError as err:
+            sys.stderr.write(str(err) + "\\n")
+            ca = 2
         sys.stderr.write(json.dumps([info, after_info, ca, peak_mib()]) + "\\n")
         """
     )
