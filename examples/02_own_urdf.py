@@ -5,15 +5,24 @@ spatial arm is written from a DH table to a file (as you would have your own
 robot's URDF), loaded by path, and given a position task: n = 4, m = 3, so the
 self-motions are curves (r = 1), traced by continuation on every component.
 
-    python examples/02_own_urdf.py
+    python examples/02_own_urdf.py [OUT_DIR]   # arm4.urdf and arm4.npz go to OUT_DIR
 """
 
 import math
+import sys
 import tempfile
 from pathlib import Path
 
 import smm_pin
 from smm_pin.atlas import all_components
+
+# Output: the folder given as the first argument (created if missing; only the files named
+# here are written in it), else a fresh temporary folder that is removed when the script ends.
+_tmp = tempfile.TemporaryDirectory(prefix="smm-example-")
+OUT = Path(sys.argv[1] if len(sys.argv) > 1 else _tmp.name)
+OUT.mkdir(parents=True, exist_ok=True)
+if len(sys.argv) < 2:
+    print(f"no output folder given: writing to {OUT}, removed at exit")
 
 rows = [
     smm_pin.DHRow(a=0.0, alpha=math.pi / 2, d=0.2),
@@ -21,7 +30,7 @@ rows = [
     smm_pin.DHRow(a=0.25, alpha=math.pi / 2),
     smm_pin.DHRow(a=0.2, alpha=0.0),
 ]
-path = Path(tempfile.mkdtemp()) / "arm4.urdf"
+path = OUT / "arm4.urdf"
 path.write_text(smm_pin.dh_to_urdf(rows, "arm4"))
 
 robot = smm_pin.load_robot(str(path))  # any URDF path

@@ -8,8 +8,12 @@ component in the joint box; the atlas covers them uniformly. With the
 is joint 7's axis, so q7 only spins the tool and each manifold is a curve of
 joints 1-6 times q7's range.
 
-    python examples/03_panda_axis_task.py
+    python examples/03_panda_axis_task.py [OUT_DIR]   # panda_axis.npz goes to OUT_DIR
 """
+
+import sys
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
@@ -17,6 +21,14 @@ import smm_pin
 from smm_pin.atlas import all_components
 from smm_pin.ca import cellular_automata
 from smm_pin.finder import sweep_applies
+
+# Output: the folder given as the first argument (created if missing; only the files named
+# here are written in it), else a fresh temporary folder that is removed when the script ends.
+_tmp = tempfile.TemporaryDirectory(prefix="smm-example-")
+OUT = Path(sys.argv[1] if len(sys.argv) > 1 else _tmp.name)
+OUT.mkdir(parents=True, exist_ok=True)
+if len(sys.argv) < 2:
+    print(f"no output folder given: writing to {OUT}, removed at exit")
 
 robot = smm_pin.load_robot("panda")  # fingers locked
 q_ready = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
@@ -42,5 +54,5 @@ print(
     f"atlas: {atlas.n_components} components, {atlas.points} charts, {atlas.seconds:.1f} s,"
     f" max residual {atlas.max_residual:.1e}"
 )
-atlas.save("panda_axis.npz")
-print("saved panda_axis.npz (smm plot panda_axis.npz --out panda_axis.png)")
+saved = atlas.save(OUT / "panda_axis.npz")
+print(f"saved panda_axis.npz in {OUT} (smm plot {saved} --out panda_axis.png)")

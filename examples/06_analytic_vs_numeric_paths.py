@@ -10,9 +10,11 @@
    (length, largest step, task error, time, discrete Fréchet distance).
 5. A standalone page plays both paths side by side (open it in a browser).
 
-    python examples/06_analytic_vs_numeric_paths.py
+    python examples/06_analytic_vs_numeric_paths.py [OUT_DIR]   # my_arm.urdf and the page
 """
 
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +25,18 @@ from smm_pin.motion.path_compare import compare_paths
 from smm_pin.sweep import find_plugin, sweep
 from smm_pin.viz.compare_html import write_comparison_html
 
+# Output: the folder given as the first argument (created if missing; only the files named
+# here are written in it), else a fresh temporary folder that is removed when the script ends.
+_tmp = tempfile.TemporaryDirectory(prefix="smm-example-")
+OUT = Path(sys.argv[1] if len(sys.argv) > 1 else _tmp.name)
+OUT.mkdir(parents=True, exist_ok=True)
+if len(sys.argv) < 2:
+    print(f"no output folder given: writing to {OUT}, removed at exit")
+
 # 1. a URDF file of a 7-DOF arm (a copy of the Panda's, its meshes referenced by absolute
 #    path; use your own file here)
 panda = smm_pin.load_robot("panda")
-urdf = Path("my_arm.urdf")
+urdf = OUT / "my_arm.urdf"
 urdf.write_text(panda.urdf.replace("package://", f"file://{panda.package_dirs[0]}/"))
 robot = smm_pin.load_robot(
     urdf, frame="panda_hand_tcp", locked_joints=["panda_finger_joint1", "panda_finger_joint2"]
@@ -56,5 +66,5 @@ cmp = compare_paths(analytic, numeric, start=start, goal=goal, names=("sweep", "
 print(cmp.table())
 
 # 5. both paths side by side: solid arm (sweep) and green ghost (atlas)
-page = write_comparison_html(cmp.to_manifold_set(), "analytic_vs_numeric.html")
-print(f"wrote {page.name}")
+page = write_comparison_html(cmp.to_manifold_set(), OUT / "analytic_vs_numeric.html")
+print(f"wrote {page.name} in {OUT}")

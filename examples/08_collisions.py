@@ -6,16 +6,26 @@ manifold at the ready pose and says how much of it is collision-free. The
 methods that respect ``robot.collisions`` return only free configurations; the
 check here (``robot.feasible``, limits and collisions) is independent of them.
 
-    python examples/08_collisions.py
+    python examples/08_collisions.py [OUT_DIR]   # panda_shelf.npz goes to OUT_DIR
     smm info panda --scene examples/scenes/panda_table_shelf.yaml --collisions
 """
 
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 import smm_pin
 from smm_pin.atlas import all_components
+
+# Output: the folder given as the first argument (created if missing; only the files named
+# here are written in it), else a fresh temporary folder that is removed when the script ends.
+_tmp = tempfile.TemporaryDirectory(prefix="smm-example-")
+OUT = Path(sys.argv[1] if len(sys.argv) > 1 else _tmp.name)
+OUT.mkdir(parents=True, exist_ok=True)
+if len(sys.argv) < 2:
+    print(f"no output folder given: writing to {OUT}, removed at exit")
 
 SCENE = Path(__file__).resolve().parent / "scenes" / "panda_table_shelf.yaml"
 
@@ -45,7 +55,6 @@ print(
     f"axis-task manifold: {result.n_components} components, {result.points} points, "
     f"{np.count_nonzero(free)} collision-free"
 )
-result.save("panda_shelf.npz")
-print(
-    f"saved panda_shelf.npz (smm plot panda_shelf.npz --out free.png --color free --scene {SCENE})"
-)
+saved = result.save(OUT / "panda_shelf.npz")
+print(f"saved panda_shelf.npz in {OUT}")
+print(f"  smm plot {saved} --out free.png --color free --scene {SCENE}")

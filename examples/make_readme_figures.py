@@ -1,4 +1,4 @@
-"""Make the README figures: a self-motion screenshot and a manifold plot (docs/img/).
+"""Make the README figures: a self-motion screenshot and a manifold plot, into a given folder.
 
 The dh5 arm at the paper's target p = [0.2, 0, 0.3] m:
 
@@ -9,8 +9,10 @@ The dh5 arm at the paper's target p = [0.2, 0, 0.3] m:
 3. the two results are drawn side by side, the loop over the sweep
    (``smm plot --axes q4 q5 q1``).
 
-Run from the repository root: ``python examples/make_readme_figures.py``
-(needs Debian's ``chromium`` for the screenshot).
+It writes only when asked, and only into the folder it is given (the README's
+copies live in ``docs/img/``; regenerate them with
+``python examples/make_readme_figures.py docs/img``). Needs Debian's
+``chromium`` for the screenshot. With no folder it prints this usage and exits 2.
 """
 
 from __future__ import annotations
@@ -30,7 +32,6 @@ from smm_pin.sweep import sweep
 from smm_pin.viz.html import write_animation_html
 from smm_pin.viz.plot import plot_manifolds
 
-OUT = Path(__file__).resolve().parent.parent / "docs" / "img"
 TARGET = (0.2, 0.0, 0.3)
 
 
@@ -63,8 +64,9 @@ def screenshot(page: Path, fragment: str, out: Path, size=(560, 420)) -> None:
         )
 
 
-def main() -> None:
-    OUT.mkdir(parents=True, exist_ok=True)
+def main(out: Path) -> None:
+    """Compute, photograph and plot, writing two PNG files into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
     robot = smm_pin.load_robot("dh5")
     task = smm_pin.PositionTask(robot, TARGET)
     swept = sweep(task, n=300)
@@ -76,11 +78,11 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         page = write_animation_html(loop, Path(tmp) / "loop.html", ghosts=3)
-        shot = OUT / "dh5_self_motion.png"
+        shot = out / "dh5_self_motion.png"
         screenshot(page, f"frame={loop.points // 3},still", shot)
         Image.open(shot).convert("P", palette=Image.Palette.ADAPTIVE, colors=256).save(shot)
 
-    plot = OUT / "dh5_manifolds.png"
+    plot = out / "dh5_manifolds.png"
     plot_manifolds(
         [[swept, loop], atlas],
         plot,
@@ -99,4 +101,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) != 2:
+        usage = "usage: python examples/make_readme_figures.py OUT_DIR  (e.g. docs/img)"
+        print(usage, file=sys.stderr)
+        sys.exit(2)
+    main(Path(sys.argv[1]))

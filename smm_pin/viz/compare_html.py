@@ -24,7 +24,7 @@ from ..kinematics.robot import Robot
 from ..manifold import ManifoldSet, atomic_write
 from .commands import f32, pose_clip, set_object, set_transform, target_position
 from .html import ROOT, animation_commands, standalone_html
-from .scene import RobotScene
+from .scene import RobotScene, overlay
 
 __all__ = ["COMPARE_RGBA", "comparison_html", "resample_indices", "write_comparison_html"]
 
@@ -78,7 +78,7 @@ def _ghost_geometry(robot: Robot) -> tuple[pin.GeometryModel, list[tuple[int, di
                 continue
             obj = RobotScene._object(g, COMPARE_RGBA)
             if obj is not None:
-                objs.append((i, obj))
+                objs.append((i, overlay(obj)))  # no z-fighting where the two paths coincide
         if best is None or len(objs) > len(best[1]):
             best = (gm, objs)
         if objs and len(objs) == len(gm.geometryObjects):

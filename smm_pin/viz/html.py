@@ -49,6 +49,7 @@ from ..manifold import ManifoldSet, atomic_write
 
 if TYPE_CHECKING:
     from ..collision import Scene
+from .camera import camera_commands
 from .collision import clearance_colors, clearance_of, collision_model_of, obstacle_objects
 from .commands import (
     f32,
@@ -59,7 +60,7 @@ from .commands import (
     target_position,
     translation,
 )
-from .scene import RobotScene, line_segments, sphere
+from .scene import RobotScene, line_segments, overlay, target_marker
 
 __all__ = [
     "animation_commands",
@@ -72,7 +73,6 @@ __all__ = [
 _LOOP_REPEAT = 2201  # THREE.LoopRepeat
 _LOOP_PINGPONG = 2202  # THREE.LoopPingPong
 ROOT = "/meshcat"
-TARGET_RGBA = (0.9, 0.05, 0.05, 0.8)
 GHOST_RGBA = (0.55, 0.6, 0.7, 0.22)
 
 
@@ -141,16 +141,21 @@ def animation_commands(
         cmds.append(set_transform(f"{ROOT}/obstacles/{name}", pose))
 
     joints = scene.joint_positions(frames)
-    pts = np.concatenate([placements[:, :, :3, 3].reshape(-1, 3), joints.reshape(-1, 3)])
+    # everything the camera frames: the swept box of every visual's geometry (not only
+    # the link origins: the Panda's meshes reach ~0.1 m past them), the joints, the target
+    # and the caller's extra points
+    pts = [scene.swept_bounds(placements), joints.reshape(-1, 3)]
     if target is not None:
         target = np.asarray(target, dtype=float).reshape(3)
-        pts = np.vstack([pts, target])
+        pts.append(target[None])
     if frame_points is not None:
-        pts = np.vstack([pts, np.asarray(frame_points, dtype=float).reshape(-1, 3)])
-    extent = float(max(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)), 0.1))
+        pts.append(np.asarray(frame_points, dtype=float).reshape(-1, 3))
+    allpts = np.concatenate(pts)
+    lower, upper = allpts.min(axis=0), allpts.max(axis=0)
+    extent = float(max(np.linalg.norm(upper - lower), 0.1))
 
     if target is not None:
-        cmds.append(set_object(f"{ROOT}/target", sphere(0.045 * extent, TARGET_RGBA)))
+        cmds.append(set_object(f"{ROOT}/target", target_marker(0.045 * extent)))
         cmds.append(set_transform(f"{ROOT}/target", translation(target)))
 
     if ghosts and len(frames) > 1:
@@ -159,7 +164,7 @@ def animation_commands(
         for g, f in enumerate(picks):
             for v in copies:
                 k = next(i for i, w in enumerate(scene.visuals) if w.index == v.index)
-                cmds.append(set_object(f"{ROOT}/ghosts/{g}/{v.name}", v.object))
+                cmds.append(set_object(f"{ROOT}/ghosts/{g}/{v.name}", overlay(v.object)))
                 cmds.append(set_transform(f"{ROOT}/ghosts/{g}/{v.name}", placements[f, k]))
             chain = joints[f]
             seg = np.repeat(chain, 2, axis=0)[1:-1]
@@ -169,25 +174,10 @@ def animation_commands(
                 )
             )
 
-    # Camera: the viewer orbits about the world origin and keeps the horizon level only
-    # for an eye in the x-z plane, so the scene (robot, grid, axes) is moved instead:
-    # the middle of the motion to the origin, turned so that the view from +x is the
-    # view from azimuth 40° (between +x and +y); the eye sits 25° above, far enough to
-    # frame the motion (its position is given in the y-up frame /Cameras/default/rotated).
-    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-    az = np.deg2rad(40.0)
-    turn = np.eye(4)
-    turn[:2, :2] = [[np.cos(az), np.sin(az)], [-np.sin(az), np.cos(az)]]
-    place = turn @ translation(-centre)
-    for node in (ROOT, "/Grid", "/Axes"):
-        cmds.append(set_transform(node, place))
-    cmds.append(set_property("/Grid", "visible", False))  # its far edge reads as a false horizon
-    radius = float(max(np.max(np.linalg.norm(pts - centre, axis=1)), 0.05))
-    el = np.deg2rad(25.0)
-    eye = 1.7 * radius * np.array([np.cos(el), np.sin(el), 0.0])
-    cmds.append(
-        set_property("/Cameras/default/rotated/<object>", "position", [float(v) for v in eye])
-    )
+    # camera: the whole swept box in view (smm_pin.viz.camera); the grid is hidden (its
+    # far edge reads as a false horizon)
+    cmds += camera_commands(lower, upper, (ROOT, "/Grid", "/Axes"))
+    cmds.append(set_property("/Grid", "visible", False))
 
     if len(frames) > 1:
         times = f32(np.arange(len(frames), dtype=float))

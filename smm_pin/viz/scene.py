@@ -29,6 +29,7 @@ from ..exceptions import InvalidParameter, MalformedUrdf
 from ..kinematics.robot import Robot
 
 __all__ = [
+    "TARGET_RGBA",
     "RobotScene",
     "Visual",
     "box",
@@ -36,7 +37,9 @@ __all__ = [
     "cylinder",
     "line_segments",
     "mesh_object",
+    "overlay",
     "sphere",
+    "target_marker",
 ]
 
 _EXT_UINT8 = 0x12
@@ -121,6 +124,36 @@ def cylinder(radius: float, length: float, rgba: ArrayLike, matrix: NDArray | No
     }
     m = _Y_TO_Z if matrix is None else np.asarray(matrix) @ _Y_TO_Z
     return _object(geom, _material(rgba), m)
+
+
+#: Colour of the target marker (red, mostly opaque).
+TARGET_RGBA = (0.9, 0.05, 0.05, 0.85)
+
+
+def target_marker(radius: float, rgba: ArrayLike = TARGET_RGBA) -> dict:
+    """The task target: a sphere of ``radius`` [m] drawn on top of everything.
+
+    Its material neither tests nor writes depth and it renders last
+    (``renderOrder``), so the arm never hides it (at the Panda's targets the
+    tool is inside the wrist's shell, and so would be a depth-tested marker).
+    """
+    obj = sphere(radius, rgba)
+    obj["materials"][0].update(depthTest=False, depthWrite=False, transparent=True)
+    obj["object"]["renderOrder"] = 10
+    return obj
+
+
+def overlay(obj: dict, factor: float = -1.0, units: float = -4.0) -> dict:
+    """``obj`` with every material's depth pulled towards the eye (``polygonOffset``).
+
+    A translucent copy of the arm (a ghost) drawn where the arm itself is would
+    z-fight it (the two depths are equal, so the depth test passes pixel by pixel
+    at random); offset, the ghost passes everywhere it coincides and tints the
+    arm evenly. Changes ``obj`` in place and returns it.
+    """
+    for mat in obj.get("materials") or []:
+        mat.update(polygonOffset=True, polygonOffsetFactor=factor, polygonOffsetUnits=units)
+    return obj
 
 
 def line_segments(points: ArrayLike, rgba: ArrayLike) -> dict:
@@ -214,12 +247,15 @@ class Visual:
         object: three.js JSON object, in the visual's own frame.
         index: index of the geometry object in Pinocchio's geometry model.
         is_mesh: True when it embeds a mesh file.
+        bounds: the geometry's axis-aligned box in its own frame, (2, 3) [m]
+            (lower and upper corner; meshes include their URDF scale).
     """
 
     name: str
     object: dict
     index: int
     is_mesh: bool
+    bounds: NDArray[np.float64] | None = None
 
 
 class RobotScene:
@@ -250,7 +286,8 @@ class RobotScene:
             if obj is None:
                 warnings.warn(f"visual {g.name!r}: unsupported geometry, skipped", stacklevel=2)
                 continue
-            self.visuals.append(Visual(g.name, obj, i, bool(g.meshPath and _is_file(g))))
+            is_mesh = bool(g.meshPath and _is_file(g))
+            self.visuals.append(Visual(g.name, obj, i, is_mesh, _local_bounds(g)))
 
     @staticmethod
     def _object(g: pin.GeometryObject, rgba: ArrayLike | None) -> dict | None:
@@ -276,8 +313,30 @@ class RobotScene:
             if v.is_mesh and not meshes:
                 continue
             obj = self._object(self.geometry_model.geometryObjects[v.index], rgba)
-            out.append(Visual(v.name, obj, v.index, v.is_mesh))
+            out.append(Visual(v.name, obj, v.index, v.is_mesh, v.bounds))
         return out
+
+    def swept_bounds(self, placements: ArrayLike) -> NDArray[np.float64]:
+        """The world box that holds every visual at every frame, (2, 3) [m].
+
+        Each visual's own box (:attr:`Visual.bounds`) is turned by its placement
+        (the box of the turned box: centre ``R c + t``, half sides ``|R| h``), so
+        the result bounds the geometry itself, not only the frame origins.
+
+        Args:
+            placements: visual transforms (F, V, 4, 4), as :meth:`placements` returns.
+
+        Returns:
+            Lower and upper corner (2, 3) [m].
+        """
+        t = np.asarray(placements, dtype=float)
+        none = np.zeros((2, 3))  # a visual coal gives no box for: its origin
+        bounds = np.stack([none if v.bounds is None else v.bounds for v in self.visuals])
+        centre, half = bounds.mean(axis=1), 0.5 * (bounds[:, 1] - bounds[:, 0])  # (V, 3) each
+        rot = t[..., :3, :3]
+        mid = np.einsum("fvij,vj->fvi", rot, centre) + t[..., :3, 3]
+        ext = np.einsum("fvij,vj->fvi", np.abs(rot), half)
+        return np.stack([(mid - ext).min(axis=(0, 1)), (mid + ext).max(axis=(0, 1))])
 
     @property
     def has_meshes(self) -> bool:
@@ -315,6 +374,17 @@ class RobotScene:
                 out[f, j - 1] = data.oMi[j].translation
             out[f, -1] = data.oMf[fid].translation
         return out
+
+
+def _local_bounds(g: pin.GeometryObject) -> NDArray[np.float64] | None:
+    """The geometry's box in its own frame (2, 3) [m] from coal, or None when coal has none."""
+    try:
+        geom = g.geometry
+        geom.computeLocalAABB()
+        box = np.array([geom.aabb_local.min_, geom.aabb_local.max_], dtype=float)
+    except (AttributeError, RuntimeError, TypeError, ValueError):
+        return None
+    return box if np.all(np.isfinite(box)) and np.all(box[1] >= box[0]) else None
 
 
 def _is_file(g: pin.GeometryObject) -> bool:
