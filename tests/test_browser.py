@@ -125,10 +125,11 @@ def test_panda_meshes_are_drawn(tmp_path):
     assert (hue_mask(a, 0, 8) | hue_mask(a, 352, 360)).sum() > 30
 
 
-def dump_dom(page: Path, fragment: str) -> str:
+def dump_dom(page: Path, fragment: str, size: tuple[int, int] = SIZE) -> str:
     exe = chromium()
     with tempfile.TemporaryDirectory(prefix="smm-chromium-") as profile:
-        cmd = [exe, *FLAGS, f"--user-data-dir={profile}", "--dump-dom"]
+        cmd = [exe, *FLAGS, f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}"]
+        cmd.append("--dump-dom")
         cmd.append(f"{page.resolve().as_uri()}#{fragment}")
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
     return proc.stdout
@@ -280,3 +281,114 @@ def test_obstacles_drawn_and_arm_turns_red_near_contact(tmp_path):
     assert red(a) > 150, red(a)  # in contact: the arm is red
     assert red(b) < red(a) / 4, (red(a), red(b))  # clear: red only from the x axis line
     assert hue_mask(b, 15, 45).sum() > 150
+
+
+# -- framing: the whole robot and the target inside the view -------------------------------
+
+#: Appended to a page: once the scene is replayed, seek every ``step``-th frame, project the
+#: corners of every mesh's bounding box under the robot, ghost and target nodes with the page's
+#: own camera, and write the normalised-device-coordinate range per node into ``#smm-probe``.
+_PROBE = """<script>
+(function () {
+  function box(node) {
+    var V = viewer.camera.position.constructor, lo = [1e9, 1e9, 1e9], hi = [-1e9, -1e9, -1e9];
+    var n = 0;
+    node.traverse(function (o) {
+      if (!o.isMesh || !o.geometry || !o.visible) return;
+      if (!o.geometry.boundingBox) o.geometry.computeBoundingBox();
+      var b = o.geometry.boundingBox;
+      for (var i = 0; i < 8; i++) {
+        var v = new V(i & 1 ? b.max.x : b.min.x, i & 2 ? b.max.y : b.min.y,
+                      i & 4 ? b.max.z : b.min.z);
+        v.applyMatrix4(o.matrixWorld).project(viewer.camera);
+        var c = [v.x, v.y, v.z];
+        for (var k = 0; k < 3; k++) { lo[k] = Math.min(lo[k], c[k]); hi[k] = Math.max(hi[k], c[k]); }
+        n++;
+      }
+    });
+    return {lo: lo, hi: hi, corners: n};
+  }
+  function probe() {
+    if (document.body.dataset.ready !== "1") { setTimeout(probe, 10); return; }
+    var root = viewer.scene_tree.find(["meshcat"]);
+    var step = Math.max(1, Math.floor((smm.frames || 1) / STEPS));
+    var out = {window_aspect: viewer.camera.aspect, aspect: ASPECT, frames: []};
+    viewer.camera.aspect = ASPECT;  // as a window of that shape would set it
+    for (var f = 0; f < Math.max(smm.frames || 1, 1); f += step) {
+      if (viewer.animator.actions.length) viewer.animator.seek(f / smm.fps);
+      viewer.scene.updateMatrixWorld(true);
+      viewer.camera.updateMatrixWorld(true);
+      viewer.camera.updateProjectionMatrix();
+      var row = {frame: f};
+      Object.keys(root.children).forEach(function (k) { row[k] = box(root.children[k].object); });
+      out.frames.push(row);
+    }
+    var pre = document.createElement("pre");
+    pre.id = "smm-probe";
+    pre.textContent = JSON.stringify(out);
+    document.body.appendChild(pre);
+  }
+  probe();
+})();
+</script>
+</body>"""
+
+
+def probe_framing(page: Path, out: Path, steps: int = 12, aspect: float = 1.0) -> dict:
+    """Projected bounding boxes of the page's robot, ghost and target nodes over its frames.
+
+    ``aspect`` (width / height) is the window shape the camera is set to; 1 is the
+    narrowest the pages promise to frame.
+    """
+    import json
+
+    text = page.read_text(encoding="utf-8")
+    head, _, tail = text.rpartition("</body>")
+    probe = _PROBE.replace("STEPS", str(steps)).replace("ASPECT", repr(float(aspect)))
+    out.write_text(head + probe + tail, encoding="utf-8")
+    dom = dump_dom(out, "")
+    m = re.search(r'<pre id="smm-probe">(.*?)</pre>', dom, re.S)
+    assert m, f"no probe output in the page's DOM ({len(dom)} characters)"
+    return json.loads(m.group(1).replace("&quot;", '"'))
+
+
+def assert_in_view(probe: dict, nodes: tuple[str, ...]) -> None:
+    """Every projected corner of ``nodes`` inside the view (NDC in [-1, 1]) at every frame."""
+    assert probe["frames"], probe
+    for row in probe["frames"]:
+        for name in nodes:
+            b = row[name]
+            assert b["corners"] >= 8, (name, row["frame"], b)
+            lo, hi = np.array(b["lo"]), np.array(b["hi"])
+            # x, y on screen; z in (-1, 1): between the near and the far plane
+            assert np.all(lo >= -1.0) and np.all(hi <= 1.0), (name, row["frame"], lo, hi)
+
+
+def panda_comparison_page(tmp_path: Path) -> tuple[Path, int]:
+    """The Panda's side-by-side page with the same path twice: the ghost on the arm throughout."""
+    from test_viz_data import panda_curve
+
+    from smm_pin.motion.path_compare import compare_paths
+    from smm_pin.viz.compare_html import write_comparison_html
+
+    curve = panda_curve()
+    q = curve.q
+    cmp = compare_paths(curve, curve, start=q[len(q) // 4], goal=q[len(q) // 2], step=0.1)
+    page = write_comparison_html(cmp.to_manifold_set(), tmp_path / "panda_both.html")
+    return page, max(p.points for p in cmp.paths)
+
+
+@pytest.mark.browser
+def test_dh5_page_frames_the_whole_swept_arm_and_the_target(tmp_path, dh5_page):
+    page, _ = dh5_page
+    probe = probe_framing(page, tmp_path / "probe.html")
+    assert_in_view(probe, ("robot", "target"))
+
+
+@pytest.mark.browser
+def test_panda_page_frames_the_whole_swept_arm_and_the_target(tmp_path):
+    path, text = panda_page()
+    page = tmp_path / "panda.html"
+    page.write_text(text, encoding="utf-8")
+    probe = probe_framing(page, tmp_path / "probe.html")
+    assert_in_view(probe, ("robot", "target"))
