@@ -13,6 +13,15 @@ models: sweep N = 300 (with ``full``: N = 6000 and N = 300 refined), the atlas
 with the paper's parameters on all components seeded by random starts only
 (the pure continuation method), the cellular automaton, and the hybrid. For
 other robots: CA, atlas and hybrid (CA finder).
+
+Memory: each method's previous result is dropped before it runs again, so
+``repeat`` does not raise the peak. With ``full`` the N = 6000 sweep sets it:
+:func:`full_compare_bytes` is that sweep's own estimate plus
+:data:`FULL_REST_BYTES` for everything else alive meanwhile, checked against
+the memory budget before anything runs. Measured on the paper's case
+(``/usr/bin/time -v smm compare --full``, 2-core VM): 4.0 GB peak resident with
+``--repeat 1``; 5.8 GB with ``--repeat 2`` before the previous result was
+dropped between runs.
 """
 
 from __future__ import annotations
@@ -28,16 +37,20 @@ from .components.matching import ComponentMatch, match_components
 from .exceptions import InvalidParameter
 from .kinematics.tasks import Task
 from .manifold import ManifoldSet
+from .validation import check_memory
 
 __all__ = [
     "COMPLETENESS_FIELDS",
     "Comparison",
+    "FULL_N",
+    "FULL_REST_BYTES",
     "PAPER_TABLE2",
     "PAPER_TARGET",
     "colliding_points",
     "compare_methods",
     "compare_results",
     "default_methods",
+    "full_compare_bytes",
     "is_paper_case",
 ]
 
@@ -63,6 +76,32 @@ COMPLETENESS_FIELDS = (
 )
 
 Runner = Callable[[Task], ManifoldSet]
+
+#: The sweep's N of ``full`` comparisons (the paper's largest).
+FULL_N = 6000
+#: What a ``full`` comparison holds beside the N = 6000 sweep's own peak [bytes]: the
+#: interpreter and libraries, the smaller results, the CA's working set (512 MiB; measured
+#: on the paper's case: 4.0 GB peak resident in all, the sweep alone 3.1 GB).
+FULL_REST_BYTES = 512 * 2**20
+
+
+def full_compare_bytes(task: Task) -> float:
+    """Estimated peak memory [bytes] of ``compare_methods(task, full=True)``.
+
+    The N = :data:`FULL_N` sweep's estimate (:func:`smm_pin.sweep.grid.sweep_bytes`,
+    from a coarse N = 33 sweep) plus :data:`FULL_REST_BYTES`; 0 when no sweep
+    plugin models the task (``full`` then adds nothing).
+    """
+    from .finder import sweep_applies
+
+    if not sweep_applies(task, complete=False):
+        return 0.0
+    from .sweep.grid import sweep_bytes
+    from .sweep.plugin import find_plugin
+
+    plug = find_plugin(task.robot, task.frame).bind(task)
+    target = np.asarray(task.target_numbers(), dtype=float)
+    return sweep_bytes(plug, task.robot, target, FULL_N) + FULL_REST_BYTES
 
 
 def default_methods(
@@ -93,7 +132,12 @@ def default_methods(
 
         methods["sweep"] = lambda t: sweep(t, n=300)
         if full:
-            methods["sweep-6000"] = lambda t: sweep(t, n=6000, progress=False)
+            check_memory(
+                f"smm compare --full (the sweep at N = {FULL_N} and the other methods)",
+                full_compare_bytes(task),
+                "run without --full",
+            )
+            methods["sweep-6000"] = lambda t: sweep(t, n=FULL_N, progress=False)
             methods["sweep-refined"] = lambda t: sweep(t, n=300, refine=True)
     methods.setdefault("ca", lambda t: cellular_automata(t, cell=ca_cell))
     methods["atlas"] = lambda t: all_components(t, finder="ca", rng=rng)
@@ -285,6 +329,7 @@ def compare_methods(
             progress(f"running {name} ({repeat}×)")
         times = []
         for _ in range(repeat):
+            results.pop(name, None)  # not two N = 6000 sweeps alive at once (5.8 GB)
             t0 = time.perf_counter()
             results[name] = run(task)
             times.append(time.perf_counter() - t0)

@@ -392,3 +392,47 @@ def test_panda_page_frames_the_whole_swept_arm_and_the_target(tmp_path):
     page.write_text(text, encoding="utf-8")
     probe = probe_framing(page, tmp_path / "probe.html")
     assert_in_view(probe, ("robot", "target"))
+
+
+def _with_script(page: Path, out: Path, body: str) -> Path:
+    """A copy of ``page`` running ``body`` (JS) once the scene is replayed and frozen."""
+    script = (
+        "<script>(function () { function go() { if (document.body.dataset.ready !== '1') "
+        "{ setTimeout(go, 10); return; } " + body + " viewer.set_dirty(); } go(); })();</script>"
+    )
+    head, _, tail = page.read_text(encoding="utf-8").rpartition("</body>")
+    out.write_text(head + script + "</body>" + tail, encoding="utf-8")
+    return out
+
+
+def _hide(*paths: str) -> str:
+    return " ".join(
+        f"viewer.scene_tree.find({list(p.strip('/').split('/'))!r}).object.visible = false;"
+        for p in paths
+    )
+
+
+def red(img: np.ndarray) -> np.ndarray:
+    return hue_mask(img, 0, 8) | hue_mask(img, 352, 360)
+
+
+def assert_target_visible(page: Path, fragment: str, tmp_path: Path, arm: tuple[str, ...]):
+    """The red target's pixels with the arm drawn are (nearly) those with the arm hidden."""
+    both = _with_script(page, tmp_path / "both.html", _hide("/Axes"))
+    alone = _with_script(page, tmp_path / "alone.html", _hide("/Axes", *arm))
+    a = red(screenshot(both, fragment, tmp_path / "both.png"))
+    b = red(screenshot(alone, fragment, tmp_path / "alone.png"))
+    assert b.sum() > 30, b.sum()  # the marker is drawn and in view
+    seen = (a & b).sum() / b.sum()
+    assert seen > 0.8, (seen, int(a.sum()), int(b.sum()))
+
+
+@pytest.mark.browser
+def test_panda_comparison_page_frames_both_arms_and_shows_the_target(tmp_path):
+    """The same Panda path twice: the ghost lies on the arm at every frame, the target at
+    the tool inside the wrist's shell; both stay in view and the target stays visible."""
+    page, frames = panda_comparison_page(tmp_path)
+    probe = probe_framing(page, tmp_path / "probe.html")
+    assert_in_view(probe, ("robot", "compare", "target"))
+    arm = ("/meshcat/robot", "/meshcat/compare")
+    assert_target_visible(page, f"frame={frames // 2},still", tmp_path, arm)

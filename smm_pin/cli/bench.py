@@ -1,8 +1,14 @@
-"""``smm bench [--case NAME ...] [--repeat R] [--json]``: median timings on this machine."""
+"""``smm bench [--case NAME ...] [--repeat R] [--json]``: median timings on this machine.
+
+Each case announces itself on stderr when it starts (``bench: [3/11] NAME (R runs)``),
+so a run piped into a file or another command shows progress (the whole set takes
+about 100 s on a 2-core machine); stdout keeps the table, or the one JSON object.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
 
 from ..exceptions import InvalidParameter
 from .common import emit, positive_int
@@ -36,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"machine: {info['cpu']} ({info['cores']} cores), Python {info['python']}")
         print(f"{'case':<28} {'median [s]':>11} {'min [s]':>9} {'paper [s]':>10}  figures")
     results = []
-    for name in names:
+    for i, name in enumerate(names, 1):
+        print(f"bench: [{i}/{len(names)}] {name} ({args.repeat} runs)", file=sys.stderr, flush=True)
         r = run_case(known[name], args.repeat)
         results.append(r)
         if not args.json:

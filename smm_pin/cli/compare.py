@@ -46,7 +46,12 @@ def add_compare_args(p: argparse.ArgumentParser) -> None:
     """``--repeat``, ``--full``, ``--ca-cell`` (shared with ``smm demo``)."""
     p.add_argument("--repeat", type=positive_int, default=1, help="runs per method (median)")
     p.add_argument(
-        "--full", action="store_true", help="also the sweep at N = 6000 and the refined sweep"
+        "--full",
+        action="store_true",
+        help="also the sweep at N = 6000 and the refined sweep: about 4 GB of memory and "
+        "1-2 min per repeat on the paper's case (measured peak 4.0 GB; see docs/limits.md); "
+        "refused up front when the estimate exceeds the memory budget (8 GiB, or "
+        "SMM_MEMORY_BUDGET)",
     )
     p.add_argument(
         "--ca-cell",
