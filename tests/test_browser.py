@@ -424,7 +424,7 @@ def assert_target_visible(page: Path, fragment: str, tmp_path: Path, arm: tuple[
     b = red(screenshot(alone, fragment, tmp_path / "alone.png"))
     assert b.sum() > 30, b.sum()  # the marker is drawn and in view
     seen = (a & b).sum() / b.sum()
-    assert seen > 0.8, (seen, int(a.sum()), int(b.sum()))
+    assert seen > 0.95, (seen, int(a.sum()), int(b.sum()))  # before this release: 0.73
 
 
 @pytest.mark.browser
