@@ -41,10 +41,13 @@ def fresh_copy(dest: Path) -> Path:
         pytest.skip("needs git and a git checkout")
     names = _git("ls-files", "-z", "--cached", "--others", "--exclude-standard", cwd=REPO)
     for name in filter(None, names.split("\0")):
-        src = REPO / name
-        if src.is_file() and not src.is_symlink():
-            (dest / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(src, dest / name)
+        src, dst = REPO / name, dest / name
+        if src.is_symlink():  # a tracked link (smm_pin/robots -> ../robots) stays a link
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            dst.symlink_to(os.readlink(src))
+        elif src.is_file():
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dst)
     _git("init", "-q", cwd=dest)
     _git("add", "-A", cwd=dest)
     _git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "copy", cwd=dest)
