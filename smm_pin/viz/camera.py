@@ -4,16 +4,15 @@ The Meshcat viewer orbits about the world origin and keeps the horizon level
 only for an eye in the x-z plane, so the scene (robot, grid, axes) is moved
 instead: the middle of everything to frame goes to the origin, turned so that
 the view from +x is the view from azimuth 40° (between +x and +y); the eye sits
-25° above. Its distance is the smallest at which every corner of the box to
-frame projects inside the viewer's field of view (75° vertical, the viewer's
+25° above. Its distance is the smallest at which every point to frame (the
+corners of each visual's box at the path's frames, the target) projects inside
+the viewer's field of view (75° vertical, the viewer's
 default camera) with a margin, for any window at least as wide as it is tall
 (the horizontal field is then at least the vertical one; a portrait window may
 crop the sides).
 """
 
 from __future__ import annotations
-
-import itertools
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -67,22 +66,21 @@ def camera_distance(points: ArrayLike) -> float:
     return float(max(need.max(), 0.1))
 
 
-def camera_commands(lower: ArrayLike, upper: ArrayLike, nodes: tuple[str, ...]) -> list[dict]:
-    """Commands that place ``nodes`` and the camera so the box [lower, upper] [m] is in view.
+def camera_commands(points: ArrayLike, nodes: tuple[str, ...]) -> list[dict]:
+    """Commands that place ``nodes`` and the camera so every one of ``points`` is in view.
 
     Args:
-        lower: lower corner (3,) [m] of everything to frame (world frame).
-        upper: upper corner (3,) [m].
+        points: world points (K, 3) [m] to frame (the corners of the swept visuals'
+            boxes, the target, …); the middle of their box goes to the view's centre.
         nodes: scene paths moved by :func:`scene_placement` (the robot root, grid, axes).
 
     Returns:
         ``set_transform`` commands for the nodes, then the camera position
         (``/Cameras/default/rotated/<object>``, in that node's y-up frame).
     """
-    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-    place = scene_placement(lower, upper)
-    corners = np.array(list(itertools.product(*zip(lower, upper, strict=True))))
-    moved = corners @ place[:3, :3].T + place[:3, 3]
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    place = scene_placement(pts.min(axis=0), pts.max(axis=0))
+    moved = pts @ place[:3, :3].T + place[:3, 3]
     dist = camera_distance(moved)
     el = np.deg2rad(ELEVATION_DEG)
     eye = dist * np.array([np.cos(el), np.sin(el), 0.0])  # y-up: x forward, y up

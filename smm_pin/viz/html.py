@@ -74,6 +74,11 @@ _LOOP_REPEAT = 2201  # THREE.LoopRepeat
 _LOOP_PINGPONG = 2202  # THREE.LoopPingPong
 ROOT = "/meshcat"
 GHOST_RGBA = (0.55, 0.6, 0.7, 0.22)
+#: Target marker radius as a share of the framed box's diagonal.
+TARGET_SIZE = 0.025
+#: The camera frames the visuals' boxes at up to this many frames of a path (evenly
+#: picked; frames a path step apart move the boxes by little) plus every frame's origins.
+CAMERA_FRAMES = 2000
 
 
 @functools.lru_cache(maxsize=1)
@@ -144,7 +149,8 @@ def animation_commands(
     # everything the camera frames: the swept box of every visual's geometry (not only
     # the link origins: the Panda's meshes reach ~0.1 m past them), the joints, the target
     # and the caller's extra points
-    pts = [scene.swept_bounds(placements), joints.reshape(-1, 3)]
+    pts = [scene.swept_corners(placements[:: max(1, len(frames) // CAMERA_FRAMES)])]
+    pts += [placements[:, :, :3, 3].reshape(-1, 3), joints.reshape(-1, 3)]
     if target is not None:
         target = np.asarray(target, dtype=float).reshape(3)
         pts.append(target[None])
@@ -155,7 +161,7 @@ def animation_commands(
     extent = float(max(np.linalg.norm(upper - lower), 0.1))
 
     if target is not None:
-        cmds.append(set_object(f"{ROOT}/target", target_marker(0.045 * extent)))
+        cmds.append(set_object(f"{ROOT}/target", target_marker(TARGET_SIZE * extent)))
         cmds.append(set_transform(f"{ROOT}/target", translation(target)))
 
     if ghosts and len(frames) > 1:
@@ -176,7 +182,7 @@ def animation_commands(
 
     # camera: the whole swept box in view (smm_pin.viz.camera); the grid is hidden (its
     # far edge reads as a false horizon)
-    cmds += camera_commands(lower, upper, (ROOT, "/Grid", "/Axes"))
+    cmds += camera_commands(allpts, (ROOT, "/Grid", "/Axes"))
     cmds.append(set_property("/Grid", "visible", False))
 
     if len(frames) > 1:

@@ -14,6 +14,7 @@ turns into Meshcat animation tracks.
 from __future__ import annotations
 
 import base64
+import itertools
 import uuid
 import warnings
 import xml.etree.ElementTree as ET
@@ -316,27 +317,26 @@ class RobotScene:
             out.append(Visual(v.name, obj, v.index, v.is_mesh, v.bounds))
         return out
 
-    def swept_bounds(self, placements: ArrayLike) -> NDArray[np.float64]:
-        """The world box that holds every visual at every frame, (2, 3) [m].
+    def swept_corners(self, placements: ArrayLike) -> NDArray[np.float64]:
+        """The corners of every visual's own box at every frame, (F · V · 8, 3) [m].
 
-        Each visual's own box (:attr:`Visual.bounds`) is turned by its placement
-        (the box of the turned box: centre ``R c + t``, half sides ``|R| h``), so
-        the result bounds the geometry itself, not only the frame origins.
+        Each visual's box (:attr:`Visual.bounds`, its origin when coal gives none)
+        placed by its transform: points whose hull holds the visual geometry along
+        the whole path, not only the frame origins.
 
         Args:
             placements: visual transforms (F, V, 4, 4), as :meth:`placements` returns.
 
         Returns:
-            Lower and upper corner (2, 3) [m].
+            World points (F · V · 8, 3) [m].
         """
         t = np.asarray(placements, dtype=float)
         none = np.zeros((2, 3))  # a visual coal gives no box for: its origin
         bounds = np.stack([none if v.bounds is None else v.bounds for v in self.visuals])
-        centre, half = bounds.mean(axis=1), 0.5 * (bounds[:, 1] - bounds[:, 0])  # (V, 3) each
-        rot = t[..., :3, :3]
-        mid = np.einsum("fvij,vj->fvi", rot, centre) + t[..., :3, 3]
-        ext = np.einsum("fvij,vj->fvi", np.abs(rot), half)
-        return np.stack([(mid - ext).min(axis=(0, 1)), (mid + ext).max(axis=(0, 1))])
+        pick = np.array(list(itertools.product((0, 1), repeat=3)))  # (8, 3) lower/upper
+        corners = bounds[:, pick, [0, 1, 2]]  # (V, 8, 3) in each visual's frame
+        world = np.einsum("fvij,vkj->fvki", t[..., :3, :3], corners) + t[..., None, :3, 3]
+        return world.reshape(-1, 3)
 
     @property
     def has_meshes(self) -> bool:
