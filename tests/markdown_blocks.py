@@ -13,9 +13,11 @@ Conventions (README.md and docs/**/*.md), checked by ``tests/test_readme.py`` an
   A ``python`` block's output must be exactly what the code prints; a ``bash`` block's
   commands are run and each output line must be among the lines they print.
 - In an expected line ``…`` (U+2026) matches anything (a time, a path).
-- **Quick start**: the ``bash`` block right after the line ``<!-- quickstart -->``; the
-  fresh-clone test runs its commands in order (``#`` comments dropped, ``\\``
-  continuations joined).
+- **Quick start**: the ``bash`` block right after the line ``<!-- quickstart -->`` (without
+  the marker, the first ``bash`` block under a "Quick start" heading); the fresh-copy test
+  runs its commands in order in the copy's root (``#`` comments dropped, ``\\``
+  continuations joined), so the block must not write into the checkout: its first command
+  moves to a scratch folder (``cd "$(mktemp -d)"``).
 """
 
 from __future__ import annotations
@@ -99,10 +101,19 @@ def shell_commands(text: str) -> list[str]:
 
 
 def quickstart(path: Path) -> Block | None:
-    """The block after the ``<!-- quickstart -->`` marker, or None."""
-    for b in blocks(path):
+    """The bash block after the ``<!-- quickstart -->`` marker; without a marker, the first
+    bash block after a "Quick start" heading; None when there is neither."""
+    found = blocks(path)
+    for b in found:
         tail = [ln.strip() for ln in b.before.splitlines() if ln.strip()]
         if tail and tail[-1] == QUICKSTART_MARKER and b.lang in ("bash", "sh", "shell"):
+            return b
+    under = False
+    for b in found:
+        heads = [ln for ln in b.before.splitlines() if ln.startswith("#")]
+        if heads:
+            under = "quick start" in heads[-1].lower()
+        if under and b.lang in ("bash", "sh", "shell"):
             return b
     return None
 

@@ -302,7 +302,10 @@ _PROBE = """<script>
                       i & 4 ? b.max.z : b.min.z);
         v.applyMatrix4(o.matrixWorld).project(viewer.camera);
         var c = [v.x, v.y, v.z];
-        for (var k = 0; k < 3; k++) { lo[k] = Math.min(lo[k], c[k]); hi[k] = Math.max(hi[k], c[k]); }
+        for (var k = 0; k < 3; k++) {
+          lo[k] = Math.min(lo[k], c[k]);
+          hi[k] = Math.max(hi[k], c[k]);
+        }
         n++;
       }
     });
@@ -387,7 +390,7 @@ def test_dh5_page_frames_the_whole_swept_arm_and_the_target(tmp_path, dh5_page):
 
 @pytest.mark.browser
 def test_panda_page_frames_the_whole_swept_arm_and_the_target(tmp_path):
-    path, text = panda_page()
+    _, text = panda_page()
     page = tmp_path / "panda.html"
     page.write_text(text, encoding="utf-8")
     probe = probe_framing(page, tmp_path / "probe.html")

@@ -72,6 +72,7 @@ def quickstart_commands() -> list[str]:
         if block is not None:
             return shell_commands(block.text)
     pytest.fail(f"no quick-start block: put {QUICKSTART_MARKER} before the README's bash block")
+    return []  # not reached
 
 
 @pytest.mark.slow
