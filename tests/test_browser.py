@@ -439,3 +439,29 @@ def test_panda_comparison_page_frames_both_arms_and_shows_the_target(tmp_path):
     assert_in_view(probe, ("robot", "compare", "target"))
     arm = ("/meshcat/robot", "/meshcat/compare")
     assert_target_visible(page, f"frame={frames // 2},still", tmp_path, arm)
+
+
+@pytest.mark.browser
+def test_dh5_comparison_ghost_does_not_z_fight_and_the_target_shows(tmp_path):
+    """Path B = path A, then A moved by 1e-5 and 1e-4 rad: the ghost lies on (nearly) the same
+    surfaces. Without a depth offset the arm's orange shows through the ghost in speckles
+    where the depths nearly tie (before this release: 128 → 268 → 339 orange pixels); with
+    it the picture stays that of exactly coinciding paths."""
+    from smm_pin.motion.path_compare import compare_paths
+    from smm_pin.sweep import sweep
+    from smm_pin.viz.compare_html import write_comparison_html
+
+    sw = sweep(dh5_set().load_task(), n=120)
+    comp = sw.component_points(0)
+    cmp = compare_paths(sw, sw, start=comp[len(comp) // 8], goal=comp[len(comp) // 2], step=0.05)
+    both = cmp.to_manifold_set()
+    orange, blend = [], []
+    for k, eps in enumerate((0.0, 1e-5, 1e-4)):
+        both.arrays["frames_b"] = both.arrays["frames_a"] + eps
+        page = write_comparison_html(both, tmp_path / f"both{k}.html")
+        img = screenshot(page, "frame=40,still", tmp_path / f"b{k}.png")
+        orange.append(int(hue_mask(img, 15, 45).sum()))  # the arm, not under the ghost
+        blend.append(int(hue_mask(img, 55, 100, 0.3).sum()))  # the arm seen through the ghost
+    assert blend[0] > 300, blend  # the ghost covers the arm
+    assert max(orange[1:]) <= 1.2 * orange[0] + 20, orange
+    assert_target_visible(page, "frame=40,still", tmp_path, ("/meshcat/robot", "/meshcat/compare"))
