@@ -52,5 +52,6 @@ def test_example_runs(name, tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     promise, files = CASES[name]
     assert promise in proc.stdout, proc.stdout[-2000:]
-    assert {p.name for p in out.iterdir()} == files
+    written = {p.name for p in out.iterdir()} if out.exists() else set()
+    assert written == files
     assert list(work.iterdir()) == []  # nothing in the folder it ran from

@@ -30,8 +30,8 @@ from ..exceptions import InvalidParameter, MalformedUrdf
 from ..kinematics.robot import Robot
 
 __all__ = [
-    "TARGET_RGBA",
     "RobotScene",
+    "TARGET_RGBA",
     "Visual",
     "box",
     "color_int",
