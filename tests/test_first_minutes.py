@@ -91,6 +91,8 @@ def test_fresh_copy_runs_the_quick_start_and_every_example_and_leaves_nothing(tm
         timeout=300,
     )
     assert proc.returncode == 0, f"{proc.stdout[-1500:]}\n{proc.stderr[-2500:]}"
+    status = ["status", "--porcelain", "--ignored", "--untracked-files=all"]
+    after_quickstart = _git(*status, cwd=copy)
     for name in EXAMPLES:
         proc = subprocess.run(
             [sys.executable, f"examples/{name}"],
@@ -101,10 +103,15 @@ def test_fresh_copy_runs_the_quick_start_and_every_example_and_leaves_nothing(tm
             timeout=300,
         )
         assert proc.returncode == 0, f"{name}: {proc.stderr[-2500:]}"
-    left = _git("status", "--porcelain", "--ignored", "--untracked-files=all", cwd=copy)
-    assert left == "", f"left in or changed in the repository:\n{left}"
-    # the examples' temporary folders are gone too
+    after_examples = _git(*status, cwd=copy)
+    # the examples first: their check does not depend on the README
+    assert after_examples == after_quickstart, (
+        f"the examples left or changed in the checkout:\n{after_examples}"
+    )
     assert not [p.name for p in (tmp_path / "tmp").iterdir() if p.name.startswith("smm-example")]
+    assert after_quickstart == "", (
+        f"the quick start left or changed in the checkout:\n{after_quickstart}"
+    )
 
 
 def test_make_readme_figures_writes_only_when_given_a_folder(tmp_path):
