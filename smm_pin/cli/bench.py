@@ -1,8 +1,8 @@
 """``smm bench [--case NAME ...] [--repeat R] [--json]``: median timings on this machine.
 
 Each case announces itself on stderr when it starts (``bench: [3/11] NAME (R runs)``),
-so a run piped into a file or another command shows progress (the whole set takes
-about 100 s on a 2-core machine); stdout keeps the table, or the one JSON object.
+so a run piped into a file or another command shows progress (the whole set took
+101 s on a 2-core machine when issue 20 was filed); stdout keeps the table, or the one JSON object.
 """
 
 from __future__ import annotations

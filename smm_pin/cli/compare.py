@@ -48,8 +48,8 @@ def add_compare_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--full",
         action="store_true",
-        help="also the sweep at N = 6000 and the refined sweep: about 4 GB of memory and "
-        "1-2 min per repeat on the paper's case (measured peak 4.0 GB; see docs/limits.md); "
+        help="also the sweep at N = 6000 and the refined sweep: about 4 GB of memory "
+        "(measured peak 4.0 GB on the paper's case, whatever --repeat; docs/limits.md); "
         "refused up front when the estimate exceeds the memory budget (8 GiB, or "
         "SMM_MEMORY_BUDGET)",
     )
