@@ -10,8 +10,9 @@ Conventions (README.md and docs/**/*.md), checked by ``tests/test_readme.py`` an
   printed (stdout and stderr), in any order — a block may show only some of the lines.
 - **Output after a command**: a fenced block with no language or ``text`` right after a
   ``bash`` or ``python`` block (at most a short sentence such as "prints" between them).
-  A ``python`` block's output must be exactly what the code prints; a ``bash`` block's
-  commands are run and each output line must be among the lines they print.
+  A ``python`` block's output must be exactly what the code prints (the page's python
+  blocks run before it, in order, in one namespace); a ``bash`` block's commands are run
+  on their own, in a scratch folder, and each output line must be among what they print.
 - In an expected line ``…`` (U+2026) matches anything (a time, a path).
 - **Quick start**: the ``bash`` block right after the line ``<!-- quickstart -->`` (without
   the marker, the first ``bash`` block under a "Quick start" heading); the fresh-copy test

@@ -68,7 +68,7 @@ def test_output_blocks_are_found():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("block", OUTPUTS, ids=[b.where for b in OUTPUTS])
-def test_output_block_is_what_its_command_prints(block, tmp_path):
+def test_output_block_is_what_its_command_prints(block, tmp_path, monkeypatch):
     env = scratch(tmp_path)
     if block.is_transcript:
         for cmd, expected in transcript(block):
@@ -82,17 +82,16 @@ def test_output_block_is_what_its_command_prints(block, tmp_path):
             )
         return
     prev = block.previous
-    if prev.lang == "python":
-        proc = subprocess.run(
-            [sys.executable, "-c", prev.text],
-            cwd=tmp_path,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-        assert proc.returncode == 0, proc.stderr[-2000:]
-        assert proc.stdout == block.text, f"{block.where}: printed {proc.stdout!r}"
+    if prev.lang == "python":  # the page's python blocks up to it, in one namespace, in order
+        monkeypatch.chdir(tmp_path)
+        namespace: dict = {}
+        for b in blocks(block.path):
+            if b.lang != "python" or b.line > prev.line:
+                continue
+            out = io.StringIO()
+            with contextlib.redirect_stdout(out):
+                exec(compile(b.text, b.where, "exec"), namespace)
+        assert out.getvalue() == block.text, f"{block.where}: printed {out.getvalue()!r}"
         return
     printed = "".join(run_shell(cmd, tmp_path, env) for cmd in shell_commands(prev.text))
     missing = missing_lines(block.text, printed)
