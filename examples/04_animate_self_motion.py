@@ -6,7 +6,7 @@ most 0.05 rad apart) and writes a standalone HTML page that plays it in any
 browser, with no server. ``smm animate loop.npz --serve`` shows it live on
 http://127.0.0.1 instead.
 
-    python examples/04_animate_self_motion.py out && xdg-open out/self_motion.html
+    python examples/04_animate_self_motion.py ~/smm-examples   # then open its self_motion.html
 """
 
 import sys
