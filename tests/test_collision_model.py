@@ -596,9 +596,11 @@ def test_example_scene_and_script(tmp_path):
     examples = Path(__file__).resolve().parents[1] / "examples"
     scene = load_scene(examples / "scenes" / "panda_table_shelf.yaml")
     assert [o.shape for o in scene.obstacles] == ["box"] * 4 + ["cylinder"] * 2
+    work = tmp_path / "work"
+    work.mkdir()
     proc = subprocess.run(
-        [sys.executable, str(examples / "08_collisions.py")],
-        cwd=tmp_path,
+        [sys.executable, str(examples / "08_collisions.py"), str(tmp_path / "out")],
+        cwd=work,
         capture_output=True,
         text=True,
         timeout=300,
@@ -606,7 +608,8 @@ def test_example_scene_and_script(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "ready pose free: True" in proc.stdout
     assert "in collision: True" in proc.stdout
-    assert (tmp_path / "panda_shelf.npz").is_file()
+    assert (tmp_path / "out" / "panda_shelf.npz").is_file()  # the folder it is given
+    assert list(work.iterdir()) == []
 
 
 def _dense_overlap(robot, gm, q, names, rng, samples=100_000) -> int:
