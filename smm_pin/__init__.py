@@ -19,6 +19,7 @@ _LAZY: dict[str, str] = {
     "BatchKinematics": "kinematics.batch",
     "BatchTask": "kinematics.batch_task",
     "CollisionModel": "collision",
+    "ComponentTopology": "topology",
     "DHRow": "kinematics.dh",
     "Dh5Plugin": "sweep",
     "FrameNotFound": "exceptions",
@@ -31,6 +32,7 @@ _LAZY: dict[str, str] = {
     "Obstacle": "collision",
     "PathComparison": "motion.path_compare",
     "PathNotFound": "exceptions",
+    "PlanResult": "motion.plan",
     "PoseTask": "kinematics.tasks",
     "PositionTask": "kinematics.tasks",
     "Projection": "kinematics.newton",
@@ -44,12 +46,17 @@ _LAZY: dict[str, str] = {
     "SsikPlugin": "sweep",
     "SweepPlugin": "sweep",
     "Task": "kinematics.tasks",
+    "ToolPath": "motion.toolpath",
+    "ToolPathError": "exceptions",
+    "TopologyReport": "topology",
+    "TrackerResult": "motion.baseline",
     "UnknownRobot": "exceptions",
     "UnsupportedJoint": "exceptions",
     "all_components": "atlas",
     "build_atlas": "atlas",
     "cellular_automata": "ca",
     "compare_paths": "motion.path_compare",
+    "component_topology": "topology",
     "dh_to_urdf": "kinematics.dh",
     "dh_transform": "kinematics.dh",
     "find_plugin": "sweep",
@@ -58,8 +65,10 @@ _LAZY: dict[str, str] = {
     "load_robot": "kinematics.catalog",
     "load_scene": "collision",
     "make_task": "kinematics.tasks",
+    "plan": "motion.plan",
     "plugins": "sweep",
     "project": "kinematics.newton",
+    "read_tool_path": "motion.toolpath",
     "register_plugin": "sweep",
     "self_motion_path": "motion.path",
     "task_from_dict": "kinematics.tasks",
@@ -74,6 +83,7 @@ __all__ = [
     "BatchKinematics",
     "BatchTask",
     "CollisionModel",
+    "ComponentTopology",
     "DHRow",
     "Dh5Plugin",
     "FrameNotFound",
@@ -86,6 +96,7 @@ __all__ = [
     "Obstacle",
     "PathComparison",
     "PathNotFound",
+    "PlanResult",
     "PoseTask",
     "PositionTask",
     "Projection",
@@ -99,6 +110,10 @@ __all__ = [
     "SsikPlugin",
     "SweepPlugin",
     "Task",
+    "ToolPath",
+    "ToolPathError",
+    "TopologyReport",
+    "TrackerResult",
     "UnknownRobot",
     "UnsupportedJoint",
     "__version__",
@@ -106,6 +121,7 @@ __all__ = [
     "build_atlas",
     "cellular_automata",
     "compare_paths",
+    "component_topology",
     "dh_to_urdf",
     "dh_transform",
     "find_plugin",
@@ -114,8 +130,10 @@ __all__ = [
     "load_robot",
     "load_scene",
     "make_task",
+    "plan",
     "plugins",
     "project",
+    "read_tool_path",
     "register_plugin",
     "self_motion_path",
     "task_from_dict",
@@ -157,6 +175,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
         SceneError,
         SingularConfiguration,
         SmmError,
+        ToolPathError,
         UnknownRobot,
         UnsupportedJoint,
     )
@@ -169,6 +188,10 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from .kinematics.robot import Robot
     from .kinematics.tasks import AxisTask, PoseTask, PositionTask, Task, make_task, task_from_dict
     from .manifold import ManifoldSet
+    from .motion.baseline import TrackerResult
     from .motion.path import self_motion_path
     from .motion.path_compare import PathComparison, compare_paths
+    from .motion.plan import PlanResult, plan
+    from .motion.toolpath import ToolPath, read_tool_path
     from .sweep import Dh5Plugin, SsikPlugin, SweepPlugin, find_plugin, plugins, register_plugin
+    from .topology import ComponentTopology, TopologyReport, component_topology

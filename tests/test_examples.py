@@ -28,6 +28,10 @@ CASES = {
         {"dh5_map", "dh5_map.png", "dh5_map.html"},
     ),
     "08_collisions.py": ("collision-free", {"panda_shelf.npz"}),
+    "09_plan_tool_path.py": (
+        "wrote plan.npz, plan.html and plan_joints.png",
+        {"yaw3r.urdf", "plan.npz", "plan.html", "plan_joints.png"},
+    ),
 }
 
 

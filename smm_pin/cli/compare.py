@@ -87,6 +87,8 @@ def run_comparison(args: argparse.Namespace) -> tuple[Comparison, str]:
     """Build the task from ``args``, run the comparison, return it with a title."""
     from ..compare import compare_methods
 
+    # memory hints: only --full's N = 6000 sweep has a way out here (smm demo shares this)
+    args.param_flags = {"n": "leave out --full"} if getattr(args, "full", False) else {}
     robot = load_robot_from_args(args)
     task = build_task(robot, args)
 

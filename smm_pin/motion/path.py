@@ -32,7 +32,16 @@ Two kinds of path:
 - **loop**: a closed motion through ``start`` (or the component's first point):
   out to the farthest node along one route and back along another one that
   keeps away from the first; when no second route exists (an open arc) the
-  loop goes out and back along the same route.
+  loop goes out and back along the same route;
+- **full turn** (``turn``): a closed motion through ``start`` (or the
+  component's first point) along which a periodic joint makes a full turn: on a
+  shortest-path tree from the start, every graph edge off the tree closes a loop
+  whose winding around joint j is its edges' wrapped steps summed over 2π; the
+  shortest loop with a nonzero winding around the joint is densified (failing
+  edges removed, as for routes), and the frames' own winding is checked. When no
+  loop of the component's graph winds around the joint (the component has no
+  such full turn, see :func:`smm_pin.topology.component_topology`),
+  :class:`~smm_pin.exceptions.PathNotFound` says so.
 """
 
 from __future__ import annotations
@@ -53,13 +62,16 @@ from ..kinematics.tasks import Task
 from ..manifold import ManifoldSet
 from ..validation import check_int, check_memory
 from .graph import DEFAULT_STEP, KNN_BYTES_PER_EDGE, PathGraph, densify, result_edges
+from .turns import turn_joint_choices, turning_loop
 
-__all__ = ["DEFAULT_STEP", "MAX_FRAMES", "SNAP_DISTANCE", "self_motion_path"]
+__all__ = ["DEFAULT_STEP", "MAX_FRAMES", "MIN_NEIGHBORS", "SNAP_DISTANCE", "self_motion_path"]
 
 #: Most frames a path may have (each is a Newton projection, ≈ 50 µs: about a minute).
 MAX_FRAMES = 1_000_000
 #: A start or goal must project onto the manifold within this distance [rad].
 SNAP_DISTANCE = 0.5
+#: Fewest neighbours of the k-NN graph: a 1-NN graph has no cycle, so no loop.
+MIN_NEIGHBORS = 2
 
 
 class _Builder:
@@ -71,6 +83,7 @@ class _Builder:
         self.step = step
         self.tol = tol
         self.max_repairs = max_repairs
+        self.max_frames = MAX_FRAMES
         self.repairs = 0
         self.nodes: dict[int, NDArray[np.float64]] = {}
         self.segments: dict[tuple[int, int], NDArray[np.float64]] = {}
@@ -145,15 +158,16 @@ class _Builder:
         )
 
     def _check_frames(self, nodes: list[int]) -> None:
-        """Refuse a route that would take more than :data:`MAX_FRAMES` frames at ``step``."""
+        """Refuse a route that would take more than ``max_frames`` frames at ``step``."""
         pts = self.graph.points[nodes]
         length = float(np.sum(self.task.robot.distance(pts[1:], pts[:-1])))
-        if length / self.step > MAX_FRAMES:
+        most = self.max_frames
+        if length / self.step > most:
             raise InvalidParameter(
                 "step",
                 self.step,
-                f"≥ {length / MAX_FRAMES:.3g} [rad] for this route of {length:.3g} rad "
-                f"(at most {MAX_FRAMES:,} frames, each projected onto the manifold)",
+                f"≥ {length / most:.3g} [rad] for this route of {length:.3g} rad "
+                f"(at most {most:,} frames, each projected onto the manifold)",
             )
 
 
@@ -212,10 +226,12 @@ def self_motion_path(
     step: float = DEFAULT_STEP,
     neighbors: int = 10,
     max_points: int = 200_000,
+    max_frames: int = MAX_FRAMES,
     max_repairs: int = 200,
     tol: float = 1e-12,
     task: Task | None = None,
     seed: int = 0,
+    turn: int | str | None = None,
 ) -> ManifoldSet:
     """A continuous self-motion on one component of a manifold set.
 
@@ -231,35 +247,50 @@ def self_motion_path(
         goal: goal configuration (n,); needs ``start``.
         step: largest joint-space distance between consecutive frames [rad].
         neighbors: k of the k-NN graph (used when the result stores no graph).
+        max_frames: refuse a route of more frames than this at ``step`` (default
+            :data:`MAX_FRAMES`; ``smm animate`` passes its page budget).
         max_points: components with more points are subsampled (seeded) to this
             many graph nodes.
         max_repairs: how many failing graph edges may be removed before giving up.
         tol: Newton projection tolerance ‖f‖ [m / rad].
         task: the task (rebuilt from ``result`` when None).
         seed: seed of the subsampling.
+        turn: a closed loop along which this periodic joint (index or name) turns
+            a full circle; ``"any"``: the first periodic joint that some loop of the
+            component winds around. Not with ``goal``.
 
     Returns:
         A :class:`ManifoldSet` with ``method="path"``: ``q`` the frames (F, n) in
         order, ``component`` the source component label, ``params`` the inputs,
         ``info`` the figures (frames, length [rad], largest step, graph kind,
-        repairs), ``arrays["arc_length"]`` the cumulative length per frame [rad].
+        repairs; with ``turn``: ``info["turn"]``, the joint and the loop's winding
+        vector in turns), ``arrays["arc_length"]`` the cumulative length per frame [rad].
 
     Raises:
         InvalidParameter: bad parameters, an unknown component, or start/goal
             configurations that are off the manifold or on another component.
-        PathNotFound: no densifiable route on the component.
+        PathNotFound: no densifiable route on the component; with ``turn``, no
+            loop of the component winds around the joint.
     """
     t0 = time.perf_counter()
     if not (isinstance(step, int | float) and math.isfinite(step) and step > 0):
         raise InvalidParameter("step", step, "a finite number > 0 [rad]")
-    neighbors = check_int("neighbors", neighbors)
-    for name, v in (("max_points", max_points), ("max_repairs", max_repairs)):
+    # a 1-NN graph has no cycles: every "loop" on it is an edge walked there and back
+    neighbors = check_int("neighbors", neighbors, low=MIN_NEIGHBORS)
+    for name, v in (
+        ("max_points", max_points),
+        ("max_repairs", max_repairs),
+        ("max_frames", max_frames),
+    ):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise InvalidParameter(name, v, "an integer ≥ 1")
     if result.n_components == 0:
         raise InvalidParameter("result", result.method, "a result with at least one component")
     task = task if task is not None else result.load_task()
     robot = task.robot
+    turn_joints = turn_joint_choices(robot, turn)
+    if turn is not None and goal is not None:
+        raise InvalidParameter("turn", turn, "a loop: not given together with a goal")
     q_start = _as_config(start, robot.nq, "start")
     q_goal = _as_config(goal, robot.nq, "goal")
     if q_goal is not None and q_start is None:
@@ -294,7 +325,8 @@ def self_motion_path(
     check_memory(
         f"a {neighbors}-nearest-neighbour graph of {points.shape[0]:,} points",
         points.shape[0] * k * KNN_BYTES_PER_EDGE,
-        "use fewer --neighbors",
+        "use fewer neighbors",
+        "neighbors",
     )
     if own is not None:
         local = np.full(result.points, -1, dtype=np.int64)
@@ -303,6 +335,7 @@ def self_motion_path(
         own = e[(e >= 0).all(axis=1)]
     graph = PathGraph(points, robot.periodic, own, neighbors=neighbors)
     builder = _Builder(task, graph, step, tol, max_repairs)
+    builder.max_frames = max_frames
 
     def attach(q: NDArray[np.float64], reverse: bool) -> tuple[int, NDArray[np.float64]]:
         """Nearest node whose segment to/from ``q`` densifies."""
@@ -328,6 +361,7 @@ def self_motion_path(
 
     kind = "between" if q_goal is not None else "loop"
     loop_kind = None
+    turned = None
     if kind == "between":
         s, head = attach(q_start, reverse=False)
         g, tail = attach(q_goal, reverse=True)
@@ -354,8 +388,12 @@ def self_motion_path(
             graph.add_edges(PathGraph(points, robot.periodic, neighbors=neighbors))
             dist, _ = graph.distances(s, builder.bad_nodes)
             reach = np.isfinite(dist)
-        out, back, loop_kind = _loop(builder, graph, s, np.where(reach, dist, -1.0))
-        frames = np.vstack([out, back[1:]])
+        if turn_joints is None:
+            out, back, loop_kind = _loop(builder, graph, s, np.where(reach, dist, -1.0))
+            frames = np.vstack([out, back[1:]])
+        else:
+            frames, turned = turning_loop(builder, graph, s, turn_joints, component)
+            loop_kind = f"full turn of {robot.joint_names[turned[0]]}"
         if head is not None:  # start → s, the loop, s → start
             frames = np.vstack([q_start[None, :], head[:-1], frames, head[-2::-1], q_start[None]])
     frames = robot.wrap(frames)
@@ -364,6 +402,11 @@ def self_motion_path(
     if np.any(errors > 10 * tol) or np.any(gaps > step * (1 + 1e-9)):
         raise PathNotFound("a densified frame broke the tolerance")  # pragma: no cover
     arc = np.concatenate([[0.0], np.cumsum(gaps)])
+    if q_goal is None and not arc[-1] > 0:  # a loop that goes nowhere is no self-motion
+        raise PathNotFound(
+            f"the loop found has length 0 over {len(frames)} frames (duplicate points); "
+            "use more neighbors or another component"
+        )
     path = ManifoldSet(
         q=frames,
         component=np.full(len(frames), component, dtype=np.int64),
@@ -393,6 +436,11 @@ def self_motion_path(
             "graph_edges": graph.n_edges,
             "subsampled": bool(subsampled),
             "repairs": int(builder.repairs),
+            **(
+                {}
+                if turned is None
+                else {"turn": {"joint": robot.joint_names[turned[0]], "winding": turned[1]}}
+            ),
         },
         arrays={"arc_length": arc},
     )
