@@ -25,7 +25,7 @@ from .common import (
 #: ``smm_pin.components.unseen.DEFAULT_UNSEEN_BOUND``,
 #: ``smm_pin.atlas.collide.COLLISION_RESOLUTION``).
 SEEDINGS = ("finder", "random")
-DEFAULT_CA_CELL = 0.2
+DEFAULT_CA_CELL = 0.1
 DEFAULT_ALPHA_MIN = 0.01
 FINDERS = ("auto", "sweep", "ca")
 DEFAULT_UNSEEN_BOUND = 0.01
@@ -110,6 +110,8 @@ def completeness_lines(s: dict) -> list[str]:
         lines.append(f"warning: {w}")
     for d in s.get("disagreements") or []:
         lines.append(f"disagreement: {d}")
+    for d in s.get("finder_decides") or []:
+        lines.append(f"finder decides: {d}")
     if s.get("empty_reason"):
         lines.append(f"empty: {s['empty_reason']}")
     return lines

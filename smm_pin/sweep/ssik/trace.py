@@ -1,0 +1,305 @@
+"""Self-motion loops of a pose task, traced from seeds by pseudo-arclength continuation.
+
+A 7R arm holding a regular pose has a self-motion set of disjoint closed loops
+in joint space (r = 1). :func:`trace_loops` follows each loop from a seed, all
+loops at once (NumPy batches over the active tracks):
+
+- **predictor**: a step of length ``h_i ≤ step`` along the unit tangent τ (the
+  null vector of the task Jacobian J, oriented along the previous tangent);
+- **corrector**: Newton on ``f(q) = 0, τ·(q − q_pred) = 0`` (the square system
+  ``[J; τᵀ]``) to ‖f‖ ≤ :data:`NEWTON_TOL`;
+- **step control**: a step is accepted when Newton converged in
+  :data:`NEWTON_ITERS` iterations, every joint moved at most ``step``, the
+  correction stayed within :data:`MAX_CORRECTION` of the step and the tangent
+  turned by at most :data:`MAX_TURN`; otherwise ``h_i`` halves (and grows
+  back by 1.5 after each accepted step). A track whose step falls below
+  :data:`MIN_STEP` stops there: a singular point (reported, ``failed``).
+- **arcs**: every seed starts two tracks, along +τ and −τ; a track ends when its
+  chord passes within :data:`HIT_FRACTION` × ``step`` of a seed (another one, or
+  its own after :data:`MIN_CLOSE_STEPS` steps: a loop with one seed). So the
+  tracks run only from a seed to the next seed along the loop (ssik's seeds are
+  spread along every loop: a few dozen steps, all tracks in one batch).
+- **arcs**: each track's points, from its seed to (and including) the seed it
+  ended at. Every stretch of a loop between two consecutive seeds is traced from
+  both ends; an arc without its reverse (a track that failed, or jumped to another
+  loop) is counted in ``unpaired``. Arcs that share a seed are on one loop: the
+  caller joins them (:class:`~smm_pin.sweep.ssik.seeded.SeededSweep`).
+
+Folds of a joint coordinate need no special care: the loop is followed by arc
+length, not by a joint. Two distinct loops closer than ``HIT_FRACTION × step``
+to a seed would be merged: a near-singular pose (the chord's sagitta at the
+stated steps is ≈ κ h²/8, far below it for curvatures κ ≲ 10 rad⁻¹).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...kinematics.angles import wrap_to_pi
+
+__all__ = [
+    "HIT_FRACTION",
+    "MAX_CORRECTION",
+    "MAX_TURN",
+    "MIN_CLOSE_STEPS",
+    "MIN_STEP",
+    "NEWTON_ITERS",
+    "NEWTON_TOL",
+    "RECHECK",
+    "TracedLoops",
+    "trace_loops",
+]
+
+#: Corrector tolerance on ‖f(q)‖ [m / rad].
+NEWTON_TOL = 1e-12
+#: Corrector iterations per step at most.
+NEWTON_ITERS = 8
+#: Largest tangent turn across one accepted step [rad].
+MAX_TURN = 0.3
+#: A track stops when its step would fall below this [rad]: a singular point.
+MIN_STEP = 1e-7
+#: The corrector may move a point at most this fraction of its step from the prediction
+#: (≈ κ h / 2 on a smooth curve; farther: a jump to another stretch passing near).
+MAX_CORRECTION = 0.25
+#: A chord within this fraction of the step of a seed passes through it.
+HIT_FRACTION = 0.2
+#: A track can close its loop only after this many steps.
+MIN_CLOSE_STEPS = 3
+#: The seeds near each track are listed anew every this many steps (a track moves at
+#: most ``step`` per joint per step, so a seed farther than ``radius + (RECHECK + 1) ×
+#: step`` cannot be passed in between).
+RECHECK = 4
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass
+class TracedLoops:
+    """The arcs :func:`trace_loops` traced.
+
+    Attributes:
+        arcs: one array per track, (L, n), from its seed (``starts``) to the seed it
+            ended at (``ends``, −1 when it failed: then to where it stopped);
+            consecutive points at most ``step`` apart in every joint, unwrapped.
+        starts: seed index of each arc's first point.
+        ends: seed index of each arc's last point, −1 for a failed track.
+        failed: tracks that stopped at a singular point or ran out of steps.
+        unpaired: arcs k → j with no arc j → k (a failed or jumping track).
+        step: the step bound [rad].
+        steps: accepted steps of every track (work done).
+        seed_count: distinct seeds traced from (``seeds`` holds them).
+    """
+
+    arcs: list[NDArray[np.float64]]
+    starts: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    ends: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    seeds: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 7)))
+    failed: int = 0
+    unpaired: int = 0
+    step: float = 0.0
+    steps: int = 0
+    seed_count: int = 0
+
+
+def _null_vector(jac: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit null vectors of (A, n−1, n) Jacobians (the last right singular vector)."""
+    return np.linalg.svd(jac)[2][:, -1, :]
+
+
+def _tangent(jac: NDArray[np.float64], prev: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit null vectors of ``jac`` (A, n−1, n) oriented along ``prev`` (A, n)."""
+    t = _null_vector(jac)
+    sign = np.sign(np.einsum("ij,ij->i", t, prev))
+    return t * np.where(sign == 0, 1.0, sign)[:, None]
+
+
+def _correct(btask, q_pred, tau):
+    """Newton on ``[f(q); τ·(q − q_pred)] = 0`` from ``q_pred``.
+
+    A row is done when ‖f‖ ≤ :data:`NEWTON_TOL` at an iterate and the step taken
+    from it is below :data:`NEWTON_TOL` ^ ½ (quadratic convergence: the next
+    residual is far below the tolerance); its last Jacobian (at that iterate,
+    within the step of the result) gives the new tangent.
+
+    Returns:
+        ``(q, converged, jac)``: the corrected rows (A, n), converged flags (A,)
+        and each row's last Jacobian (A, n − 1, n).
+    """
+    q = q_pred.copy()
+    done = np.zeros(q.shape[0], dtype=bool)
+    jac_last = np.zeros((q.shape[0], q.shape[1] - 1, q.shape[1]))
+    rows = np.arange(q.shape[0])
+    small = math.sqrt(NEWTON_TOL)
+    for _ in range(NEWTON_ITERS):
+        f, jac = btask.residual_and_jacobian(q[rows])
+        jac_last[rows] = jac
+        g = np.einsum("ij,ij->i", tau[rows], q[rows] - q_pred[rows])
+        m = np.concatenate([jac, tau[rows, None, :]], axis=1)
+        rhs = np.concatenate([f, g[:, None]], axis=1)
+        with np.errstate(all="ignore"):
+            try:
+                dq = np.linalg.solve(m, rhs[..., None])[..., 0]
+            except np.linalg.LinAlgError:  # a singular system in the block: row by row
+                dq = np.stack(
+                    [np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(m, rhs, strict=True)]
+                )
+        q[rows] -= dq
+        fine = np.isfinite(q[rows]).all(axis=1)
+        q[rows[~fine]] = q_pred[rows[~fine]]
+        finished = fine & (np.linalg.norm(f, axis=1) <= NEWTON_TOL)
+        finished &= np.abs(dq).max(axis=1) <= small
+        done[rows[finished]] = True
+        rows = rows[fine & ~finished]
+        if rows.size == 0:
+            break
+    return q, done, jac_last
+
+
+def _oriented(jac, prev):
+    """Unit null vectors of ``jac`` (A, n−1, n) oriented along ``prev`` (A, n).
+
+    Solves ``[J; prevᵀ] v = e_n`` (the null vector with ``prev · v = 1``); rows
+    where that system is singular fall back to the SVD.
+    """
+    m = np.concatenate([jac, prev[:, None, :]], axis=1)
+    e = np.zeros(prev.shape)
+    e[:, -1] = 1.0
+    with np.errstate(all="ignore"):
+        try:
+            v = np.linalg.solve(m, e[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            return _tangent(jac, prev)
+    norm = np.linalg.norm(v, axis=1)
+    bad = ~np.isfinite(norm) | (norm == 0)
+    v[~bad] /= norm[~bad, None]
+    if bad.any():
+        v[bad] = _tangent(jac[bad], prev[bad])
+    return v
+
+
+def _wrap(d: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Angle differences to the nearest turn (in place)."""
+    d -= TWO_PI * np.rint(d / TWO_PI)
+    return d
+
+
+def _chord_hits(q0, q1, seeds, radius, near) -> NDArray[np.bool_]:
+    """(A, K): the chord q0→q1 of each track passes within ``radius`` of seed k (wrap-aware).
+
+    Passes: the seed's projection on the chord's line falls on (q0, q1] and is within
+    ``radius`` of it.
+
+    Only the pairs ``near`` (A, K) are computed (the others are False).
+    """
+    i, k = np.nonzero(near)
+    out = np.zeros(near.shape, dtype=bool)
+    if i.size == 0:
+        return out
+    d = q1[i] - q0[i]  # unwrapped chords
+    a = _wrap(seeds[k] - q0[i])  # nearest image of the seed
+    dd = np.einsum("ij,ij->i", d, d)
+    u = np.einsum("ij,ij->i", a, d) / np.maximum(dd, 1e-300)
+    gap = a - u[:, None] * d
+    # only seeds ahead of the chord's start: a seed just behind it (closer than the
+    # radius: ssik's seeds crowd near singular points) is the previous arc's end
+    out[i, k] = (np.einsum("ij,ij->i", gap, gap) <= radius * radius) & (u > 0.0) & (u <= 1.0)
+    return out
+
+
+def _near(q, seeds, reach) -> NDArray[np.bool_]:
+    """(A, K): seed k within ``reach`` of track a in every joint (wrap-aware)."""
+    return np.abs(_wrap(seeds[None, :, :] - q[:, None, :])).max(axis=2) <= reach
+
+
+def trace_loops(
+    btask, seeds: NDArray[np.float64], step: float, *, max_points: int = 200_000
+) -> TracedLoops:
+    """Trace the self-motion loops through the seeds, as arcs between seeds (module docstring).
+
+    Args:
+        btask: the batched pose task (:class:`~smm_pin.kinematics.batch_task.BatchTask`),
+            m = n − 1.
+        seeds: configurations on the manifold, (K, n) [rad] (‖f‖ ≤ 1e-10; duplicates
+            within 1e-6 rad are traced once).
+        step: largest move of any joint between consecutive points [rad].
+        max_points: points per track at most (a track that reaches it fails).
+
+    Returns:
+        The arcs, and how many tracks failed.
+    """
+    seeds = np.asarray(seeds, dtype=float).reshape(-1, btask.robot.nq)
+    keep: list[int] = []
+    for k in range(seeds.shape[0]):  # a few hundred seeds at most: a plain scan
+        if not keep or np.abs(wrap_to_pi(seeds[keep] - seeds[k])).max(axis=1).min() > 1e-6:
+            keep.append(k)
+    seeds = seeds[keep]
+    out = TracedLoops([], step=step, seed_count=int(seeds.shape[0]), seeds=seeds)
+    k_all = seeds.shape[0]
+    if k_all == 0:
+        return out
+    _, jac = btask.residual_and_jacobian(seeds)
+    tau0 = _null_vector(jac)
+    owner = np.repeat(np.arange(k_all), 2)  # track a starts at seed a // 2
+    q = seeds[owner].copy()
+    tau = np.concatenate([tau0[:, None], -tau0[:, None]], axis=1).reshape(-1, seeds.shape[1])
+    h = np.full(2 * k_all, step)
+    alive = np.ones(2 * k_all, dtype=bool)
+    ends = np.full(2 * k_all, -1)
+    points: list[list[NDArray[np.float64]]] = [[seeds[owner[a]].copy()] for a in range(2 * k_all)]
+    count = np.ones(2 * k_all, dtype=int)
+    radius = HIT_FRACTION * step
+    near = np.zeros((2 * k_all, k_all), dtype=bool)
+    rounds = 0
+    while alive.any():
+        rows = np.flatnonzero(alive)
+        if rounds % RECHECK == 0:
+            near[rows] = _near(q[rows], seeds, radius + (RECHECK + 1) * step)
+        rounds += 1
+        q_pred = q[rows] + h[rows, None] * tau[rows]
+        q_new, ok, jac = _correct(btask, q_pred, tau[rows])
+        move = np.abs(q_new - q[rows]).max(axis=1)
+        ok &= move <= step * (1.0 + 1e-9)
+        # a corrector that moved far from the prediction may have jumped to another
+        # stretch of a loop passing near: the step halves instead
+        ok &= np.linalg.norm(q_new - q_pred, axis=1) <= MAX_CORRECTION * h[rows]
+        tau_new = _oriented(jac, tau[rows])
+        ok &= np.einsum("ij,ij->i", tau_new, tau[rows]) >= np.cos(MAX_TURN)
+        failed_rows = rows[~ok]
+        h[failed_rows] *= 0.5
+        stuck = failed_rows[h[failed_rows] < MIN_STEP]
+        alive[stuck] = False
+        out.failed += int(stuck.size)
+        rows, q_prev, q_new, tau_new = rows[ok], q[rows[ok]], q_new[ok], tau_new[ok]
+        if rows.size == 0:
+            continue
+        out.steps += int(rows.size)
+        hits = _chord_hits(q_prev, q_new, seeds, radius, near[rows])  # (A, K)
+        mine = owner[rows]
+        hits[np.arange(rows.size), mine] &= count[rows] >= MIN_CLOSE_STEPS
+        hit_any = hits.any(axis=1)
+        for i in np.flatnonzero(hit_any):  # the arc ends at the nearest seed it passes
+            r = rows[i]
+            cand = np.flatnonzero(hits[i])
+            gap = np.abs(wrap_to_pi(seeds[cand] - q_prev[i])).max(axis=1)
+            ends[r] = int(cand[np.argmin(gap)])
+            end = seeds[ends[r]]
+            points[r].append(q_prev[i] + wrap_to_pi(end - q_prev[i]))  # the seed, unwrapped
+            alive[r] = False
+        go = np.flatnonzero(~hit_any)
+        for i in go:
+            points[rows[i]].append(q_new[i])
+        count[rows[go]] += 1
+        full = rows[go][count[rows[go]] >= max_points]
+        alive[full] = False
+        out.failed += int(full.size)
+        q[rows] = q_new
+        tau[rows] = tau_new
+        h[rows] = np.minimum(step, 1.5 * h[rows])
+    out.arcs = [np.array(p) for p in points]
+    out.starts, out.ends = owner, ends
+    pairs = set(zip(owner.tolist(), ends.tolist(), strict=True))
+    out.unpaired = sum(1 for k, j in pairs if j >= 0 and (j, k) not in pairs)
+    return out
