@@ -38,6 +38,7 @@ nav:
   - Architecture: architecture.md
   - Methods:
       - Sweep: methods/sweep.md
+      - "The ssik sweep of 7-DOF arms": sweep-ssik.md
       - Atlas (continuation): methods/atlas.md
       - Cellular automata: methods/ca.md
       - Hybrid: methods/hybrid.md
