@@ -6,19 +6,22 @@ The arm: a yaw joint and a planar 3R arm (links 0.35 m, joints 2–4 limited to
 min(0.1 rad, URDF velocity limit × Δt) per joint. From a fixed start on the first waypoint the
 local pseudo-inverse tracker (what a user writes with Pinocchio) runs into a joint
 limit; the planner moves along the self-motion while it follows the line and finishes.
-Writes into the folder ``plan_tool_path/``: the URDF, the plan file, a page that plays
-it and a plot of the joint trajectories.
+Writes the URDF, the plan file, a page that plays it and a plot of the joint
+trajectories into the folder given as its argument (created if missing), or, with
+none, into a temporary folder removed when it ends.
 
-    python examples/09_plan_tool_path.py
+    python examples/09_plan_tool_path.py ~/smm-examples
 
 The same from the command line:
 
-    smm plan plan_tool_path/yaw3r.urdf --frame ee --task position \
+    smm plan ~/smm-examples/yaw3r.urdf --frame ee --task position \
         --path examples/paths/yaw3r_line.csv \
         --start 0.117108744567 -0.703489305645 0.496006020565 0.997014443838 --out plan.npz
 """
 
 import math
+import sys
+import tempfile
 from pathlib import Path
 
 import smm_pin
@@ -30,8 +33,13 @@ from smm_pin.viz.plan_html import write_plan_html
 from smm_pin.viz.plan_plot import plot_plan
 
 HERE = Path(__file__).resolve().parent
-OUT = Path("plan_tool_path")
-OUT.mkdir(exist_ok=True)
+# Output: the folder given as the first argument (created if missing; only the files named
+# here are written in it), else a fresh temporary folder that is removed when the script ends.
+_tmp = tempfile.TemporaryDirectory(prefix="smm-example-")
+OUT = Path(sys.argv[1] if len(sys.argv) > 1 else _tmp.name)
+OUT.mkdir(parents=True, exist_ok=True)
+if len(sys.argv) < 2:
+    print(f"no output folder given: writing to {OUT}, removed at exit")
 
 rows = [smm_pin.DHRow(a=0.0, alpha=math.pi / 2, d=0.3, lower=-2.8, upper=2.8)]
 rows += [smm_pin.DHRow(a=0.35, alpha=0.0, lower=-1.7, upper=1.7) for _ in range(3)]
@@ -63,4 +71,4 @@ if result.feasible:
     plan_file.save(OUT / "plan.npz")
     write_plan_html(plan_file, OUT / "plan.html")
     plot_plan(plan_file, OUT / "plan_joints.png")
-    print(f"wrote {OUT}/plan.npz, {OUT}/plan.html and {OUT}/plan_joints.png")
+    print(f"wrote plan.npz, plan.html and plan_joints.png in {OUT}")

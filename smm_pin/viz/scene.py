@@ -14,6 +14,7 @@ turns into Meshcat animation tracks.
 from __future__ import annotations
 
 import base64
+import itertools
 import uuid
 import warnings
 import xml.etree.ElementTree as ET
@@ -31,13 +32,16 @@ from ..kinematics.robot import Robot
 
 __all__ = [
     "RobotScene",
+    "TARGET_RGBA",
     "Visual",
     "box",
     "color_int",
     "cylinder",
     "line_segments",
     "mesh_object",
+    "overlay",
     "sphere",
+    "target_marker",
 ]
 
 _EXT_UINT8 = 0x12
@@ -122,6 +126,36 @@ def cylinder(radius: float, length: float, rgba: ArrayLike, matrix: NDArray | No
     }
     m = _Y_TO_Z if matrix is None else np.asarray(matrix) @ _Y_TO_Z
     return _object(geom, _material(rgba), m)
+
+
+#: Colour of the target marker (red, mostly opaque).
+TARGET_RGBA = (0.9, 0.05, 0.05, 0.85)
+
+
+def target_marker(radius: float, rgba: ArrayLike = TARGET_RGBA) -> dict:
+    """The task target: a sphere of ``radius`` [m] drawn on top of everything.
+
+    Its material neither tests nor writes depth and it renders last
+    (``renderOrder``), so the arm never hides it (at the Panda's targets the
+    tool is inside the wrist's shell, and so would be a depth-tested marker).
+    """
+    obj = sphere(radius, rgba)
+    obj["materials"][0].update(depthTest=False, depthWrite=False, transparent=True)
+    obj["object"]["renderOrder"] = 10
+    return obj
+
+
+def overlay(obj: dict, factor: float = -1.0, units: float = -4.0) -> dict:
+    """``obj`` with every material's depth pulled towards the eye (``polygonOffset``).
+
+    A translucent copy of the arm (a ghost) drawn where the arm itself is would
+    z-fight it (the two depths are equal, so the depth test passes pixel by pixel
+    at random); offset, the ghost passes everywhere it coincides and tints the
+    arm evenly. Changes ``obj`` in place and returns it.
+    """
+    for mat in obj.get("materials") or []:
+        mat.update(polygonOffset=True, polygonOffsetFactor=factor, polygonOffsetUnits=units)
+    return obj
 
 
 def line_segments(points: ArrayLike, rgba: ArrayLike) -> dict:
@@ -215,12 +249,15 @@ class Visual:
         object: three.js JSON object, in the visual's own frame.
         index: index of the geometry object in Pinocchio's geometry model.
         is_mesh: True when it embeds a mesh file.
+        bounds: the geometry's axis-aligned box in its own frame, (2, 3) [m]
+            (lower and upper corner; meshes include their URDF scale).
     """
 
     name: str
     object: dict
     index: int
     is_mesh: bool
+    bounds: NDArray[np.float64] | None = None
 
 
 class RobotScene:
@@ -245,7 +282,8 @@ class RobotScene:
             if obj is None:
                 warnings.warn(f"visual {g.name!r}: unsupported geometry, skipped", stacklevel=2)
                 continue
-            self.visuals.append(Visual(g.name, obj, i, bool(g.meshPath and _is_file(g))))
+            is_mesh = bool(g.meshPath and _is_file(g))
+            self.visuals.append(Visual(g.name, obj, i, is_mesh, _local_bounds(g)))
 
     @staticmethod
     def _object(g: pin.GeometryObject, rgba: ArrayLike | None) -> dict | None:
@@ -271,8 +309,29 @@ class RobotScene:
             if v.is_mesh and not meshes:
                 continue
             obj = self._object(self.geometry_model.geometryObjects[v.index], rgba)
-            out.append(Visual(v.name, obj, v.index, v.is_mesh))
+            out.append(Visual(v.name, obj, v.index, v.is_mesh, v.bounds))
         return out
+
+    def swept_corners(self, placements: ArrayLike) -> NDArray[np.float64]:
+        """The corners of every visual's own box at every frame, (F · V · 8, 3) [m].
+
+        Each visual's box (:attr:`Visual.bounds`, its origin when coal gives none)
+        placed by its transform: points whose hull holds the visual geometry along
+        the whole path, not only the frame origins.
+
+        Args:
+            placements: visual transforms (F, V, 4, 4), as :meth:`placements` returns.
+
+        Returns:
+            World points (F · V · 8, 3) [m].
+        """
+        t = np.asarray(placements, dtype=float)
+        none = np.zeros((2, 3))  # a visual coal gives no box for: its origin
+        bounds = np.stack([none if v.bounds is None else v.bounds for v in self.visuals])
+        pick = np.array(list(itertools.product((0, 1), repeat=3)))  # (8, 3) lower/upper
+        corners = bounds[:, pick, [0, 1, 2]]  # (V, 8, 3) in each visual's frame
+        world = np.einsum("fvij,vkj->fvki", t[..., :3, :3], corners) + t[..., None, :3, 3]
+        return world.reshape(-1, 3)
 
     @property
     def has_meshes(self) -> bool:
@@ -310,6 +369,17 @@ class RobotScene:
                 out[f, j - 1] = data.oMi[j].translation
             out[f, -1] = data.oMf[fid].translation
         return out
+
+
+def _local_bounds(g: pin.GeometryObject) -> NDArray[np.float64] | None:
+    """The geometry's box in its own frame (2, 3) [m] from coal, or None when coal has none."""
+    try:
+        geom = g.geometry
+        geom.computeLocalAABB()
+        box = np.array([geom.aabb_local.min_, geom.aabb_local.max_], dtype=float)
+    except (AttributeError, RuntimeError, TypeError, ValueError):
+        return None
+    return box if np.all(np.isfinite(box)) and np.all(box[1] >= box[0]) else None
 
 
 def _is_file(g: pin.GeometryObject) -> bool:
