@@ -294,12 +294,20 @@ def _merge_info(infos: list[dict]) -> dict:
 
 
 def merge_results(atlases: ComponentAtlases, task: Task) -> ManifoldSet:
-    """The builders' results as one :class:`ManifoldSet`, labelled 0, 1, … in builder order.
+    """The builders' results as one :class:`ManifoldSet`, labelled 0, 1, … by size.
 
-    Chart arrays are concatenated (edge and vertex indices shifted); ``info`` sums
-    the builders' counters (:func:`_merge_info`).
+    Labels follow the rule of every result (:mod:`smm_pin.components.labels`): the
+    component with the most charts is 0, ties in builder order. ``atlases.builders``
+    and ``atlases.finder_labels`` are put in that order too, so label j of the result
+    is still finder component ``atlases.finder_labels[j]``. Chart arrays are
+    concatenated (edge and vertex indices shifted); ``info`` sums the builders'
+    counters (:func:`_merge_info`).
     """
     parts = [b.result(params={}, seconds=0.0, extra_info={}) for b in atlases.builders]
+    order = sorted(range(len(parts)), key=lambda i: -parts[i].arrays["chart_centres"].shape[0])
+    parts = [parts[i] for i in order]
+    atlases.builders = [atlases.builders[i] for i in order]
+    atlases.finder_labels = [atlases.finder_labels[i] for i in order]
     n = task.robot.nq
     if not parts:
         return atlases.probe.result(params={}, seconds=0.0, extra_info={})
