@@ -326,6 +326,8 @@ class RobotScene:
             World points (F · V · 8, 3) [m].
         """
         t = np.asarray(placements, dtype=float)
+        if not self.visuals:  # a robot without visuals: nothing to frame but its joints
+            return np.zeros((0, 3))
         none = np.zeros((2, 3))  # a visual coal gives no box for: its origin
         bounds = np.stack([none if v.bounds is None else v.bounds for v in self.visuals])
         pick = np.array(list(itertools.product((0, 1), repeat=3)))  # (8, 3) lower/upper
