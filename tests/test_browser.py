@@ -28,6 +28,8 @@ from smm_pin.motion.path import self_motion_path
 from smm_pin.viz.html import write_animation_html
 from smm_pin.viz.server import LoopbackViewer
 
+from helpers import default_sigint
+
 FLAGS = [
     "--headless",
     "--no-sandbox",
@@ -205,6 +207,7 @@ def test_serve_binds_loopback_only_and_stops_on_ctrl_c(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=default_sigint,
     )
     try:
         url = None

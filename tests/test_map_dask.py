@@ -23,6 +23,8 @@ from test_map import comparable
 
 from smm_pin.workspace import compute_map, grid_targets, read_map
 
+from helpers import default_sigint
+
 pytest.importorskip("distributed")
 psutil = pytest.importorskip("psutil")
 
@@ -49,7 +51,12 @@ def _start(args: list[str], log: Path) -> subprocess.Popen:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     with open(log, "ab") as fh:
         return subprocess.Popen(
-            args, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True, env=env
+            args,
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            env=env,
+            preexec_fn=default_sigint,
         )
 
 
