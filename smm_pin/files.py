@@ -32,7 +32,7 @@ from pathlib import Path
 
 from .exceptions import OutputFileError, SmmError
 
-__all__ = ["atomic_write", "check_output_path", "resolve_output"]
+__all__ = ["atomic_write", "atomic_write_text", "check_output_path", "resolve_output"]
 
 #: What a file's mode says it is, for the refusal message.
 _KINDS = (
@@ -178,3 +178,12 @@ def atomic_write(
         if guard:
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
     return Path(path)
+
+
+def atomic_write_text(path: str | Path, text: str, *, inputs: Iterable[str | Path] = ()) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` by :func:`atomic_write`'s rule; returns the path."""
+
+    def write(tmp: str) -> None:
+        Path(tmp).write_text(text, encoding="utf-8")
+
+    return atomic_write(path, write, inputs=inputs)

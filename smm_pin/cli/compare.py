@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .common import (
@@ -106,16 +105,12 @@ def run_comparison(args: argparse.Namespace) -> tuple[Comparison, str]:
 def run(args: argparse.Namespace) -> int:
     """Run the comparison; exit 1 when the methods disagree."""
     from ..bench.runner import machine
-    from ..files import atomic_write
+    from ..files import atomic_write_text
 
     comparison, title = run_comparison(args)
     text = report_markdown(comparison, title)
     if args.report:
-
-        def write(tmp: str) -> None:
-            Path(tmp).write_text(text, encoding="utf-8")
-
-        atomic_write(args.report, write, inputs=input_files(args))
+        atomic_write_text(args.report, text, inputs=input_files(args))
     summary = {"title": title, "machine": machine(), **comparison.to_dict()}
     if args.report:
         summary["report"] = args.report

@@ -33,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo; exit 1 if the methods disagree."""
-    from ..files import atomic_write, check_output_path
+    from ..files import atomic_write_text, check_output_path
     from ..motion.path import self_motion_path
     from ..viz.html import write_animation_html
     from ..viz.plot import plot_manifolds
@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     for name, result in comparison.results.items():
         files[f"{name}.npz"] = str(result.save(out / f"{name}.npz"))
     report = report_markdown(comparison, f"smm demo: {title}")
-    atomic_write(out / "comparison.md", lambda tmp: Path(tmp).write_text(report, encoding="utf-8"))
+    atomic_write_text(out / "comparison.md", report)
     files["comparison.md"] = str(out / "comparison.md")
     sweep, atlas = comparison.results.get("sweep"), comparison.results["hybrid"]
     pair = [r for r in (sweep, atlas) if r is not None]

@@ -20,7 +20,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import InvalidParameter
-from ..files import atomic_write
+from ..files import atomic_write_text
 from ..kinematics.robot import Robot
 from ..manifold import ManifoldSet
 from .commands import f32, pose_clip, set_object, set_transform, target_position
@@ -177,7 +177,4 @@ def write_comparison_html(both: ManifoldSet, out: str | Path, **options) -> Path
     """Write :func:`comparison_html` of ``both`` to ``out`` atomically; returns the path."""
     text = comparison_html(both, **options)
 
-    def write(tmp: str) -> None:
-        Path(tmp).write_text(text, encoding="utf-8")
-
-    return atomic_write(out, write)
+    return atomic_write_text(out, text)

@@ -44,7 +44,7 @@ import umsgpack
 from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidParameter
-from ..files import atomic_write
+from ..files import atomic_write_text
 from ..kinematics.robot import Robot
 from ..manifold import ManifoldSet
 
@@ -430,7 +430,4 @@ def write_animation_html(path: ManifoldSet, out: str | Path, **options) -> Path:
     """Write :func:`animation_html` of ``path`` to ``out`` atomically; returns the path."""
     text = animation_html(path, **options)
 
-    def write(tmp: str) -> None:
-        Path(tmp).write_text(text, encoding="utf-8")
-
-    return atomic_write(out, write)
+    return atomic_write_text(out, text)

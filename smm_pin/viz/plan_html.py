@@ -19,8 +19,9 @@ import umsgpack
 from numpy.typing import NDArray
 
 from ..exceptions import InvalidParameter
+from ..files import atomic_write_text
 from ..kinematics.robot import Robot
-from ..manifold import ManifoldSet, atomic_write
+from ..manifold import ManifoldSet
 from .collision import clearance_of, collision_model_of
 from .html import ROOT, animation_commands, standalone_html
 from .scene import line_segments, sphere
@@ -151,7 +152,4 @@ def write_plan_html(plan: ManifoldSet, out: str | Path, **options) -> Path:
     """Write :func:`plan_html` of ``plan`` to ``out`` atomically; returns the path."""
     text = plan_html(plan, **options)
 
-    def write(tmp: str) -> None:
-        Path(tmp).write_text(text, encoding="utf-8")
-
-    return atomic_write(out, write)
+    return atomic_write_text(out, text)

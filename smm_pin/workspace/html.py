@@ -17,7 +17,7 @@ import numpy as np
 import umsgpack
 
 from ..exceptions import InvalidParameter
-from ..files import atomic_write
+from ..files import atomic_write_text
 
 __all__ = ["map_colours", "map_html", "write_map_html"]
 
@@ -134,4 +134,4 @@ def map_html(df, robot=None, *, unreachable: bool = False, point_size: float | N
 def write_map_html(df, out: str | Path, **options) -> Path:
     """Write :func:`map_html` of ``df`` to ``out`` atomically; returns the path."""
     text = map_html(df, **options)
-    return atomic_write(out, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+    return atomic_write_text(out, text)

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import InvalidParameter, ResultFileError
-from ..files import atomic_write
+from ..files import atomic_write, atomic_write_text
 
 __all__ = [
     "COLUMNS",
@@ -310,7 +310,7 @@ class MapStore:
         self._wrote_meta = not meta_path.exists()
         if self._wrote_meta:
             text = json.dumps(self.meta, indent=1, sort_keys=True)
-            atomic_write(meta_path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+            atomic_write_text(meta_path, text)
         for tmp in self.path.glob(".part-*.tmp"):  # left by a killed run (we hold the lock)
             tmp.unlink(missing_ok=True)
         self._schema = _schema(self.meta)
