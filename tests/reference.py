@@ -13,6 +13,9 @@ Two kinds, neither computed by a method of the package:
   Newton (:func:`smm_pin.kinematics.batch_task.newton_project`: projection, not a
   method), the converged in-limit points are joined when within a stated
   radius (wrap-around distances), and the connected components are counted.
+- :func:`ssik_pose_reference` — closed form. ssik's self-motion charts (the iiwa's
+  SRS class: every branch q(t) of the swivel angle t in closed form), each cut to the
+  joint box by ssik's own exact bisection, the pieces glued where their ends meet.
 - :func:`dh5_axis_reference` — the dh5 base-axis target [0, 0, 0.5]: brute force
   for the regular part plus the analytic singular circle.
 
@@ -45,6 +48,7 @@ __all__ = [
     "panda_pose_reference",
     "random_arm_urdf",
     "random_reachable",
+    "ssik_pose_reference",
 ]
 
 #: The Panda pose of issue 10 (x y z [m], roll pitch yaw [rad]): ``smm hybrid`` exited 2
@@ -321,6 +325,100 @@ def panda_pose_reference(
 
 
 # --------------------------------------------------------------------------------------------
+# Pose task of an arm ssik solves with charts: ssik's closed form, cut to the box, glued
+# --------------------------------------------------------------------------------------------
+def ssik_pose_reference(
+    robot: smm_pin.Robot,
+    manipulator,
+    pose: pin.SE3,
+    *,
+    samples: int = 60_000,
+    join: float = 0.02,
+    glue: float = 1e-6,
+) -> Reference:
+    """All self-motion components of a pose task from ssik's closed-form charts.
+
+    For arms whose ssik solver has charts (``Manipulator.self_motion``: the iiwa's
+    ``seven_r.srs``), written as URDF by :func:`smm_pin.sweep.ssik.urdf.ssik_arm_urdf`
+    (so ssik's flange is the robot's ``tool`` frame; the tests check the FK to 1e-12).
+
+    Method: every chart (a branch q(t), t the swivel angle) is restricted to the joint
+    box by ssik's ``Chart.restrict`` with the margin min_j min(q_j − lower_j,
+    upper_j − q_j): the boundaries are bracketed on ``samples`` points per 2π (step
+    1e-4 rad at the default; the iiwa has in-box pieces 1.6e-3 rad of t long) and
+    bisected to 1e-10. Each interval of a restricted domain is an arc; arcs whose end
+    configurations coincide within ``glue`` rad are one component (a fold, or the
+    swivel's wrap-around at ±π).
+
+    Why the count is trustworthy: every arc end must be explained, at a joint limit
+    (margin ≤ 1e-7 rad) or glued; else the reference says ``valid=False``. Two arcs
+    that come within ``join`` rad of each other anywhere but at glued ends (a crossing
+    at a singularity, or a pair too close to tell) also make it ``valid=False``: the
+    reference never merges by proximity. Not independent of ssik: a branch ssik's
+    closed form lacks is missed (brute force is the check of that).
+
+    Args:
+        robot: the robot loaded from the written URDF (frame ``tool``).
+        manipulator: the ``ssik.Manipulator`` of the same arm.
+        pose: the target pose of ``tool``.
+        samples: bracketing samples per 2π of the swivel.
+        join: proximity below which two arcs make the reference not vouch [rad].
+        glue: end-gluing radius [rad].
+
+    Returns:
+        The :class:`Reference` (points: arcs sampled every ≤ 1e-3 rad of t).
+    """
+    lo, hi = robot.lower, robot.upper
+    bounded = ~robot.periodic
+
+    def margin(q: np.ndarray) -> np.ndarray:
+        gap = np.minimum(q - lo, hi - q)
+        return np.min(np.where(bounded, gap, np.inf), axis=1)
+
+    manifold = manipulator.self_motion(pose.homogeneous)
+    arcs = []
+    for label in manifold.labels():
+        chart = manifold.by_label(label).restrict(margin, samples=samples)
+        for a, b in chart.domain:
+            t = np.linspace(a, b, max(20, int(np.ceil((b - a) / 1e-3)) + 1))
+            q = np.asarray(chart.q(t), dtype=float).reshape(t.size, robot.nq)
+            arcs.append(q[np.all(np.isfinite(q), axis=1)])
+    arcs = [q for q in arcs if q.shape[0]]
+    if not arcs:
+        return Reference(0, np.zeros((0, robot.nq)), np.zeros(0, dtype=np.int64), note="empty")
+    ends = np.array([[q[0], q[-1]] for q in arcs]).reshape(-1, robot.nq)  # arc i: 2i, 2i+1
+    edges = [(2 * i, 2 * i + 1) for i in range(len(arcs))]
+    glued = np.zeros(ends.shape[0], dtype=bool)
+    for x, y in WrappedKDTree(ends, robot.periodic).query_pairs(glue):
+        edges.append((x, y))
+        glued[[x, y]] = True
+    at_limit = margin(ends) <= 1e-7
+    k, end_labels = _components(ends.shape[0], np.asarray(edges))
+    stray = np.nonzero(~(glued | at_limit))[0]
+    # arcs closer than ``join`` away from their glued ends: crossing, or too close to tell
+    owner = np.concatenate([np.full(q.shape[0], end_labels[2 * i]) for i, q in enumerate(arcs)])
+    pts = np.concatenate(arcs)
+    close = [
+        (a, b)
+        for a, b in WrappedKDTree(pts, robot.periodic).query_pairs(join)
+        if owner[a] != owner[b]
+    ]
+    note = f"ssik charts cut to the box ({samples} samples per 2π), glued within {glue} rad"
+    if stray.size:
+        note = f"{stray.size} arc ends neither at a joint limit nor glued, e.g. {ends[stray[0]]}"
+    elif close:
+        note = f"two components come within {join} rad of each other: cannot tell them apart"
+    return Reference(
+        count=k,
+        points=pts,
+        labels=owner,
+        valid=not stray.size and not close,
+        note=note,
+        sizes=np.bincount(owner, minlength=k).tolist(),
+    )
+
+
+# --------------------------------------------------------------------------------------------
 # Brute force: dense projection + connectivity
 # --------------------------------------------------------------------------------------------
 def brute_force_reference(
@@ -331,6 +429,7 @@ def brute_force_reference(
     seed: int = 0,
     rounds: int = 80,
     confirm: bool = False,
+    limit_arcs: bool = False,
 ) -> Reference:
     """Components of M from a dense projected sample, flooded, joined at ``radius``.
 
@@ -356,7 +455,15 @@ def brute_force_reference(
     when they come closer than ``radius``. A component whose Newton basin holds a
     fraction v of the box is missed by step 1 with probability ≤ (1 − v)^samples.
     ``note`` records whether the flood converged; ``valid`` is False when it did not,
-    or when a component has fewer than 5 points (below the flood's resolution).
+    or when a component has fewer than 5 points (below the flood's resolution) —
+    unless ``limit_arcs`` explains it (below).
+
+    ``limit_arcs`` (curves, r = 1, only): a piece under 5 points whose points lie on
+    two distinct joint-limit faces (a coordinate exactly at a limit, as the face
+    projection leaves it) is an arc bounded by limits at both ends, shorter than the
+    flood's voxel (the iiwa has arcs 0.003 rad long between its q3 and q6 limits):
+    both its ends are seen, so it is counted and does not void the reference. A curve
+    piece seen at one end only still does.
 
     Args:
         task: any task.
@@ -371,12 +478,9 @@ def brute_force_reference(
         The :class:`Reference`.
     """
     if confirm:
-        first = brute_force_reference(
-            task, samples=samples, radius=radius, seed=seed, rounds=rounds
-        )
-        second = brute_force_reference(
-            task, samples=samples, radius=radius, seed=seed + 1, rounds=rounds
-        )
+        kw = {"samples": samples, "radius": radius, "rounds": rounds, "limit_arcs": limit_arcs}
+        first = brute_force_reference(task, seed=seed, **kw)
+        second = brute_force_reference(task, seed=seed + 1, **kw)
         if first.count != second.count:
             first.valid = False
             first.note += f"; a second flood (seed {seed + 1}) gives {second.count}"
@@ -453,15 +557,26 @@ def brute_force_reference(
     tree = WrappedKDTree(pts, robot.periodic)
     k, labels = _components(pts.shape[0], tree.query_pairs(radius))
     sizes = np.bincount(labels, minlength=k)
-    # a piece of under 5 voxels is below what the flood resolves: no claim about it
-    tiny = int(np.count_nonzero(sizes < 5))
+    # a piece of under 5 voxels is below what the flood resolves: no claim about it, unless
+    # it is a curve arc whose two ends are both seen on limit faces (``limit_arcs``)
+    small = np.nonzero(sizes < 5)[0]
+    arcs = 0
+    if limit_arcs and task.redundancy == 1:
+        for piece in small:
+            p = pts[labels == piece]
+            faces = {(j, 0) for j in np.nonzero(np.any(p == robot.lower, axis=0) & bounded)[0]}
+            faces |= {(j, 1) for j in np.nonzero(np.any(p == robot.upper, axis=0) & bounded)[0]}
+            arcs += len(faces) >= 2
+    tiny = int(small.size) - arcs
     return Reference(
         count=k,
         points=pts,
         labels=labels,
         valid=converged and tiny == 0,
         note=f"{samples} projected samples, flooded ({'converged' if converged else 'cut'}), "
-        f"join radius {radius} rad" + (f", {tiny} pieces under 5 points" if tiny else ""),
+        f"join radius {radius} rad"
+        + (f", {tiny} pieces under 5 points" if tiny else "")
+        + (f", {arcs} arcs under 5 points between two limit faces" if arcs else ""),
         sizes=np.bincount(labels, minlength=k).tolist(),
     )
 
