@@ -138,3 +138,25 @@ def test_iiwa_sweep_and_closed_form_agree_with_brute_force(arms):
     assert result.info["complete"] is True
     assert result.n_components == closed.count, seed
     check_on_reference(task, result, closed)
+
+
+def test_iiwa_axis_thin_strips_are_covered(arms):
+    """The iiwa axis task at seed 0: strips about 0.003 rad wide between the q3 and q6 limits.
+
+    The survey (``bench_seven_dof_families.py``) found the hybrid and the atlas saying
+    ``complete: false`` there with the right count: 9–12 CA points of each of the four
+    strips farther than σ from every chart (up to 0.84 rad), because a reseeding round
+    spent its whole pool of candidates when only the first became a seed. Every finder
+    point is now covered by charts of its own component, so the claim is made.
+    """
+    robot, _ = arms["iiwa14"]
+    placement = robot.frame_placement(random_reachable(robot, 0))
+    task = smm_pin.AxisTask(robot, [*placement.translation, *placement.rotation[:, 2]])
+    result = hybrid(task)
+    info = result.info
+    assert info["finder"] == "ca" and info["finder_complete"] is True
+    assert info["finder_points_covered"] == info["finder_points_checked"] > 0
+    assert info["disagreements"] == [] and info["complete"] is True
+    assert result.n_components == info["finder_components"]
+    assert sum(v > 1 for v in info["atlas_pieces"].values()) >= 4  # the strips, in pieces
+    check_points(task, result)

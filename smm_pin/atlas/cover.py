@@ -177,8 +177,10 @@ def cover_components(
             if pool.size == 0:
                 continue
             pool = pool[np.argsort(-dist[pool], kind="stable")][:TRIES_PER_ROUND]
-            tried[pool] = True
             seed, failed = first_good_seed(task, found.q[pool], tol=tol, tries=len(pool))
+            # only the candidates tried are spent: the rest of the pool gets its turn
+            # (marking all of it stranded uncovered points on thin strips, issue 19)
+            tried[pool[: len(failed) + (seed is not None)]] = True
             failures += len(failed)
             if seed is not None and not builder.covers(seed[0]):
                 if builder.add_seed(seed[0], residual=seed[1]):
