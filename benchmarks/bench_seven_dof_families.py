@@ -24,15 +24,16 @@ References (tests/benchmarks only, never the package): brute-force projection
 (``brute_force_reference``: stratified projected sample, flooded, joined at 0.1 rad
 for pose curves and 0.15 rad for axis surfaces, ``confirm=True`` so that two floods
 with different seeds must agree, ``limit_arcs=True`` for arcs shorter than a voxel
-between two limit faces), and for the pose task a closed form where one exists:
-frankik's for the Panda (``panda_pose_reference``), ssik's charts cut to the box for
-the iiwa (``ssik_pose_reference``, the only family here whose ssik class has charts).
-The closed form is preferred where it vouches (two references that both vouch and
-disagree are reported, and the target checks nothing). A brute force that does not vouch is run
-once more with five times the samples and 200 flood rounds (``bf_retried``; pose
-tasks only unless ``--axis-retry``: an axis flood takes minutes). The
-truth of a target is the vouching reference's count; a target where none vouches
-checks nothing.
+between two limit faces, and for curves ``bridge`` = 0.5 rad: pieces walked along the
+curve in 0.01 rad steps and joined where a walk arrives), and for the pose task a
+closed form where one exists: frankik's for the Panda (``panda_pose_reference``),
+ssik's charts cut to the box for the iiwa (``ssik_pose_reference``, the only family
+here whose ssik class has charts). The closed form is preferred where it vouches (two
+references that both vouch and disagree are reported, and the target checks nothing).
+A brute force that does not vouch is run once more with five times the samples and
+200 flood rounds (``bf_retried``; pose tasks only unless ``--axis-retry``: an axis
+flood takes minutes). The truth of a target is the vouching reference's count; a
+target where none vouches checks nothing.
 
 One line per target and method; a summary per family × task × method: targets,
 targets where the reference vouches, wrong counts (among those), wrong while
@@ -85,6 +86,9 @@ METHODS = ("ca", "hybrid", "atlas", "sweep")
 #: brute-force join radius per task [rad]: curves 0.1 (close pairs on the iiwa are 0.20
 #: rad apart, issue 19), surfaces 0.15 (Panda axis components come within 0.2 rad)
 BF_RADIUS = {"pose": 0.1, "axis": 0.15}
+#: brute force, pose task: pieces closer than this are walked along the curve [rad]
+#: (``bridge``: the Panda's seed 1 left 0.38 rad gaps where q3 and q5 turn together)
+BF_BRIDGE = 0.5
 #: task tolerance every returned configuration must meet [m, rad]
 TOL = 1e-9
 
@@ -120,6 +124,8 @@ def references(
     kind = task.kind
     t0 = time.perf_counter()
     kw = {"radius": BF_RADIUS[kind], "confirm": True, "limit_arcs": True}
+    if kind == "pose":  # curves: pieces the flood left apart are walked along the curve
+        kw["bridge"] = BF_BRIDGE
     bf = brute_force_reference(task, samples=samples, **kw)
     retried = not bf.valid and (task.kind == "pose" or axis_retry)
     if retried:  # the floods did not settle or agree: once more, five times the samples, longer

@@ -430,6 +430,7 @@ def brute_force_reference(
     rounds: int = 80,
     confirm: bool = False,
     limit_arcs: bool = False,
+    bridge: float = 0.0,
 ) -> Reference:
     """Components of M from a dense projected sample, flooded, joined at ``radius``.
 
@@ -465,6 +466,16 @@ def brute_force_reference(
     both its ends are seen, so it is counted and does not void the reference. A curve
     piece seen at one end only still does.
 
+    ``bridge`` [rad] (curves, r = 1, only; 0: off): the flood can stop while it still
+    creeps along a fast stretch of a curve (the Panda pose target of seed 1: q3 and q5
+    turn together, 0.38 rad gaps left unfilled, 8 pieces counted for 6 curves, both
+    floods agreeing). For every two pieces whose nearest points are within ``bridge``,
+    the curve is walked from the nearest point of either piece, both ways, in steps of
+    radius/10 along the null-space direction of J (SVD) each projected back by Newton
+    (task error ≤ 1e-12, inside the limits), for at most 2·bridge/step steps; pieces a
+    walk reaches (within radius/3 of one of their points) are joined. A join is a
+    chain of points on M radius/10 apart: connection at that resolution.
+
     Args:
         task: any task.
         samples: global sample size.
@@ -479,6 +490,7 @@ def brute_force_reference(
     """
     if confirm:
         kw = {"samples": samples, "radius": radius, "rounds": rounds, "limit_arcs": limit_arcs}
+        kw["bridge"] = bridge
         first = brute_force_reference(task, seed=seed, **kw)
         second = brute_force_reference(task, seed=seed + 1, **kw)
         if first.count != second.count:
@@ -555,7 +567,15 @@ def brute_force_reference(
             if full_pass:  # confirm with one round from every point
                 front = pts
     tree = WrappedKDTree(pts, robot.periodic)
-    k, labels = _components(pts.shape[0], tree.query_pairs(radius))
+    edges = tree.query_pairs(radius)
+    k, labels = _components(pts.shape[0], edges)
+    bridges = 0
+    if bridge > 0 and task.redundancy == 1 and k > 1:
+        more = _bridges(task, bt, pts, labels, k, bridge, radius)
+        bridges = len(more)
+        if bridges:
+            edges = np.concatenate([np.asarray(edges, dtype=np.int64).reshape(-1, 2), more])
+            k, labels = _components(pts.shape[0], edges)
     sizes = np.bincount(labels, minlength=k)
     # a piece of under 5 voxels is below what the flood resolves: no claim about it, unless
     # it is a curve arc whose two ends are both seen on limit faces (``limit_arcs``)
@@ -576,9 +596,57 @@ def brute_force_reference(
         note=f"{samples} projected samples, flooded ({'converged' if converged else 'cut'}), "
         f"join radius {radius} rad"
         + (f", {tiny} pieces under 5 points" if tiny else "")
-        + (f", {arcs} arcs under 5 points between two limit faces" if arcs else ""),
+        + (f", {arcs} arcs under 5 points between two limit faces" if arcs else "")
+        + (f", {bridges} pieces joined by walks along the curve" if bridges else ""),
         sizes=np.bincount(labels, minlength=k).tolist(),
     )
+
+
+def _bridges(task, bt, pts, labels, k, bridge, radius) -> np.ndarray:
+    """Edges (E, 2) joining brute-force pieces of a curve that a walk along it connects.
+
+    See ``bridge`` in :func:`brute_force_reference`: steps of radius/10 along the
+    null-space direction of J (SVD), each projected back by Newton (≤ 1e-12, in limits).
+    """
+    robot = task.robot
+    step = radius / 10.0
+    trees = [WrappedKDTree(pts[labels == c], robot.periodic) for c in range(k)]
+    rows = [np.flatnonzero(labels == c) for c in range(k)]
+
+    def tangent(q: np.ndarray) -> np.ndarray:
+        return np.linalg.svd(task.jacobian(q))[2][-1]
+
+    def walk(q: np.ndarray, sign: float, home: int) -> int | None:
+        t = sign * tangent(q)
+        for _ in range(int(2 * bridge / step)):
+            p = newton_project(bt, (q + step * t)[None], tol=1e-12, max_iter=50, max_step=step)
+            if not p.converged[0] or not robot.within_limits(p.q[:1])[0]:
+                return None
+            new = robot.wrap(p.q[0])
+            t_new = tangent(new)
+            t = t_new if t_new @ t >= 0 else -t_new
+            q = new
+            for c in range(k):
+                if c != home and trees[c].query(q[None])[0][0] < radius / 3.0:
+                    return c
+        return None
+
+    edges = []
+    for a in range(k):
+        for b in range(a + 1, k):
+            d, i = trees[a].query(pts[rows[b]])
+            j = int(np.argmin(d))
+            if d[j] > bridge:
+                continue
+            # from the nearest point of each piece, both ways, until one walk arrives
+            for home, start in ((a, pts[rows[a][i[j]]]), (b, pts[rows[b][j]])):
+                reached = walk(start, 1.0, home)
+                if reached is None:
+                    reached = walk(start, -1.0, home)
+                if reached is not None:
+                    edges.append((rows[home][0], rows[reached][0]))
+                    break
+    return np.asarray(edges, dtype=np.int64).reshape(-1, 2)
 
 
 @functools.lru_cache(maxsize=4)
