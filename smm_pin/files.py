@@ -32,7 +32,13 @@ from pathlib import Path
 
 from .exceptions import OutputFileError, SmmError
 
-__all__ = ["atomic_write", "atomic_write_text", "check_output_path", "resolve_output"]
+__all__ = [
+    "atomic_savefig",
+    "atomic_write",
+    "atomic_write_text",
+    "check_output_path",
+    "resolve_output",
+]
 
 #: What a file's mode says it is, for the refusal message.
 _KINDS = (
@@ -187,3 +193,16 @@ def atomic_write_text(path: str | Path, text: str, *, inputs: Iterable[str | Pat
         Path(tmp).write_text(text, encoding="utf-8")
 
     return atomic_write(path, write, inputs=inputs)
+
+
+def atomic_savefig(fig: object, path: str | Path, *, dpi: float, fmt: str | None = None) -> Path:
+    """Save a Matplotlib figure to ``path`` by :func:`atomic_write`'s rule; returns the path.
+
+    Args:
+        fig: the ``matplotlib.figure.Figure``.
+        path: the image file.
+        dpi: resolution [dots per inch].
+        fmt: image format (``png``, ``svg``, …); default: the path's suffix, else png.
+    """
+    fmt = fmt or Path(path).suffix.lstrip(".").lower() or "png"
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt))

@@ -21,7 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InvalidParameter, SmmError
-from ..manifold import ManifoldSet, atomic_write, check_output_path
+from ..files import atomic_savefig, check_output_path
+from ..manifold import ManifoldSet
 from .plot import MAX_PIXELS, MIN_PIXELS
 
 __all__ = ["plot_plan"]
@@ -134,10 +135,7 @@ def plot_plan(
         ax.legend(loc="upper right", fontsize=7, frameon=False, ncol=2)
         fig.tight_layout()
 
-        def write(tmp: str) -> None:
-            fig.savefig(tmp, dpi=dpi, format=fmt)
-
-        atomic_write(out, write)
+        atomic_savefig(fig, out, dpi=dpi, fmt=fmt)
     finally:
         plt.close(fig)
     return {

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InvalidParameter, SmmError
-from ..files import atomic_write, check_output_path
+from ..files import atomic_savefig, check_output_path
 from ..manifold import ManifoldSet
 
 __all__ = [
@@ -318,10 +318,7 @@ def plot_manifolds(
             )
         fig.subplots_adjust(left=0.02, right=0.98, bottom=0.04, top=0.9, wspace=0.08)
 
-        def write(tmp: str) -> None:
-            fig.savefig(tmp, dpi=dpi, format=fmt)
-
-        atomic_write(out, write)
+        atomic_savefig(fig, out, dpi=dpi, fmt=fmt)
     finally:
         plt.close(fig)
     return {

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import InvalidParameter
-from ..files import atomic_write
+from ..files import atomic_savefig
 
 __all__ = ["AXES", "map_sizes", "plot_map"]
 
@@ -132,11 +132,8 @@ def plot_map(df, out: str | Path, *, axis: str = "z", slices: int = 4, dpi: int 
         f"{len(df)} targets"
     )
 
-    def write(tmp: str) -> None:
-        fig.savefig(tmp, dpi=dpi, format=Path(out).suffix.lstrip(".") or "png")
-
     try:
-        atomic_write(out, write)
+        atomic_savefig(fig, out, dpi=dpi)
     finally:
         plt.close(fig)
     return {
