@@ -29,30 +29,11 @@ import time
 
 import numpy as np
 
-from smm_pin import load_robot, plan
-from smm_pin.bench.atlas import PANDA_READY
+from smm_pin import plan
+from smm_pin.bench.plan import dh5_line, panda_line
 from smm_pin.bench.runner import machine
 
-
-def panda_case() -> tuple[object, str, np.ndarray]:
-    import pinocchio as pin
-
-    robot = load_robot("panda")
-    placement = robot.frame_placement(np.array(PANDA_READY))
-    rpy = pin.rpy.matrixToRpy(placement.rotation)
-    s = np.linspace(-0.15, 0.15, 100)
-    xyz = placement.translation + s[:, None] * np.array([0.0, 1.0, 0.0])
-    return robot, "pose", np.column_stack([xyz, np.tile(rpy, (100, 1))])
-
-
-def dh5_case() -> tuple[object, str, np.ndarray]:
-    robot = load_robot("dh5")
-    s = np.linspace(0.0, 1.0, 50)[:, None]
-    a, b = np.array([0.2, -0.05, 0.3]), np.array([0.2, 0.1, 0.3])
-    return robot, "position", a + s * (b - a)
-
-
-CASES = {"panda": (panda_case, (0.05, 0.035, 0.025)), "dh5": (dh5_case, (0.1, 0.07, 0.05))}
+CASES = {"panda": (panda_line, (0.05, 0.035, 0.025)), "dh5": (dh5_line, (0.1, 0.07, 0.05))}
 
 
 def run(name: str, resolutions: list[float], repeat: int) -> list[dict]:

@@ -1,7 +1,8 @@
 """Benchmarks behind ``smm bench``: the runner and every benchmark case, in one home.
 
 - :mod:`.runner` — the case registry, timing by median of repeats, the machine.
-- :mod:`.sweep`, :mod:`.ssik`, :mod:`.atlas`, :mod:`.ca` — the cases, registered on import.
+- :mod:`.sweep`, :mod:`.ssik`, :mod:`.atlas`, :mod:`.ca`, :mod:`.topology`, :mod:`.plan` — the
+  cases, registered on import.
 
 Heavy cases (N = 6000, peak memory) live as scripts in ``benchmarks/`` at the repository root.
 """

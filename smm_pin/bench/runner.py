@@ -35,6 +35,7 @@ CASE_MODULES: tuple[str, ...] = (
     "smm_pin.bench.atlas",
     "smm_pin.bench.ca",
     "smm_pin.bench.topology",
+    "smm_pin.bench.plan",
 )
 
 Setup = Callable[[], "tuple[Callable[[], object], Callable[[object], dict] | None]"]
