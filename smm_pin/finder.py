@@ -19,8 +19,8 @@ __all__ = ["FINDERS", "FINDER_CELL", "find_components", "sweep_applies"]
 #: Finder names accepted by :func:`find_components`.
 FINDERS = ("auto", "sweep", "ca")
 #: Cell side of the CA finder [rad], the same for the hybrid, ``atlas --all-components``
-#: and maps (issue 19: the atlas's 0.2 merged components 0.18 rad apart; the CA resolves
-#: components farther apart than about √(n + 3)·h).
+#: and maps (issue 19: the atlas's 0.2 merged components 0.18 rad apart; the CA's link
+#: check, :mod:`smm_pin.ca.links`, now separates components closer than its cells).
 FINDER_CELL = 0.1
 
 

@@ -43,10 +43,11 @@ its 2n face neighbours C' not yet occupied (:mod:`smm_pin.ca.faces`):
 
 Evolution stops when no occupied cell is left unprocessed (or at
 ``max_cells``). Components are the face-adjacency components of the occupied
-cells (wrap-around aware; :meth:`CellGrid.face_components`). Points of two
-face-adjacent cells are at most √(n + 3)·h apart, so two manifolds closer than
-that (0.14 rad for n = 5, h = 0.05) may be reported as one: the cell side must
-be below the gap between components divided by √(n + 3).
+cells (wrap-around aware; :meth:`CellGrid.face_links`) whose links M confirms:
+points of two face-adjacent cells are up to √(n + 3)·h apart, so face adjacency
+alone would join two manifolds closer than that; :mod:`smm_pin.ca.links` walks on
+M between the two points and cuts the links no walk joins (every round, before
+the hits are counted).
 
 Collisions (a collision model on the robot, ``robot.collisions``): a converged
 seed or face point that collides (:meth:`CollisionModel.is_free` false) occupies
@@ -82,6 +83,7 @@ from ..validation import check_covered_dimension, check_memory
 from .faces import face_starts, face_tests, tangent_projectors
 from .grid import CellGrid
 from .keyset import KeyMap, OccupiedCells
+from .links import check_links
 from .seeding import project_seeds
 from .stopping import (
     BOX,
@@ -265,6 +267,7 @@ def cellular_automata(
     round_seeds = int(seeds)  # box samples of the next round
     summary: dict = {}
     labels = np.zeros(0, dtype=np.int64)
+    link = None
     collisions = robot.collisions  # None: no collision checks
     n_seed_colliding = n_rep_colliding = 0
     bar = None
@@ -363,7 +366,9 @@ def cellular_automata(
                 bar.update(rows.size)
                 bar.set_postfix(occupied=cells.size, frontier=cells.size - head, refresh=False)
         keys_now = grid.key(cells.idx[: cells.size])
-        labels = grid.face_components(keys_now)
+        link = check_links(btask, cells.q[: cells.size], grid.face_links(keys_now), grid.side,
+                           lambda raw, k=keys_now: grid.size_order(k, raw))  # fmt: skip
+        labels = link.labels
         n_comp = int(labels.max()) + 1 if labels.size else 0
         order_now = np.argsort(keys_now)
         hit_rows = order_now[np.searchsorted(keys_now[order_now], seed_keys)]
@@ -409,7 +414,7 @@ def cellular_automata(
             reexamined.update(singles)
     if bar is not None:
         bar.close()
-    complete = bool(summary["complete"]) and bool(head >= cells.size)
+    complete = bool(summary["complete"]) and head >= cells.size and not (link and link.undecided)
     q = robot.wrap(cells.q[: cells.size])
     idx = cells.idx[: cells.size]
     keys = grid.key(idx)
@@ -438,9 +443,8 @@ def cellular_automata(
         "faces_short": int(verdict.get("faces_short", 0)),
         "singletons_reexamined": len(reexamined),
         "components_found_by_reexamination_only": int(found_unseen),
-        "complete_bound": bound_statement(
-            unseen_bound, r, math.sqrt(n + 3) * float(grid.side.max())
-        ),
+        "complete_bound": bound_statement(unseen_bound, r, links=True),
+        "links": {k: getattr(link, k) for k in ("links", "walks", "cut", "undecided", "rejoined")},
         "seed_rounds": int(rounds),
         "seeds_converged": int(seed_keys.size),
         "seed_hits": summary["component_hits"],

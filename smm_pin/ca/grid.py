@@ -155,6 +155,46 @@ class CellGrid:
             inside[:] = False
         return out, inside
 
+    def face_links(self, keys: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Pairs of face-adjacent cells (2n neighbours, wrap-aware), each pair once.
+
+        Args:
+            keys: int64 keys of the occupied cells (P,), distinct.
+
+        Returns:
+            ``(rows, cols)``: positions in ``keys`` of the two cells of each link, (L,).
+        """
+        keys = np.asarray(keys, dtype=np.int64)
+        p = keys.size
+        if p == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        order = np.argsort(keys)
+        sorted_keys = keys[order]
+        idx = self.unkey(keys)
+        rows, cols = [], []
+        for axis in range(self.n):
+            nb, inside = self.shift(idx, axis, +1)
+            nb_keys = self.key(nb)
+            pos = np.minimum(np.searchsorted(sorted_keys, nb_keys), p - 1)
+            hit = inside & (sorted_keys[pos] == nb_keys)
+            rows.append(np.nonzero(hit)[0])
+            cols.append(order[pos[hit]])
+        return np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64)
+
+    @staticmethod
+    def size_order(keys: ArrayLike, raw: ArrayLike) -> NDArray[np.int64]:
+        """Labels ``raw`` (P,) renumbered: 0 for the largest, then by size, ties by key."""
+        keys, raw = np.asarray(keys, dtype=np.int64), np.asarray(raw, dtype=np.int64)
+        if raw.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        sizes = np.bincount(raw)
+        first_key = np.full(sizes.size, np.iinfo(np.int64).max)
+        np.minimum.at(first_key, raw, keys)
+        rank = np.lexsort((first_key, -sizes))
+        relabel = np.empty_like(rank)
+        relabel[rank] = np.arange(rank.size)
+        return relabel[raw].astype(np.int64)
+
     def face_components(self, keys: ArrayLike) -> NDArray[np.int64]:
         """Components of cells under face adjacency (2n neighbours, wrap-aware).
 
@@ -166,29 +206,8 @@ class CellGrid:
             (ties by smallest key), so labels are reproducible.
         """
         keys = np.asarray(keys, dtype=np.int64)
-        p = keys.size
-        if p == 0:
+        if keys.size == 0:
             return np.zeros(0, dtype=np.int64)
-        order = np.argsort(keys)
-        sorted_keys = keys[order]
-        idx = self.unkey(keys)
-        rows, cols = [], []
-        for axis in range(self.n):
-            nb, inside = self.shift(idx, axis, +1)
-            nb_keys = self.key(nb)
-            pos = np.searchsorted(sorted_keys, nb_keys)
-            pos = np.minimum(pos, p - 1)
-            hit = inside & (sorted_keys[pos] == nb_keys)
-            rows.append(np.nonzero(hit)[0])
-            cols.append(order[pos[hit]])
-        r = np.concatenate(rows)
-        c = np.concatenate(cols)
-        graph = coo_matrix((np.ones(r.size, dtype=np.int8), (r, c)), shape=(p, p))
-        _, raw = connected_components(graph, directed=False)
-        sizes = np.bincount(raw)
-        first_key = np.full(sizes.size, np.iinfo(np.int64).max)
-        np.minimum.at(first_key, raw, keys)
-        rank = np.lexsort((first_key, -sizes))
-        relabel = np.empty_like(rank)
-        relabel[rank] = np.arange(rank.size)
-        return relabel[raw].astype(np.int64)
+        r, c = self.face_links(keys)
+        graph = coo_matrix((np.ones(r.size, dtype=np.int8), (r, c)), shape=(keys.size,) * 2)
+        return self.size_order(keys, connected_components(graph, directed=False)[1])

@@ -77,14 +77,13 @@ MAX_REEXAMINED = 64
 BOX, PAIRS, LOCAL = -1, -2, -3
 
 
-def bound_statement(bound: float, r: int, resolution: float | None = None) -> str:
+def bound_statement(bound: float, r: int, *, links: bool = False) -> str:
     """The bound behind ``complete`` (``info["complete_bound"]``), in one sentence.
 
     Args:
         bound: the unseen-mass bound.
         r: manifold dimension.
-        resolution: the distance below which the grid may join two components,
-            √(n + 3)·h [rad] (:mod:`smm_pin.ca.automaton`); None: not stated.
+        links: the cells' links were decided on M (:mod:`smm_pin.ca.links`).
     """
     m = math.ceil(3.0 / bound)
     pairs = ", or of the pooled pairs of limit faces (two joints at limits)" if r >= 2 else ""
@@ -95,8 +94,9 @@ def bound_statement(bound: float, r: int, resolution: float | None = None) -> st
         f"of the face hits is ≤ {bound:g}; components hit once were re-examined locally. Arcs "
         "ending at limits are hit at their ends, whose face basins do not shrink with length"
         + (
-            f"; components closer than {resolution:.3g} rad (√(n + 3)·h) may be counted as one"
-            if resolution is not None
+            "; two neighbouring cells are one component only where a descent on the manifold "
+            "joins their points (no undecided link), so close components are not merged"
+            if links
             else ""
         )
     )

@@ -13,7 +13,7 @@ transitively (single linkage); otherwise it stays a component.
 The bound this states: two components closer than ``radius`` where one of them
 has fewer than ``max_points`` grid points are reported as one (with
 ``max_points`` ≥ all the points: any two components closer than ``radius``;
-the cellular automaton has the same limitation at √(n+3)·h).
+the cellular automaton's face graph had it at √(n+3)·h, before its link check).
 """
 
 from __future__ import annotations

@@ -57,7 +57,7 @@ ACCEPT_ERROR = 1e-10
 #: Axis task: every component is a fragment (:mod:`.fragments`): components closer
 #: than :data:`FRAGMENT_RADIUS` are one (strips narrower than a cell come in pieces).
 FRAGMENT_POINTS = ALL_COMPONENTS
-#: Axis task: components closer than this are one [rad] (CA: √(n+3)·h, 0.32 at h = 0.1).
+#: Axis task: components closer than this are one [rad].
 FRAGMENT_RADIUS = 0.15
 #: Pose task: the refinement's joint step is the q7 grid step, but at least this [rad].
 MIN_JOINT_STEP = 1e-3
