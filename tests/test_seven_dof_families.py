@@ -160,3 +160,25 @@ def test_iiwa_axis_thin_strips_are_covered(arms):
     assert result.n_components == info["finder_components"]
     assert sum(v > 1 for v in info["atlas_pieces"].values()) >= 4  # the strips, in pieces
     check_points(task, result)
+
+
+def test_panda_pose_ca_keeps_a_curve_whole_at_a_sharp_bend():
+    """The Panda pose target of seed 14: the CA cut one curve in two near the elbow bend.
+
+    The survey found ``smm ca`` at 9 components with ``complete: true`` where the
+    brute force (bridged, two floods agreeing) and the complete sweep say 8: the link
+    check's walk from one cell stalled at a sharp bend of the curve (conditioning ≈ 5e-4)
+    while the walk from the other end arrives. A stalled link is now walked back before
+    it is cut (:mod:`smm_pin.ca.links`).
+    """
+    panda = smm_pin.load_robot("panda")
+    task = smm_pin.PoseTask(panda, panda.frame_placement(random_reachable(panda, 14)))
+    ref = brute_force_reference(
+        task, samples=4000, radius=0.1, confirm=True, limit_arcs=True, bridge=0.5
+    )
+    assert ref.valid, ref.note
+    ca = cellular_automata(task)
+    check_points(task, ca)
+    assert ca.info["complete"] is True and ca.info["links"]["undecided"] == 0
+    assert ca.n_components == ref.count
+    check_on_reference(task, ca, ref)

@@ -14,7 +14,9 @@ length. On the sheet that holds b the distance to b falls quadratically and the
 walk reaches b (``‖Δ‖∞ ≤`` :data:`REACHED`): the link holds. On another sheet the
 walk stops at the point of its own sheet nearest b, where Δ is normal to M (the
 tangent part of Δ falls below :data:`NORMAL` ‖Δ‖, or no step of length ≥
-:data:`STALLED` gets closer, while ``‖Δ‖∞ >`` :data:`REACHED`): the link is cut. A
+:data:`STALLED` gets closer, while ``‖Δ‖∞ >`` :data:`REACHED`). Near a singular point
+M bends sharply and a walk can stall at the bend on b's own sheet, so a stalled link is
+walked back from b to a, and cut only when that walk stalls too. A
 walk that does neither in :data:`ITERATIONS` steps (a singular point, a projection that
 fails) is *undecided*: the link is kept, and the caller does not claim completeness. A
 link with an end where the task Jacobian is rank-deficient (:data:`SINGULAR_RTOL`) is not
@@ -193,6 +195,26 @@ def _labels(n_cells: int, rows: NDArray[np.int64], cols: NDArray[np.int64]) -> N
     return connected_components(graph, directed=False)[1]
 
 
+def _both_ways(
+    btask: BatchTask, a: NDArray[np.float64], b: NDArray[np.float64], *, cap: float
+) -> NDArray[np.int64]:
+    """:func:`descend` from a towards b, and from b towards a where that walk cut the link.
+
+    The descent is not symmetric: near a singular point M bends sharply, and the walk
+    from one end can stall at the bend (the nearest point of its sheet to the goal)
+    while the walk from the other end reaches it (the Panda pose of seed 14,
+    :func:`tests.reference.random_reachable`, conditioning ≈ 5e-4: one curve cut in
+    two, nine components for eight, ``complete: true``). A walk that arrives is a
+    chain on M, so either direction joining joins; a link is cut only when both stall.
+    """
+    out = descend(btask, a, b, cap=cap)
+    back = np.flatnonzero(out == CUT)
+    if back.size:
+        again = descend(btask, b[back], a[back], cap=cap)
+        out[back[again != CUT]] = again[again != CUT]
+    return out
+
+
 def check_links(
     btask: BatchTask,
     q: NDArray[np.float64],
@@ -223,7 +245,7 @@ def check_links(
     length = np.linalg.norm(wrapped_delta(q[rows], q[cols], btask.robot.periodic), axis=1)
     forest = minimum_spanning_tree(coo_matrix((length + 1e-12, (rows, cols)), shape=(p, p)))
     fr, fc = forest.nonzero()
-    first = descend(btask, q[fr], q[fc], cap=cap)
+    first = _both_ways(btask, q[fr], q[fc], cap=cap)
     ok = first != CUT
     pieces = _labels(p, fr[ok], fc[ok])
     walked = np.isin(
@@ -231,7 +253,7 @@ def check_links(
         np.minimum(fr, fc) * p + np.maximum(fr, fc),
     )
     across = (pieces[rows] != pieces[cols]) & ~walked
-    second = descend(btask, q[rows[across]], q[cols[across]], cap=cap)
+    second = _both_ways(btask, q[rows[across]], q[cols[across]], cap=cap)
     ok2 = second != CUT
     kept_r = np.concatenate([fr[ok], rows[across][ok2]])
     kept_c = np.concatenate([fc[ok], cols[across][ok2]])
@@ -253,7 +275,7 @@ def check_links(
         i, j = i[cand], j[cand]
         checked = int(i.size)
         if checked:
-            out = descend(btask, q[i], q[j], cap=cap)
+            out = _both_ways(btask, q[i], q[j], cap=cap)
             undecided += int(np.count_nonzero(out == UNDECIDED))
             join = out == JOINED
             rejoined = int(np.count_nonzero(join))
