@@ -473,8 +473,9 @@ def brute_force_reference(
     the curve is walked from the nearest point of either piece, both ways, in steps of
     radius/10 along the null-space direction of J (SVD) each projected back by Newton
     (task error ≤ 1e-12, inside the limits), for at most 2·bridge/step steps; pieces a
-    walk reaches (within radius/3 of one of their points) are joined. A join is a
-    chain of points on M radius/10 apart: connection at that resolution.
+    walk reaches (within radius/3 of one of their points) are joined: the walk's points
+    join the reference's. A join is a chain of points on M radius/10 apart: connection
+    at that resolution.
 
     Args:
         task: any task.
@@ -571,11 +572,12 @@ def brute_force_reference(
     k, labels = _components(pts.shape[0], edges)
     bridges = 0
     if bridge > 0 and task.redundancy == 1 and k > 1:
-        more = _bridges(task, bt, pts, labels, k, bridge, radius)
-        bridges = len(more)
-        if bridges:
-            edges = np.concatenate([np.asarray(edges, dtype=np.int64).reshape(-1, 2), more])
-            k, labels = _components(pts.shape[0], edges)
+        walks = _bridges(task, bt, pts, labels, k, bridge, radius)
+        bridges = len(walks)
+        if bridges:  # the walks' points (radius/10 apart) join the pieces they connect
+            pts = np.concatenate([pts, *walks])
+            tree = WrappedKDTree(pts, robot.periodic)
+            k, labels = _components(pts.shape[0], tree.query_pairs(radius))
     sizes = np.bincount(labels, minlength=k)
     # a piece of under 5 voxels is below what the flood resolves: no claim about it, unless
     # it is a curve arc whose two ends are both seen on limit faces (``limit_arcs``)
@@ -602,8 +604,8 @@ def brute_force_reference(
     )
 
 
-def _bridges(task, bt, pts, labels, k, bridge, radius) -> np.ndarray:
-    """Edges (E, 2) joining brute-force pieces of a curve that a walk along it connects.
+def _bridges(task, bt, pts, labels, k, bridge, radius) -> list[np.ndarray]:
+    """The walks (each (W, n), points on M) that join two brute-force pieces of a curve.
 
     See ``bridge`` in :func:`brute_force_reference`: steps of radius/10 along the
     null-space direction of J (SVD), each projected back by Newton (≤ 1e-12, in limits).
@@ -616,8 +618,9 @@ def _bridges(task, bt, pts, labels, k, bridge, radius) -> np.ndarray:
     def tangent(q: np.ndarray) -> np.ndarray:
         return np.linalg.svd(task.jacobian(q))[2][-1]
 
-    def walk(q: np.ndarray, sign: float, home: int) -> int | None:
+    def walk(q: np.ndarray, sign: float, home: int) -> np.ndarray | None:
         t = sign * tangent(q)
+        path = []
         for _ in range(int(2 * bridge / step)):
             p = newton_project(bt, (q + step * t)[None], tol=1e-12, max_iter=50, max_step=step)
             if not p.converged[0] or not robot.within_limits(p.q[:1])[0]:
@@ -626,12 +629,13 @@ def _bridges(task, bt, pts, labels, k, bridge, radius) -> np.ndarray:
             t_new = tangent(new)
             t = t_new if t_new @ t >= 0 else -t_new
             q = new
+            path.append(q)
             for c in range(k):
                 if c != home and trees[c].query(q[None])[0][0] < radius / 3.0:
-                    return c
+                    return np.asarray(path)
         return None
 
-    edges = []
+    walks = []
     for a in range(k):
         for b in range(a + 1, k):
             d, i = trees[a].query(pts[rows[b]])
@@ -640,13 +644,13 @@ def _bridges(task, bt, pts, labels, k, bridge, radius) -> np.ndarray:
                 continue
             # from the nearest point of each piece, both ways, until one walk arrives
             for home, start in ((a, pts[rows[a][i[j]]]), (b, pts[rows[b][j]])):
-                reached = walk(start, 1.0, home)
-                if reached is None:
-                    reached = walk(start, -1.0, home)
-                if reached is not None:
-                    edges.append((rows[home][0], rows[reached][0]))
+                path = walk(start, 1.0, home)
+                if path is None:
+                    path = walk(start, -1.0, home)
+                if path is not None:
+                    walks.append(path[bt.errors(path) <= 1e-9])
                     break
-    return np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    return walks
 
 
 @functools.lru_cache(maxsize=4)
