@@ -43,6 +43,7 @@ from ...kinematics.tasks import PoseTask
 from ..grid import limit_fixer
 from ..plugin import GridSolutions, Solutions, SweepPlugin
 from .arms import AnalyticArm
+from .densify import densify_arcs, step_sizes
 from .near_limits import ACCEPT_ERROR, refine_near_limits
 from .spin import axis_rotation, spins_tool
 from .trace import TracedLoops, trace_loops
@@ -57,6 +58,7 @@ __all__ = [
     "MIN_TRACE_STEP",
     "SEEDED_CLASSES",
     "SeededSweep",
+    "TRACE_COARSE",
     "SphericalShoulderPolishedSweep",
     "SrsPolishedSweep",
     "seeded_sweep",
@@ -64,6 +66,11 @@ __all__ = [
 
 #: The trace step h = 2π/(N − 1), but at least this [rad].
 MIN_TRACE_STEP = 1e-3
+#: The loops are traced with joint steps up to this many h where they are straight, then
+#: densified to h in one batch (:func:`~.densify.densify_arcs`): the trace's time is set
+#: by its rounds (on the bench poses, 2 h takes about 30 % fewer rounds than h; 3 h
+#: gains little more, its steps fail more often on curved stretches).
+TRACE_COARSE = 2.5
 
 
 def _one_way(traced: TracedLoops) -> list[int]:
@@ -90,6 +97,10 @@ class SeededSweep(SweepPlugin):
     Attributes:
         arm: the recognised ssik arm; task: the pose task.
         traced: the last :class:`~.trace.TracedLoops` (None before the grid).
+        max_chord: the largest distance between consecutive points of one in-limit
+            run of the last layout [rad] (≤ h unless ``wide_steps``);
+        max_step: the largest joint change between them [rad] (≤ ``max_chord``).
+        wide_steps: steps of the traced arcs still wider than h after densifying.
     """
 
     name = "ssik"
@@ -132,6 +143,8 @@ class SeededSweep(SweepPlugin):
         self.traced: TracedLoops | None = None
         self._cache: dict[float, tuple] = {}
         self.dropped = 0
+        self.max_chord = self.max_step = 0.0
+        self.wide_steps = 0
         self._seed_q: NDArray[np.float64] | None = None  # ssik is asked on first use
 
     # -- seeds and loops ---------------------------------------------------------
@@ -180,17 +193,17 @@ class SeededSweep(SweepPlugin):
         """
         h = self.step(n)
         if h not in self._cache:
-            traced = trace_loops(self.btask, self.seeds, h)
+            traced = trace_loops(self.btask, self.seeds, h, coarse=TRACE_COARSE * h)
             keep = _one_way(traced)
-            arcs = refine_near_limits(
-                self.btask, [traced.arcs[a] for a in keep], h, self.free_joints, closed=False
-            )
-            self._cache[h] = (traced, *self._pieces(traced, keep, arcs))
-        self.traced, q_all, v_all = self._cache[h]
+            dense = densify_arcs(self.btask, [traced.arcs[a] for a in keep], h)
+            arcs = refine_near_limits(self.btask, dense.arcs, h, self.free_joints, closed=False)
+            self._cache[h] = (traced, dense.wide, *self._pieces(traced, keep, arcs))
+        self.traced, self.wide_steps, q_all, v_all, widest = self._cache[h]
+        self.max_chord, self.max_step = widest
         return q_all, v_all
 
     def _pieces(self, traced: TracedLoops, keep, arcs: list[NDArray[np.float64]]):
-        """The layout of :meth:`_layout`: (points (C, 7), validity (C,)).
+        """The layout of :meth:`_layout`: (points (C, 7), validity (C,), largest run step).
 
         ``arcs[i]`` is arc ``keep[i]`` of ``traced``, refined.
         """
@@ -221,7 +234,12 @@ class SeededSweep(SweepPlugin):
                 if i1 == q.shape[0] and traced.ends[a] >= 0:
                     edges.append((node, int(traced.ends[a])))
         if not runs:
-            return np.zeros((0, 7)), np.zeros(0, dtype=bool)
+            return np.zeros((0, 7)), np.zeros(0, dtype=bool), (0.0, 0.0)
+        chord, move = step_sizes(runs)
+        ends = np.isnan(move)  # between runs
+        widest = (
+            (float(chord[~ends].max()), float(move[~ends].max())) if (~ends).any() else (0.0, 0.0)
+        )
         e = np.array(edges, dtype=np.int64).reshape(-1, 2)
         size = k + len(runs)
         graph = coo_matrix((np.ones(e.shape[0]), (e[:, 0], e[:, 1])), shape=(size, size))
@@ -232,7 +250,7 @@ class SeededSweep(SweepPlugin):
             q = np.concatenate([runs[i] for i in np.flatnonzero(run_label == c)])
             blocks += [q, np.full((1, 7), np.nan)]
             valid += [np.ones(q.shape[0], dtype=bool), np.zeros(1, dtype=bool)]
-        return np.concatenate(blocks), np.concatenate(valid)
+        return np.concatenate(blocks), np.concatenate(valid), widest
 
     # -- the plugin API ------------------------------------------------------------
     def grid_axes(self, robot: Robot, n: int):
@@ -276,7 +294,7 @@ class SeededSweep(SweepPlugin):
         return Solutions(q, v_all[idx][:, None].copy(), np.zeros((idx.size, 0)))
 
     def _last(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        for traced, q_all, v_all in self._cache.values():
+        for traced, _, q_all, v_all, _ in self._cache.values():
             if traced is self.traced:
                 return q_all, v_all
         return self._layout(300)  # not asked for a grid yet: the driver's default N
@@ -334,6 +352,12 @@ class SeededSweep(SweepPlugin):
             out.append(
                 f"{self.traced.unpaired} traced arcs have no reverse (a track failed or left "
                 "its loop): the pieces there may be split or joined wrongly"
+            )
+        if self.wide_steps:
+            out.append(
+                f"{self.wide_steps} steps of the traced loops stay wider than h in some joint "
+                "(their chord points did not project onto the task): the resolution is "
+                "coarser there"
             )
         if self.dropped:
             out.append(f"{self.dropped} traced points failed the FK check, dropped")

@@ -4,14 +4,16 @@ A 7R arm holding a regular pose has a self-motion set of disjoint closed loops
 in joint space (r = 1). :func:`trace_loops` follows each loop from a seed, all
 loops at once (NumPy batches over the active tracks):
 
-- **predictor**: a step of length ``h_i ≤ step`` along the unit tangent τ (the
+- **predictor**: a step of length ``h_i ≤ coarse`` along the unit tangent τ (the
   null vector of the task Jacobian J, oriented along the previous tangent);
 - **corrector**: Newton on ``f(q) = 0, τ·(q − q_pred) = 0`` (the square system
-  ``[J; τᵀ]``) to ‖f‖ ≤ :data:`NEWTON_TOL`;
+  ``[J; τᵀ]``), stopped when a Newton step is below :data:`NEWTON_STOP` (the
+  next residual, quadratically smaller, is ≈ 1e-14; every returned point is
+  checked by FK afterwards);
 - **step control**: a step is accepted when Newton converged in
-  :data:`NEWTON_ITERS` iterations, every joint moved at most ``step``, the
-  correction stayed within :data:`MAX_CORRECTION` of the step and the tangent
-  turned by at most :data:`MAX_TURN`; otherwise ``h_i`` halves (and grows
+  :data:`NEWTON_ITERS` iterations, every joint moved at most ``coarse``, the
+  correction stayed within :data:`MAX_CORRECTION` of ``min(h_i, step)`` and the
+  tangent turned by at most :data:`MAX_TURN`; otherwise ``h_i`` halves (and grows
   back by 1.5 after each accepted step). A track whose step falls below
   :data:`MIN_STEP` stops there: a singular point (reported, ``failed``).
 - **arcs**: every seed starts two tracks, along +τ and −τ; a track ends when its
@@ -24,6 +26,16 @@ loops at once (NumPy batches over the active tracks):
   both ends; an arc without its reverse (a track that failed, or jumped to another
   loop) is counted in ``unpaired``. Arcs that share a seed are on one loop: the
   caller joins them (:class:`~smm_pin.sweep.ssik.seeded.SeededSweep`).
+
+**Coarse steps.** The rounds of the batch, not its rows, set the time (each
+round's FK is per-call-overhead bound), so the predictor may step up to
+``coarse`` (> ``step``) where the loop is straight, and the caller densifies the
+arcs to ``step`` afterwards in one batch (:func:`~.densify.densify_arcs`). What
+keeps the tracks on their loop is tied to ``step``, not to ``coarse``: the seed
+radius, and the correction bound (a corrector that moves a point farther than
+``MAX_CORRECTION × step`` from its prediction may have jumped to another loop).
+A chord of length L whose tangent turns by θ ≤ MAX_TURN lies within L θ / 8 of
+the loop: 0.011 rad at L = 0.3, inside the seed radius 0.02 at ``step`` = 0.1.
 
 Folds of a joint coordinate need no special care: the loop is followed by arc
 length, not by a joint. Two distinct loops closer than ``HIT_FRACTION × step``
@@ -48,14 +60,20 @@ __all__ = [
     "MIN_CLOSE_STEPS",
     "MIN_STEP",
     "NEWTON_ITERS",
+    "NEWTON_STOP",
     "NEWTON_TOL",
+    "PREDICT_FILL",
     "RECHECK",
     "TracedLoops",
     "trace_loops",
 ]
 
-#: Corrector tolerance on ‖f(q)‖ [m / rad].
+#: Corrector tolerance on ‖f(q)‖ [m / rad] (a row whose iterate is already this close stops).
 NEWTON_TOL = 1e-12
+#: The corrector stops after a Newton step whose largest joint change is below this [rad]:
+#: Newton converges quadratically there, so the new iterate's residual is ≈ this squared
+#: (1e-14) and no further FK is spent to see it (every point is checked by FK later).
+NEWTON_STOP = 1e-7
 #: Corrector iterations per step at most.
 NEWTON_ITERS = 8
 #: Largest tangent turn across one accepted step [rad].
@@ -73,6 +91,9 @@ MIN_CLOSE_STEPS = 3
 #: most ``step`` per joint per step, so a seed farther than ``radius + (RECHECK + 1) ×
 #: step`` cannot be passed in between).
 RECHECK = 4
+#: The prediction steps at most this fraction of ``coarse`` (the rest is room for the
+#: correction within the step bound).
+PREDICT_FILL = 0.9
 TWO_PI = 2.0 * math.pi
 
 
@@ -83,12 +104,13 @@ class TracedLoops:
     Attributes:
         arcs: one array per track, (L, n), from its seed (``starts``) to the seed it
             ended at (``ends``, −1 when it failed: then to where it stopped);
-            consecutive points at most ``step`` apart in every joint, unwrapped.
+            consecutive points at most ``coarse`` apart in every joint, unwrapped.
         starts: seed index of each arc's first point.
         ends: seed index of each arc's last point, −1 for a failed track.
         failed: tracks that stopped at a singular point or ran out of steps.
         unpaired: arcs k → j with no arc j → k (a failed or jumping track).
-        step: the step bound [rad].
+        step: the resolution [rad] (seed radius and correction bound).
+        coarse: the step bound [rad] (≥ ``step``).
         steps: accepted steps of every track (work done).
         seed_count: distinct seeds traced from (``seeds`` holds them).
     """
@@ -100,6 +122,7 @@ class TracedLoops:
     failed: int = 0
     unpaired: int = 0
     step: float = 0.0
+    coarse: float = 0.0
     steps: int = 0
     seed_count: int = 0
 
@@ -119,10 +142,10 @@ def _tangent(jac: NDArray[np.float64], prev: NDArray[np.float64]) -> NDArray[np.
 def _correct(btask, q_pred, tau):
     """Newton on ``[f(q); τ·(q − q_pred)] = 0`` from ``q_pred``.
 
-    A row is done when ‖f‖ ≤ :data:`NEWTON_TOL` at an iterate and the step taken
-    from it is below :data:`NEWTON_TOL` ^ ½ (quadratic convergence: the next
-    residual is far below the tolerance); its last Jacobian (at that iterate,
-    within the step of the result) gives the new tangent.
+    A row is done when ‖f‖ ≤ :data:`NEWTON_TOL` at an iterate, or once a step
+    taken from an iterate is below :data:`NEWTON_STOP` in every joint (quadratic
+    convergence: the new residual is ≈ its square); its last Jacobian (at that
+    iterate, within the step of the result) gives the new tangent.
 
     Returns:
         ``(q, converged, jac)``: the corrected rows (A, n), converged flags (A,)
@@ -132,7 +155,6 @@ def _correct(btask, q_pred, tau):
     done = np.zeros(q.shape[0], dtype=bool)
     jac_last = np.zeros((q.shape[0], q.shape[1] - 1, q.shape[1]))
     rows = np.arange(q.shape[0])
-    small = math.sqrt(NEWTON_TOL)
     for _ in range(NEWTON_ITERS):
         f, jac = btask.residual_and_jacobian(q[rows])
         jac_last[rows] = jac
@@ -146,11 +168,12 @@ def _correct(btask, q_pred, tau):
                 dq = np.stack(
                     [np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(m, rhs, strict=True)]
                 )
+        converged = np.linalg.norm(f, axis=1) <= NEWTON_TOL
+        dq[converged] = 0.0  # already on the task: the iterate is the result
         q[rows] -= dq
         fine = np.isfinite(q[rows]).all(axis=1)
         q[rows[~fine]] = q_pred[rows[~fine]]
-        finished = fine & (np.linalg.norm(f, axis=1) <= NEWTON_TOL)
-        finished &= np.abs(dq).max(axis=1) <= small
+        finished = fine & (converged | (np.abs(dq).max(axis=1) <= NEWTON_STOP))
         done[rows[finished]] = True
         rows = rows[fine & ~finished]
         if rows.size == 0:
@@ -178,6 +201,13 @@ def _oriented(jac, prev):
     if bad.any():
         v[bad] = _tangent(jac[bad], prev[bad])
     return v
+
+
+def _side(chord, mean):
+    """Distance of each chord's end (A, n) from the line along ``mean`` (A, n) through its start."""
+    u = mean / np.linalg.norm(mean, axis=1, keepdims=True)
+    off = chord - np.einsum("ij,ij->i", chord, u)[:, None] * u
+    return np.linalg.norm(off, axis=1)
 
 
 def _wrap(d: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -215,7 +245,12 @@ def _near(q, seeds, reach) -> NDArray[np.bool_]:
 
 
 def trace_loops(
-    btask, seeds: NDArray[np.float64], step: float, *, max_points: int = 200_000
+    btask,
+    seeds: NDArray[np.float64],
+    step: float,
+    *,
+    coarse: float | None = None,
+    max_points: int = 200_000,
 ) -> TracedLoops:
     """Trace the self-motion loops through the seeds, as arcs between seeds (module docstring).
 
@@ -224,7 +259,11 @@ def trace_loops(
             m = n − 1.
         seeds: configurations on the manifold, (K, n) [rad] (‖f‖ ≤ 1e-10; duplicates
             within 1e-6 rad are traced once).
-        step: largest move of any joint between consecutive points [rad].
+        step: the resolution [rad]: the seed radius and the correction bound scale
+            with it (module docstring); consecutive points at most ``step`` apart in
+            every joint unless ``coarse`` is larger.
+        coarse: largest move of any joint between consecutive points [rad], at
+            least ``step`` (None: ``step``); the caller densifies the arcs to ``step``.
         max_points: points per track at most (a track that reaches it fails).
 
     Returns:
@@ -236,7 +275,8 @@ def trace_loops(
         if not keep or np.abs(wrap_to_pi(seeds[keep] - seeds[k])).max(axis=1).min() > 1e-6:
             keep.append(k)
     seeds = seeds[keep]
-    out = TracedLoops([], step=step, seed_count=int(seeds.shape[0]), seeds=seeds)
+    coarse = step if coarse is None else max(float(coarse), step)
+    out = TracedLoops([], step=step, coarse=coarse, seed_count=int(seeds.shape[0]), seeds=seeds)
     k_all = seeds.shape[0]
     if k_all == 0:
         return out
@@ -245,7 +285,8 @@ def trace_loops(
     owner = np.repeat(np.arange(k_all), 2)  # track a starts at seed a // 2
     q = seeds[owner].copy()
     tau = np.concatenate([tau0[:, None], -tau0[:, None]], axis=1).reshape(-1, seeds.shape[1])
-    h = np.full(2 * k_all, step)
+    cap = PREDICT_FILL * coarse
+    h = np.full(2 * k_all, cap)
     alive = np.ones(2 * k_all, dtype=bool)
     ends = np.full(2 * k_all, -1)
     points: list[list[NDArray[np.float64]]] = [[seeds[owner[a]].copy()] for a in range(2 * k_all)]
@@ -256,16 +297,21 @@ def trace_loops(
     while alive.any():
         rows = np.flatnonzero(alive)
         if rounds % RECHECK == 0:
-            near[rows] = _near(q[rows], seeds, radius + (RECHECK + 1) * step)
+            near[rows] = _near(q[rows], seeds, radius + (RECHECK + 1) * coarse)
         rounds += 1
         q_pred = q[rows] + h[rows, None] * tau[rows]
         q_new, ok, jac = _correct(btask, q_pred, tau[rows])
-        move = np.abs(q_new - q[rows]).max(axis=1)
-        ok &= move <= step * (1.0 + 1e-9)
+        ok &= np.linalg.norm(q_new - q[rows], axis=1) <= coarse * (1.0 + 1e-9)
         # a corrector that moved far from the prediction may have jumped to another
-        # stretch of a loop passing near: the step halves instead
-        ok &= np.linalg.norm(q_new - q_pred, axis=1) <= MAX_CORRECTION * h[rows]
+        # stretch of a loop passing near: the step halves instead (the bound scales
+        # with the resolution, not the coarse step: the same jumps are caught)
+        shift = np.linalg.norm(q_new - q_pred, axis=1)
+        ok &= shift <= MAX_CORRECTION * h[rows]
         tau_new = _oriented(jac, tau[rows])
+        # the new point off the line along the mean tangent: on a smooth curve
+        # ≈ κ′ L³ (zero on a circle), after a jump to another loop passing near (with
+        # a tangent parallel to ours) the distance between the loops
+        ok &= _side(q_new - q[rows], tau[rows] + tau_new) <= MAX_CORRECTION * step
         ok &= np.einsum("ij,ij->i", tau_new, tau[rows]) >= np.cos(MAX_TURN)
         failed_rows = rows[~ok]
         h[failed_rows] *= 0.5
@@ -297,7 +343,7 @@ def trace_loops(
         out.failed += int(full.size)
         q[rows] = q_new
         tau[rows] = tau_new
-        h[rows] = np.minimum(step, 1.5 * h[rows])
+        h[rows] = np.minimum(cap, 1.5 * h[rows])
     out.arcs = [np.array(p) for p in points]
     out.starts, out.ends = owner, ends
     pairs = set(zip(owner.tolist(), ends.tolist(), strict=True))
