@@ -73,21 +73,6 @@ MIN_TRACE_STEP = 1e-3
 TRACE_COARSE = 2.5
 
 
-def _one_way(traced: TracedLoops) -> list[int]:
-    """The arcs to keep: each stretch between two seeds once, not once from each end.
-
-    Arc a runs from seed s to seed e; its reverse (an arc e → s) covers the same
-    stretch. Kept: s < e; s = e (a loop with one seed) along +τ only; and arcs
-    whose reverse is missing or that failed (e = −1).
-    """
-    pairs = set(zip(traced.starts.tolist(), traced.ends.tolist(), strict=True))
-    keep = []
-    for a, (s, e) in enumerate(zip(traced.starts.tolist(), traced.ends.tolist(), strict=True)):
-        if e < 0 or s < e or (s == e and a % 2 == 0) or (s > e and (e, s) not in pairs):
-            keep.append(a)
-    return keep
-
-
 class SeededSweep(SweepPlugin):
     """Pose sweep of an ssik arm without charts: loops traced from ssik's solutions.
 
@@ -194,7 +179,7 @@ class SeededSweep(SweepPlugin):
         h = self.step(n)
         if h not in self._cache:
             traced = trace_loops(self.btask, self.seeds, h, coarse=TRACE_COARSE * h)
-            keep = _one_way(traced)
+            keep = traced.one_way()
             dense = densify_arcs(self.btask, [traced.arcs[a] for a in keep], h)
             arcs = refine_near_limits(self.btask, dense.arcs, h, self.free_joints, closed=False)
             self._cache[h] = (traced, dense.wide, *self._pieces(traced, keep, arcs))

@@ -45,13 +45,13 @@ stated steps is ≈ κ h²/8, far below it for curvatures κ ≲ 10 rad⁻¹).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ...kinematics.angles import wrap_to_pi
+from .chords import SeedIndex, distinct, meetings, side_distance
 
 __all__ = [
     "HIT_FRACTION",
@@ -63,7 +63,6 @@ __all__ = [
     "NEWTON_STOP",
     "NEWTON_TOL",
     "PREDICT_FILL",
-    "RECHECK",
     "TracedLoops",
     "trace_loops",
 ]
@@ -87,14 +86,9 @@ MAX_CORRECTION = 0.25
 HIT_FRACTION = 0.2
 #: A track can close its loop only after this many steps.
 MIN_CLOSE_STEPS = 3
-#: The seeds near each track are listed anew every this many steps (a track moves at
-#: most ``step`` per joint per step, so a seed farther than ``radius + (RECHECK + 1) ×
-#: step`` cannot be passed in between).
-RECHECK = 4
 #: The prediction steps at most this fraction of ``coarse`` (the rest is room for the
 #: correction within the step bound).
 PREDICT_FILL = 0.9
-TWO_PI = 2.0 * math.pi
 
 
 @dataclass
@@ -102,29 +96,60 @@ class TracedLoops:
     """The arcs :func:`trace_loops` traced.
 
     Attributes:
-        arcs: one array per track, (L, n), from its seed (``starts``) to the seed it
-            ended at (``ends``, −1 when it failed: then to where it stopped);
-            consecutive points at most ``coarse`` apart in every joint, unwrapped.
+        arcs: one array per arc, (L, n), from its seed (``starts``) to the seed it
+            ended at (``ends``, −1 when its track failed: then to where it stopped);
+            consecutive points at most ``coarse`` apart, unwrapped.
         starts: seed index of each arc's first point.
         ends: seed index of each arc's last point, −1 for a failed track.
+        met: the arc joins two tracks that met on their stretch (it is traced once).
+        forward: the arc's first track left its seed along +τ (the seed's SVD tangent).
         failed: tracks that stopped at a singular point or ran out of steps.
-        unpaired: arcs k → j with no arc j → k (a failed or jumping track).
-        step: the resolution [rad] (seed radius and correction bound).
+        unpaired: arcs k → j (not met) with no arc j → k (a failed or jumping track).
+        step: the resolution [rad] (seed radius and jump bound).
         coarse: the step bound [rad] (≥ ``step``).
         steps: accepted steps of every track (work done).
+        rounds: rounds of the batch (each one Newton correction of every live track).
         seed_count: distinct seeds traced from (``seeds`` holds them).
     """
 
     arcs: list[NDArray[np.float64]]
     starts: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
     ends: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    met: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    forward: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     seeds: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 7)))
     failed: int = 0
     unpaired: int = 0
     step: float = 0.0
     coarse: float = 0.0
     steps: int = 0
+    rounds: int = 0
     seed_count: int = 0
+
+    def one_way(self) -> list[int]:
+        """The arcs that cover each stretch between two seeds once.
+
+        A met arc covers its stretch alone. Otherwise arc a runs from seed s to seed
+        e and its reverse (an arc e → s) covers the same stretch (both tracks reached
+        the other's seed). Kept: s < e; s = e (a loop with one seed) along +τ only;
+        and arcs whose reverse is missing or that failed (e = −1).
+        """
+        pairs = {
+            (s, e)
+            for s, e, m in zip(self.starts.tolist(), self.ends.tolist(), self.met, strict=True)
+            if not m
+        }
+        keep = []
+        for a, (s, e) in enumerate(zip(self.starts.tolist(), self.ends.tolist(), strict=True)):
+            if (
+                self.met[a]
+                or e < 0
+                or s < e
+                or (s == e and self.forward[a])
+                or (s > e and (e, s) not in pairs)
+            ):
+                keep.append(a)
+        return keep
 
 
 def _null_vector(jac: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -203,47 +228,6 @@ def _oriented(jac, prev):
     return v
 
 
-def _side(chord, mean):
-    """Distance of each chord's end (A, n) from the line along ``mean`` (A, n) through its start."""
-    u = mean / np.linalg.norm(mean, axis=1, keepdims=True)
-    off = chord - np.einsum("ij,ij->i", chord, u)[:, None] * u
-    return np.linalg.norm(off, axis=1)
-
-
-def _wrap(d: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Angle differences to the nearest turn (in place)."""
-    d -= TWO_PI * np.rint(d / TWO_PI)
-    return d
-
-
-def _chord_hits(q0, q1, seeds, radius, near) -> NDArray[np.bool_]:
-    """(A, K): the chord q0→q1 of each track passes within ``radius`` of seed k (wrap-aware).
-
-    Passes: the seed's projection on the chord's line falls on (q0, q1] and is within
-    ``radius`` of it.
-
-    Only the pairs ``near`` (A, K) are computed (the others are False).
-    """
-    i, k = np.nonzero(near)
-    out = np.zeros(near.shape, dtype=bool)
-    if i.size == 0:
-        return out
-    d = q1[i] - q0[i]  # unwrapped chords
-    a = _wrap(seeds[k] - q0[i])  # nearest image of the seed
-    dd = np.einsum("ij,ij->i", d, d)
-    u = np.einsum("ij,ij->i", a, d) / np.maximum(dd, 1e-300)
-    gap = a - u[:, None] * d
-    # only seeds ahead of the chord's start: a seed just behind it (closer than the
-    # radius: ssik's seeds crowd near singular points) is the previous arc's end
-    out[i, k] = (np.einsum("ij,ij->i", gap, gap) <= radius * radius) & (u > 0.0) & (u <= 1.0)
-    return out
-
-
-def _near(q, seeds, reach) -> NDArray[np.bool_]:
-    """(A, K): seed k within ``reach`` of track a in every joint (wrap-aware)."""
-    return np.abs(_wrap(seeds[None, :, :] - q[:, None, :])).max(axis=2) <= reach
-
-
 def trace_loops(
     btask,
     seeds: NDArray[np.float64],
@@ -270,11 +254,7 @@ def trace_loops(
         The arcs, and how many tracks failed.
     """
     seeds = np.asarray(seeds, dtype=float).reshape(-1, btask.robot.nq)
-    keep: list[int] = []
-    for k in range(seeds.shape[0]):  # a few hundred seeds at most: a plain scan
-        if not keep or np.abs(wrap_to_pi(seeds[keep] - seeds[k])).max(axis=1).min() > 1e-6:
-            keep.append(k)
-    seeds = seeds[keep]
+    seeds = seeds[distinct(seeds, 1e-6)]
     coarse = step if coarse is None else max(float(coarse), step)
     out = TracedLoops([], step=step, coarse=coarse, seed_count=int(seeds.shape[0]), seeds=seeds)
     k_all = seeds.shape[0]
@@ -282,70 +262,100 @@ def trace_loops(
         return out
     _, jac = btask.residual_and_jacobian(seeds)
     tau0 = _null_vector(jac)
-    owner = np.repeat(np.arange(k_all), 2)  # track a starts at seed a // 2
+    tracks = 2 * k_all
+    owner = np.repeat(np.arange(k_all), 2)  # track a starts at seed a // 2, along ±τ0
     q = seeds[owner].copy()
     tau = np.concatenate([tau0[:, None], -tau0[:, None]], axis=1).reshape(-1, seeds.shape[1])
     cap = PREDICT_FILL * coarse
-    h = np.full(2 * k_all, cap)
-    alive = np.ones(2 * k_all, dtype=bool)
-    ends = np.full(2 * k_all, -1)
-    points: list[list[NDArray[np.float64]]] = [[seeds[owner[a]].copy()] for a in range(2 * k_all)]
-    count = np.ones(2 * k_all, dtype=int)
+    h = np.full(tracks, cap)
+    alive = np.ones(tracks, dtype=bool)
+    ends = np.full(tracks, -1)
+    partner = np.full(tracks, -1)  # the track met on the stretch (its points join ours)
+    points: list[list[NDArray[np.float64]]] = [[seeds[owner[a]].copy()] for a in range(tracks)]
+    count = np.ones(tracks, dtype=int)
     radius = HIT_FRACTION * step
-    near = np.zeros((2 * k_all, k_all), dtype=bool)
-    rounds = 0
+    index = SeedIndex(seeds)
     while alive.any():
         rows = np.flatnonzero(alive)
-        if rounds % RECHECK == 0:
-            near[rows] = _near(q[rows], seeds, radius + (RECHECK + 1) * coarse)
-        rounds += 1
-        q_pred = q[rows] + h[rows, None] * tau[rows]
+        out.rounds += 1
+        q_start = q[rows].copy()
+        q_pred = q_start + h[rows, None] * tau[rows]
         q_new, ok, jac = _correct(btask, q_pred, tau[rows])
-        ok &= np.linalg.norm(q_new - q[rows], axis=1) <= coarse * (1.0 + 1e-9)
-        # a corrector that moved far from the prediction may have jumped to another
-        # stretch of a loop passing near: the step halves instead (the bound scales
-        # with the resolution, not the coarse step: the same jumps are caught)
-        shift = np.linalg.norm(q_new - q_pred, axis=1)
-        ok &= shift <= MAX_CORRECTION * h[rows]
+        ok &= np.linalg.norm(q_new - q_start, axis=1) <= coarse * (1.0 + 1e-9)
+        ok &= np.linalg.norm(q_new - q_pred, axis=1) <= MAX_CORRECTION * h[rows]
         tau_new = _oriented(jac, tau[rows])
-        # the new point off the line along the mean tangent: on a smooth curve
-        # ≈ κ′ L³ (zero on a circle), after a jump to another loop passing near (with
-        # a tangent parallel to ours) the distance between the loops
-        ok &= _side(q_new - q[rows], tau[rows] + tau_new) <= MAX_CORRECTION * step
+        # off the line along the mean tangent: ≈ κ′ L³ on a smooth curve; after a jump
+        # to another loop passing near with a parallel tangent, the loops' distance
+        ok &= side_distance(q_new - q_start, tau[rows] + tau_new) <= MAX_CORRECTION * step
         ok &= np.einsum("ij,ij->i", tau_new, tau[rows]) >= np.cos(MAX_TURN)
         failed_rows = rows[~ok]
         h[failed_rows] *= 0.5
         stuck = failed_rows[h[failed_rows] < MIN_STEP]
         alive[stuck] = False
         out.failed += int(stuck.size)
-        rows, q_prev, q_new, tau_new = rows[ok], q[rows[ok]], q_new[ok], tau_new[ok]
-        if rows.size == 0:
-            continue
-        out.steps += int(rows.size)
-        hits = _chord_hits(q_prev, q_new, seeds, radius, near[rows])  # (A, K)
-        mine = owner[rows]
-        hits[np.arange(rows.size), mine] &= count[rows] >= MIN_CLOSE_STEPS
+        moved, q_prev, q_new, tau_new = rows[ok], q_start[ok], q_new[ok], tau_new[ok]
+        out.steps += int(moved.size)
+        hits = index.hits(q_prev, q_new, radius)  # (A, K)
+        hits[np.arange(moved.size), owner[moved]] &= count[moved] >= MIN_CLOSE_STEPS
         hit_any = hits.any(axis=1)
         for i in np.flatnonzero(hit_any):  # the arc ends at the nearest seed it passes
-            r = rows[i]
+            r = moved[i]
             cand = np.flatnonzero(hits[i])
             gap = np.abs(wrap_to_pi(seeds[cand] - q_prev[i])).max(axis=1)
             ends[r] = int(cand[np.argmin(gap)])
-            end = seeds[ends[r]]
-            points[r].append(q_prev[i] + wrap_to_pi(end - q_prev[i]))  # the seed, unwrapped
+            points[r].append(q_prev[i] + wrap_to_pi(seeds[ends[r]] - q_prev[i]))
             alive[r] = False
         go = np.flatnonzero(~hit_any)
         for i in go:
-            points[rows[i]].append(q_new[i])
-        count[rows[go]] += 1
-        full = rows[go][count[rows[go]] >= max_points]
+            points[moved[i]].append(q_new[i])
+        count[moved[go]] += 1
+        full = moved[go][count[moved[go]] >= max_points]
         alive[full] = False
         out.failed += int(full.size)
-        q[rows] = q_new
-        tau[rows] = tau_new
-        h[rows] = np.minimum(cap, 1.5 * h[rows])
-    out.arcs = [np.array(p) for p in points]
-    out.starts, out.ends = owner, ends
-    pairs = set(zip(owner.tolist(), ends.tolist(), strict=True))
-    out.unpaired = sum(1 for k, j in pairs if j >= 0 and (j, k) not in pairs)
+        q[moved] = q_new
+        tau[moved] = tau_new
+        h[moved] = np.minimum(cap, 1.5 * h[moved])
+        live = rows[alive[rows]]  # tracks from a stretch's two ends stop where they meet
+        reach = coarse * (1.0 + 1e-9)
+        i, j, drop_i, drop_j = meetings(
+            q_start[alive[rows]],
+            q[live],
+            tau[live],
+            radius,
+            reach,
+            owner[live],
+            count[live],
+            MIN_CLOSE_STEPS,
+        )
+        for a, b, drop_a, drop_b in zip(live[i], live[j], drop_i, drop_j, strict=True):
+            ends[a], ends[b], partner[a], partner[b] = owner[b], owner[a], b, a
+            alive[a] = alive[b] = False
+            for r, drop in ((a, drop_a), (b, drop_b)):  # a last point past the other's
+                if drop and len(points[r]) > 1 and not (q_start[rows == r] == q[r]).all():
+                    points[r].pop()
+    done = np.zeros(tracks, dtype=bool)
+    arcs, starts, arc_ends, met, forward = [], [], [], [], []
+    for a in range(tracks):
+        if done[a]:
+            continue
+        arc = np.array(points[a])
+        b = partner[a]
+        if b >= 0:  # our points, then the partner's from where they met back to its seed
+            theirs = np.array(points[b])[::-1]
+            theirs += arc[-1] + wrap_to_pi(theirs[0] - arc[-1]) - theirs[0]  # unwrapped as ours
+            arc = np.concatenate([arc, theirs])
+            done[b] = True
+        arcs.append(arc)
+        starts.append(owner[a])
+        arc_ends.append(ends[a])
+        met.append(b >= 0)
+        forward.append(a % 2 == 0)
+    out.arcs = arcs
+    out.starts, out.ends = np.array(starts, dtype=np.intp), np.array(arc_ends, dtype=np.intp)
+    out.met, out.forward = np.array(met, dtype=bool), np.array(forward, dtype=bool)
+    single = {(k, j) for k, j, m in zip(starts, arc_ends, met, strict=True) if not m}
+    both = {frozenset((k, j)) for k, j, m in zip(starts, arc_ends, met, strict=True) if m}
+    out.unpaired = sum(
+        1 for k, j in single if j >= 0 and (j, k) not in single and frozenset((k, j)) not in both
+    )
     return out
