@@ -16,7 +16,10 @@ The Panda (fingers locked) at the tool pose of its "ready" configuration
 The traced classes (xArm7, Gen3, Rizon 4: URDFs written from ssik's kinematics, a
 pose from FK of a seeded random in-limit configuration):
 ``analytic-<arm>-pose`` (the sweep traced from ssik's solutions at N =
-:data:`TRACED_N`, step ≈ 0.1 rad) and ``analytic-<arm>-pose-ca`` beside it.
+:data:`TRACED_N`, step ≈ 0.1 rad) and ``analytic-<arm>-pose-ca`` beside it. The
+sweep case reports its resolution: ``max_step_rad``, the largest joint change, and
+``max_chord_rad``, the largest distance, between consecutive points of one in-limit
+run (both ≤ h = 2π/63; every point of a loop is then within ≈ h/2 of the sweep).
 
 The reference of the coverage figure is independent of the grid: every chart
 of ssik evaluated at :data:`REFERENCE_SAMPLES` random values of the redundancy
@@ -237,6 +240,13 @@ def _traced_case(arm: str, method: str):
             "complete": bool(result.info.get("complete")),
             "max_task_error": float(task.errors(result.q).max()) if result.points else 0.0,
         }
+        if method == "sweep":  # the resolution: the same (deterministic) layout, untimed
+            from ..sweep.ssik.plugin import SsikPlugin
+
+            plug = SsikPlugin().bind(task)
+            plug.grid_axes(task.robot, TRACED_N)
+            out["max_step_rad"] = plug.max_step
+            out["max_chord_rad"] = plug.max_chord
         return out
 
     return work, report

@@ -120,7 +120,7 @@ def densify_arcs(btask, arcs: list[NDArray[np.float64]], step: float) -> Densifi
         )
         q = mid + wrap_to_pi(proj.q - mid)  # unwrapped like the arc
         lim = chord[wide[which]] * (1.0 + 1e-9)
-        good = proj.converged & (btask.errors(q) <= ACCEPT_ERROR)
+        good = proj.converged & (proj.error <= ACCEPT_ERROR)  # FK-checked again by the sweep
         good &= np.linalg.norm(q - a, axis=1) <= lim
         good &= np.linalg.norm(q - a - span, axis=1) <= lim
         # insert the kept points after their step's start (stable: in chord order)

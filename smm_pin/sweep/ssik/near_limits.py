@@ -115,7 +115,7 @@ def refine_near_limits(
         reach = np.repeat(move, u.size)
         proj = newton_project(btask, mid, tol=1e-13, max_step=reach, max_distance=reach, clip=False)
         q = mid + wrap_to_pi(proj.q - mid)  # unwrapped like the loop
-        good = proj.converged & (btask.errors(q) <= ACCEPT_ERROR)
+        good = proj.converged & (proj.error <= ACCEPT_ERROR)  # FK-checked again by the sweep
         step_of = np.repeat(near, u.size)[good]
         key = np.concatenate(
             [np.arange(pts.shape[0], dtype=float), step_of + np.tile(u, near.size)[good]]

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -57,6 +58,7 @@ __all__ = [
     "JointLockSweep",
     "MIN_TRACE_STEP",
     "SEEDED_CLASSES",
+    "SeededLayout",
     "SeededSweep",
     "TRACE_COARSE",
     "SphericalShoulderPolishedSweep",
@@ -73,6 +75,30 @@ MIN_TRACE_STEP = 1e-3
 TRACE_COARSE = 2.5
 
 
+@dataclass
+class SeededLayout:
+    """The one grid axis of a seeded sweep at one trace step h, with its diagnostics.
+
+    Attributes:
+        traced: the loops as traced (:class:`~.trace.TracedLoops`, steps up to ``coarse``).
+        q: the points of the axis (C, 7) [rad]: each piece's runs in turn, a NaN row
+            (an empty cell) after each piece.
+        valid: (C,) False on the empty cells.
+        runs: each in-limit run's points in order (L, 7), wrapped.
+        wide_steps: steps still wider than h after densifying (0: the promise holds).
+        max_chord: the largest distance between consecutive points of a run [rad].
+        max_step: the largest joint change between them [rad] (≤ ``max_chord``).
+    """
+
+    traced: TracedLoops
+    q: NDArray[np.float64]
+    valid: NDArray[np.bool_]
+    runs: list[NDArray[np.float64]] = field(default_factory=list)
+    wide_steps: int = 0
+    max_chord: float = 0.0
+    max_step: float = 0.0
+
+
 class SeededSweep(SweepPlugin):
     """Pose sweep of an ssik arm without charts: loops traced from ssik's solutions.
 
@@ -81,11 +107,8 @@ class SeededSweep(SweepPlugin):
 
     Attributes:
         arm: the recognised ssik arm; task: the pose task.
-        traced: the last :class:`~.trace.TracedLoops` (None before the grid).
-        max_chord: the largest distance between consecutive points of one in-limit
-            run of the last layout [rad] (≤ h unless ``wide_steps``);
-        max_step: the largest joint change between them [rad] (≤ ``max_chord``).
-        wide_steps: steps of the traced arcs still wider than h after densifying.
+        layout: the last :class:`SeededLayout` (None before the grid); ``traced``,
+            ``max_chord``, ``max_step`` and ``wide_steps`` are its figures.
     """
 
     name = "ssik"
@@ -125,11 +148,9 @@ class SeededSweep(SweepPlugin):
         self.kin = self.btask.kinematics
         self.description = f"ssik {arm.name} ({arm.solver}), traced from ssik's solutions"
         self.within = limit_fixer(task.robot, skip=self.free_joints)
-        self.traced: TracedLoops | None = None
-        self._cache: dict[float, tuple] = {}
+        self.layout: SeededLayout | None = None
+        self._cache: dict[float, SeededLayout] = {}
         self.dropped = 0
-        self.max_chord = self.max_step = 0.0
-        self.wide_steps = 0
         self._seed_q: NDArray[np.float64] | None = None  # ssik is asked on first use
 
     # -- seeds and loops ---------------------------------------------------------
@@ -182,13 +203,43 @@ class SeededSweep(SweepPlugin):
             keep = traced.one_way()
             dense = densify_arcs(self.btask, [traced.arcs[a] for a in keep], h)
             arcs = refine_near_limits(self.btask, dense.arcs, h, self.free_joints, closed=False)
-            self._cache[h] = (traced, dense.wide, *self._pieces(traced, keep, arcs))
-        self.traced, self.wide_steps, q_all, v_all, widest = self._cache[h]
-        self.max_chord, self.max_step = widest
-        return q_all, v_all
+            q, valid, runs = self._pieces(traced, keep, arcs)
+            chord, move = step_sizes(runs)
+            inner = np.isfinite(chord)  # not from one run's last point to the next's first
+            self._cache[h] = SeededLayout(
+                traced,
+                q,
+                valid,
+                runs,
+                wide_steps=dense.wide,
+                max_chord=float(chord[inner].max()) if inner.any() else 0.0,
+                max_step=float(move[inner].max()) if inner.any() else 0.0,
+            )
+        self.layout = self._cache[h]
+        return self.layout.q, self.layout.valid
+
+    @property
+    def traced(self) -> TracedLoops | None:
+        """The loops of the last layout as traced (None before the grid)."""
+        return None if self.layout is None else self.layout.traced
+
+    @property
+    def max_chord(self) -> float:
+        """The largest distance between consecutive points of a run of the last layout."""
+        return 0.0 if self.layout is None else self.layout.max_chord
+
+    @property
+    def max_step(self) -> float:
+        """The largest joint change between consecutive points of a run of the last layout."""
+        return 0.0 if self.layout is None else self.layout.max_step
+
+    @property
+    def wide_steps(self) -> int:
+        """Steps of the last layout still wider than h after densifying."""
+        return 0 if self.layout is None else self.layout.wide_steps
 
     def _pieces(self, traced: TracedLoops, keep, arcs: list[NDArray[np.float64]]):
-        """The layout of :meth:`_layout`: (points (C, 7), validity (C,), largest run step).
+        """The layout of :meth:`_layout`: points (C, 7), validity (C,), the in-limit runs.
 
         ``arcs[i]`` is arc ``keep[i]`` of ``traced``, refined.
         """
@@ -196,46 +247,48 @@ class SeededSweep(SweepPlugin):
         from scipy.sparse.csgraph import connected_components
 
         k = traced.seed_count
-        runs: list[NDArray[np.float64]] = []
-        edges: list[tuple[int, int]] = []
-        sizes = [arc.shape[0] for arc in arcs]
+        sizes = np.array([arc.shape[0] for arc in arcs], dtype=int)
         q_all = wrap_to_pi(np.concatenate(arcs)) if arcs else np.zeros((0, 7))
-        ok_all = self.btask.errors(q_all) <= ACCEPT_ERROR  # one batch for every arc
-        self.dropped += int((~ok_all).sum())
-        if self.within is not None and ok_all.any():
-            sub = q_all[ok_all]
+        ok = self.btask.errors(q_all) <= ACCEPT_ERROR  # one batch for every arc
+        self.dropped += int((~ok).sum())
+        if self.within is not None and ok.any():
+            sub = q_all[ok]
             inside = self.within(sub)  # shifts bounded joints by 2π in place
-            q_all[ok_all] = sub
-            ok_all[np.flatnonzero(ok_all)] = inside
-        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
-        for a, lo, hi in zip(keep, offsets[:-1], offsets[1:], strict=True):
-            q, ok = q_all[lo:hi], ok_all[lo:hi]
-            edge = np.diff(np.concatenate([[0], ok.astype(int), [0]]))
-            for i0, i1 in zip(np.flatnonzero(edge == 1), np.flatnonzero(edge == -1), strict=True):
-                node = k + len(runs)
-                runs.append(q[i0:i1])
-                if i0 == 0:
-                    edges.append((node, int(traced.starts[a])))
-                if i1 == q.shape[0] and traced.ends[a] >= 0:
-                    edges.append((node, int(traced.ends[a])))
-        if not runs:
-            return np.zeros((0, 7)), np.zeros(0, dtype=bool), (0.0, 0.0)
-        chord, move = step_sizes(runs)
-        ends = np.isnan(move)  # between runs
-        widest = (
-            (float(chord[~ends].max()), float(move[~ends].max())) if (~ends).any() else (0.0, 0.0)
-        )
-        e = np.array(edges, dtype=np.int64).reshape(-1, 2)
-        size = k + len(runs)
+            q_all[ok] = sub
+            ok[np.flatnonzero(ok)] = inside
+        if not ok.any():
+            return np.zeros((0, 7)), np.zeros(0, dtype=bool), []
+        # the runs: maximal stretches of valid points inside one arc
+        ends = np.cumsum(sizes)
+        first = np.zeros(q_all.shape[0], dtype=bool)
+        first[ends - sizes] = True
+        last = np.zeros(q_all.shape[0], dtype=bool)
+        last[ends - 1] = True
+        begin = ok & (first | ~np.concatenate([[False], ok[:-1]]))
+        stop = ok & (last | ~np.concatenate([ok[1:], [False]]))
+        i0, i1 = np.flatnonzero(begin), np.flatnonzero(stop)
+        arc = np.asarray(keep)[np.searchsorted(ends, i0, side="right")]
+        node = k + np.arange(i0.size)
+        # a run from an arc's first (last) point joins the arc's first (last) seed
+        e_start = np.stack([node[first[i0]], traced.starts[arc[first[i0]]]], axis=1)
+        tied = last[i1] & (traced.ends[arc] >= 0)
+        e_end = np.stack([node[tied], traced.ends[arc[tied]]], axis=1)
+        e = np.concatenate([e_start, e_end]).astype(np.int64)
+        size = k + i0.size
         graph = coo_matrix((np.ones(e.shape[0]), (e[:, 0], e[:, 1])), shape=(size, size))
         _, label = connected_components(graph, directed=False)
-        blocks, valid = [], []
-        run_label = label[k:]
-        for c in np.unique(run_label):
-            q = np.concatenate([runs[i] for i in np.flatnonzero(run_label == c)])
-            blocks += [q, np.full((1, 7), np.nan)]
-            valid += [np.ones(q.shape[0], dtype=bool), np.zeros(1, dtype=bool)]
-        return np.concatenate(blocks), np.concatenate(valid), widest
+        # each piece's points together (runs in order), one empty cell after each piece
+        run_of = np.cumsum(begin) - 1
+        pts = np.flatnonzero(ok)
+        lab = label[k:][run_of[pts]]
+        order = np.argsort(lab, kind="stable")
+        piece, slot = np.unique(lab[order], return_inverse=True)
+        pos = np.arange(order.size) + slot
+        q_out = np.full((order.size + piece.size, 7), np.nan)
+        q_out[pos] = q_all[pts[order]]
+        valid = np.zeros(q_out.shape[0], dtype=bool)
+        valid[pos] = True
+        return q_out, valid, [q_all[a : b + 1] for a, b in zip(i0, i1, strict=True)]
 
     # -- the plugin API ------------------------------------------------------------
     def grid_axes(self, robot: Robot, n: int):
@@ -279,9 +332,8 @@ class SeededSweep(SweepPlugin):
         return Solutions(q, v_all[idx][:, None].copy(), np.zeros((idx.size, 0)))
 
     def _last(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        for traced, _, q_all, v_all, _ in self._cache.values():
-            if traced is self.traced:
-                return q_all, v_all
+        if self.layout is not None:
+            return self.layout.q, self.layout.valid
         return self._layout(300)  # not asked for a grid yet: the driver's default N
 
     def solve_grid(self, target, axes, out=None) -> GridSolutions:

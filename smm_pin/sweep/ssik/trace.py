@@ -4,43 +4,50 @@ A 7R arm holding a regular pose has a self-motion set of disjoint closed loops
 in joint space (r = 1). :func:`trace_loops` follows each loop from a seed, all
 loops at once (NumPy batches over the active tracks):
 
-- **predictor**: a step of length ``h_i ≤ coarse`` along the unit tangent τ (the
-  null vector of the task Jacobian J, oriented along the previous tangent);
+- **predictor**: a step of length ``h_i ≤`` :data:`PREDICT_FILL` × ``coarse``
+  along the unit tangent τ (the null vector of the task Jacobian J, oriented
+  along the previous tangent);
 - **corrector**: Newton on ``f(q) = 0, τ·(q − q_pred) = 0`` (the square system
-  ``[J; τᵀ]``), stopped when a Newton step is below :data:`NEWTON_STOP` (the
-  next residual, quadratically smaller, is ≈ 1e-14; every returned point is
-  checked by FK afterwards);
+  ``[J; τᵀ]``), stopped when ‖f‖ ≤ :data:`NEWTON_TOL` or after a Newton step
+  below :data:`NEWTON_STOP` (the new residual, quadratically smaller, is
+  ≈ 1e-14; every returned point is checked by FK afterwards);
 - **step control**: a step is accepted when Newton converged in
-  :data:`NEWTON_ITERS` iterations, every joint moved at most ``coarse``, the
-  correction stayed within :data:`MAX_CORRECTION` of ``min(h_i, step)`` and the
-  tangent turned by at most :data:`MAX_TURN`; otherwise ``h_i`` halves (and grows
-  back by 1.5 after each accepted step). A track whose step falls below
-  :data:`MIN_STEP` stops there: a singular point (reported, ``failed``).
-- **arcs**: every seed starts two tracks, along +τ and −τ; a track ends when its
+  :data:`NEWTON_ITERS` iterations, the chord is at most ``coarse`` long, the
+  correction stayed within :data:`MAX_CORRECTION` × ``h_i``, the new point lies
+  within :data:`MAX_CORRECTION` × ``step`` of the line along the mean of the two
+  tangents, and the tangent turned by at most :data:`MAX_TURN`; otherwise ``h_i``
+  halves (and grows back by 1.5 after each accepted step). A track whose step
+  falls below :data:`MIN_STEP` stops there: a singular point (``failed``).
+- **ends**: every seed starts two tracks, along +τ and −τ. A track ends when its
   chord passes within :data:`HIT_FRACTION` × ``step`` of a seed (another one, or
-  its own after :data:`MIN_CLOSE_STEPS` steps: a loop with one seed). So the
-  tracks run only from a seed to the next seed along the loop (ssik's seeds are
-  spread along every loop: a few dozen steps, all tracks in one batch).
-- **arcs**: each track's points, from its seed to (and including) the seed it
-  ended at. Every stretch of a loop between two consecutive seeds is traced from
-  both ends; an arc without its reverse (a track that failed, or jumped to another
-  loop) is counted in ``unpaired``. Arcs that share a seed are on one loop: the
-  caller joins them (:class:`~smm_pin.sweep.ssik.seeded.SeededSweep`).
+  its own after :data:`MIN_CLOSE_STEPS` steps: a loop with one seed), or when it
+  meets the track coming the other way along its stretch (their chords overlap,
+  their tangents point against each other: :func:`~.chords.meetings`). So each
+  stretch of a loop between two consecutive seeds is traced once, half from each
+  end, in half the rounds; where one of its tracks stops at a singular point,
+  the other goes on to the seed, so nothing is lost to one failure.
+- **arcs**: two tracks that met make one arc (``met``), from one's seed through
+  the meeting point to the other's seed; a track that reached a seed makes an arc
+  to (and including) that seed. Such an arc without its reverse (the other
+  track failed, or jumped to another loop) is counted in ``unpaired``. Arcs that
+  share a seed are on one loop: the caller joins them
+  (:class:`~smm_pin.sweep.ssik.seeded.SeededSweep`).
 
 **Coarse steps.** The rounds of the batch, not its rows, set the time (each
 round's FK is per-call-overhead bound), so the predictor may step up to
 ``coarse`` (> ``step``) where the loop is straight, and the caller densifies the
 arcs to ``step`` afterwards in one batch (:func:`~.densify.densify_arcs`). What
-keeps the tracks on their loop is tied to ``step``, not to ``coarse``: the seed
-radius, and the correction bound (a corrector that moves a point farther than
-``MAX_CORRECTION × step`` from its prediction may have jumped to another loop).
-A chord of length L whose tangent turns by θ ≤ MAX_TURN lies within L θ / 8 of
-the loop: 0.011 rad at L = 0.3, inside the seed radius 0.02 at ``step`` = 0.1.
+keeps a track on its loop is tied to ``step``, not to ``coarse``: the seed
+radius, and the side bound (a corrector that jumped to another loop passing near
+with a parallel tangent lands off the line along the mean tangent by the loops'
+distance; on a smooth curve the offset is ≈ κ′ L³, zero on a circle). A chord of
+length L whose tangent turns by θ ≤ MAX_TURN lies within L θ / 8 of a circular
+loop (L θ / 4 at worst): 0.008 (0.017) rad at L = 0.225 = 0.9 × 2.5 × 0.1,
+inside the seed radius 0.02 at ``step`` = 0.1.
 
 Folds of a joint coordinate need no special care: the loop is followed by arc
 length, not by a joint. Two distinct loops closer than ``HIT_FRACTION × step``
-to a seed would be merged: a near-singular pose (the chord's sagitta at the
-stated steps is ≈ κ h²/8, far below it for curvatures κ ≲ 10 rad⁻¹).
+to a seed (or to a meeting point) would be merged: a near-singular pose.
 """
 
 from __future__ import annotations
@@ -80,9 +87,11 @@ MAX_TURN = 0.3
 #: A track stops when its step would fall below this [rad]: a singular point.
 MIN_STEP = 1e-7
 #: The corrector may move a point at most this fraction of its step from the prediction
-#: (≈ κ h / 2 on a smooth curve; farther: a jump to another stretch passing near).
+#: (≈ κ h / 2 on a smooth curve; farther: a jump to another stretch passing near), and
+#: off the line along the mean tangent at most this fraction of ``step``.
 MAX_CORRECTION = 0.25
-#: A chord within this fraction of the step of a seed passes through it.
+#: A chord within this fraction of ``step`` of a seed passes through it (of another
+#: track's chord: the two met).
 HIT_FRACTION = 0.2
 #: A track can close its loop only after this many steps.
 MIN_CLOSE_STEPS = 3
@@ -243,15 +252,15 @@ def trace_loops(
             m = n − 1.
         seeds: configurations on the manifold, (K, n) [rad] (‖f‖ ≤ 1e-10; duplicates
             within 1e-6 rad are traced once).
-        step: the resolution [rad]: the seed radius and the correction bound scale
-            with it (module docstring); consecutive points at most ``step`` apart in
-            every joint unless ``coarse`` is larger.
-        coarse: largest move of any joint between consecutive points [rad], at
-            least ``step`` (None: ``step``); the caller densifies the arcs to ``step``.
+        step: the resolution [rad]: the seed radius and the side bound scale with it
+            (module docstring).
+        coarse: the largest distance between consecutive points [rad], at least
+            ``step`` (None: ``step``); the caller densifies the arcs to ``step``.
         max_points: points per track at most (a track that reaches it fails).
 
     Returns:
-        The arcs, and how many tracks failed.
+        The arcs (consecutive points at most ``coarse`` apart), and how many tracks
+        failed.
     """
     seeds = np.asarray(seeds, dtype=float).reshape(-1, btask.robot.nq)
     seeds = seeds[distinct(seeds, 1e-6)]
@@ -315,6 +324,8 @@ def trace_loops(
         q[moved] = q_new
         tau[moved] = tau_new
         h[moved] = np.minimum(cap, 1.5 * h[moved])
+        stepped = np.zeros(tracks, dtype=bool)  # took a step this round
+        stepped[moved[go]] = True
         live = rows[alive[rows]]  # tracks from a stretch's two ends stop where they meet
         reach = coarse * (1.0 + 1e-9)
         i, j, drop_i, drop_j = meetings(
@@ -331,7 +342,7 @@ def trace_loops(
             ends[a], ends[b], partner[a], partner[b] = owner[b], owner[a], b, a
             alive[a] = alive[b] = False
             for r, drop in ((a, drop_a), (b, drop_b)):  # a last point past the other's
-                if drop and len(points[r]) > 1 and not (q_start[rows == r] == q[r]).all():
+                if drop and len(points[r]) > 1 and stepped[r]:
                     points[r].pop()
     done = np.zeros(tracks, dtype=bool)
     arcs, starts, arc_ends, met, forward = [], [], [], [], []
