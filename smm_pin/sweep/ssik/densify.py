@@ -1,27 +1,30 @@
-"""Traced self-motion arcs densified to the sweep's step (the seeded ssik sweep).
+"""Traced self-motion arcs densified to the sweep's step and refined next to the limits.
 
 :func:`~.trace.trace_loops` may step farther than the sweep's resolution where a
-loop is straight (its time is set by its rounds, not by its points);
-:func:`densify_arcs` then brings every step of every arc down to ``step`` in
-every joint, all arcs at once, one Newton projection per level:
+loop is straight (its time is set by its rounds, not by its points).
+:func:`refine_arcs` then brings every step of every arc down to ``step`` (the
+distance between consecutive points, so in every joint) and splits the steps
+where a joint may cross a limit (:func:`~.near_limits.limit_steps`) down to
+:data:`~.near_limits.LIMIT_STEP`, all arcs at once, one Newton projection per
+level:
 
-1. every step wider than ``step`` (largest joint change) is cut into
-   ``⌈move / (DENSIFY_FILL · step)⌉`` equal parts along its chord;
+1. a step wider than ``step`` is cut into ``⌈L / (DENSIFY_FILL · step)⌉`` equal
+   parts along its chord (L its length); a step next to a limit into
+   :data:`~.near_limits.LIMIT_SPLIT` (the larger count when both hold);
 2. the interior chord points are projected onto the task together
    (:func:`~smm_pin.kinematics.batch_task.newton_project`, least-norm
    corrections: on a chord this short they stay in order along the loop);
-3. a projected point is kept when it converged, holds the task to
-   :data:`~.near_limits.ACCEPT_ERROR`, moved at most
-   :data:`~.trace.MAX_CORRECTION` × ``step`` from its chord point, and lies
-   within the step's own bound of both ends (no joint farther from either end
-   than the step's largest joint change);
-4. the steps still wider than ``step`` (a rejected point, or a bend that made a
-   part longer than its chord share) go to the next level, at most
-   :data:`DENSIFY_LEVELS` levels.
+3. a projected point is kept when it converged (task error ≤ 1e-12, so within
+   :data:`~.near_limits.ACCEPT_ERROR`), moved at most
+   :data:`~.trace.MAX_CORRECTION` × ``step`` (a wide step) or the step's largest
+   joint change (a step next to a limit) from its chord point, and lies within
+   the step's length of both ends;
+4. the new steps go to the next level, while any is wider than ``step`` (at most
+   :data:`DENSIFY_LEVELS` levels for those) or next to a limit.
 
 A step still wider than ``step`` after the last level is never left silently:
 :class:`Densified` counts it (``wide``) with the widest step (``widest``), and
-the sweep warns.
+the sweep warns. :func:`densify_arcs` is the same without the limits.
 """
 
 from __future__ import annotations
@@ -32,27 +35,34 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...kinematics.angles import wrap_to_pi
-from .near_limits import ACCEPT_ERROR
+from .near_limits import ACCEPT_ERROR, LIMIT_SPLIT, joint_margins, limit_levels, limit_steps
 from .trace import MAX_CORRECTION
 
-__all__ = ["DENSIFY_FILL", "DENSIFY_LEVELS", "Densified", "densify_arcs", "step_sizes"]
+__all__ = [
+    "DENSIFY_FILL",
+    "DENSIFY_LEVELS",
+    "Densified",
+    "densify_arcs",
+    "refine_arcs",
+    "step_sizes",
+]
 
 #: A wide step is cut into parts of at most this fraction of ``step`` along its chord
 #: (room for the bend of the loop between two chord points).
 DENSIFY_FILL = 0.9
-#: Levels of cutting at most (each level projects the points of every wide step at once).
+#: Levels that cut wide steps at most (each level projects every new point at once).
 DENSIFY_LEVELS = 4
 
 
 @dataclass
 class Densified:
-    """The arcs :func:`densify_arcs` returns.
+    """The arcs :func:`refine_arcs` returns.
 
     Attributes:
         arcs: each arc's points in order (L, n), unwrapped, the first and last
             points those of the input arc.
-        wide: steps still wider than ``step`` in some joint (0 when the promise holds).
-        widest: the largest joint change between consecutive points of an arc [rad].
+        wide: steps still longer than ``step`` (0 when the promise holds).
+        widest: the longest step between consecutive points of an arc [rad].
         added: points inserted.
         levels: projection levels run.
     """
@@ -83,57 +93,90 @@ def step_sizes(arcs: list[NDArray[np.float64]]) -> tuple[NDArray[np.float64], ND
 
 
 def densify_arcs(btask, arcs: list[NDArray[np.float64]], step: float) -> Densified:
-    """Cut the arcs' steps down to ``step`` in every joint (module docstring).
+    """Cut the arcs' steps down to ``step`` (module docstring; no limit refinement).
 
     Args:
         btask: the batched task (:class:`~smm_pin.kinematics.batch_task.BatchTask`).
         arcs: each arc's points in order (L, n), unwrapped, on the task.
-        step: the largest joint change allowed between consecutive points [rad].
+        step: the longest step allowed between consecutive points [rad].
 
     Returns:
-        The :class:`Densified` arcs, with the steps left wider than ``step``.
+        The :class:`Densified` arcs, with the steps left longer than ``step``.
+    """
+    return refine_arcs(btask, arcs, step, limits=False)
+
+
+def refine_arcs(
+    btask, arcs: list[NDArray[np.float64]], step: float, skip=(), *, limits: bool = True
+) -> Densified:
+    """Cut the arcs' steps down to ``step`` and split them next to the limits (module docstring).
+
+    Args:
+        btask: the batched task (:class:`~smm_pin.kinematics.batch_task.BatchTask`).
+        arcs: each arc's points in order (L, n), unwrapped, on the task.
+        step: the longest step allowed between consecutive points [rad].
+        skip: joints whose limits do not count (the spun joint of a spin-free axis task).
+        limits: refine next to the limits (False: only cut the wide steps).
+
+    Returns:
+        The :class:`Densified` arcs, with the steps left longer than ``step``.
     """
     from ...kinematics.batch_task import newton_project
 
+    robot = btask.robot
     arcs = [np.asarray(a, dtype=float) for a in arcs]
     out = Densified(arcs)
     if not arcs:
         return out
+    joints = np.setdiff1d(np.flatnonzero(~np.asarray(robot.periodic)), np.asarray(skip, dtype=int))
+    limits = limits and joints.size > 0
     bound = step * (1.0 + 1e-9)
-    for _ in range(DENSIFY_LEVELS):
-        chord = step_sizes(arcs)[0]
-        wide = np.flatnonzero(chord > bound)  # NaN (between arcs) compares False
-        if wide.size == 0:
+    sizes = np.array([a.shape[0] for a in arcs])
+    pts = np.concatenate(arcs)
+    margins = joint_margins(robot, pts, joints) if limits else None
+    for level in range(max(DENSIFY_LEVELS, limit_levels(step) if limits else 0)):
+        d = wrap_to_pi(np.diff(pts, axis=0))
+        chord = np.linalg.norm(d, axis=1)
+        inner = np.ones(chord.size, dtype=bool)
+        inner[np.cumsum(sizes)[:-1] - 1] = (
+            False  # not from one arc's last point to the next's first
+        )
+        wide = inner & (chord > bound) & (level < DENSIFY_LEVELS)
+        parts = np.where(wide, np.ceil(chord / (DENSIFY_FILL * step)), 1).astype(int)
+        if limits:
+            near = inner & limit_steps(d, margins[:-1], margins[1:])
+            parts = np.where(near, np.maximum(parts, LIMIT_SPLIT), parts)
+        cut = np.flatnonzero(parts > 1)
+        if cut.size == 0:
             break
         out.levels += 1
-        pts = np.concatenate(arcs)
-        parts = np.ceil(chord[wide] / (DENSIFY_FILL * step)).astype(int)
-        # the interior chord points of each wide step: fractions j / parts, 0 < j < parts
-        which = np.repeat(np.arange(wide.size), parts - 1)
-        first = np.concatenate([[0], np.cumsum(parts - 1)[:-1]])
-        frac = (np.arange(which.size) - first[which] + 1) / parts[which]
-        a = pts[wide[which]]
-        span = wrap_to_pi(pts[wide[which] + 1] - a)
-        mid = a + frac[:, None] * span
-        proj = newton_project(
-            btask, mid, tol=1e-13, max_step=step, max_distance=MAX_CORRECTION * step, clip=False
-        )
+        # the interior chord points of each cut step: fractions j / parts, 0 < j < parts
+        n_in = parts[cut] - 1
+        which = np.repeat(cut, n_in)
+        first = np.repeat(np.cumsum(n_in) - n_in, n_in)
+        frac = (np.arange(which.size) - first + 1) / parts[which]
+        a = pts[which]
+        mid = a + frac[:, None] * d[which]
+        move = np.abs(d[which]).max(axis=1)
+        reach = np.where(wide[which], MAX_CORRECTION * step, move)
+        cap = np.where(wide[which], step, move)
+        proj = newton_project(btask, mid, tol=1e-13, max_step=cap, max_distance=reach, clip=False)
         q = mid + wrap_to_pi(proj.q - mid)  # unwrapped like the arc
-        lim = chord[wide[which]] * (1.0 + 1e-9)
+        lim = chord[which] * (1.0 + 1e-9)
         good = proj.converged & (proj.error <= ACCEPT_ERROR)  # FK-checked again by the sweep
         good &= np.linalg.norm(q - a, axis=1) <= lim
-        good &= np.linalg.norm(q - a - span, axis=1) <= lim
+        good &= np.linalg.norm(q - a - d[which], axis=1) <= lim
         # insert the kept points after their step's start (stable: in chord order)
-        key = np.concatenate([np.arange(pts.shape[0], dtype=float), wide[which[good]] + frac[good]])
+        key = np.concatenate([np.arange(pts.shape[0], dtype=float), which[good] + frac[good]])
         order = np.argsort(key, kind="stable")
-        both = np.concatenate([pts, q[good]])[order]
-        sizes = np.array([arc.shape[0] for arc in arcs])
-        arc_of = np.searchsorted(np.cumsum(sizes), wide[which[good]], side="right")
-        sizes += np.bincount(arc_of, minlength=sizes.size)
-        arcs = np.split(both, np.cumsum(sizes)[:-1])
+        pts = np.concatenate([pts, q[good]])[order]
+        if limits:
+            margins = np.concatenate([margins, joint_margins(robot, q[good], joints)])[order]
+        arc_of = np.searchsorted(np.cumsum(sizes), which[good], side="right")
+        sizes = sizes + np.bincount(arc_of, minlength=sizes.size)
         out.added += int(good.sum())
-    chord = step_sizes(arcs)[0]
-    out.arcs = arcs
+    out.arcs = np.split(pts, np.cumsum(sizes)[:-1])
+    chord = step_sizes(out.arcs)[0]
     out.wide = int(np.count_nonzero(chord > bound))
     out.widest = float(np.nanmax(chord)) if np.isfinite(chord).any() else 0.0
     return out

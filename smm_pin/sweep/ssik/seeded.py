@@ -44,8 +44,8 @@ from ...kinematics.tasks import PoseTask
 from ..grid import limit_fixer
 from ..plugin import GridSolutions, Solutions, SweepPlugin
 from .arms import AnalyticArm
-from .densify import densify_arcs, step_sizes
-from .near_limits import ACCEPT_ERROR, refine_near_limits
+from .densify import refine_arcs, step_sizes
+from .near_limits import ACCEPT_ERROR
 from .spin import axis_rotation, spins_tool
 from .trace import TracedLoops, trace_loops
 
@@ -201,9 +201,8 @@ class SeededSweep(SweepPlugin):
         if h not in self._cache:
             traced = trace_loops(self.btask, self.seeds, h, coarse=TRACE_COARSE * h)
             keep = traced.one_way()
-            dense = densify_arcs(self.btask, [traced.arcs[a] for a in keep], h)
-            arcs = refine_near_limits(self.btask, dense.arcs, h, self.free_joints, closed=False)
-            q, valid, runs = self._pieces(traced, keep, arcs)
+            dense = refine_arcs(self.btask, [traced.arcs[a] for a in keep], h, self.free_joints)
+            q, valid, runs = self._pieces(traced, keep, dense.arcs)
             chord, move = step_sizes(runs)
             inner = np.isfinite(chord)  # not from one run's last point to the next's first
             self._cache[h] = SeededLayout(
