@@ -125,10 +125,11 @@ def _on_chord(a0, a1, p, radius: float) -> NDArray[np.bool_]:
     return (np.einsum("ij,ij->i", gap, gap) <= radius * radius) & (u >= 0.0) & (u <= 1.0)
 
 
-def meetings(q0, q1, tau, radius: float, reach: float, origin, steps, min_steps: int):
+def meetings(q0, q1, tau, radius: float, reach: float, origin, steps, min_steps: int, turn: float):
     """Pairs of tracks that met in this round, running towards each other on one stretch.
 
-    Tracks i and j met when their tangents point against each other and their chords
+    Tracks i and j met when their tangents point against each other (within ``2 turn``
+    of opposite: two points of one loop at most two chords apart) and their chords
     of this round (q0 → q1; a track that did not move has a chord of one point)
     overlap: an end of one lies within ``radius`` of the other. On one stretch,
     tracks from its two ends that had not crossed before have crossed exactly when
@@ -145,6 +146,7 @@ def meetings(q0, q1, tau, radius: float, reach: float, origin, steps, min_steps:
         origin: each track's seed (A,).
         steps: each track's points so far (A,).
         min_steps: points both tracks of one seed need before they can meet.
+        turn: the largest tangent turn across one chord [rad].
 
     Returns:
         ``(i, j, drop_i, drop_j)``: each track in at most one pair, closest pairs
@@ -164,7 +166,7 @@ def meetings(q0, q1, tau, radius: float, reach: float, origin, steps, min_steps:
     if pairs.shape[0] == 0:
         return nothing
     i, j = pairs[:, 0], pairs[:, 1]
-    keep = np.einsum("ij,ij->i", tau[i], tau[j]) < 0.0
+    keep = np.einsum("ij,ij->i", tau[i], tau[j]) <= -math.cos(min(2.0 * turn, 0.5 * math.pi))
     still = (q0 == q1).all(axis=1)
     keep &= ~(still[i] & still[j])
     keep &= (origin[i] != origin[j]) | (np.minimum(steps[i], steps[j]) >= min_steps)

@@ -284,6 +284,7 @@ def trace_loops(
     count = np.ones(tracks, dtype=int)
     radius = HIT_FRACTION * step
     index = SeedIndex(seeds)
+    reach = coarse * (1.0 + 1e-9)  # the longest chord
     while alive.any():
         rows = np.flatnonzero(alive)
         out.rounds += 1
@@ -327,7 +328,6 @@ def trace_loops(
         stepped = np.zeros(tracks, dtype=bool)  # took a step this round
         stepped[moved[go]] = True
         live = rows[alive[rows]]  # tracks from a stretch's two ends stop where they meet
-        reach = coarse * (1.0 + 1e-9)
         i, j, drop_i, drop_j = meetings(
             q_start[alive[rows]],
             q[live],
@@ -337,6 +337,7 @@ def trace_loops(
             owner[live],
             count[live],
             MIN_CLOSE_STEPS,
+            MAX_TURN,
         )
         for a, b, drop_a, drop_b in zip(live[i], live[j], drop_i, drop_j, strict=True):
             ends[a], ends[b], partner[a], partner[b] = owner[b], owner[a], b, a
