@@ -7,7 +7,7 @@ A track of :func:`~.trace.trace_loops` moves along its loop by chords q0 → q1
   its start), candidates from a k-d tree of the seeds on the torus;
 - :func:`distinct`: the seeds without near-duplicates;
 - :func:`meetings`: which pairs of tracks, running towards each other along one
-  stretch, met in this round (one's new point on the other's chord);
+  stretch, met in this round (their chords overlap);
 - :func:`side_distance`: how far a chord's end lies off the line along the mean
   of its two tangents (a jump to another loop passing near).
 
@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["TWO_PI", "SeedIndex", "distinct", "meetings", "side_distance", "torus", "wrap"]
+__all__ = ["SeedIndex", "TWO_PI", "distinct", "meetings", "side_distance", "torus", "wrap"]
 
 TWO_PI = 2.0 * math.pi
 

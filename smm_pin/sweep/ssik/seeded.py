@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -39,13 +38,13 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ...exceptions import InvalidParameter
-from ...kinematics.angles import wrap_to_pi
 from ...kinematics.tasks import PoseTask
 from ..grid import limit_fixer
 from ..plugin import GridSolutions, Solutions, SweepPlugin
 from .arms import AnalyticArm
 from .densify import refine_arcs, step_sizes
 from .near_limits import ACCEPT_ERROR
+from .runs import SeededLayout, cut_runs
 from .spin import axis_rotation, spins_tool
 from .trace import TracedLoops, trace_loops
 
@@ -58,45 +57,20 @@ __all__ = [
     "JointLockSweep",
     "MIN_TRACE_STEP",
     "SEEDED_CLASSES",
-    "SeededLayout",
     "SeededSweep",
-    "TRACE_COARSE",
     "SphericalShoulderPolishedSweep",
     "SrsPolishedSweep",
+    "TRACE_COARSE",
     "seeded_sweep",
 ]
 
 #: The trace step h = 2π/(N − 1), but at least this [rad].
 MIN_TRACE_STEP = 1e-3
-#: The loops are traced with joint steps up to this many h where they are straight, then
-#: densified to h in one batch (:func:`~.densify.densify_arcs`): the trace's time is set
-#: by its rounds (on the bench poses, 2 h takes about 30 % fewer rounds than h; 3 h
-#: gains little more, its steps fail more often on curved stretches).
+#: The loops are traced with steps up to this many h where they are straight, then
+#: densified to h in one batch (:func:`~.densify.refine_arcs`): the trace's time is set
+#: by its rounds (on the bench poses 7 / 6 / 10 rounds at 2.5 h against 17 / 14 / 24 at
+#: h; 3–5 h gain little more: steps fail more often on curved stretches).
 TRACE_COARSE = 2.5
-
-
-@dataclass
-class SeededLayout:
-    """The one grid axis of a seeded sweep at one trace step h, with its diagnostics.
-
-    Attributes:
-        traced: the loops as traced (:class:`~.trace.TracedLoops`, steps up to ``coarse``).
-        q: the points of the axis (C, 7) [rad]: each piece's runs in turn, a NaN row
-            (an empty cell) after each piece.
-        valid: (C,) False on the empty cells.
-        runs: each in-limit run's points in order (L, 7), wrapped.
-        wide_steps: steps still wider than h after densifying (0: the promise holds).
-        max_chord: the largest distance between consecutive points of a run [rad].
-        max_step: the largest joint change between them [rad] (≤ ``max_chord``).
-    """
-
-    traced: TracedLoops
-    q: NDArray[np.float64]
-    valid: NDArray[np.bool_]
-    runs: list[NDArray[np.float64]] = field(default_factory=list)
-    wide_steps: int = 0
-    max_chord: float = 0.0
-    max_step: float = 0.0
 
 
 class SeededSweep(SweepPlugin):
@@ -107,7 +81,7 @@ class SeededSweep(SweepPlugin):
 
     Attributes:
         arm: the recognised ssik arm; task: the pose task.
-        layout: the last :class:`SeededLayout` (None before the grid); ``traced``,
+        layout: the last :class:`~.runs.SeededLayout` (None before the grid); ``traced``,
             ``max_chord``, ``max_step`` and ``wide_steps`` are its figures.
     """
 
@@ -190,19 +164,19 @@ class SeededSweep(SweepPlugin):
     def _layout(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """The points of the one grid axis (C, 7) and their validity (C,), memoised per h.
 
-        The arcs (:func:`~.trace.trace_loops`) are refined near the limits, checked
-        by FK and cut into runs inside the limits; a run that starts or ends at a seed
-        (inside the limits) is joined to it, so runs sharing a seed are one piece
-        (:func:`~scipy.sparse.csgraph.connected_components`). Each piece's points
-        are laid out together, one empty cell between pieces: the grid graph's
-        components are the pieces.
+        The arcs (:func:`~.trace.trace_loops`, each stretch between two seeds once)
+        are densified to h and refined near the limits (:func:`~.densify.refine_arcs`),
+        then checked by FK and cut into runs inside the limits, runs sharing a seed
+        joined into one piece (:func:`~.runs.cut_runs`): the grid graph's components
+        are the pieces.
         """
         h = self.step(n)
         if h not in self._cache:
             traced = trace_loops(self.btask, self.seeds, h, coarse=TRACE_COARSE * h)
             keep = traced.one_way()
             dense = refine_arcs(self.btask, [traced.arcs[a] for a in keep], h, self.free_joints)
-            q, valid, runs = self._pieces(traced, keep, dense.arcs)
+            q, valid, runs, dropped = cut_runs(self.btask, self.within, traced, keep, dense.arcs)
+            self.dropped += dropped
             chord, move = step_sizes(runs)
             inner = np.isfinite(chord)  # not from one run's last point to the next's first
             self._cache[h] = SeededLayout(
@@ -236,58 +210,6 @@ class SeededSweep(SweepPlugin):
     def wide_steps(self) -> int:
         """Steps of the last layout still wider than h after densifying."""
         return 0 if self.layout is None else self.layout.wide_steps
-
-    def _pieces(self, traced: TracedLoops, keep, arcs: list[NDArray[np.float64]]):
-        """The layout of :meth:`_layout`: points (C, 7), validity (C,), the in-limit runs.
-
-        ``arcs[i]`` is arc ``keep[i]`` of ``traced``, refined.
-        """
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-
-        k = traced.seed_count
-        sizes = np.array([arc.shape[0] for arc in arcs], dtype=int)
-        q_all = wrap_to_pi(np.concatenate(arcs)) if arcs else np.zeros((0, 7))
-        ok = self.btask.errors(q_all) <= ACCEPT_ERROR  # one batch for every arc
-        self.dropped += int((~ok).sum())
-        if self.within is not None and ok.any():
-            sub = q_all[ok]
-            inside = self.within(sub)  # shifts bounded joints by 2π in place
-            q_all[ok] = sub
-            ok[np.flatnonzero(ok)] = inside
-        if not ok.any():
-            return np.zeros((0, 7)), np.zeros(0, dtype=bool), []
-        # the runs: maximal stretches of valid points inside one arc
-        ends = np.cumsum(sizes)
-        first = np.zeros(q_all.shape[0], dtype=bool)
-        first[ends - sizes] = True
-        last = np.zeros(q_all.shape[0], dtype=bool)
-        last[ends - 1] = True
-        begin = ok & (first | ~np.concatenate([[False], ok[:-1]]))
-        stop = ok & (last | ~np.concatenate([ok[1:], [False]]))
-        i0, i1 = np.flatnonzero(begin), np.flatnonzero(stop)
-        arc = np.asarray(keep)[np.searchsorted(ends, i0, side="right")]
-        node = k + np.arange(i0.size)
-        # a run from an arc's first (last) point joins the arc's first (last) seed
-        e_start = np.stack([node[first[i0]], traced.starts[arc[first[i0]]]], axis=1)
-        tied = last[i1] & (traced.ends[arc] >= 0)
-        e_end = np.stack([node[tied], traced.ends[arc[tied]]], axis=1)
-        e = np.concatenate([e_start, e_end]).astype(np.int64)
-        size = k + i0.size
-        graph = coo_matrix((np.ones(e.shape[0]), (e[:, 0], e[:, 1])), shape=(size, size))
-        _, label = connected_components(graph, directed=False)
-        # each piece's points together (runs in order), one empty cell after each piece
-        run_of = np.cumsum(begin) - 1
-        pts = np.flatnonzero(ok)
-        lab = label[k:][run_of[pts]]
-        order = np.argsort(lab, kind="stable")
-        piece, slot = np.unique(lab[order], return_inverse=True)
-        pos = np.arange(order.size) + slot
-        q_out = np.full((order.size + piece.size, 7), np.nan)
-        q_out[pos] = q_all[pts[order]]
-        valid = np.zeros(q_out.shape[0], dtype=bool)
-        valid[pos] = True
-        return q_out, valid, [q_all[a : b + 1] for a, b in zip(i0, i1, strict=True)]
 
     # -- the plugin API ------------------------------------------------------------
     def grid_axes(self, robot: Robot, n: int):
