@@ -137,10 +137,8 @@ def refine_arcs(
     for level in range(max(DENSIFY_LEVELS, limit_levels(step) if limits else 0)):
         d = wrap_to_pi(np.diff(pts, axis=0))
         chord = np.linalg.norm(d, axis=1)
-        inner = np.ones(chord.size, dtype=bool)
-        inner[np.cumsum(sizes)[:-1] - 1] = (
-            False  # not from one arc's last point to the next's first
-        )
+        inner = np.ones(chord.size, dtype=bool)  # not from an arc's last point to the next's first
+        inner[np.cumsum(sizes)[:-1] - 1] = False
         wide = inner & (chord > bound) & (level < DENSIFY_LEVELS)
         parts = np.where(wide, np.ceil(chord / (DENSIFY_FILL * step)), 1).astype(int)
         if limits:
