@@ -38,12 +38,13 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ...exceptions import InvalidParameter
-from ...kinematics.angles import wrap_to_pi
 from ...kinematics.tasks import PoseTask
 from ..grid import limit_fixer
 from ..plugin import GridSolutions, Solutions, SweepPlugin
 from .arms import AnalyticArm
-from .near_limits import ACCEPT_ERROR, refine_near_limits
+from .densify import refine_arcs, step_sizes
+from .near_limits import ACCEPT_ERROR
+from .runs import SeededLayout, cut_runs
 from .spin import axis_rotation, spins_tool
 from .trace import TracedLoops, trace_loops
 
@@ -59,26 +60,17 @@ __all__ = [
     "SeededSweep",
     "SphericalShoulderPolishedSweep",
     "SrsPolishedSweep",
+    "TRACE_COARSE",
     "seeded_sweep",
 ]
 
 #: The trace step h = 2π/(N − 1), but at least this [rad].
 MIN_TRACE_STEP = 1e-3
-
-
-def _one_way(traced: TracedLoops) -> list[int]:
-    """The arcs to keep: each stretch between two seeds once, not once from each end.
-
-    Arc a runs from seed s to seed e; its reverse (an arc e → s) covers the same
-    stretch. Kept: s < e; s = e (a loop with one seed) along +τ only; and arcs
-    whose reverse is missing or that failed (e = −1).
-    """
-    pairs = set(zip(traced.starts.tolist(), traced.ends.tolist(), strict=True))
-    keep = []
-    for a, (s, e) in enumerate(zip(traced.starts.tolist(), traced.ends.tolist(), strict=True)):
-        if e < 0 or s < e or (s == e and a % 2 == 0) or (s > e and (e, s) not in pairs):
-            keep.append(a)
-    return keep
+#: The loops are traced with steps up to this many h where they are straight, then
+#: densified to h in one batch (:func:`~.densify.refine_arcs`): the trace's time is set
+#: by its rounds (on the bench poses 7 / 6 / 10 rounds at 2.5 h against 17 / 14 / 24 at
+#: h; 3–5 h gain little more: steps fail more often on curved stretches).
+TRACE_COARSE = 2.5
 
 
 class SeededSweep(SweepPlugin):
@@ -89,7 +81,8 @@ class SeededSweep(SweepPlugin):
 
     Attributes:
         arm: the recognised ssik arm; task: the pose task.
-        traced: the last :class:`~.trace.TracedLoops` (None before the grid).
+        layout: the last :class:`~.runs.SeededLayout` (None before the grid); ``traced``,
+            ``max_chord``, ``max_step`` and ``wide_steps`` are its figures.
     """
 
     name = "ssik"
@@ -129,8 +122,8 @@ class SeededSweep(SweepPlugin):
         self.kin = self.btask.kinematics
         self.description = f"ssik {arm.name} ({arm.solver}), traced from ssik's solutions"
         self.within = limit_fixer(task.robot, skip=self.free_joints)
-        self.traced: TracedLoops | None = None
-        self._cache: dict[float, tuple] = {}
+        self.layout: SeededLayout | None = None
+        self._cache: dict[float, SeededLayout] = {}
         self.dropped = 0
         self._seed_q: NDArray[np.float64] | None = None  # ssik is asked on first use
 
@@ -171,68 +164,52 @@ class SeededSweep(SweepPlugin):
     def _layout(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """The points of the one grid axis (C, 7) and their validity (C,), memoised per h.
 
-        The arcs (:func:`~.trace.trace_loops`) are refined near the limits, checked
-        by FK and cut into runs inside the limits; a run that starts or ends at a seed
-        (inside the limits) is joined to it, so runs sharing a seed are one piece
-        (:func:`~scipy.sparse.csgraph.connected_components`). Each piece's points
-        are laid out together, one empty cell between pieces: the grid graph's
-        components are the pieces.
+        The arcs (:func:`~.trace.trace_loops`, each stretch between two seeds once)
+        are densified to h and refined near the limits (:func:`~.densify.refine_arcs`),
+        then checked by FK and cut into runs inside the limits, runs sharing a seed
+        joined into one piece (:func:`~.runs.cut_runs`): the grid graph's components
+        are the pieces.
         """
         h = self.step(n)
         if h not in self._cache:
-            traced = trace_loops(self.btask, self.seeds, h)
-            keep = _one_way(traced)
-            arcs = refine_near_limits(
-                self.btask, [traced.arcs[a] for a in keep], h, self.free_joints, closed=False
+            traced = trace_loops(self.btask, self.seeds, h, coarse=TRACE_COARSE * h)
+            keep = traced.one_way()
+            dense = refine_arcs(self.btask, [traced.arcs[a] for a in keep], h, self.free_joints)
+            q, valid, runs, dropped = cut_runs(self.btask, self.within, traced, keep, dense.arcs)
+            self.dropped += dropped
+            chord, move = step_sizes(runs)
+            inner = np.isfinite(chord)  # not from one run's last point to the next's first
+            self._cache[h] = SeededLayout(
+                traced,
+                q,
+                valid,
+                runs,
+                wide_steps=dense.wide,
+                max_chord=float(chord[inner].max()) if inner.any() else 0.0,
+                max_step=float(move[inner].max()) if inner.any() else 0.0,
             )
-            self._cache[h] = (traced, *self._pieces(traced, keep, arcs))
-        self.traced, q_all, v_all = self._cache[h]
-        return q_all, v_all
+        self.layout = self._cache[h]
+        return self.layout.q, self.layout.valid
 
-    def _pieces(self, traced: TracedLoops, keep, arcs: list[NDArray[np.float64]]):
-        """The layout of :meth:`_layout`: (points (C, 7), validity (C,)).
+    @property
+    def traced(self) -> TracedLoops | None:
+        """The loops of the last layout as traced (None before the grid)."""
+        return None if self.layout is None else self.layout.traced
 
-        ``arcs[i]`` is arc ``keep[i]`` of ``traced``, refined.
-        """
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
+    @property
+    def max_chord(self) -> float:
+        """The largest distance between consecutive points of a run of the last layout."""
+        return 0.0 if self.layout is None else self.layout.max_chord
 
-        k = traced.seed_count
-        runs: list[NDArray[np.float64]] = []
-        edges: list[tuple[int, int]] = []
-        sizes = [arc.shape[0] for arc in arcs]
-        q_all = wrap_to_pi(np.concatenate(arcs)) if arcs else np.zeros((0, 7))
-        ok_all = self.btask.errors(q_all) <= ACCEPT_ERROR  # one batch for every arc
-        self.dropped += int((~ok_all).sum())
-        if self.within is not None and ok_all.any():
-            sub = q_all[ok_all]
-            inside = self.within(sub)  # shifts bounded joints by 2π in place
-            q_all[ok_all] = sub
-            ok_all[np.flatnonzero(ok_all)] = inside
-        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
-        for a, lo, hi in zip(keep, offsets[:-1], offsets[1:], strict=True):
-            q, ok = q_all[lo:hi], ok_all[lo:hi]
-            edge = np.diff(np.concatenate([[0], ok.astype(int), [0]]))
-            for i0, i1 in zip(np.flatnonzero(edge == 1), np.flatnonzero(edge == -1), strict=True):
-                node = k + len(runs)
-                runs.append(q[i0:i1])
-                if i0 == 0:
-                    edges.append((node, int(traced.starts[a])))
-                if i1 == q.shape[0] and traced.ends[a] >= 0:
-                    edges.append((node, int(traced.ends[a])))
-        if not runs:
-            return np.zeros((0, 7)), np.zeros(0, dtype=bool)
-        e = np.array(edges, dtype=np.int64).reshape(-1, 2)
-        size = k + len(runs)
-        graph = coo_matrix((np.ones(e.shape[0]), (e[:, 0], e[:, 1])), shape=(size, size))
-        _, label = connected_components(graph, directed=False)
-        blocks, valid = [], []
-        run_label = label[k:]
-        for c in np.unique(run_label):
-            q = np.concatenate([runs[i] for i in np.flatnonzero(run_label == c)])
-            blocks += [q, np.full((1, 7), np.nan)]
-            valid += [np.ones(q.shape[0], dtype=bool), np.zeros(1, dtype=bool)]
-        return np.concatenate(blocks), np.concatenate(valid)
+    @property
+    def max_step(self) -> float:
+        """The largest joint change between consecutive points of a run of the last layout."""
+        return 0.0 if self.layout is None else self.layout.max_step
+
+    @property
+    def wide_steps(self) -> int:
+        """Steps of the last layout still wider than h after densifying."""
+        return 0 if self.layout is None else self.layout.wide_steps
 
     # -- the plugin API ------------------------------------------------------------
     def grid_axes(self, robot: Robot, n: int):
@@ -276,9 +253,8 @@ class SeededSweep(SweepPlugin):
         return Solutions(q, v_all[idx][:, None].copy(), np.zeros((idx.size, 0)))
 
     def _last(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        for traced, q_all, v_all in self._cache.values():
-            if traced is self.traced:
-                return q_all, v_all
+        if self.layout is not None:
+            return self.layout.q, self.layout.valid
         return self._layout(300)  # not asked for a grid yet: the driver's default N
 
     def solve_grid(self, target, axes, out=None) -> GridSolutions:
@@ -334,6 +310,12 @@ class SeededSweep(SweepPlugin):
             out.append(
                 f"{self.traced.unpaired} traced arcs have no reverse (a track failed or left "
                 "its loop): the pieces there may be split or joined wrongly"
+            )
+        if self.wide_steps:
+            out.append(
+                f"{self.wide_steps} steps of the traced loops stay wider than h in some joint "
+                "(their chord points did not project onto the task): the resolution is "
+                "coarser there"
             )
         if self.dropped:
             out.append(f"{self.dropped} traced points failed the FK check, dropped")
