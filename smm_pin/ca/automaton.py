@@ -366,9 +366,8 @@ def cellular_automata(
                 bar.update(rows.size)
                 bar.set_postfix(occupied=cells.size, frontier=cells.size - head, refresh=False)
         keys_now = grid.key(cells.idx[: cells.size])
-        link = check_links(btask, cells.q[: cells.size], grid.face_links(keys_now), grid.side,
-                           lambda raw, k=keys_now: grid.size_order(k, raw))  # fmt: skip
-        labels = link.labels
+        link = check_links(btask, cells.q[: cells.size], grid.face_links(keys_now), grid.side)
+        labels = grid.size_order(keys_now, link.labels)
         n_comp = int(labels.max()) + 1 if labels.size else 0
         order_now = np.argsort(keys_now)
         hit_rows = order_now[np.searchsorted(keys_now[order_now], seed_keys)]

@@ -87,7 +87,8 @@ class LinkCheck:
     """Outcome of :func:`check_links`.
 
     Attributes:
-        labels: component label per cell (P,), 0 for the largest, then by size.
+        labels: component label per cell (P,), in no particular order (the caller
+            numbers them by size: :meth:`~smm_pin.ca.grid.CellGrid.size_order`).
         links: face links.
         walks: face links walked (a shortest spanning forest, then the links between the
             pieces its confirmed links leave).
@@ -220,7 +221,6 @@ def check_links(
     q: NDArray[np.float64],
     links: tuple[NDArray[np.int64], NDArray[np.int64]],
     side: NDArray[np.float64],
-    order: callable,
 ) -> LinkCheck:
     """Labels of the cells under the face links M confirms (module docstring).
 
@@ -229,7 +229,6 @@ def check_links(
         q: the cells' representatives (P, n) [rad].
         links: face-adjacent pairs of cells (rows, cols), each (L,).
         side: cell side per joint (n,) [rad].
-        order: ``order(raw_labels) -> labels``, the size order of labels.
 
     Returns:
         The :class:`LinkCheck`.
@@ -281,7 +280,7 @@ def check_links(
             rejoined = int(np.count_nonzero(join))
             raw = _labels(p, np.concatenate([kept_r, i[join]]), np.concatenate([kept_c, j[join]]))
     return LinkCheck(
-        labels=order(raw),
+        labels=raw.astype(np.int64),
         links=int(rows.size),
         walks=walks,
         cut=cut,
